@@ -1,0 +1,164 @@
+"""Time integration of the ROM: per-period extrema, steady state, dynamic pull-in.
+
+The forced ROM (R1-R2) is integrated one forcing period at a time (scipy
+``solve_ivp``; implicit methods receive the analytic Jacobian). After each period
+the max/min of p and q are found from the dense output (roots of p' and q').
+Steady state: the extrema converge geometrically, d_n ~ r^n, so the distance of
+the current extrema from their limit is estimated as d_n r / (1 - r) (Aitken);
+the run is steady when that estimate is below ``tol`` (relative to the amplitude).
+Dynamic pull-in: a terminal event when the CoM gap closes to ``PULLIN_GAP`` of g.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from .model import GyroscopeROM
+from .statics import static_equilibrium
+
+#: Remaining CoM gap (fraction of g) at which a transient is declared pulled in.
+PULLIN_GAP = 0.01
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    method: str = "DOP853"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    tol: float = 1e-8             # steady state: estimated remaining change of extrema (relative)
+    min_periods: int = 10
+    max_periods: int = 5000
+    start: str = "linear"          # "linear" (harmonic response of the linearised ROM) or "rest"
+
+    def __post_init__(self) -> None:
+        if self.start not in ("linear", "rest"):
+            raise ValueError(f"start = {self.start!r}: must be 'linear' or 'rest'")
+        if not (0 < self.tol < 1):
+            raise ValueError(f"tol = {self.tol!r}: must be in (0, 1)")
+        if self.max_periods < self.min_periods or self.min_periods < 2:
+            raise ValueError(f"min_periods = {self.min_periods}, max_periods = {self.max_periods}:"
+                             " need 2 <= min_periods <= max_periods")
+
+
+@dataclass
+class SteadyState:
+    """Outcome of a forced transient. Extrema in gap units (p = v(L)/g, q = w(L)/g)."""
+
+    outcome: str                  # "steady", "pull-in", "not-converged", "failed"
+    freq_hz: float
+    periods: int
+    p_max: float = np.nan
+    p_min: float = np.nan
+    q_max: float = np.nan
+    q_min: float = np.nan
+    state: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # x at the period start
+    history: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))   # per-period extrema
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        return {"outcome": self.outcome, "freq_hz": self.freq_hz, "periods": self.periods,
+                "p_max": self.p_max, "p_min": self.p_min, "q_max": self.q_max, "q_min": self.q_min,
+                "message": self.message}
+
+
+def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
+    """State at t = 0 on the steady response of the ROM linearised about its statics.
+
+    The drive force's first harmonic 2 nu psiZ V_DC v_ac cos(om_e t)/(1-u_q)^2 is
+    applied to the linearised equations (complex amplitudes, 2x2 solve).
+    """
+    om_e, v_ac, v_dc = par
+    st = static_equilibrium(rom, v_dc)
+    if not st.has_equilibrium:
+        return np.zeros(4)
+    c = rom.coeffs
+    p0, q0 = st.sense.coordinate, st.drive.coordinate
+    kp, kq = rom.linear_stiffness(p0, q0, v_dc)
+    g = c.gyro * c.omega
+    w = om_e
+    dyn = np.array([[kp - w * w * c.m_p + 1j * w * c.c_p, -1j * w * g],
+                    [1j * w * g, kq - w * w * c.m_q + 1j * w * c.c_q]])
+    force = np.array([0.0, 2 * c.nu * c.psi_com * v_dc * v_ac / (1 - c.psi_com * q0) ** 2])
+    amp = np.linalg.solve(dyn, force)
+    return np.array([p0 + amp[0].real, q0 + amp[1].real, (1j * w * amp[0]).real, (1j * w * amp[1]).real])
+
+
+def _extrema(sol, t0: float, t1: float, k: int) -> tuple[float, float]:
+    """Max and min of component k over [t0, t1] from the dense output (roots of x_k')."""
+    ts = np.linspace(t0, t1, 65)
+    xs = sol.sol(ts)
+    vals = list(xs[k, [0, -1]])
+    dv = xs[k + 2]
+    for i in np.nonzero(np.sign(dv[:-1]) * np.sign(dv[1:]) < 0)[0]:
+        tr = brentq(lambda t: sol.sol(t)[k + 2], ts[i], ts[i + 1], xtol=1e-14 * (t1 - t0))
+        vals.append(sol.sol(tr)[k])
+    return max(vals), min(vals)
+
+
+def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = None,
+                    v_dc_v: float | None = None, x0: np.ndarray | None = None,
+                    options: SimulationOptions = SimulationOptions()) -> SteadyState:
+    """Integrate the forced ROM at ``freq_hz`` until steady state (or pull-in)."""
+    if not np.isfinite(freq_hz) or freq_hz <= 0:
+        raise ValueError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
+    par = rom.par(freq_hz, v_ac_v, v_dc_v)
+    if x0 is None:
+        x0 = linear_response_state(rom, par) if options.start == "linear" else _rest_state(rom, par)
+    x = np.asarray(x0, dtype=float)
+    period = 2 * np.pi / par[0]
+    c = rom.coeffs
+
+    def gap_event(t, y, _par):
+        return min(1 - c.phi_com * y[0], 1 - c.psi_com * y[1]) - PULLIN_GAP
+    gap_event.terminal = True
+
+    kwargs = dict(method=options.method, rtol=options.rtol, atol=options.atol, dense_output=True,
+                  events=gap_event, args=(par,))
+    if options.method in ("Radau", "BDF", "LSODA"):
+        kwargs["jac"] = rom.jac_x
+    hist: list[tuple[float, float, float, float]] = []
+    deltas: list[float] = []
+    for n in range(options.max_periods):
+        t0 = n * period
+        sol = solve_ivp(rom.rhs, (t0, t0 + period), x, **kwargs)
+        if sol.status == 1:
+            return SteadyState("pull-in", freq_hz, n + 1, history=np.array(hist),
+                               message=f"CoM gap closed to {PULLIN_GAP:.0%} of g at "
+                                       f"t = {sol.t_events[0][0] * rom.kappa_s:.6g} s")
+        if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
+            return SteadyState("failed", freq_hz, n + 1, history=np.array(hist), message=sol.message)
+        ext = (*_extrema(sol, t0, t0 + period, 0), *_extrema(sol, t0, t0 + period, 1))
+        x = sol.y[:, -1]
+        if hist:
+            scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
+            deltas.append(np.max(np.abs(np.subtract(ext, hist[-1]))) / scale)
+        hist.append(ext)
+        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas) < options.tol:
+            return SteadyState("steady", freq_hz, n + 1, *ext, state=x.copy(), history=np.array(hist))
+    ext = hist[-1]
+    return SteadyState("not-converged", freq_hz, options.max_periods, *ext, state=x.copy(),
+                       history=np.array(hist),
+                       message=f"extrema still changing by {deltas[-1]:.2g} per period")
+
+
+def _remaining(deltas: list[float]) -> float:
+    """Aitken estimate of the distance to the limit from the last per-period changes."""
+    d0, d1, d2 = deltas[-3:]
+    if d2 == 0.0:
+        return 0.0
+    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0)
+    if r >= 1.0:
+        return np.inf
+    return d2 * r / (1.0 - r)
+
+
+def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
+    """At rest at the static equilibrium under V_DC (or undeflected if there is none)."""
+    st = static_equilibrium(rom, par[2])
+    if not st.has_equilibrium:
+        return np.zeros(4)
+    return np.array([st.sense.coordinate, st.drive.coordinate, 0.0, 0.0])
