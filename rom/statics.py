@@ -17,6 +17,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .model import GyroscopeROM
+from .params import DeviceParams
 
 PULLIN_FRACTION = 1.0 / 3.0  # CoM deflection / gap at the static fold
 
@@ -78,3 +79,21 @@ def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float) -> np.
     """Static residual of (R1-R2) at rest, shape (2,): used by tests as a second method."""
     x = np.array([p, q, 0.0, 0.0])
     return rom.rhs(0.0, x, np.array([0.0, 0.0, v_dc_v]))[2:]
+
+
+def beam_pullin_voltage_v(params: DeviceParams, axis: str = "sense") -> float:
+    """Static pull-in of the exact Euler-Bernoulli beam + rigid tip body at Omega = 0, V.
+
+    Independent of the single-mode ROM: the CoM stiffness is the closed-form
+    k = E I / (L^3 f) with f = rom.modes.static_flexibility (a linear beam), and the
+    parallel-plate fold gives V_PI = sqrt(8 k g^3 / (27 eps0 A)). (Spin softening is
+    neglected: Omega^2/omega_1^2 ~ 1e-8 at the default 100 rad/s.)
+    """
+    from .modes import drive_plane, sense_plane, static_flexibility
+
+    if axis not in ("sense", "drive"):
+        raise ValueError(f"axis = {axis!r}: must be 'sense' or 'drive'")
+    plane, second_moment = ((sense_plane(params), params.second_moment_z_m4) if axis == "sense"
+                            else (drive_plane(params), params.second_moment_y_m4))
+    k = params.youngs_modulus_pa * second_moment / (params.beam_length_m**3 * static_flexibility(plane))
+    return float(np.sqrt(8 * k * params.gap_m**3 / (27 * params.permittivity_f_m * params.electrode_area_m2)))
