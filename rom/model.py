@@ -76,8 +76,8 @@ class GyroscopeROM:
                          self.params.v_dc_v if v_dc_v is None else v_dc_v], dtype=float)
 
     # --- right-hand side (R1-R2) ----------------------------------------------------------
-    def rhs(self, t: float, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """x' = f(t_hat, x, par), x = (p, q, p', q'); shape (4,)."""
+    def rhs(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """x' = f(t_hat, x, par), x = (p, q, p', q'); shape (4,), or (4, k) for x (4, k), t (k,)."""
         c = self.coeffs
         p, q, dp, dq = x
         om_e, v_ac, v_dc = par
@@ -90,48 +90,56 @@ class GyroscopeROM:
         ddq = (fq - c.c_q * dq - kq * q - c.gyro * c.omega * dp) / c.m_q
         return np.array([dp, dq, ddp, ddq])
 
-    def jac_x(self, t: float, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dx, shape (4, 4)."""
+    def jac_x(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """df/dx, shape (4, 4), or (4, 4, k) for stacked x (4, k) and t (k,)."""
         c = self.coeffs
+        x = np.asarray(x, dtype=float)
         p, q = x[0], x[1]
         om_e, v_ac, v_dc = par
-        vd = v_dc + v_ac * np.cos(om_e * t)
-        dfp = 2.0 * c.nu * v_dc**2 * c.phi_com**2 / (1.0 - c.phi_com * p) ** 3
-        dfq = 2.0 * c.nu * vd**2 * c.psi_com**2 / (1.0 - c.psi_com * q) ** 3
+        vd = v_dc + v_ac * np.cos(om_e * np.asarray(t))
         kp = c.k_p - c.omega**2 * c.s_p
         kq = c.k_q - c.omega**2 * c.s_q
         g = c.gyro * c.omega
-        return np.array([
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [(dfp - kp) / c.m_p, 0.0, -c.c_p / c.m_p, g / c.m_p],
-            [0.0, (dfq - kq) / c.m_q, -g / c.m_q, -c.c_q / c.m_q],
-        ])
+        out = np.zeros((4, 4) + x.shape[1:])
+        out[0, 2] = out[1, 3] = 1.0
+        out[2, 0] = (2.0 * c.nu * v_dc**2 * c.phi_com**2 / (1.0 - c.phi_com * p) ** 3 - kp) / c.m_p
+        out[3, 1] = (2.0 * c.nu * vd**2 * c.psi_com**2 / (1.0 - c.psi_com * q) ** 3 - kq) / c.m_q
+        out[2, 2] = -c.c_p / c.m_p
+        out[2, 3] = g / c.m_p
+        out[3, 2] = -g / c.m_q
+        out[3, 3] = -c.c_q / c.m_q
+        return out
 
-    def jac_par(self, t: float, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dpar at fixed t_hat, columns (om_e, v_ac, v_dc); shape (4, 3)."""
+    def jac_par(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """df/dpar at fixed t_hat, columns (om_e, v_ac, v_dc); shape (4, 3) or (4, 3, k)."""
         c = self.coeffs
+        x = np.asarray(x, dtype=float)
+        t = np.asarray(t)
         p, q = x[0], x[1]
         om_e, v_ac, v_dc = par
         cs, sn = np.cos(om_e * t), np.sin(om_e * t)
         vd = v_dc + v_ac * cs
         gp = c.nu * c.phi_com / (1.0 - c.phi_com * p) ** 2 / c.m_p
         gq = c.nu * c.psi_com / (1.0 - c.psi_com * q) ** 2 / c.m_q
-        out = np.zeros((4, 3))
+        out = np.zeros((4, 3) + x.shape[1:])
         out[3, 0] = gq * 2.0 * vd * (-v_ac * sn * t)
         out[3, 1] = gq * 2.0 * vd * cs
         out[2, 2] = gp * 2.0 * v_dc
         out[3, 2] = gq * 2.0 * vd
         return out
 
-    def jac_t(self, t: float, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dt_hat (explicit time dependence of the drive), shape (4,)."""
+    def jac_t(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """df/dt_hat (explicit time dependence of the drive), shape (4,) or (4, k)."""
         c = self.coeffs
+        x = np.asarray(x, dtype=float)
+        t = np.asarray(t)
         q = x[1]
         om_e, v_ac, v_dc = par
         vd = v_dc + v_ac * np.cos(om_e * t)
         gq = c.nu * c.psi_com / (1.0 - c.psi_com * q) ** 2 / c.m_q
-        return np.array([0.0, 0.0, 0.0, gq * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t))])
+        out = np.zeros((4,) + x.shape[1:])
+        out[3] = gq * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t))
+        return out
 
     # --- gap -----------------------------------------------------------------------------
     def com_gap_fraction(self, x: np.ndarray) -> tuple[float, float]:

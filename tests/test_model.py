@@ -127,3 +127,16 @@ def test_gyroscopic_term_is_linear_in_omega():
 def test_plane_beam_rejects_negative_data():
     with pytest.raises(ValueError, match="PlaneBeam.mass"):
         PlaneBeam(0.0, -1.0, 0.0, 0.0)
+
+
+def test_stacked_evaluation_equals_pointwise():
+    # collocation evaluates many points at once: stacked calls must equal column-by-column ones
+    rng = np.random.default_rng(1)
+    t = rng.uniform(0, 10, 7)
+    X = rng.uniform(-0.3, 0.3, (4, 7))
+    par = ROM.par(34_900.0, 1.0, 10.0)
+    for fun, shape in ((ROM.rhs, (4,)), (ROM.jac_x, (4, 4)), (ROM.jac_par, (4, 3)), (ROM.jac_t, (4,))):
+        stacked = fun(t, X, par)
+        assert stacked.shape == shape + (7,)
+        for k in range(7):
+            np.testing.assert_array_equal(stacked[..., k], fun(t[k], X[:, k], par))
