@@ -160,7 +160,7 @@ def _march(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12) 
         v_try = min(v_to, v_ok + dv)
         saved = model.mbs.systemData.GetSystemState(exu.ConfigurationType.Initial)
         model.set_voltages(v_try)
-        if _solve_static(model) and _is_stable(model):
+        if _solve_static(model) and _inside_gap(model) and _is_stable(model):
             v_ok = v_try
             dv *= 1.5
         else:
@@ -171,6 +171,14 @@ def _march(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12) 
             if halvings > max_halvings:
                 return False, v_ok
     return True, v_ok
+
+
+def _inside_gap(model: FemModel) -> bool:
+    """The solution is physical: the CoM has not passed an electrode (d < g on both axes).
+    A large load step can otherwise converge to a spurious equilibrium beyond the plate."""
+    _initial_to_current(model)
+    com = model.com_displacement_m()
+    return bool(max(com[1], com[2]) < model.params.gap_m)
 
 
 def _result(model: FemModel, v: float, ok: bool, reason: str = "") -> StaticResult:

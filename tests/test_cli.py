@@ -78,3 +78,36 @@ def test_unknown_key_in_file(tmp_path):
 def test_usage_errors_one_line(args):
     r = run(*args)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "error" in r.stderr
+
+
+def test_fem_modes_static_simulate_json(capsys):
+    assert main(["modes", "--model", "fem", "--omega", "0", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    # FEM about the 10 V static state vs the ROM's uncoupled frequency: agree to ~1e-6 (docs/fem-model.md)
+    from rom.frequencies import linear_frequencies
+    rom = linear_frequencies(DeviceParams(omega_rad_s=0.0))
+    assert d["sense_hz"] == pytest.approx(rom["sense_hz"], rel=1e-5)
+    assert d["drive_hz"] == pytest.approx(rom["drive_hz"], rel=1e-5)
+    assert main(["static", "--model", "fem", "--json", "--elements", "4"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    from rom.statics import beam_pullin_voltage_v
+    # issue 4: FEM static pull-in within 0.5 % of the exact static value (measured +9e-6)
+    assert d["pullin_voltage_v"] == pytest.approx(beam_pullin_voltage_v(DeviceParams()), rel=5e-3)
+    assert main(["simulate", "--model", "fem", "--json", "--freq-hz", "30000", "--max-periods", "3"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"p_max", "p_min", "q_max", "q_min", "outcome", "wall_s", "steps"} <= d.keys()
+    assert d["outcome"] == "not-converged" and d["steps"] == 3 * d["steps_per_period"]
+
+
+def test_converge_writes_table_and_figure(tmp_path, capsys):
+    assert main(["converge", "--elements", "2", "4", "8", "--formulations", "cable", "--out", str(tmp_path),
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    # cubic Hermite cable: O(h^4) frequency convergence, fitted slope of log error vs log h
+    assert 3.7 < d["rates"]["cable"]["sense_rel_error"] < 4.3
+    assert (tmp_path / "convergence.csv").exists() and (tmp_path / "convergence.png").exists()
+
+
+def test_elements_out_of_range():
+    r = run("modes", "--model", "fem", "--elements", "0")
+    assert r.returncode == 2 and "--elements = 0" in r.stderr

@@ -23,17 +23,18 @@ class CliError(Exception):
 
 
 # --- shared options ---------------------------------------------------------------------
-def _add_device_options(p: argparse.ArgumentParser) -> None:
+def _add_device_options(p: argparse.ArgumentParser, vac: bool = True) -> None:
     g = p.add_argument_group("device")
     g.add_argument("--params", metavar="FILE", help="device TOML (default: the seed's Table 1 device)")
     g.add_argument("--vdc", type=float, metavar="V", help="DC bias on both electrodes, V")
-    g.add_argument("--vac", type=float, metavar="V", help="AC amplitude on the drive electrode, V")
+    if vac:
+        g.add_argument("--vac", type=float, metavar="V", help="AC amplitude on the drive electrode, V")
     g.add_argument("--omega", type=float, metavar="RAD_S", help="base spin rate Omega, rad/s")
     g.add_argument("--q", type=float, metavar="Q", help="quality factor of each first mode")
 
 
 def _device(args: argparse.Namespace, vac: float | None = None) -> DeviceParams:
-    overrides = {"v_dc_v": args.vdc, "v_ac_v": args.vac if vac is None else vac,
+    overrides = {"v_dc_v": args.vdc, "v_ac_v": getattr(args, "vac", None) if vac is None else vac,
                  "omega_rad_s": args.omega, "quality_factor": args.q}
     if args.params:
         return load_params(args.params, **overrides)
@@ -63,10 +64,25 @@ def cmd_params(args: argparse.Namespace) -> None:
     print(_device(args).to_toml(), end="")
 
 
+#: FEM transient outcomes under the ROM's names (same JSON interface for both models)
+_FEM_OUTCOME = {"steady": "steady", "pull-in": "pull-in", "max-periods": "not-converged",
+                "solver-failure": "failed"}
+
+
+def _check_elements(args: argparse.Namespace) -> int:
+    n = args.elements
+    if n < 1 or n > 256:
+        raise CliError(f"--elements = {n}: must be in [1, 256]")
+    return n
+
+
 def cmd_modes(args: argparse.Namespace) -> None:
     from rom.frequencies import linear_frequencies
 
-    res = linear_frequencies(_device(args))
+    params = _device(args)
+    if args.model == "fem":
+        return _fem_modes(args, params)
+    res = linear_frequencies(params)
     text = (f"sense  {res['sense_hz']:.6f} Hz   (uncoupled {res['sense_uncoupled_hz']:.6f} Hz,"
             f" mechanical {res['sense_mechanical_hz']:.6f} Hz)\n"
             f"drive  {res['drive_hz']:.6f} Hz   (uncoupled {res['drive_uncoupled_hz']:.6f} Hz,"
@@ -74,11 +90,51 @@ def cmd_modes(args: argparse.Namespace) -> None:
     _emit(args, res, text)
 
 
+def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
+    """FEM frequencies: eigen solve at Omega = 0, ring-down fit of the two split modes otherwise."""
+    from fem.analyses import modes, ringdown
+    from rom.frequencies import linear_frequencies
+
+    n = _check_elements(args)
+    if params.omega_rad_s == 0.0:
+        res = modes(params, n_elements=n)
+        data = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
+    else:
+        rd = ringdown(params, n_elements=n)
+        rom = linear_frequencies(params)
+        lo, hi = (float(f) for f in rd.frequencies_hz)
+        sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
+        data = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
+                "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,
+                "wall_s": rd.wall_s}
+    data |= {"model": "fem", "elements": n, "omega_rad_s": params.omega_rad_s, "v_dc_v": params.v_dc_v}
+    _emit(args, data, f"sense  {data['sense_hz']:.6f} Hz\ndrive  {data['drive_hz']:.6f} Hz"
+                      f"   (exudyn, {n} elements, {data['method']})")
+
+
+def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
+    from fem.analyses import static_equilibrium, static_pullin
+
+    n = _check_elements(args)
+    st = static_equilibrium(params, n_elements=n)
+    pi = static_pullin(params, n_elements=n)
+    data = {"pullin_voltage_v": pi.pullin_voltage_v, "pullin_bracket_v": pi.bracket_v,
+            "v_dc_v": params.v_dc_v, "has_equilibrium": st.has_equilibrium,
+            "sense_deflection_m": st.sense_deflection_m if st.has_equilibrium else None,
+            "drive_deflection_m": st.drive_deflection_m if st.has_equilibrium else None,
+            "message": st.reason, "model": "fem", "elements": n}
+    state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
+             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.reason)
+    _emit(args, data, f"static pull-in voltage {pi.pullin_voltage_v:.6f} V (exudyn, {n} elements)\n{state}")
+
+
 def cmd_static(args: argparse.Namespace) -> None:
     from rom.model import GyroscopeROM
     from rom.statics import static_equilibrium
 
     params = _device(args)
+    if args.model == "fem":
+        return _fem_static(args, params)
     st = static_equilibrium(GyroscopeROM(params))
     data = {
         "pullin_voltage_v": st.pullin_voltage_v,
@@ -106,14 +162,139 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     params = _device(args)
     if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
         raise CliError(f"--freq-hz = {args.freq_hz}: must be a positive excitation frequency in Hz")
+    rom = GyroscopeROM(params)
+    if args.model == "fem":
+        return _fem_simulate(args, params, rom)
     opts = SimulationOptions(max_periods=args.max_periods, start=args.start)
-    res = simulate_steady(GyroscopeROM(params), args.freq_hz, options=opts)
-    data = res.to_dict() | {"v_ac_v": params.v_ac_v}
+    res = simulate_steady(rom, args.freq_hz, options=opts)
+    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom"}
     text = (f"{res.outcome} after {res.periods} periods at {res.freq_hz:.6f} Hz"
             f" (v_ac = {params.v_ac_v:g} V)\n"
             f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
             + (f"\n{res.message}" if res.message else ""))
     _emit(args, data, text)
+
+
+def _out_dir(path: str) -> "Path":
+    from pathlib import Path
+
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"--out {path}: cannot create directory ({exc.strerror})") from None
+    return out
+
+
+def _frc_options(args: argparse.Namespace):
+    from rom.frc import FrcOptions
+
+    return FrcOptions(freq_min_hz=args.freq_min_hz, freq_max_hz=args.freq_max_hz,
+                      discretisation=args.discretisation)
+
+
+def cmd_frc(args: argparse.Namespace) -> None:
+    from rom.frc import frequency_response
+    from rom.model import GyroscopeROM
+    from validation.plots import plot_frc
+    from validation.tasks import atomic_write_text
+
+    params = _device(args)
+    out = _out_dir(args.out)
+    vacs = args.vac_list or [params.v_ac_v]
+    opts = _frc_options(args)
+    rom = GyroscopeROM(params)
+    curves = []
+    for vac in vacs:
+        curve = frequency_response(rom, vac, opts)
+        curves.append(curve.to_dict())
+        curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
+        rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
+            f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
+        atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
+    data = {"device": params.to_dict(), "curves": curves}
+    atomic_write_text(out / "frc.json", json.dumps(_jsonable(data), indent=1))
+    plot_frc(curves, out / "frc.png")
+    lines = []
+    for c in curves:
+        folds = [sp for sp in c["special_points"] if sp["type"] == "fold"]
+        unstable = sum(not p["stable"] for p in c["points"])
+        lines.append(f"v_ac = {c['vac_v']:g} V: {len(c['points'])} points, {unstable} unstable, "
+                     f"{len(folds)} folds" + "".join(f"\n  fold at {sp['freq_hz']:.6f} Hz, q_max = {sp['q_max']:.6g}"
+                                                    for sp in folds)
+                     + f"\n  end: {c['stop_reason']}")
+    lines.append(f"wrote {out / 'frc.json'}, {out / 'frc.png'} and CSV tables")
+    _emit(args, data, "\n".join(lines))
+
+
+def cmd_folds(args: argparse.Namespace) -> None:
+    from rom.frc import fold_map
+    from rom.model import GyroscopeROM
+    from validation.plots import plot_fold_map
+    from validation.tasks import atomic_write_text
+
+    params = _device(args)
+    out = _out_dir(args.out)
+    if not (np.isfinite(args.vac_max) and args.vac_max > 0):
+        raise CliError(f"--vac-max = {args.vac_max}: must be a positive voltage")
+    rom = GyroscopeROM(params)
+    opts = _frc_options(args)
+    fm_ac = fold_map(rom, "v_ac", start_v=min(1.0, args.vac_max), bounds_v=(0.0, args.vac_max), options=opts)
+    maps = [fm_ac.to_dict()]
+    plot_fold_map([{"label": c["label"], "x": c["freq_hz"], "y": c["v_ac_v"],
+                    "special_points": ([{"type": "cusp", "x": fm_ac.cusp["freq_hz"], "y": fm_ac.cusp["v_ac_v"]}]
+                                       if fm_ac.cusp else [])} for c in fm_ac.curves],
+                  out / "folds_vac.png", "excitation frequency (kHz)", "v_ac (V)",
+                  f"fold curves at V_DC = {params.v_dc_v:g} V: bistable between them")
+    data = {"device": params.to_dict(), "maps": maps}
+    atomic_write_text(out / "folds.json", json.dumps(_jsonable(data), indent=1))
+    cusp = fm_ac.cusp
+    text = (f"cusp (onset of bistability) at v_ac = {cusp['v_ac_v']:.6f} V, {cusp['freq_hz']:.3f} Hz"
+            if cusp else "no cusp found in range") + f"\nwrote {out / 'folds.json'} and {out / 'folds_vac.png'}"
+    _emit(args, data, text)
+
+
+def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
+    """FEM transient; ``--start linear`` maps the ROM's linear response onto the beam."""
+    from fem.analyses import RomState, simulate
+    from rom.simulate import linear_response_state
+
+    n = _check_elements(args)
+    initial = None
+    if args.start == "linear":
+        x = linear_response_state(rom, rom.par(args.freq_hz))
+        initial = RomState(x[0], x[1], x[2] / rom.kappa_s, x[3] / rom.kappa_s)
+    res = simulate(params, args.freq_hz, n_elements=n, initial=initial, max_periods=args.max_periods)
+    data = {"outcome": _FEM_OUTCOME.get(res.outcome, res.outcome), "freq_hz": args.freq_hz,
+            "periods": res.periods, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max,
+            "q_min": res.q_min, "wall_s": res.wall_s, "steps": res.steps, "steps_per_s": res.steps_per_s,
+            "steps_per_period": res.steps_per_period, "message": res.message, "v_ac_v": params.v_ac_v,
+            "model": "fem", "elements": n}
+    _emit(args, data, f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, {n} "
+                      f"elements, {res.steps} steps in {res.wall_s:.1f} s)\n"
+                      f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
+                      + (f"\n{res.message}" if res.message else ""))
+
+
+def cmd_converge(args: argparse.Namespace) -> None:
+    from fem.convergence import FORMULATIONS, rates, run_study, write_outputs
+
+    params = _device(args)
+    out = _out_dir(args.out)
+    for n in args.elements_list:
+        if n < 1 or n > 256:
+            raise CliError(f"--elements = {n}: must be in [1, 256]")
+    forms = args.formulations or list(FORMULATIONS)
+    rows = run_study(params, elements=tuple(args.elements_list), formulations=tuple(forms))
+    paths = write_outputs(rows, out)
+    rt = rates(rows)
+    data = {"rates": rt, "rows": [r.__dict__ for r in rows], "files": {k: str(v) for k, v in paths.items()}}
+    lines = [f"{'formulation':<10} {'elements':>8} {'sense rel err':>14} {'drive rel err':>14} {'static y':>12}"]
+    lines += [f"{r.formulation:<10} {r.n_elements:>8} {r.sense_rel_error:>14.3e} {r.drive_rel_error:>14.3e} "
+              f"{r.static_y_rel_error:>12.3e}" for r in rows]
+    lines += [f"observed rate ({f}): frequency {rt[f]['sense_rel_error']:.2f}" for f in rt]
+    lines.append(f"wrote {', '.join(str(p) for p in paths.values())}")
+    _emit(args, data, "\n".join(lines))
 
 
 # --- parser -----------------------------------------------------------------------------
@@ -128,9 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="gyroval", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def add(name: str, func: Callable, help_text: str, json_flag: bool = True) -> argparse.ArgumentParser:
+    def add(name: str, func: Callable, help_text: str, json_flag: bool = True,
+            vac: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
-        _add_device_options(p)
+        _add_device_options(p, vac)
         if json_flag:
             p.add_argument("--json", action="store_true", help="machine-readable output")
         p.set_defaults(func=func)
@@ -138,13 +320,39 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("params", cmd_params, "print the effective device parameters as TOML (the --params format)",
         json_flag=False)
-    add("modes", cmd_modes, "first linear natural frequencies (gyroscopic, about the static state)")
-    add("static", cmd_static, "static equilibrium under V_DC and the static pull-in voltage")
-    p = add("simulate", cmd_simulate, "ROM transient to steady state at one excitation frequency")
+    def add_model(p):
+        p.add_argument("--model", choices=("rom", "fem"), default="rom", help="ROM (default) or exudyn FEM")
+        p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+
+    add_model(add("modes", cmd_modes, "first linear natural frequencies (gyroscopic, about the static state)"))
+    add_model(add("static", cmd_static, "static equilibrium under V_DC and the static pull-in voltage"))
+    p = add("simulate", cmd_simulate, "transient to steady state at one excitation frequency")
+    add_model(p)
     p.add_argument("--freq-hz", type=float, required=True, metavar="F", help="excitation frequency, Hz")
     p.add_argument("--max-periods", type=int, default=5000, metavar="N", help="give up after N periods")
     p.add_argument("--start", choices=("linear", "rest"), default="linear",
                    help="initial state: linear steady response (default) or rest")
+
+    def add_range(p):
+        p.add_argument("--freq-min-hz", type=float, metavar="F", help="lower end (default: -3 %% of resonance)")
+        p.add_argument("--freq-max-hz", type=float, metavar="F", help="upper end (default: +3 %% of resonance)")
+        p.add_argument("--discretisation", choices=("collocation", "shooting"), default="collocation")
+        p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+    p = add("frc", cmd_frc, "frequency-response curves with stability and special points (continuation)",
+            vac=False)
+    p.add_argument("--vac", dest="vac_list", type=float, action="append", metavar="V",
+                   help="AC amplitude, V (repeat for several curves; default: the device's)")
+    add_range(p)
+    p = add("folds", cmd_folds, "fold curves in (excitation frequency, v_ac): the bistable region")
+    p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
+    add_range(p)
+    p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
+    p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
+                   metavar="N", help="meshes (default 2 4 8 16 32 64)")
+    p.add_argument("--formulations", nargs="+", choices=("cable", "cable2d", "ancf_beam", "ge_beam"),
+                   help="exudyn beam formulations (default: all)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     return parser
 
 
@@ -159,6 +367,9 @@ def main(argv: list[str] | None = None) -> int:
     except (CliError, ParameterError, ValueError) as exc:
         print(f"gyroval {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # e.g. `gyroval params | head`
+        sys.stderr.close()
+        return 0
     return 0
 
 
