@@ -162,3 +162,21 @@ def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     if not st.has_equilibrium:
         return np.zeros(4)
     return np.array([st.sense.coordinate, st.drive.coordinate, 0.0, 0.0])
+
+
+def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float | None = None,
+                    v_dc_v: float | None = None,
+                    options: SimulationOptions = SimulationOptions()) -> list[SteadyState]:
+    """Stepped sweep: each frequency starts from the previous steady state (the order of
+    ``freqs_hz`` sets the direction, up or down), the first from ``options.start``.
+    A pulled-in step ends the sweep (later frequencies are not run)."""
+    out: list[SteadyState] = []
+    x = None
+    for f in np.asarray(freqs_hz, dtype=float):
+        res = simulate_steady(rom, float(f), v_ac_v, v_dc_v, x0=x, options=options)
+        out.append(res)
+        if res.outcome == "pull-in":
+            break
+        if res.outcome in ("steady", "not-converged"):
+            x = res.state
+    return out
