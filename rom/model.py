@@ -15,7 +15,8 @@ the nondimensional excitation frequency and the voltages in volts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, asdict
+import copy
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -56,6 +57,23 @@ class GyroscopeROM:
         self.sense_mode: ModeShape = sense_plane(params).modes(1)[0]
         self.drive_mode: ModeShape = drive_plane(params).modes(1)[0]
         self.coeffs = _coefficients(params, self.sense_mode, self.drive_mode)
+
+    def with_coefficients(self, **changes: float) -> "GyroscopeROM":
+        """A copy with some coefficients replaced (e.g. a deliberately perturbed ROM)."""
+        other = copy.copy(self)
+        other.coeffs = replace(self.coeffs, **changes)
+        return other
+
+    def at_operating_point(self, **changes: float) -> "GyroscopeROM":
+        """The same coefficients at another operating point (``omega_rad_s``, ``v_dc_v``,
+        ``v_ac_v``); only Om = kappa Omega depends on it, the modes do not."""
+        bad = set(changes) - {"omega_rad_s", "v_dc_v", "v_ac_v"}
+        if bad:
+            raise ValueError(f"at_operating_point: {sorted(bad)} are not operating-point fields")
+        other = copy.copy(self)
+        other.params = self.params.replace(**changes)
+        other.coeffs = replace(self.coeffs, omega=self.coeffs.kappa_s * other.params.omega_rad_s)
+        return other
 
     # --- units -------------------------------------------------------------------------
     @property

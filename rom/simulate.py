@@ -180,3 +180,13 @@ def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float | Non
         if res.outcome in ("steady", "not-converged"):
             x = res.state
     return out
+
+
+def orbit_extrema(rom: GyroscopeROM, x0: np.ndarray, par: np.ndarray) -> dict[str, float]:
+    """Max/min of p and q over one forcing period of the orbit through x0 at t_hat = 0."""
+    period = 2 * np.pi / par[0]
+    sol = solve_ivp(rom.rhs, (0.0, period), np.asarray(x0, dtype=float), method="DOP853", rtol=1e-11,
+                    atol=1e-13, dense_output=True, args=(par,))
+    p_max, p_min = _extrema(sol, 0.0, period, 0)
+    q_max, q_min = _extrema(sol, 0.0, period, 1)
+    return {"p_max": p_max, "p_min": p_min, "q_max": q_max, "q_min": q_min}

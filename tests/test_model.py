@@ -140,3 +140,13 @@ def test_stacked_evaluation_equals_pointwise():
         assert stacked.shape == shape + (7,)
         for k in range(7):
             np.testing.assert_array_equal(stacked[..., k], fun(t[k], X[:, k], par))
+
+
+def test_operating_point_copy_keeps_coefficients_and_matches_fresh_rom():
+    other = ROM.at_operating_point(omega_rad_s=500.0, v_dc_v=3.0)
+    fresh = GyroscopeROM(DeviceParams(omega_rad_s=500.0, v_dc_v=3.0))
+    assert other.coeffs == fresh.coeffs  # modes do not depend on the operating point
+    bumped = ROM.with_coefficients(k_q=ROM.coeffs.k_q * 1.001)
+    assert bumped.at_operating_point(omega_rad_s=0.0).coeffs.k_q == ROM.coeffs.k_q * 1.001
+    with pytest.raises(ValueError, match="operating-point"):
+        ROM.at_operating_point(gap_m=1e-6)

@@ -297,6 +297,50 @@ def cmd_converge(args: argparse.Namespace) -> None:
     _emit(args, data, "\n".join(lines))
 
 
+def cmd_report(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from validation.report import Report, ReportSettings
+    from validation.tasks import dask_executor
+
+    params = _device(args)
+    if args.workers < 1:
+        raise CliError(f"--workers = {args.workers}: must be >= 1")
+    kw = {"vacs": tuple(args.vac_list) if args.vac_list else None, "points": args.points,
+          "elements": args.elements, "sweep": args.sweep or None}
+    settings = (ReportSettings.quick_settings(**kw) if args.quick
+                else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
+    out = _out_dir(args.out)
+    executor = dask_executor(args.scheduler) if args.scheduler else None
+    metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
+                     progress=not args.json).run()
+    m = metrics["metrics"]
+    lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
+    for key in sorted(k for k in m if k.startswith("frc.max_rel_err")):
+        lines.append(f"{key}: {m[key]['value']}")
+    lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")
+    _emit(args, metrics, "\n".join(lines))
+
+
+def cmd_regress(args: argparse.Namespace) -> None:
+    from validation.regress import compare_to_baseline, load_json
+
+    baseline = load_json(args.baseline, "--baseline")
+    if args.metrics:
+        run = load_json(args.metrics, "--metrics")
+    else:
+        from validation.regress import rom_metrics_against_baseline
+        run = rom_metrics_against_baseline(baseline, _device(args) if args.params else None)
+    result = compare_to_baseline(run, baseline)
+    lines = [f"{len(result['checked'])} metrics checked, {len(result['worse'])} worse than the baseline"]
+    lines += [f"WORSE {w['metric']}: {w['value']:.6g} vs baseline {w['baseline']:.6g} (allowed {w['allowed']:.6g})"
+              for w in result["worse"]]
+    lines += [f"missing {k}" for k in result["missing"]]
+    _emit(args, result, "\n".join(lines))
+    if result["worse"] or result["missing"]:
+        raise SystemExit(1)
+
+
 # --- parser -----------------------------------------------------------------------------
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line usage errors (exit code 2, no usage dump)."""
@@ -347,6 +391,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("folds", cmd_folds, "fold curves in (excitation frequency, v_ac): the bistable region")
     p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
     add_range(p)
+    p = add("report", cmd_report, "validate the ROM against the exudyn model; HTML + Markdown + JSON + figures",
+            vac=False)
+    p.add_argument("--out", default="gyroval-report", metavar="DIR", help="output directory (default gyroval-report)")
+    p.add_argument("--vac", dest="vac_list", type=float, action="append", metavar="V",
+                   help="drive amplitudes of the checked FRCs (repeat; default 0.1 and 1.0)")
+    p.add_argument("--points", type=int, metavar="N", help="FEM-checked points per curve (default 10, quick 3)")
+    p.add_argument("--elements", type=int, metavar="N", help="FEM beam elements (default 8)")
+    p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
+    p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
+    p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
+    p.add_argument("--sweep", action="store_true", help="also FEM up/down frequency sweeps (long)")
+    p = add("regress", cmd_regress, "compare a run's metrics with a stored baseline; exit 1 if worse")
+    p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
+    p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "
+                                                     "ROM side against the FEM reference stored in the baseline)")
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
@@ -367,6 +426,8 @@ def main(argv: list[str] | None = None) -> int:
     except (CliError, ParameterError, ValueError) as exc:
         print(f"gyroval {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except SystemExit as exc:  # a command's own exit status (regress: 1 when worse)
+        return int(exc.code or 0)
     except BrokenPipeError:  # e.g. `gyroval params | head`
         sys.stderr.close()
         return 0

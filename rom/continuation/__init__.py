@@ -1,0 +1,19 @@
+"""General periodic-orbit continuation engine for periodically forced ODEs.
+
+problem (PeriodicForcedProblem) | discretisation (Shooting, Collocation) |
+algorithm + options (continuation, fold_continuation, ContinuationOptions) |
+result (Branch, SpecialPoint, FoldCurve).  Knows nothing about any particular device.
+"""
+
+from .branch import Branch, PointInfo, SpecialPoint
+from .collocation import Collocation
+from .folds import FoldCurve, fold_continuation
+from .options import ContinuationOptions
+from .palc import continuation
+from .problem import PeriodicForcedProblem
+from .shooting import Shooting
+from .start import amplitude_homotopy, periodic_orbit
+
+__all__ = ["PeriodicForcedProblem", "Shooting", "Collocation", "ContinuationOptions",
+           "continuation", "fold_continuation", "Branch", "SpecialPoint", "PointInfo",
+           "FoldCurve", "periodic_orbit", "amplitude_homotopy"]

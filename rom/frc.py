@@ -1,0 +1,244 @@
+"""The gyroscope's frequency-response curves (FRC) and fold map, built on rom.continuation.
+
+The ROM (R1-R2) becomes a :class:`~rom.continuation.PeriodicForcedProblem` with
+parameters (om_e, v_ac, v_dc) and period 2 pi / om_e (nondimensional time). Results are
+converted to SI here: frequencies in Hz, voltages in V; p, q stay in gap units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .continuation import (Collocation, ContinuationOptions, PeriodicForcedProblem, Shooting,
+                           amplitude_homotopy, continuation, fold_continuation, periodic_orbit)
+from .frequencies import linear_frequencies
+from .model import PAR_NAMES, GyroscopeROM
+from .simulate import linear_response_state
+
+#: An orbit whose CoM comes closer to an electrode than this fraction of g ends the branch.
+DEFAULT_GAP_LIMIT = 0.9
+
+
+def gyroscope_problem(rom: GyroscopeROM) -> PeriodicForcedProblem:
+    """The forced ROM as a continuation problem (vectorised evaluation for collocation)."""
+    return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=4, par_names=PAR_NAMES,
+                                 period="om_e", dfdt=rom.jac_t, vectorized=True, name="gyroscope ROM")
+
+
+@dataclass(frozen=True)
+class FrcOptions:
+    """Range, discretisation and resolution of an FRC.
+
+    freq_min_hz/freq_max_hz default to +-``span`` around the drive resonance (gyroscopic,
+    at V_DC). ``max_step_hz`` bounds the frequency change between points.
+    """
+
+    freq_min_hz: float | None = None
+    freq_max_hz: float | None = None
+    span: float = 0.03
+    discretisation: str = "collocation"   # or "shooting"
+    ntst: int = 40
+    ncol: int = 5
+    max_step_hz: float | None = None        # default: range / 150
+    gap_limit: float = DEFAULT_GAP_LIMIT
+    max_points: int = 2000
+
+    def __post_init__(self) -> None:
+        if self.discretisation not in ("collocation", "shooting"):
+            raise ValueError(f"discretisation = {self.discretisation!r}: must be 'collocation' or 'shooting'")
+        if not 0 < self.span < 0.5:
+            raise ValueError(f"span = {self.span!r}: must be in (0, 0.5)")
+        if not 0 < self.gap_limit <= 1:
+            raise ValueError(f"gap_limit = {self.gap_limit!r}: must be in (0, 1]")
+        for name in ("freq_min_hz", "freq_max_hz", "max_step_hz"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} = {v!r}: must be a positive frequency in Hz")
+        if self.freq_min_hz is not None and self.freq_max_hz is not None and self.freq_min_hz >= self.freq_max_hz:
+            raise ValueError(f"freq_min_hz = {self.freq_min_hz} must be below freq_max_hz = {self.freq_max_hz}")
+
+    def discretise(self):
+        return Collocation(ntst=self.ntst, m=self.ncol) if self.discretisation == "collocation" else Shooting()
+
+
+@dataclass
+class FrcPoint:
+    freq_hz: float
+    p_max: float
+    p_min: float
+    q_max: float
+    q_min: float
+    stable: bool
+    multipliers: list  # [[re, im], ...]
+
+    def to_dict(self) -> dict:
+        return self.__dict__.copy()
+
+
+@dataclass
+class FrcCurve:
+    """One frequency-response curve at fixed v_ac: points and special points, SI."""
+
+    vac_v: float
+    points: list[FrcPoint]
+    special_points: list[dict]
+    stop_reason: str
+    discretisation: str
+    elapsed_s: float
+    branch: object = field(repr=False, default=None)  # the engine's Branch (nondimensional)
+
+    def to_dict(self) -> dict:
+        return {"vac_v": self.vac_v, "points": [p.to_dict() for p in self.points],
+                "special_points": self.special_points, "stop_reason": self.stop_reason,
+                "discretisation": self.discretisation, "elapsed_s": self.elapsed_s}
+
+    def folds(self) -> list[dict]:
+        return [sp for sp in self.special_points if sp["type"] == "fold"]
+
+    def array(self, key: str) -> np.ndarray:
+        return np.array([getattr(p, key) for p in self.points])
+
+
+def default_range_hz(rom: GyroscopeROM, span: float = 0.03) -> tuple[float, float]:
+    """+-span around the drive axis's linear (gyroscopic) resonance at V_DC."""
+    f = linear_frequencies(rom.params, rom)["drive_hz"]
+    return f * (1 - span), f * (1 + span)
+
+
+def _mults(mu) -> list:
+    return [[float(np.real(z)), float(np.imag(z))] for z in np.asarray(mu)]
+
+
+def _gap_stop(rom: GyroscopeROM, limit: float):
+    c = rom.coeffs
+
+    def stop(pt):
+        u = max(c.phi_com * pt.xmax[0], c.psi_com * pt.xmax[1])
+        if u >= limit:
+            return (f"pull-in: the orbit's CoM deflection reached {u:.3f} g "
+                    f"(limit {limit:g} g) at {float(rom.hz_from_om(pt.par)):.6f} Hz")
+        return None
+    return stop
+
+
+def _special(rom: GyroscopeROM, sp) -> dict:
+    d = {"type": sp.type, "freq_hz": float(rom.hz_from_om(sp.params[0])),
+         "vac_v": float(sp.params[1]), "vdc_v": float(sp.params[2]),
+         "p_max": float(sp.xmax[0]), "p_min": float(sp.xmin[0]),
+         "q_max": float(sp.xmax[1]), "q_min": float(sp.xmin[1]),
+         "multipliers": _mults(sp.multipliers)}
+    return d
+
+
+def start_orbit(rom: GyroscopeROM, par: np.ndarray, disc, problem: PeriodicForcedProblem | None = None):
+    """Unknowns of the periodic orbit at ``par``: Newton from the linear response, else
+    homotopy in v_ac from 0 (the unforced static state)."""
+    problem = problem or gyroscope_problem(rom)
+    try:
+        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par))
+        return disc.unknowns_from_orbit(problem, x0, par)
+    except RuntimeError:
+        u, _ = amplitude_homotopy(problem, par, "v_ac", disc,
+                                  options=ContinuationOptions(ds=0.05, ds_max=0.2))
+        return u
+
+
+def frequency_response(rom: GyroscopeROM, v_ac_v: float | None = None,
+                       options: FrcOptions = FrcOptions()) -> FrcCurve:
+    """FRC of p and q in the excitation frequency at fixed v_ac (default: the device's)."""
+    v_ac = rom.params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    if not np.isfinite(v_ac):
+        raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
+    lo_def, hi_def = default_range_hz(rom, options.span)
+    f_lo = options.freq_min_hz or lo_def
+    f_hi = options.freq_max_hz or hi_def
+    if f_lo >= f_hi:
+        raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
+    problem = gyroscope_problem(rom)
+    disc = options.discretise()
+    par0 = rom.par(f_lo, v_ac)
+    u0 = start_orbit(rom, par0, disc, problem)
+    om_lo, om_hi = float(rom.om_from_hz(f_lo)), float(rom.om_from_hz(f_hi))
+    max_step = float(rom.om_from_hz(options.max_step_hz or (f_hi - f_lo) / 150))
+    opts = ContinuationOptions(ds=max_step, ds_max=4 * max_step, ds_min=1e-9, direction=1,
+                               par_min=om_lo * (1 - 1e-12), par_max=om_hi, max_dpar=max_step,
+                               max_steps=options.max_points, stop=_gap_stop(rom, options.gap_limit))
+    br = continuation(problem, u0, par0, "om_e", disc, opts)
+    hz = rom.hz_from_om
+    points = [FrcPoint(float(hz(br.par[k])), float(br.xmax[k, 0]), float(br.xmin[k, 0]),
+                       float(br.xmax[k, 1]), float(br.xmin[k, 1]), bool(br.stable[k]),
+                       _mults(br.multipliers[k])) for k in range(len(br))]
+    specials = [_special(rom, sp) for sp in br.special_points]
+    return FrcCurve(v_ac, points, specials, br.stop_reason, disc.name, br.elapsed_s, br)
+
+
+@dataclass
+class FoldMap:
+    """Fold curves in the plane (excitation frequency, second parameter): the region of
+    bistability lies between the two fold curves, which meet at the cusp."""
+
+    second: str                # "v_ac" or "v_dc"
+    fixed: dict                # the other parameters, SI
+    curves: list[dict]         # {"label", "freq_hz": [...], "<second>_v": [...], "stop_reasons"}
+    cusp: dict | None          # {"freq_hz", "<second>_v"} where the two folds merge
+    elapsed_s: float
+
+    def to_dict(self) -> dict:
+        return {"second": self.second, "fixed": self.fixed, "curves": self.curves, "cusp": self.cusp,
+                "elapsed_s": self.elapsed_s}
+
+
+def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, bounds_v: tuple[float, float] = (0.0, 2.0),
+             options: FrcOptions = FrcOptions(), fixed_vac_v: float | None = None) -> FoldMap:
+    """Two-parameter continuation of the FRC's folds in (om_e, ``second``).
+
+    The folds of the FRC at ``second = start_v`` are continued down to the cusp and up to
+    ``bounds_v[1]`` (volts). For ``second = "v_dc"`` the drive level is ``fixed_vac_v``
+    (default: the device's v_ac).
+    """
+    import time
+
+    if second not in ("v_ac", "v_dc"):
+        raise ValueError(f"second = {second!r}: must be 'v_ac' or 'v_dc'")
+    lo_v, hi_v = bounds_v
+    if not lo_v <= start_v <= hi_v:
+        raise ValueError(f"start_v = {start_v}: must lie in [{lo_v}, {hi_v}] V")
+    t0 = time.perf_counter()
+    problem = gyroscope_problem(rom)
+    if second == "v_ac":
+        curve = frequency_response(rom, start_v, options)
+        fixed = {"v_dc_v": rom.params.v_dc_v}
+    else:
+        vac = rom.params.v_ac_v if fixed_vac_v is None else fixed_vac_v
+        curve = frequency_response(GyroscopeROM(rom.params.replace(v_dc_v=start_v)), vac, options)
+        fixed = {"v_ac_v": vac}
+    folds = [sp for sp in curve.branch.special_points if sp.type == "fold"]
+    if not folds:
+        raise ValueError(f"no fold on the FRC at {second} = {start_v} V: choose a larger start_v")
+    om_lo, om_hi = curve.branch.par.min(), curve.branch.par.max()
+    bounds = {"om_e": (om_lo, om_hi), second: (lo_v, hi_v)}
+    disc = options.discretise()
+    # steps: fold curves are smooth; the voltage direction dominates the arclength
+    copts = ContinuationOptions(ds=0.02, ds_max=0.05, ds_min=1e-8, max_steps=400)
+    curves, cusps = [], []
+    key = f"{second}_v"
+    for i, fold in enumerate(folds):
+        parts, reasons = [], []
+        for direction in (-1, 1):
+            fc = fold_continuation(problem, fold, ("om_e", second), disc, options=copts,
+                                   bounds=bounds, direction=direction)
+            seg = np.column_stack([fc.par_a, fc.par_b])
+            parts.append(seg[::-1] if direction == -1 else seg[1:])
+            reasons.append(fc.stop_reason)
+            cusps += [sp for sp in fc.special_points if sp.type == "cusp"]
+        pts = np.vstack(parts)
+        curves.append({"label": f"fold {i + 1} (from {float(rom.hz_from_om(fold.par)):.3f} Hz)",
+                       "freq_hz": [float(rom.hz_from_om(a)) for a in pts[:, 0]],
+                       key: [float(b) for b in pts[:, 1]], "stop_reasons": reasons})
+    cusp = None
+    if cusps:
+        sp = cusps[0]
+        cusp = {"freq_hz": float(rom.hz_from_om(sp.params[0])), key: float(sp.params[problem.index(second)])}
+    return FoldMap(second, fixed, curves, cusp, time.perf_counter() - t0)

@@ -1,0 +1,121 @@
+"""ROM against FEM: which continuation points to check, and the error metrics (docs/validation.md).
+
+Relative errors of an orbit extremum x (p_max, p_min, q_max or q_min) are taken against the
+ROM orbit's scale for that coordinate, s = max(|x_max|, |x_min|, x_max - x_min): extrema
+that sit near zero (p_min off resonance) would otherwise make a small absolute error look
+huge.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+EXTREMA = ("p_max", "p_min", "q_max", "q_min")
+
+
+@dataclass(frozen=True)
+class CheckPoint:
+    """A ROM continuation point chosen for an FEM check (SI; state in ROM units at t = 0)."""
+
+    index: int            # point index on the branch
+    freq_hz: float
+    stable: bool
+    role: str             # "arclength", "near-fold", "bistable-lower", "bistable-upper", "unstable"
+    rom: dict             # p_max, p_min, q_max, q_min
+    x0: tuple             # (p, q, dp/dt_hat, dq/dt_hat) at the start of a forcing period
+
+
+def _arclength(curve) -> np.ndarray:
+    f = curve.array("freq_hz")
+    q = curve.array("q_max") - curve.array("q_min")
+    fs = (f - f.min()) / max(np.ptp(f), 1e-300)
+    qs = (q - q.min()) / max(np.ptp(q), 1e-300)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(fs), np.diff(qs)))])
+
+
+def select_points(curve, n_points: int = 10) -> list[CheckPoint]:
+    """``n_points`` spread by arclength (in frequency and amplitude, both normalised), plus,
+    where the curve folds: the stable points next to each fold, both stable branches at the
+    middle of the bistable band, and the middle of the unstable segment."""
+    if n_points < 2:
+        raise ValueError(f"n_points = {n_points}: must be >= 2")
+    pts = curve.points
+    s = _arclength(curve)
+    chosen: dict[int, str] = {}
+    for target in np.linspace(0.0, s[-1], n_points):
+        chosen.setdefault(int(np.argmin(np.abs(s - target))), "arclength")
+    stable = np.array([p.stable for p in pts])
+    folds = curve.folds()
+    if folds:
+        # stable neighbours of each stability change (= next to a fold)
+        for k in np.nonzero(stable[1:] != stable[:-1])[0]:
+            i = k if stable[k] else k + 1
+            chosen[i] = "near-fold"
+        unstable = np.nonzero(~stable)[0]
+        if unstable.size:
+            chosen[int(unstable[unstable.size // 2])] = "unstable"
+        f_lo, f_hi = sorted(sp["freq_hz"] for sp in folds)[:2] if len(folds) >= 2 else (folds[0]["freq_hz"],) * 2
+        f_mid = 0.5 * (f_lo + f_hi)
+        freqs = curve.array("freq_hz")
+        inside = [i for i in range(len(pts)) if stable[i] and f_lo < freqs[i] < f_hi]
+        if inside:
+            qmax = curve.array("q_max")
+            lower = [i for i in inside if qmax[i] <= np.median(qmax[inside])] or inside
+            upper = [i for i in inside if qmax[i] > np.median(qmax[inside])] or inside
+            for group, role in ((lower, "bistable-lower"), (upper, "bistable-upper")):
+                chosen[min(group, key=lambda i: abs(freqs[i] - f_mid))] = role
+    branch = curve.branch
+    out = []
+    for i in sorted(chosen):
+        p = pts[i]
+        out.append(CheckPoint(i, p.freq_hz, p.stable, chosen[i],
+                              {k: getattr(p, k) for k in EXTREMA}, tuple(float(v) for v in branch.x0[i])))
+    return out
+
+
+def orbit_scale(ext: dict, coord: str) -> float:
+    hi, lo = ext[f"{coord}_max"], ext[f"{coord}_min"]
+    return max(abs(hi), abs(lo), hi - lo, 1e-300)
+
+
+def extrema_errors(fem: dict, rom: dict) -> dict:
+    """Absolute and relative (to the ROM orbit's scale) errors FEM - ROM of the four extrema."""
+    out = {}
+    for key in EXTREMA:
+        if fem.get(key) is None:
+            out[key] = {"abs": None, "rel": None}
+            continue
+        d = fem[key] - rom[key]
+        out[key] = {"abs": d, "rel": d / orbit_scale(rom, key[0])}
+    out["max_rel"] = max((abs(v["rel"]) for k, v in out.items() if k in EXTREMA and v["rel"] is not None),
+                         default=None)
+    return out
+
+
+def stable_orbits_at(curve, freq_hz: float) -> list[dict]:
+    """ROM stable orbits at ``freq_hz`` (linear interpolation between neighbouring stable points)."""
+    pts = curve.points
+    out = []
+    for a, b in zip(pts, pts[1:]):
+        if a.stable and b.stable and (a.freq_hz - freq_hz) * (b.freq_hz - freq_hz) <= 0 and a.freq_hz != b.freq_hz:
+            w = (freq_hz - a.freq_hz) / (b.freq_hz - a.freq_hz)
+            cand = {k: (1 - w) * getattr(a, k) + w * getattr(b, k) for k in EXTREMA}
+            # a point exactly at freq_hz ends one segment and starts the next: count it once
+            if not any(abs(c["q_max"] - cand["q_max"]) <= 1e-9 * (abs(c["q_max"]) + 1e-12) for c in out):
+                out.append(cand)
+    return out
+
+
+def settled_branch(curve, freq_hz: float, fem: dict) -> str:
+    """Which ROM stable branch the FEM orbit is on at ``freq_hz``: "lower"/"upper" where two
+    coexist (by q amplitude), "single" where one exists, "none" if FEM did not settle."""
+    if fem.get("outcome") != "steady" or fem.get("q_max") is None:
+        return "none"
+    cands = sorted(stable_orbits_at(curve, freq_hz), key=lambda d: d["q_max"] - d["q_min"])
+    if len(cands) <= 1:
+        return "single" if cands else "none"
+    amp = fem["q_max"] - fem["q_min"]
+    k = int(np.argmin([abs(amp - (c["q_max"] - c["q_min"])) for c in cands]))
+    return "lower" if k == 0 else "upper" if k == len(cands) - 1 else f"middle-{k}"

@@ -1,0 +1,78 @@
+"""FEM runs as task functions: JSON in, JSON out (for validation.tasks executors and caches).
+
+Each function builds its own exudyn system (fem.analyses does), so tasks run in parallel
+processes. Inputs are plain dicts and floats; the device travels as ``DeviceParams.to_dict()``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from rom.params import DeviceParams
+
+#: FEM transient outcomes under the ROM's names
+FEM_OUTCOME = {"steady": "steady", "pull-in": "pull-in", "max-periods": "not-converged",
+               "solver-failure": "failed"}
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
+                  initial: list[float] | None, max_periods: int, steps_per_period: int,
+                  steady_rtol: float, min_periods: int = 20, period_correction: bool = True) -> dict:
+    """One forced exudyn transient to steady state; initial = ROM (p, q, dp/dt, dq/dt) in 1/s."""
+    from fem.analyses import RomState, simulate
+
+    params = DeviceParams.from_dict(device)
+    init = RomState(*initial) if initial is not None else None
+    res = simulate(params, freq_hz, v_ac_v=v_ac_v, n_elements=n_elements, initial=init,
+                   max_periods=max_periods, min_periods=min_periods, steps_per_period=steps_per_period,
+                   steady_rtol=steady_rtol,
+                   steady_estimate="aitken", period_correction=period_correction)
+    return {"outcome": FEM_OUTCOME.get(res.outcome, res.outcome), "periods": res.periods,
+            "p_max": _finite(res.p_max), "p_min": _finite(res.p_min),
+            "q_max": _finite(res.q_max), "q_min": _finite(res.q_min),
+            "wall_s": res.wall_s, "steps": res.steps, "message": res.message,
+            "excitation_hz": _finite(getattr(res, "excitation_hz", math.nan)),
+            "history_q_max": [float(h[2]) for h in res.history[-50:]]}
+
+
+def fem_modes(device: dict, n_elements: int) -> dict:
+    """Eigenfrequencies about the static state (Omega = 0) or ring-down fit (Omega != 0)."""
+    from fem.analyses import modes, ringdown
+
+    params = DeviceParams.from_dict(device)
+    if params.omega_rad_s == 0.0:
+        r = modes(params, n_elements=n_elements)
+        return {"outcome": "ok", "method": "eigen", "sense_hz": r.sense_hz, "drive_hz": r.drive_hz}
+    rd = ringdown(params, n_elements=n_elements)
+    lo, hi = (float(f) for f in rd.frequencies_hz)
+    return {"outcome": "ok", "method": "ring-down", "low_hz": lo, "high_hz": hi,
+            "quality_factors": [float(q) for q in rd.quality_factors], "fit_rms": rd.fit_rms,
+            "wall_s": rd.wall_s}
+
+
+def fem_static(device: dict, n_elements: int) -> dict:
+    """Static CoM deflections under the device's V_DC (Omega = 0)."""
+    from fem.analyses import static_equilibrium
+
+    st = static_equilibrium(DeviceParams.from_dict(device), n_elements=n_elements)
+    return {"outcome": "ok" if st.has_equilibrium else "no-equilibrium",
+            "sense_deflection_m": _finite(st.sense_deflection_m),
+            "drive_deflection_m": _finite(st.drive_deflection_m), "reason": st.reason}
+
+
+def fem_pullin(device: dict, n_elements: int) -> dict:
+    from fem.analyses import static_pullin
+
+    r = static_pullin(DeviceParams.from_dict(device), n_elements=n_elements)
+    return {"outcome": "ok", "pullin_voltage_v": r.pullin_voltage_v, "bracket_v": list(r.bracket_v)}
+
+
+def fem_convergence(device: dict, elements: list[int], formulations: list[str]) -> dict:
+    from fem.convergence import rates, run_study
+
+    rows = run_study(DeviceParams.from_dict(device), elements=tuple(elements), formulations=tuple(formulations))
+    return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": rates(rows)}

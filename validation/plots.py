@@ -1,0 +1,155 @@
+"""Figures (matplotlib, Agg): FRC in the seed's Fig. 2 layout, fold map, overlays."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+SPECIAL_STYLE = {"fold": ("D", "tab:red"), "period-doubling": ("s", "tab:purple"),
+                 "neimark-sacker": ("^", "tab:green"), "branch-point": ("P", "tab:orange")}
+
+
+def _panel(ax, curve: dict, coord: str, title: str) -> None:
+    pts = curve["points"]
+    f = np.array([p["freq_hz"] for p in pts]) / 1e3
+    st = np.array([p["stable"] for p in pts])
+    for ext, marker_size in (("max", 9), ("min", 9)):
+        y = np.array([p[f"{coord}_{ext}"] for p in pts])
+        ax.plot(f, y, "-", color="0.75", lw=0.6, zorder=1)
+        ax.scatter(f[st], y[st], s=marker_size, color="k", zorder=2,
+                   label="stable" if ext == "max" else None)
+        ax.scatter(f[~st], y[~st], s=marker_size + 6, facecolors="none", edgecolors="tab:blue",
+                   zorder=3, label="unstable" if ext == "max" and (~st).any() else None)
+    for sp in curve.get("special_points", []):
+        if sp["type"] in SPECIAL_STYLE:
+            m, c = SPECIAL_STYLE[sp["type"]]
+            for ext in ("max", "min"):
+                ax.plot(sp["freq_hz"] / 1e3, sp[f"{coord}_{ext}"], m, color=c, ms=6, zorder=4,
+                        label=sp["type"] if ext == "max" else None)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("excitation frequency (kHz)")
+    ax.set_ylabel(f"{coord} (max, min) / g")
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="best")
+
+
+def plot_frc(curves: Sequence[dict], path: str | Path) -> Path:
+    """One row per v_ac, columns p and q (the seed's Fig. 2 (a)-(d) for v_ac = 0.1, 1 V)."""
+    n = len(curves)
+    fig, axes = plt.subplots(n, 2, figsize=(10, 3.4 * n), squeeze=False)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for i, curve in enumerate(curves):
+        for j, coord in enumerate(("p", "q")):
+            axis = "sense" if coord == "p" else "drive"
+            _panel(axes[i, j], curve, coord,
+                   f"({letters[2 * i + j]}) {coord} ({axis}), v_ac = {curve['vac_v']:g} V")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_fold_map(fold_curves: Sequence[dict], path: str | Path, xlabel: str, ylabel: str,
+                  title: str = "") -> Path:
+    """Fold curves in a parameter plane: the bistable region lies between them."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for fc in fold_curves:
+        ax.plot(np.asarray(fc["x"]) / 1e3, fc["y"], "-", lw=1.5, label=fc.get("label"))
+        for sp in fc.get("special_points", []):
+            if sp["type"] == "cusp":
+                ax.plot(sp["x"] / 1e3, sp["y"], "k*", ms=10, label="cusp")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    if uniq:
+        ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+BRANCH_COLOR = {"lower": "tab:green", "upper": "tab:red", "single": "tab:orange", "none": "0.5"}
+
+
+def plot_frc_overlay(curves: Sequence[dict], checks: Sequence[dict], path: str | Path) -> Path:
+    """ROM FRC (stable filled, unstable open) with the FEM transients' steady orbits on top."""
+    n = len(curves)
+    fig, axes = plt.subplots(n, 2, figsize=(11, 3.6 * n), squeeze=False)
+    for i, curve in enumerate(curves):
+        for j, coord in enumerate(("p", "q")):
+            ax = axes[i, j]
+            _panel(ax, curve, coord, f"{coord}, v_ac = {curve['vac_v']:g} V: ROM (black/blue) and FEM")
+            for r in checks:
+                if r["vac_v"] != curve["vac_v"] or r.get(f"fem_{coord}_max") is None:
+                    continue
+                c = BRANCH_COLOR.get(r["fem_branch"], "tab:gray")
+                for ext in ("max", "min"):
+                    ax.plot(r["freq_hz"] / 1e3, r[f"fem_{coord}_{ext}"], "x", color=c, ms=8, mew=1.8,
+                            label=f"FEM ({r['fem_branch']} branch)" if ext == "max" else None)
+            handles, labels = ax.get_legend_handles_labels()
+            uniq = dict(zip(labels, handles))
+            ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="best")
+            folds = [sp["freq_hz"] for sp in curve["special_points"] if sp["type"] == "fold"]
+            if folds:  # zoom on the multivalued band, where the comparison matters most
+                lo, hi = min(folds), max(folds)
+                w = max(hi - lo, 1.0)
+                ax.set_xlim((lo - 4 * w) / 1e3, (hi + 4 * w) / 1e3)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_check_errors(checks: Sequence[dict], path: str | Path) -> Path:
+    """Largest relative extremum error per checked point, at equal frequency and equal detuning."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for mode, marker in (("abs_freq", "o"), ("detuning", "s")):
+        for vac in sorted({r["vac_v"] for r in checks}):
+            pts = [(r["freq_hz"], r[mode]["max_rel"]) for r in checks if r["vac_v"] == vac and isinstance(r.get(mode), dict)
+                   and r[mode].get("max_rel") is not None]
+            if pts:
+                f, e = np.array(pts).T
+                ax.semilogy(f / 1e3, np.maximum(e, 1e-12), marker, mfc="none" if mode == "detuning" else None,
+                            label=f"v_ac = {vac:g} V, {'same frequency' if mode == 'abs_freq' else 'same detuning'}")
+    ax.set_xlabel("excitation frequency (kHz)")
+    ax.set_ylabel("max |FEM - ROM| / orbit scale")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
+    """FEM first-frequency error vs exact against element length (log-log)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for form in sorted({r["formulation"] for r in rows}):
+        rs = [r for r in rows if r["formulation"] == form]
+        for key, ls in (("sense_rel_error", "o-"), ("drive_rel_error", "s--")):
+            ax.loglog([r["h_m"] * 1e6 for r in rs], [max(abs(r[key]), 1e-16) for r in rs], ls,
+                      label=f"{form}, {key.split('_')[0]}")
+    ax.set_xlabel("element length h (um)")
+    ax.set_ylabel("|f_FEM / f_exact - 1|")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

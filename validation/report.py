@@ -1,0 +1,435 @@
+"""`gyroval report`: the ROM checked against the exudyn model, point by point.
+
+Builds the ROM results (cheap, in process), schedules every FEM run as a cached task
+(validation.tasks), then assembles metrics.json, CSV tables, figures, report.md and a
+self-contained report.html. Metric definitions: docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import io
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from rom.continuation import periodic_orbit
+from rom.frc import FrcOptions, frequency_response, gyroscope_problem
+from rom.frequencies import linear_frequencies
+from rom.model import GyroscopeROM
+from rom.params import DeviceParams
+from rom.simulate import orbit_extrema
+from rom.statics import beam_pullin_voltage_v, static_equilibrium
+
+from . import compare
+from .tasks import Task, TaskCache, atomic_write_text, code_version, run_tasks
+
+METRICS_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """What the report computes. Defaults: the full run (<= 10 min on 2 cores)."""
+
+    vacs: tuple[float, ...] = (0.1, 1.0)
+    points: int = 10                  # FRC check points per curve spread by arclength (+ fold extras)
+    elements: int = 8
+    steps_per_period: int = 600
+    steady_rtol: float = 1e-5
+    max_periods: int = 1500
+    unstable_min_periods: int = 400   # FEM started on an unstable ROM orbit runs at least this long
+    static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
+    modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
+    convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
+    ringdown: bool = True             # FEM gyroscopic frequencies at the device's Omega
+    sweep: bool = False               # FEM up/down frequency sweeps (long)
+    quick: bool = False
+
+    def __post_init__(self) -> None:
+        if self.points < 2:
+            raise ValueError(f"points = {self.points}: must be >= 2")
+        if not 1 <= self.elements <= 256:
+            raise ValueError(f"elements = {self.elements}: must be in [1, 256]")
+        if not self.vacs:
+            raise ValueError("vacs: give at least one drive amplitude")
+
+    @classmethod
+    def quick_settings(cls, **kw) -> "ReportSettings":
+        """About a minute: 3 points per curve, coarse steady-state tolerance, no ring-down."""
+        base = dict(points=3, steady_rtol=1e-4, max_periods=600, static_vdcs=(0.0, 10.0, 30.0),
+                    modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True)
+        base.update({k: v for k, v in kw.items() if v is not None})
+        return cls(**base)
+
+
+def _metric(value, unit: str, definition: str, kind: str = "value") -> dict:
+    v = None if value is None or (isinstance(value, float) and not math.isfinite(value)) else float(value)
+    return {"value": v, "unit": unit, "definition": definition, "kind": kind}
+
+
+class Report:
+    """One report run: ROM side, FEM tasks, metrics. ``run()`` writes everything to ``out``."""
+
+    def __init__(self, params: DeviceParams, settings: ReportSettings, out: Path,
+                 workers: int = 1, executor=None, progress: bool = True):
+        self.params, self.settings, self.out = params, settings, Path(out)
+        self.workers, self.executor, self.progress = workers, executor, progress
+        self.cache = TaskCache(self.out / "cache")
+        self.rom = GyroscopeROM(params)
+        self.device = params.to_dict()
+        self.timings: dict[str, float] = {}
+
+    # --- helpers -------------------------------------------------------------------------
+    def _run(self, tasks: list[Task], desc: str) -> list[dict]:
+        t0 = time.perf_counter()
+        res = run_tasks(tasks, self.cache, workers=self.workers, executor=self.executor,
+                        progress=self.progress, desc=desc)
+        self.timings[desc] = self.timings.get(desc, 0.0) + time.perf_counter() - t0
+        return res
+
+    def _device_at(self, **changes) -> dict:
+        return self.params.replace(**changes).to_dict()
+
+    # --- sections ------------------------------------------------------------------------
+    def linear(self) -> dict:
+        s = self.settings
+        rows = []
+        tasks = [Task("validation.fem_tasks:fem_modes", {"device": self._device_at(omega_rad_s=0.0, v_dc_v=v),
+                                                         "n_elements": s.elements}, f"modes V_DC={v}")
+                 for v in s.modes_vdcs]
+        fem = self._run(tasks, "FEM modes")
+        from rom.modes import first_frequencies_hz
+        exact = first_frequencies_hz(self.params)
+        for v, r in zip(s.modes_vdcs, fem):
+            rom = linear_frequencies(self.params.replace(omega_rad_s=0.0, v_dc_v=v))
+            row = {"omega_rad_s": 0.0, "v_dc_v": v, "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
+                   "fem_sense_hz": r.get("sense_hz"), "fem_drive_hz": r.get("drive_hz"),
+                   "exact_sense_hz": float(exact["sense"][0]) if v == 0 else None,
+                   "exact_drive_hz": float(exact["drive"][0]) if v == 0 else None, "method": "eigen"}
+            rows.append(row)
+        if s.ringdown and self.params.omega_rad_s != 0.0:
+            r = self._run([Task("validation.fem_tasks:fem_modes", {"device": self.device,
+                                                                   "n_elements": s.elements}, "ring-down")],
+                          "FEM ring-down")[0]
+            rom = linear_frequencies(self.params)
+            if r.get("outcome") == "ok":
+                lo, hi = r["low_hz"], r["high_hz"]
+                sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
+                rows.append({"omega_rad_s": self.params.omega_rad_s, "v_dc_v": self.params.v_dc_v,
+                             "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
+                             "fem_sense_hz": sense, "fem_drive_hz": drive, "exact_sense_hz": None,
+                             "exact_drive_hz": None, "method": "ring-down",
+                             "fem_quality_factors": r["quality_factors"]})
+        for row in rows:
+            for ax in ("sense", "drive"):
+                f, g = row[f"rom_{ax}_hz"], row[f"fem_{ax}_hz"]
+                row[f"{ax}_rel_diff"] = (f / g - 1) if g else None
+        return {"rows": rows}
+
+    def static(self) -> dict:
+        s = self.settings
+        tasks = [Task("validation.fem_tasks:fem_static", {"device": self._device_at(v_dc_v=v), "n_elements": s.elements},
+                      f"static V_DC={v}") for v in s.static_vdcs]
+        tasks.append(Task("validation.fem_tasks:fem_pullin", {"device": self.device, "n_elements": s.elements},
+                          "pull-in"))
+        res = self._run(tasks, "FEM statics")
+        rows = []
+        for v, r in zip(s.static_vdcs, res[:-1]):
+            st = static_equilibrium(self.rom, v)
+            rom_d = st.sense.deflection_m if st.has_equilibrium else None
+            fem_d = r.get("sense_deflection_m")
+            rows.append({"v_dc_v": v, "rom_sense_deflection_m": rom_d, "fem_sense_deflection_m": fem_d,
+                         "rel_diff": (rom_d / fem_d - 1) if rom_d and fem_d else None})
+        pull = res[-1]
+        rom_pi = static_equilibrium(self.rom).pullin_voltage_v
+        return {"rows": rows, "rom_pullin_v": rom_pi, "fem_pullin_v": pull.get("pullin_voltage_v"),
+                "beam_pullin_v": beam_pullin_voltage_v(self.params),
+                "pullin_rel_diff": rom_pi / pull["pullin_voltage_v"] - 1 if pull.get("pullin_voltage_v") else None}
+
+    def mesh(self) -> dict:
+        s = self.settings
+        els = sorted(set(s.convergence_elements) | {s.elements})
+        r = self._run([Task("validation.fem_tasks:fem_convergence",
+                            {"device": self._device_at(omega_rad_s=0.0), "elements": els,
+                             "formulations": ["cable"]}, "convergence")], "FEM convergence")[0]
+        if r.get("outcome") != "ok":
+            return {"rows": [], "residual_rel_error": None, "error": r.get("error")}
+        rows = r["rows"]
+        at = next(x for x in rows if x["n_elements"] == s.elements)
+        residual = max(abs(at["sense_rel_error"]), abs(at["drive_rel_error"]))
+        return {"rows": rows, "rates": r["rates"], "residual_rel_error": residual, "elements": s.elements}
+
+    def frc(self, linear: dict) -> dict:
+        """ROM FRCs, selected points checked by FEM transients started on the ROM orbit."""
+        s = self.settings
+        rom = self.rom
+        opts = FrcOptions()
+        problem = gyroscope_problem(rom)
+        rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
+        rom_lin = linear_frequencies(self.params)["drive_hz"]
+        fem_lin = rd[0]["fem_drive_hz"] if rd else None
+        if fem_lin is None:  # no ring-down: FEM's frequency at Omega = 0 about the same V_DC
+            z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
+            fem_lin = z[0]["fem_drive_hz"] * (rom_lin / z[0]["rom_drive_hz"]) if z else rom_lin
+        ratio = rom_lin / fem_lin  # ROM frequency at the FEM's detuning = f * ratio
+        curves, checks, tasks = [], [], []
+        t0 = time.perf_counter()
+        for vac in s.vacs:
+            curve = frequency_response(rom, vac, opts)
+            curves.append(curve)
+            for cp in compare.select_points(curve, s.points):
+                x0 = cp.x0
+                init = [x0[0], x0[1], x0[2] / rom.kappa_s, x0[3] / rom.kappa_s]
+                tasks.append(Task("validation.fem_tasks:fem_transient",
+                                  {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
+                                   "n_elements": s.elements, "initial": init, "max_periods": s.max_periods,
+                                   "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol,
+                                   # an orbit started on an unstable ROM orbit needs time to leave it
+                                   "min_periods": 20 if cp.stable else min(s.unstable_min_periods, s.max_periods)},
+                                  f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"))
+                checks.append((vac, curve, cp))
+        self.timings["ROM continuation"] = time.perf_counter() - t0
+        fem = self._run(tasks, "FEM transients")
+        rows = []
+        for (vac, curve, cp), r in zip(checks, fem):
+            row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
+                   "rom_x0": list(cp.x0),
+                   **{f"rom_{k}": v for k, v in cp.rom.items()},
+                   "fem_outcome": r.get("outcome"), "fem_periods": r.get("periods"), "fem_wall_s": r.get("wall_s"),
+                   **{f"fem_{k}": r.get(k) for k in compare.EXTREMA},
+                   "fem_branch": compare.settled_branch(curve, cp.freq_hz, r)}
+            if r.get("outcome") == "failed":
+                row["fem_error"] = r.get("error") or r.get("message")
+            rows.append(score_check(rom, problem, row, ratio))
+        return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
+                "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin}
+
+    # --- assembly ------------------------------------------------------------------------
+    def run(self) -> dict:
+        t_all = time.perf_counter()
+        self.out.mkdir(parents=True, exist_ok=True)
+        lin = self.linear()
+        stat = self.static()
+        mesh = self.mesh()
+        frc = self.frc(lin)
+        self.timings["total"] = time.perf_counter() - t_all
+        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings)
+        write_outputs(self.out, metrics, lin, stat, mesh, frc)
+        return metrics
+
+
+def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
+    """Fill a check row's errors: at equal excitation frequency (ROM extrema of the row) and at
+    equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit)."""
+    fem = {k: row[f"fem_{k}"] for k in compare.EXTREMA} | {"outcome": row["fem_outcome"]}
+    rom_ext = {k: row[f"rom_{k}"] for k in compare.EXTREMA}
+    steady = row["fem_outcome"] == "steady"
+    row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if steady else None
+    if not row["rom_stable"]:
+        # started on an unstable ROM orbit: did FEM leave it? (the stable orbits differ from it by
+        # O(0.1) of the orbit scale, ROM-vs-FEM differences are O(1e-3))
+        row["fem_left_unstable_orbit"] = (row["abs_freq"]["max_rel"] > 1e-2) if row["abs_freq"] else None
+    row["detuning"] = None
+    if steady and row["rom_stable"]:
+        par = rom.par(row["freq_hz"] * ratio, row["vac_v"])
+        try:
+            x = periodic_orbit(problem, par, x_guess=np.array(row["rom_x0"]))
+            row["rom_detuned"] = orbit_extrema(rom, x, par)
+            row["detuning"] = compare.extrema_errors(fem, row["rom_detuned"])
+        except RuntimeError as exc:
+            row["detuning"] = {"error": str(exc)}
+    return row
+
+
+def build_metrics(params, settings, lin, stat, mesh, frc, timings) -> dict:
+    """metrics.json: every number with unit and definition (docs/validation.md)."""
+    m: dict[str, dict] = {}
+    for r in lin["rows"]:
+        tag = f"omega{r['omega_rad_s']:g}_vdc{r['v_dc_v']:g}"
+        for ax in ("sense", "drive"):
+            m[f"linear.{ax}_rel_diff.{tag}"] = _metric(
+                r[f"{ax}_rel_diff"], "1", f"ROM/FEM - 1 of the first {ax} frequency at Omega = {r['omega_rad_s']:g} rad/s, "
+                f"V_DC = {r['v_dc_v']:g} V ({r['method']})", "error")
+        if r.get("exact_sense_hz"):
+            for ax in ("sense", "drive"):
+                m[f"linear.fem_vs_exact_{ax}.{tag}"] = _metric(
+                    r[f"fem_{ax}_hz"] / r[f"exact_{ax}_hz"] - 1, "1",
+                    f"FEM/exact - 1 of the first {ax} frequency (mesh error)", "error")
+    for r in stat["rows"]:
+        m[f"static.sense_deflection_rel_diff.vdc{r['v_dc_v']:g}"] = _metric(
+            r["rel_diff"], "1", f"ROM/FEM - 1 of the static CoM deflection (sense) at V_DC = {r['v_dc_v']:g} V", "error")
+    m["static.pullin_rel_diff"] = _metric(stat["pullin_rel_diff"], "1", "ROM/FEM - 1 of the static pull-in voltage",
+                                          "error")
+    m["static.rom_pullin_v"] = _metric(stat["rom_pullin_v"], "V", "ROM static pull-in voltage (closed form)")
+    m["static.fem_pullin_v"] = _metric(stat["fem_pullin_v"], "V", "FEM static pull-in voltage (bisection)")
+    m["mesh.residual_rel_error"] = _metric(mesh["residual_rel_error"], "1",
+                                           "FEM first-frequency error vs exact at the validation mesh", "error")
+    for c in frc["curves"]:
+        for i, sp in enumerate(sorted((sp for sp in c["special_points"] if sp["type"] == "fold"),
+                                      key=lambda s: s["freq_hz"])):
+            m[f"frc.rom_fold{i + 1}_hz.vac{c['vac_v']:g}"] = _metric(sp["freq_hz"], "Hz", "ROM fold frequency")
+    for vac in settings.vacs:
+        rows = [r for r in frc["checks"] if r["vac_v"] == vac]
+        for mode in ("abs_freq", "detuning"):
+            errs = [r[mode]["max_rel"] for r in rows if r.get(mode) and r[mode].get("max_rel") is not None
+                    and r["rom_stable"]]
+            m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = _metric(
+                max(errs) if errs else None, "1",
+                f"largest |FEM - ROM| / orbit scale over the stable checked points at v_ac = {vac:g} V "
+                f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
+        stable_rows = [r for r in rows if r["rom_stable"]]
+        m[f"frc.stable_points_steady.vac{vac:g}"] = _metric(
+            sum(r["fem_outcome"] == "steady" for r in stable_rows), "count", "stable ROM points where FEM settled")
+        m[f"frc.points_checked.vac{vac:g}"] = _metric(len(rows), "count", "ROM points checked by FEM transients")
+        both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
+        m[f"frc.bistable_branches_reached.vac{vac:g}"] = _metric(
+            len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled")
+    for k, v in timings.items():
+        m[f"cost.{k.lower().replace(' ', '_')}_s"] = _metric(v, "s", f"wall time: {k}", "cost")
+    reference = {"linear": lin, "static": stat, "mesh": {k: v for k, v in mesh.items() if k != "rows"},
+                 "frc_checks": frc["checks"], "fem_linear_drive_hz": frc["fem_linear_drive_hz"]}
+    return {"metrics_version": METRICS_VERSION, "code_version": code_version(), "device": params.to_dict(),
+            "settings": asdict(settings), "metrics": m, "reference": reference}
+
+
+# --- outputs ---------------------------------------------------------------------------------
+def _csv(path: Path, rows: list[dict]) -> None:
+    if not rows:
+        return
+    flat = [{k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in r.items()} for r in rows]
+    keys = list(dict.fromkeys(k for r in flat for k in r))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    w.writerows(flat)
+    atomic_write_text(path, buf.getvalue())
+
+
+def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict) -> None:
+    from . import plots
+
+    atomic_write_text(out / "metrics.json", json.dumps(_clean(metrics), indent=1))
+    _csv(out / "linear.csv", lin["rows"])
+    _csv(out / "static.csv", stat["rows"])
+    _csv(out / "convergence.csv", mesh.get("rows", []))
+    _csv(out / "frc_checks.csv", [{k: v for k, v in r.items()} for r in frc["checks"]])
+    figs = {"frc_overlay.png": plots.plot_frc_overlay(frc["curves"], frc["checks"], out / "frc_overlay.png"),
+            "frc_errors.png": plots.plot_check_errors(frc["checks"], out / "frc_errors.png")}
+    if mesh.get("rows"):
+        figs["convergence.png"] = plots.plot_convergence(mesh["rows"], out / "convergence.png")
+    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs))
+    atomic_write_text(out / "report.md", md)
+    atomic_write_text(out / "report.html", render_html(md, {k: out / k for k in figs}))
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _fmt(v, spec=".3e"):
+    return "—" if v is None else format(v, spec)
+
+
+def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str]) -> str:
+    m = metrics["metrics"]
+    s = metrics["settings"]
+    L = [f"# gyroval report", "",
+         f"Device: seed Table 1 geometry, V_DC = {metrics['device']['v_dc_v']:g} V, "
+         f"Omega = {metrics['device']['omega_rad_s']:g} rad/s, Q = {metrics['device']['quality_factor']:g}. "
+         f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period "
+         f"(integrator period error corrected in the excitation). Code {metrics['code_version']}."
+         + (" **Quick run** (coarse settings)." if s["quick"] else ""), "",
+         "Errors are ROM relative to FEM; metric definitions in docs/validation.md.", "",
+         "## 1. Linear frequencies", "",
+         "| Omega (rad/s) | V_DC (V) | method | ROM sense (Hz) | FEM sense (Hz) | ROM/FEM-1 | ROM drive (Hz) | FEM drive (Hz) | ROM/FEM-1 |",
+         "|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in lin["rows"]:
+        L.append(f"| {r['omega_rad_s']:g} | {r['v_dc_v']:g} | {r['method']} | {r['rom_sense_hz']:.4f} | "
+                 f"{_fmt(r['fem_sense_hz'], '.4f')} | {_fmt(r['sense_rel_diff'], '+.2e')} | {r['rom_drive_hz']:.4f} | "
+                 f"{_fmt(r['fem_drive_hz'], '.4f')} | {_fmt(r['drive_rel_diff'], '+.2e')} |")
+    L += ["", f"FEM mesh error in the first frequency at {s['elements']} elements (vs exact): "
+              f"{_fmt(mesh.get('residual_rel_error'), '.2e')} — every ROM-vs-FEM difference below this is mesh noise.", "",
+          "## 2. Statics", "",
+          "| V_DC (V) | ROM CoM deflection (m) | FEM CoM deflection (m) | ROM/FEM-1 |", "|---:|---:|---:|---:|"]
+    for r in stat["rows"]:
+        L.append(f"| {r['v_dc_v']:g} | {_fmt(r['rom_sense_deflection_m'])} | {_fmt(r['fem_sense_deflection_m'])} | "
+                 f"{_fmt(r['rel_diff'], '+.2e')} |")
+    L += ["", f"Static pull-in: ROM {stat['rom_pullin_v']:.5f} V, FEM {_fmt(stat['fem_pullin_v'], '.5f')} V, "
+              f"exact beam {stat['beam_pullin_v']:.5f} V (ROM/FEM-1 = {_fmt(stat['pullin_rel_diff'], '+.2e')}).", "",
+          "## 3. Frequency response, point by point", "",
+          f"ROM linear drive frequency {frc['rom_linear_drive_hz']:.4f} Hz, FEM {frc['fem_linear_drive_hz']:.4f} Hz; "
+          f"equal-detuning comparisons evaluate the ROM at f x {frc['freq_ratio_rom_over_fem']:.9f}.", ""]
+    for c in frc["curves"]:
+        folds = sorted(sp["freq_hz"] for sp in c["special_points"] if sp["type"] == "fold")
+        L.append(f"* v_ac = {c['vac_v']:g} V: {len(c['points'])} ROM points, {len(folds)} folds"
+                 + (f" at {', '.join(f'{f:.3f}' for f in folds)} Hz" if folds else ""))
+    L += ["", "| v_ac (V) | f (Hz) | role | ROM stable | FEM outcome | periods | FEM branch | max rel err (same f) | max rel err (same detuning) |",
+          "|---:|---:|---|---|---|---:|---|---:|---:|"]
+    for r in frc["checks"]:
+        a = r["abs_freq"]["max_rel"] if r.get("abs_freq") else None
+        d = r["detuning"].get("max_rel") if isinstance(r.get("detuning"), dict) else None
+        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {'yes' if r['rom_stable'] else 'no'} | "
+                 f"{r['fem_outcome']} | {r['fem_periods']} | {r['fem_branch']} | {_fmt(a, '.2e')} | {_fmt(d, '.2e')} |")
+    L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
+    for k, v in m.items():
+        if v["kind"] in ("error", "value", "count"):
+            L.append(f"| {k} | {_fmt(v['value'], '.4g')} | {v['unit']} |")
+    L += ["", "## 5. Cost", "", "| stage | wall time (s) |", "|---|---:|"]
+    for k, v in m.items():
+        if v["kind"] == "cost":
+            L.append(f"| {k[5:-2]} | {_fmt(v['value'], '.1f')} |")
+    L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
+    return "\n".join(L) + "\n"
+
+
+def render_html(md: str, figures: dict[str, Path]) -> str:
+    """Self-contained HTML: the Markdown's tables and text, figures embedded as base64."""
+    import html
+
+    body, table = [], []
+
+    def flush():
+        if table:
+            rows = [r.strip("|").split("|") for r in table if not set(r.replace("|", "").strip()) <= set("-: ")]
+            out = ["<table>"]
+            for i, cells in enumerate(rows):
+                tag = "th" if i == 0 else "td"
+                out.append("<tr>" + "".join(f"<{tag}>{html.escape(c.strip())}</{tag}>" for c in cells) + "</tr>")
+            out.append("</table>")
+            body.append("\n".join(out))
+            table.clear()
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush()
+        if line.startswith("!["):
+            name = line[line.index("(") + 1:-1]
+            data = base64.b64encode(Path(figures[name]).read_bytes()).decode()
+            body.append(f'<p><img alt="{html.escape(name)}" src="data:image/png;base64,{data}" style="max-width:100%"></p>')
+        elif line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{level}>{html.escape(line.lstrip('#').strip())}</h{level}>")
+        elif line.startswith("* "):
+            body.append(f"<li>{html.escape(line[2:])}</li>")
+        elif line.strip():
+            body.append(f"<p>{html.escape(line)}</p>")
+    flush()
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;}table{border-collapse:collapse;"
+             "font-size:0.85em}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}")
+    return f"<!doctype html><html><head><meta charset='utf-8'><title>gyroval report</title><style>{style}</style></head>" \
+           f"<body>{''.join(body)}</body></html>\n"
