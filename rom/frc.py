@@ -60,7 +60,9 @@ class FrcOptions:
             raise ValueError(f"freq_min_hz = {self.freq_min_hz} must be below freq_max_hz = {self.freq_max_hz}")
 
     def discretise(self):
-        return Collocation(ntst=self.ntst, m=self.ncol) if self.discretisation == "collocation" else Shooting()
+        if self.discretisation == "collocation":
+            return Collocation(ntst=self.ntst, m=self.ncol)
+        return Shooting(nseg=10, method="rk8", nsteps=60)  # fixed-step RK8: 600 steps per period
 
 
 @dataclass
@@ -162,7 +164,9 @@ def frequency_response(rom: GyroscopeROM, v_ac_v: float | None = None,
     u0 = start_orbit(rom, par0, disc, problem)
     om_lo, om_hi = float(rom.om_from_hz(f_lo)), float(rom.om_from_hz(f_hi))
     max_step = float(rom.om_from_hz(options.max_step_hz or (f_hi - f_lo) / 150))
-    opts = ContinuationOptions(ds=max_step, ds_max=4 * max_step, ds_min=1e-9, direction=1,
+    # ds is measured in the weighted (orbit, parameter) norm, where the orbit dominates near
+    # resonance: cap the frequency change per step by max_dpar instead (the curve's resolution)
+    opts = ContinuationOptions(ds=max_step, ds_max=0.05, ds_min=1e-9, direction=1,
                                par_min=om_lo * (1 - 1e-12), par_max=om_hi, max_dpar=max_step,
                                max_steps=options.max_points, stop=_gap_stop(rom, options.gap_limit))
     br = continuation(problem, u0, par0, "om_e", disc, opts)
