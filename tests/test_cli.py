@@ -112,3 +112,31 @@ def test_converge_writes_table_and_figure(tmp_path, capsys):
 def test_elements_out_of_range():
     r = run("modes", "--model", "fem", "--elements", "0")
     assert r.returncode == 2 and "--elements = 0" in r.stderr
+
+
+def test_frc_json_schema_and_files(tmp_path, capsys):
+    args = ["frc", "--vac", "0.1", "--vac", "1.0", "--freq-min-hz", "34550", "--freq-max-hz", "34760",
+            "--out", str(tmp_path), "--json"]
+    assert main(args) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [c["vac_v"] for c in d["curves"]] == [0.1, 1.0]
+    pt = d["curves"][1]["points"][0]
+    assert {"freq_hz", "p_max", "p_min", "q_max", "q_min", "stable", "multipliers"} <= pt.keys()
+    folds = [sp for sp in d["curves"][1]["special_points"] if sp["type"] == "fold"]
+    assert len(folds) == 2 and {"freq_hz", "p_max", "q_max"} <= folds[0].keys()
+    assert not [sp for sp in d["curves"][0]["special_points"] if sp["type"] == "fold"]
+    for name in ("frc.json", "frc.png", "frc_vac0.1.csv", "frc_vac1.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert json.loads((tmp_path / "frc.json").read_text())["curves"][1]["points"] == d["curves"][1]["points"]
+
+
+def test_folds_map(tmp_path, capsys):
+    assert main(["folds", "--vac-max", "1.5", "--out", str(tmp_path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    by = {m["second"]: m for m in d["maps"]}
+    # below the cusp the 1 V-class response is single-valued; measured cusp v_ac = 0.9063 V at V_DC = 10 V,
+    # and V_DC = 9.389 V at v_ac = 1 V: the 1 V curve (two folds) lies above both
+    assert 0.5 < by["v_ac"]["cusp"]["v_ac_v"] < 1.0
+    assert 5.0 < by["v_dc"]["cusp"]["v_dc_v"] < 10.0
+    assert len(by["v_ac"]["curves"]) == 2
+    assert (tmp_path / "folds_vac.png").exists() and (tmp_path / "folds_vdc.png").exists()

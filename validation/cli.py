@@ -239,18 +239,26 @@ def cmd_folds(args: argparse.Namespace) -> None:
         raise CliError(f"--vac-max = {args.vac_max}: must be a positive voltage")
     rom = GyroscopeROM(params)
     opts = _frc_options(args)
+    from rom.statics import static_equilibrium
+
+    maps, texts = [], []
     fm_ac = fold_map(rom, "v_ac", start_v=min(1.0, args.vac_max), bounds_v=(0.0, args.vac_max), options=opts)
-    maps = [fm_ac.to_dict()]
-    plot_fold_map([{"label": c["label"], "x": c["freq_hz"], "y": c["v_ac_v"],
-                    "special_points": ([{"type": "cusp", "x": fm_ac.cusp["freq_hz"], "y": fm_ac.cusp["v_ac_v"]}]
-                                       if fm_ac.cusp else [])} for c in fm_ac.curves],
-                  out / "folds_vac.png", "excitation frequency (kHz)", "v_ac (V)",
-                  f"fold curves at V_DC = {params.v_dc_v:g} V: bistable between them")
+    v_pi = static_equilibrium(rom).pullin_voltage_v
+    fm_dc = fold_map(rom, "v_dc", start_v=params.v_dc_v, bounds_v=(0.0, 0.99 * v_pi), options=opts,
+                     fixed_vac_v=1.0)
+    for fm, key, label, fname in ((fm_ac, "v_ac_v", "v_ac (V)", "folds_vac.png"),
+                                  (fm_dc, "v_dc_v", "V_DC (V)", "folds_vdc.png")):
+        maps.append(fm.to_dict())
+        fixed = ", ".join(f"{k} = {v:g}" for k, v in fm.fixed.items())
+        plot_fold_map([{"label": c["label"], "x": c["freq_hz"], "y": c[key],
+                        "special_points": ([{"type": "cusp", "x": fm.cusp["freq_hz"], "y": fm.cusp[key]}]
+                                           if fm.cusp else [])} for c in fm.curves],
+                      out / fname, "excitation frequency (kHz)", label, f"fold curves at {fixed}: bistable between them")
+        texts.append(f"({fm.second}, {fixed}) cusp (onset of bistability) at {fm.second} = {fm.cusp[key]:.6f} V, "
+                     f"{fm.cusp['freq_hz']:.3f} Hz" if fm.cusp else f"({fm.second}) no cusp found in range")
     data = {"device": params.to_dict(), "maps": maps}
     atomic_write_text(out / "folds.json", json.dumps(_jsonable(data), indent=1))
-    cusp = fm_ac.cusp
-    text = (f"cusp (onset of bistability) at v_ac = {cusp['v_ac_v']:.6f} V, {cusp['freq_hz']:.3f} Hz"
-            if cusp else "no cusp found in range") + f"\nwrote {out / 'folds.json'} and {out / 'folds_vac.png'}"
+    text = "\n".join(texts) + f"\nwrote {out / 'folds.json'}, {out / 'folds_vac.png'}, {out / 'folds_vdc.png'}"
     _emit(args, data, text)
 
 
@@ -307,7 +315,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     if args.workers < 1:
         raise CliError(f"--workers = {args.workers}: must be >= 1")
     kw = {"vacs": tuple(args.vac_list) if args.vac_list else None, "points": args.points,
-          "elements": args.elements, "sweep": args.sweep or None}
+          "elements": args.elements}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = _out_dir(args.out)
@@ -401,7 +409,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
-    p.add_argument("--sweep", action="store_true", help="also FEM up/down frequency sweeps (long)")
     p = add("regress", cmd_regress, "compare a run's metrics with a stored baseline; exit 1 if worse")
     p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "

@@ -47,7 +47,6 @@ class ReportSettings:
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
     convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
     ringdown: bool = True             # FEM gyroscopic frequencies at the device's Omega
-    sweep: bool = False               # FEM up/down frequency sweeps (long)
     quick: bool = False
 
     def __post_init__(self) -> None:
