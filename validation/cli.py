@@ -315,7 +315,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     if args.workers < 1:
         raise CliError(f"--workers = {args.workers}: must be >= 1")
     kw = {"vacs": tuple(args.vac_list) if args.vac_list else None, "points": args.points,
-          "elements": args.elements}
+          "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = _out_dir(args.out)
@@ -409,6 +409,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
+    p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
+    p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (1500; quick 600)")
     p = add("regress", cmd_regress, "compare a run's metrics with a stored baseline; exit 1 if worse")
     p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "

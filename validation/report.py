@@ -56,6 +56,10 @@ class ReportSettings:
             raise ValueError(f"elements = {self.elements}: must be in [1, 256]")
         if not self.vacs:
             raise ValueError("vacs: give at least one drive amplitude")
+        if self.steps_per_period < 20:
+            raise ValueError(f"steps_per_period = {self.steps_per_period}: must be >= 20")
+        if self.max_periods < 20:
+            raise ValueError(f"max_periods = {self.max_periods}: must be >= 20 (the FEM's minimum run)")
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":

@@ -1,0 +1,117 @@
+"""`gyroval report` end to end on a miniature run; kill-and-resume; regression baseline."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rom.params import DeviceParams
+from validation.report import Report, ReportSettings
+
+# Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes.
+MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
+                      static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4), ringdown=False,
+                      quick=True)
+
+
+@pytest.fixture(scope="module")
+def mini(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    metrics = Report(DeviceParams(), MINI, out, workers=1, progress=False).run()
+    return out, metrics
+
+
+def test_outputs_exist_and_html_is_self_contained(mini):
+    out, metrics = mini
+    for name in ("metrics.json", "report.md", "report.html", "linear.csv", "static.csv", "frc_checks.csv",
+                 "frc_overlay.png", "frc_errors.png", "convergence.png"):
+        assert (out / name).stat().st_size > 0, name
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 3 and "<table>" in html and 'src="frc' not in html
+
+
+def test_metrics_have_units_definitions_and_physical_values(mini):
+    _, metrics = mini
+    m = metrics["metrics"]
+    for v in m.values():
+        assert {"value", "unit", "definition", "kind"} <= v.keys()
+    # ROM vs FEM first frequency at Omega = 0, V_DC = 0: both exact-mode based; 2-element FEM error 2.3e-5
+    assert abs(m["linear.sense_rel_diff.omega0_vdc0"]["value"]) < 5e-5
+    # ROM static CoM deflection is 0.23 % low (single mode vs exact statics; docs/rom-derivation.md sec. 6)
+    assert m["static.sense_deflection_rel_diff.vdc10"]["value"] == pytest.approx(-2.3e-3, abs=3e-4)
+    assert m["frc.points_checked.vac0.1"]["value"] == 3
+    assert metrics["reference"]["frc_checks"][0]["rom_x0"]
+
+
+def test_report_rejects_bad_settings():
+    with pytest.raises(ValueError, match="points = 1"):
+        ReportSettings(points=1)
+    with pytest.raises(ValueError, match="max_periods = 5"):
+        ReportSettings(max_periods=5)
+
+
+CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3", "--elements", "2",
+            "--steps-per-period", "120", "--max-periods", "40", "--workers", "1"]
+
+
+def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "validation.cli", *CLI_MINI, "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    cache = out / "cache"
+    deadline = time.time() + 240
+    # kill once a few FEM transients are done (the cheap static/modal tasks come first)
+    while time.time() < deadline and len(list(cache.glob("*.json"))) < 9 and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    assert before and not (out / "metrics.json").exists()
+    r = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    assert all(after[k] == v for k, v in before.items())  # finished tasks were reused, not rerun
+    assert len(after) > len(before)
+    assert json.loads((out / "metrics.json").read_text())["metrics"]["frc.points_checked.vac1"]["value"] >= 3
+
+
+BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "default.json"
+
+
+@pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
+def test_shipped_baseline_passes_and_perturbed_rom_fails():
+    from rom.model import GyroscopeROM
+    from validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
+
+    base = load_json(str(BASELINE), "--baseline")
+    ok = compare_to_baseline(rom_metrics_against_baseline(base), base)
+    assert not ok["worse"] and not ok["missing"] and len(ok["checked"]) > 20
+    rom = GyroscopeROM(DeviceParams.from_dict(base["device"]))
+    # drive stiffness +0.1 %: the drive frequency moves 0.05 % (17 Hz, half the bistable band)
+    bumped = rom.with_coefficients(k_q=rom.coeffs.k_q * 1.001)
+    bad = compare_to_baseline(rom_metrics_against_baseline(base, rom=bumped), base)
+    names = {w["metric"] for w in bad["worse"]}
+    assert any(n.startswith("linear.drive_rel_diff") for n in names)
+    assert any(n.startswith("frc.max_rel_err") for n in names)
+
+
+@pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
+def test_regress_cli_exit_codes(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "validation.cli", "regress", "--baseline", str(BASELINE)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    base = json.loads(BASELINE.read_text())
+    worse = json.loads(json.dumps(base))
+    key = next(k for k, v in worse["metrics"].items() if k.startswith("linear.drive_rel_diff") and v["value"])
+    worse["metrics"][key]["value"] *= 3.0
+    f = tmp_path / "run.json"
+    f.write_text(json.dumps(worse))
+    r = subprocess.run([sys.executable, "-m", "validation.cli", "regress", "--baseline", str(BASELINE),
+                        "--metrics", str(f)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 1 and f"WORSE {key}" in r.stdout
