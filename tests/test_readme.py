@@ -22,17 +22,27 @@ def test_ci_runs_the_readme_test_command():
     assert test_cmd in (ROOT / ".ci" / "run").read_text()
 
 
-def test_quick_start_main_job_runs():
+def _main_job(tmp_path, extra=()):
     cmd = _sh_blocks()[0].strip()
-    assert cmd.startswith("pip install . && ")
-    for part in cmd.split(" && ")[1:]:
-        args = shlex.split(part)
-        assert args[0] == "gyroval"
-        r = subprocess.run([sys.executable, "-m", "validation.cli", *args[1:]], capture_output=True, text=True,
-                           timeout=300)
-        assert r.returncode == 0, r.stderr
-        if args[1] == "simulate":
-            assert r.stdout.startswith("steady")
+    assert cmd.startswith("pip install . && gyroval report --out ")
+    args = shlex.split(cmd.split(" && ")[1])[1:]
+    args[args.index("--out") + 1] = str(tmp_path / "report")
+    r = subprocess.run([sys.executable, "-m", "validation.cli", *args, *extra], capture_output=True, text=True,
+                       timeout=1800)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "report" / "report.html").exists()
+    return r
+
+
+def test_quick_start_main_job_runs_quick(tmp_path):
+    # the README's command with --quick (and a short FEM run) in the default test run
+    _main_job(tmp_path, ["--quick", "--elements", "2", "--points", "2", "--steps-per-period", "120",
+                         "--max-periods", "40"])
+
+
+@pytest.mark.slow
+def test_quick_start_main_job_runs_as_written(tmp_path):
+    _main_job(tmp_path)
 
 
 def test_readme_numbers_are_the_codes():
