@@ -14,6 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from rom.params import DeviceParams, ParameterError, default_params, load_params
+from validation.jsonutil import jsonable
 
 EXIT_USAGE = 2
 
@@ -42,21 +43,7 @@ def _device(args: argparse.Namespace, vac: float | None = None) -> DeviceParams:
 
 
 def _emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
-    print(json.dumps(_jsonable(data), indent=2) if getattr(args, "json", False) else text)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        obj = obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
+    print(json.dumps(jsonable(data), indent=2) if getattr(args, "json", False) else text)
 
 
 # --- commands ---------------------------------------------------------------------------
@@ -213,7 +200,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
     data = {"device": params.to_dict(), "curves": curves}
-    atomic_write_text(out / "frc.json", json.dumps(_jsonable(data), indent=1))
+    atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
     plot_frc(curves, out / "frc.png")
     lines = []
     for c in curves:
@@ -257,7 +244,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
         texts.append(f"({fm.second}, {fixed}) cusp (onset of bistability) at {fm.second} = {fm.cusp[key]:.6f} V, "
                      f"{fm.cusp['freq_hz']:.3f} Hz" if fm.cusp else f"({fm.second}) no cusp found in range")
     data = {"device": params.to_dict(), "maps": maps}
-    atomic_write_text(out / "folds.json", json.dumps(_jsonable(data), indent=1))
+    atomic_write_text(out / "folds.json", json.dumps(jsonable(data), indent=1))
     text = "\n".join(texts) + f"\nwrote {out / 'folds.json'}, {out / 'folds_vac.png'}, {out / 'folds_vdc.png'}"
     _emit(args, data, text)
 

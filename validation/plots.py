@@ -15,6 +15,14 @@ SPECIAL_STYLE = {"fold": ("D", "tab:red"), "period-doubling": ("s", "tab:purple"
                  "neimark-sacker": ("^", "tab:green"), "branch-point": ("P", "tab:orange")}
 
 
+def _save(fig, path: str | Path, dpi: int = 120) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def _panel(ax, curve: dict, coord: str, title: str) -> None:
     pts = curve["points"]
     f = np.array([p["freq_hz"] for p in pts]) / 1e3
@@ -50,11 +58,7 @@ def plot_frc(curves: Sequence[dict], path: str | Path) -> Path:
             axis = "sense" if coord == "p" else "drive"
             _panel(axes[i, j], curve, coord,
                    f"({letters[2 * i + j]}) {coord} ({axis}), v_ac = {curve['vac_v']:g} V")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 130)
 
 
 def plot_fold_map(fold_curves: Sequence[dict], path: str | Path, xlabel: str, ylabel: str,
@@ -74,11 +78,7 @@ def plot_fold_map(fold_curves: Sequence[dict], path: str | Path, xlabel: str, yl
     uniq = dict(zip(labels, handles))
     if uniq:
         ax.legend(uniq.values(), uniq.keys(), fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 130)
 
 
 BRANCH_COLOR = {"lower": "tab:green", "upper": "tab:red", "single": "tab:orange", "none": "0.5"}
@@ -107,11 +107,7 @@ def plot_frc_overlay(curves: Sequence[dict], checks: Sequence[dict], path: str |
                 lo, hi = min(folds), max(folds)
                 w = max(hi - lo, 1.0)
                 ax.set_xlim((lo - 4 * w) / 1e3, (hi + 4 * w) / 1e3)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 120)
 
 
 def plot_check_errors(checks: Sequence[dict], path: str | Path) -> Path:
@@ -129,11 +125,7 @@ def plot_check_errors(checks: Sequence[dict], path: str | Path) -> Path:
     ax.set_ylabel("max |FEM - ROM| / orbit scale")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 120)
 
 
 def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
@@ -148,8 +140,4 @@ def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
     ax.set_ylabel("|f_FEM / f_exact - 1|")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 120)

@@ -27,6 +27,7 @@ from rom.simulate import orbit_extrema
 from rom.statics import beam_pullin_voltage_v, static_equilibrium
 
 from . import compare
+from .jsonutil import jsonable
 from .tasks import Task, TaskCache, atomic_write_text, code_version, run_tasks
 
 METRICS_VERSION = 1
@@ -316,7 +317,7 @@ def _csv(path: Path, rows: list[dict]) -> None:
 def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict) -> None:
     from . import plots
 
-    atomic_write_text(out / "metrics.json", json.dumps(_clean(metrics), indent=1))
+    atomic_write_text(out / "metrics.json", json.dumps(jsonable(metrics), indent=1))
     _csv(out / "linear.csv", lin["rows"])
     _csv(out / "static.csv", stat["rows"])
     _csv(out / "convergence.csv", mesh.get("rows", []))
@@ -328,18 +329,6 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
     md = render_markdown(metrics, lin, stat, mesh, frc, list(figs))
     atomic_write_text(out / "report.md", md)
     atomic_write_text(out / "report.html", render_html(md, {k: out / k for k in figs}))
-
-
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _fmt(v, spec=".3e"):
