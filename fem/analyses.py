@@ -9,16 +9,20 @@
   equilibrium counting as found only if Newton converges and the projected tangent
   stiffness is positive definite (stable).
 * :func:`simulate` - transient (generalized-alpha) from rest or from a ROM state,
-  per-drive-period extrema, steady-state detection, dynamic pull-in as an outcome.
+  per-drive-period extrema, steady-state detection (per-period change, or an Aitken
+  estimate of the distance left), dynamic pull-in as an outcome; correction of the
+  integrator's period error (:func:`integrator_frequency_ratio`, on by default).
 * :func:`ringdown` - free decay at any Omega; the two (gyroscopically split)
   frequencies and damping ratios by a two-channel matrix-pencil fit of damped
   sinusoids (Hua & Sarkar, IEEE Trans. ASSP 38 (1990) 814-824) to p(t), q(t).
 
 Time step: the trapezoidal/generalized-alpha phase error shifts a mode by about
 -(w h)^2/12 (Hughes, The Finite Element Method, sec. 9.3); STEPS_PER_PERIOD = 600
-keeps it at -9.1e-6 for the first modes. Statics and modes run at Omega = 0: the spin
-enters the statics only through centrifugal softening, M Omega^2 / k ~ 2e-7 for the
-default device (docs/fem-model.md).
+keeps it at -9.25e-6 for the first modes (exactly: :func:`integrator_frequency_ratio`;
+:func:`simulate` corrects the drive frequency for it by default). Newton: modified Newton
+with the Jacobian refresh rule :class:`JacobianRefresh`. Statics and modes run at
+Omega = 0: the spin enters the statics only through centrifugal softening,
+M Omega^2 / k ~ 2e-7 for the default device (docs/fem-model.md).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from rom.params import DeviceParams
 from . import units as U
 from .model import FemModel, FemOptions, build_model
 
-#: Drive-period subdivision; phase error (w h)^2/12 = 9.1e-6 at 600 steps per period.
+#: Drive-period subdivision; period error 9.25e-6 at 600 steps per period (integrator_frequency_ratio).
 STEPS_PER_PERIOD = 600
 #: Generalized-alpha spectral radius at infinity: < 1 is required with index-3
 #: constraints; 0.9 damps the axial modes (w h ~ 1.6) and adds < 1e-6 to the first
@@ -80,15 +84,108 @@ def dynamic_settings(n_elements: int, step_model: float, n_steps: int, start_mod
     ti.generalizedAlpha.spectralRadius = spectral_radius
     ti.generalizedAlpha.computeInitialAccelerations = True
     ti.newton.relativeTolerance = 1e-8
-    # modified Newton: refresh the Jacobian when an iteration contracts the residual by
-    # less than 100x (default 2x): ~3 instead of ~4 iterations per step while spinning
-    # under V_DC, with ~1 Jacobian per 1500 steps (measured, docs/fem-model.md)
+    # modified Newton: exudyn refreshes the Jacobian within a step when an iteration (from
+    # the third on) contracts the residual by less than 100x (default 2x); the refresh
+    # between steps that keeps spinning, loaded runs at 2 iterations per step is the
+    # post-step rule JacobianRefresh, which simulate() and ringdown() install (other
+    # callers: install_jacobian_refresh); measured in docs/fem-model.md
     ti.newton.modifiedNewtonContractivity = 0.01
     ti.newton.absoluteTolerance = newton_abs_tol(n_elements)
+    # linear solver, steps/s measured with electrostatics (EigenDense / EigenSparse /
+    # EXUdense): 8 elements 7448 / 6657 / 7505, 16: 4569 / 4404 / 4094, 32: 1827 / 2638 / 1612;
+    # Eigen's dense LU also factorises ~1.5x faster than EXUdense (full Newton at 8 elements)
+    ss.linearSolver.solverType = (exu.LinearSolverType.EigenDense if n_elements <= 16
+                                  else exu.LinearSolverType.EigenSparse)
     ss.solution.file.write = False
     ss.solution.sensors.active = False
     ss.show.computationTime = False
     return ss
+
+
+#: Jacobian refresh of the modified Newton method (see :class:`JacobianRefresh`): a refresh
+#: is requested once the steps since the last one have needed this many Newton iterations
+#: beyond two in total. A Jacobian (assembly + factorisation) costs about as much as 5-10
+#: iterations at 8 elements; refreshing on the first excess iteration costs more Jacobians
+#: than it saves iterations at high spin (measured at Omega = 6283 rad/s).
+JACOBIAN_REFRESH_EXCESS = 10
+
+
+class JacobianRefresh:
+    """Post-step rule that refreshes the stale Jacobian of exudyn's modified Newton method.
+
+    Why: exudyn restarts every step's Newton iteration with zero Lagrange multipliers, so the
+    first residual carries the full constraint reactions. Under V_DC the clamp and the
+    tip-body attachment carry the static electrostatic load; spinning, these reactions and
+    the orientation constraint's Jacobian rotate with the base, and a Jacobian computed at a
+    base angle delta ago contracts the residual only by ~delta per iteration. exudyn's own
+    trigger (contractivity worse than ``modifiedNewtonContractivity`` from the third
+    iteration on) then never fires and every step needs 3 iterations instead of 2.
+
+    Rule ("rent or buy"): count the iterations beyond ``target`` per step since the last
+    Jacobian; when they reach ``excess``, ask for a fresh Jacobian for the next step
+    (``mbs.solverSignalJacobianUpdate``). The wasted work is thus bounded by about the cost
+    of one Jacobian per refresh, whatever the spin rate.
+    """
+
+    def __init__(self, excess: int = JACOBIAN_REFRESH_EXCESS, target: int = 2):
+        self.excess, self.target = int(excess), int(target)
+        self.count = 0
+        self.refreshes = 0
+        self._it = None
+
+    def __call__(self, mbs) -> None:
+        it = self._it
+        if it is None:
+            it = self._it = mbs.sys["dynamicSolver"].it
+        extra = it.newtonSteps - self.target
+        if extra > 0:
+            self.count += extra
+            if self.count >= self.excess:
+                mbs.solverSignalJacobianUpdate = True
+                self.count = 0
+                self.refreshes += 1
+
+
+def install_jacobian_refresh(model: FemModel, excess: int = JACOBIAN_REFRESH_EXCESS) -> JacobianRefresh:
+    """Set a post-step function that applies :class:`JacobianRefresh` (for runs that have no
+    post-step function of their own, e.g. benchmarks); returns the rule."""
+    rule = JacobianRefresh(excess)
+
+    def post_step(mbs, t):
+        rule(mbs)
+        return True
+
+    model.mbs.SetPostStepUserFunction(post_step)
+    return rule
+
+
+# --- integrator period error ---------------------------------------------------------------
+def integrator_frequency_ratio(steps_per_period: float, spectral_radius: float = SPECTRAL_RADIUS) -> float:
+    """omega_bar / omega of exudyn's generalized-alpha scheme for an undamped oscillator
+    x'' + omega^2 x = 0 at omega h = 2 pi / steps_per_period: the discrete system oscillates
+    (and resonates) at omega_bar, i.e. ~(1 - (omega h)^2 / 12) omega.
+
+    From the eigenvalues exp(+-i omega_bar h) of the one-step amplification matrix of the
+    scheme as exudyn implements it (Arnold & Bruls, Multibody Syst. Dyn. 18 (2007) 185-202;
+    CSolverImplicitSecondOrder.cpp): alpha_m = (2 rho - 1)/(rho + 1), alpha_f = rho/(rho + 1),
+    gamma = 1/2 + alpha_f - alpha_m, beta = (gamma + 1/2)^2 / 4, algorithmic accelerations
+    (1 - alpha_m) a1 + alpha_m a0 = (1 - alpha_f) x''1 + alpha_f x''0.
+    """
+    if steps_per_period <= 2:
+        raise ValueError(f"steps_per_period = {steps_per_period!r}: must be > 2")
+    rho = float(spectral_radius)
+    am, af = (2 * rho - 1) / (rho + 1), rho / (rho + 1)
+    gam = 0.5 + af - am
+    bet = 0.25 * (gam + 0.5) ** 2
+    wh = 2 * math.pi / steps_per_period
+    w2 = wh * wh          # time unit h: omega h -> omega
+    # unknowns z1 = (x1, v1, xdd1, a1); A1 z1 = A0 z0
+    a1 = np.array([[1, 0, 0, -bet], [0, 1, 0, -gam], [0, 0, -(1 - af), 1 - am], [w2, 0, 1, 0]], float)
+    a0 = np.array([[1, 1, 0, 0.5 - bet], [0, 1, 0, 1 - gam], [0, 0, af, -am], [0, 0, 0, 0]], float)
+    lam = np.linalg.eigvals(np.linalg.solve(a1, a0))
+    osc = lam[np.abs(lam.imag) > 1e-12]
+    k = np.argmax(np.abs(osc))
+    return float(abs(np.angle(osc[k])) / wh)
 
 
 # --- state helpers ---------------------------------------------------------------------
@@ -397,6 +494,8 @@ class TransientResult:
     n_elements: int
     steps_per_period: int
     message: str = ""
+    excitation_hz: float = math.nan    # drive frequency applied to the beam (see period_correction)
+    jacobian_refreshes: int = 0        # requested by JacobianRefresh
 
     @property
     def steps_per_s(self) -> float:
@@ -406,25 +505,62 @@ class TransientResult:
 def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, n_elements: int = 8,
              initial: RomState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
-             steady_periods: int = 5, omega_rad_s: float | None = None) -> TransientResult:
+             steady_periods: int = 5, omega_rad_s: float | None = None,
+             steady_estimate: str = "change", period_correction: bool = True) -> TransientResult:
     """Forced transient at drive frequency ``freq_hz`` from rest (straight, co-rotating beam,
-    voltages switched on at t = 0) or from a ROM state; stops at steady state (per-period
-    extrema of p, q, com changing by <= steady_rtol x amplitude over ``steady_periods``
-    periods), at dynamic pull-in, or after ``max_periods``."""
+    voltages switched on at t = 0) or from a ROM state; stops at steady state, at dynamic
+    pull-in, or after ``max_periods``.
+
+    Steady state (checked after every drive period, once ``min_periods`` are done), with
+    D_k the largest change of the eight per-period extrema (p, q, CoM y, z; max and min)
+    from period k-1 to k and A the larger of the p and q peak-to-peak amplitudes:
+
+    * ``steady_estimate="change"`` (default): D_k <= steady_rtol * A for each of the last
+      ``steady_periods`` periods. The extrema approach their limit geometrically,
+      D_k ~ r^k with r ~ exp(-pi / Q) per period for the first modes (0.984 at Q = 200), so
+      the distance left is D r/(1-r) ~ 64 D: this criterion leaves ~64 x steady_rtol.
+    * ``steady_estimate="aitken"``: the distance left, estimated as D_k r/(1-r) with r the
+      largest of the last two ratios D_k/D_{k-1} (the estimate of rom.simulate) and of the
+      first modes' free decay per drive period (:func:`slowest_decay_per_period`; see
+      :func:`remaining_estimate`), is <= steady_rtol * A in each of the last
+      ``steady_periods`` periods; r >= 1 (not yet contracting) never counts as steady.
+
+    ``period_correction`` (default True): generalized-alpha lets the discrete system
+    oscillate at omega_bar = omega * :func:`integrator_frequency_ratio` (1 - 9.25e-6 at 600
+    steps per period, -0.32 Hz at 34.8 kHz). With True, the beam is driven at
+    freq_hz * ratio(steps_per_period), the frequency at which the discrete model sees the
+    detuning that the continuous model has at freq_hz (to O(detuning x 9e-6)); the result
+    is then the continuous FEM's response at freq_hz. Measured on the default device
+    (docs/fem-model.md): FEM - ROM extrema 3.1e-4 -> 0.9e-4 of the amplitude at 1 V,
+    34.70 kHz, and 2.9e-4 -> 0.75e-4 at 0.1 V at resonance. False reproduces the
+    uncorrected runs. ``TransientResult.excitation_hz`` is the frequency actually applied.
+    """
     if freq_hz <= 0:
         raise ValueError(f"freq_hz = {freq_hz!r}: must be > 0")
-    model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=freq_hz,
+    if steady_estimate not in ("change", "aitken"):
+        raise ValueError(f"steady_estimate = {steady_estimate!r}: must be 'change' or 'aitken'")
+    f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
+    model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=f_exc,
                                            omega_rad_s=omega_rad_s))
     if initial is not None:
         set_initial_from_rom(model, initial)
-    period = U.to_model(1.0 / freq_hz, "time")
+    period = U.to_model(1.0 / f_exc, "time")
     h = period / steps_per_period
     mon = _Monitor(model)
+    refresh = JacobianRefresh()
     hist: list[list[float]] = []
     cur = [-math.inf, math.inf] * 4
     state = {"k": 0, "step": 0}
+    if steady_estimate == "change":
+        steady = _is_steady
+    else:
+        r_min = slowest_decay_per_period(params, freq_hz)
+
+        def steady(hist, rtol, n):
+            return _is_steady_aitken(hist, rtol, n, r_min)
 
     def post_step(mbs, t):
+        refresh(mbs)
         state["step"] += 1
         vals = mon.observe(t)
         for i, x in enumerate(vals):
@@ -436,7 +572,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
         if state["step"] % steps_per_period == 0:
             hist.append(cur.copy())
             cur[:] = [-math.inf, math.inf] * 4
-            if len(hist) >= max(min_periods, steady_periods + 1) and _is_steady(hist, steady_rtol, steady_periods):
+            if len(hist) >= max(min_periods, steady_periods + 1) and steady(hist, steady_rtol, steady_periods):
                 mon.stop_reason = "steady"
                 return False
         return True
@@ -458,13 +594,60 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     arr = np.array(hist) if hist else np.full((0, 8), np.nan)
     last = arr[-1] if len(arr) else np.full(8, np.nan)
     return TransientResult(outcome, len(hist), *[float(x) for x in last], arr, wall, state["step"],
-                           n_elements, steps_per_period, message)
+                           n_elements, steps_per_period, message, f_exc, refresh.refreshes)
 
 
 def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:
     a = np.array(hist[-(n + 1):])
     amp = max(a[-1, 0] - a[-1, 1], a[-1, 2] - a[-1, 3], 1e-300)
     return bool(np.max(np.abs(np.diff(a, axis=0))) <= rtol * amp)
+
+
+def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
+    """Aitken estimate, after each period k >= 3, of the distance of the per-period extrema
+    from their limit, relative to the amplitude: D_k r/(1-r) with r = max(D_{k-1}/D_{k-2},
+    D_k/D_{k-1}, r_min) (inf while r >= 1); ``history`` as TransientResult.history.
+    Shape (periods,), NaN for the first three periods.
+
+    ``r_min``: the slowest contraction per period the system can have (simulate: the first
+    modes' free decay over one drive period). Without it, fast-decaying components at the
+    start of a run (higher modes, the mapping error of a warm start) make the ratios small
+    and the estimate far too optimistic: measured on a warm start at 0.1 V at resonance, the
+    estimate fell below 1e-5 after 9 periods while the extrema were still 2.9e-4 from their
+    limit.
+    """
+    a = np.asarray(history, dtype=float)
+    out = np.full(len(a), np.nan)
+    if len(a) < 2:
+        return out
+    amp = np.maximum(np.maximum(a[:, 0] - a[:, 1], a[:, 2] - a[:, 3]), 1e-300)
+    d = np.r_[np.nan, np.max(np.abs(np.diff(a, axis=0)), axis=1) / amp[1:]]
+    for k in range(3, len(a)):
+        d0, d1, d2 = d[k - 2], d[k - 1], d[k]
+        if d2 == 0.0:
+            out[k] = 0.0
+            continue
+        r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
+        out[k] = math.inf if r >= 1.0 else d2 * r / (1.0 - r)
+    return out
+
+
+def slowest_decay_per_period(params: DeviceParams, freq_hz: float) -> float:
+    """exp(-sigma T_e) = exp(-pi (f_1 / f_e) / Q): free decay of the first modes (the least
+    damped: stiffness-proportional damping grows with frequency) over one drive period.
+    The decay rate of the damping beta K_beam is sigma = beta w_1^2 / 2 = pi f_1 / Q with
+    f_1 the exact first mechanical frequency (the lower of sense/drive; beta from
+    fem.model.damping_beta_s); the undamped electrostatic softening does not change it."""
+    f = rom_modes.first_frequencies_hz(params, 1)
+    f1 = min(f["sense"][0], f["drive"][0])
+    return math.exp(-math.pi * f1 / (params.quality_factor * freq_hz))
+
+
+def _is_steady_aitken(hist: list[list[float]], rtol: float, n: int, r_min: float = 0.0) -> bool:
+    # the estimate must hold for n periods in a row: a beating transient (free vibration at
+    # the natural frequency seen once per drive period) can make one D_k small by chance
+    est = remaining_estimate(np.array(hist[-(n + 3):]), r_min)[3:]
+    return bool(len(est) >= n and np.all(est <= rtol))
 
 
 # --- ring-down -----------------------------------------------------------------------------
@@ -506,7 +689,10 @@ def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | Non
     rec: list[tuple[float, float, float]] = []
     state = {"step": 0}
 
+    refresh = JacobianRefresh()
+
     def post_step(mbs, t):
+        refresh(mbs)
         state["step"] += 1
         if state["step"] % every == 0:
             p, q, _, _ = mon.observe(t)

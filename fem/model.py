@@ -119,18 +119,33 @@ def _axis_and_derivatives(p0: float, p1: float, p2: float):
     return t, dt
 
 
+# The two functions below run in Python once per Newton residual (constraint and, for the
+# reaction forces C_q^T lambda, its Jacobian), so they are written out flat (no helper
+# calls, no unused derivatives): ~2x faster than via _axis_and_derivatives, +10 % steps/s.
+# They stay Python because exudyn 1.13 offers no C++ form (docs/fem-model.md: a symbolic
+# vector argument of >= 8 entries crashes on indexing, CreateSymbolicUserFunction rejects
+# the bool argument of this user function, ObjectJointSliding's rotation constraints are
+# not implemented, and the connector's quadratic term is element-wise squares only).
+_cos, _sin = math.cos, math.sin
+
+
 def _orientation_constraint(mbs, t, itemNumber, q, q_t, velocityLevel):
     """(t x r')_y, (t x r')_z; q = [r(L), r'(L), body position, psi] (12, with reference)."""
-    (tx, ty, tz), _ = _axis_and_derivatives(q[9], q[10], q[11])
+    c0, s0, c1, s1, c2, s2 = _cos(q[9]), _sin(q[9]), _cos(q[10]), _sin(q[10]), _cos(q[11]), _sin(q[11])
+    tx, ty, tz = c1 * c2, c0 * s2 + s0 * s1 * c2, s0 * s2 - c0 * s1 * c2
     return [tz * q[3] - tx * q[5], tx * q[4] - ty * q[3]]
 
 
 def _orientation_jacobian(mbs, t, itemNumber, q, q_t, velocityLevel):
-    """d/dq of :func:`_orientation_constraint`; shape (2, 12)."""
-    (tx, ty, tz), (dtx, dty, dtz) = _axis_and_derivatives(q[9], q[10], q[11])
-    r0 = [0.0, 0.0, 0.0, tz, 0.0, -tx, 0.0, 0.0, 0.0] + [q[3] * dtz[k] - q[5] * dtx[k] for k in range(3)]
-    r1 = [0.0, 0.0, 0.0, -ty, tx, 0.0, 0.0, 0.0, 0.0] + [q[4] * dtx[k] - q[3] * dty[k] for k in range(3)]
-    return [r0, r1]
+    """d/dq of :func:`_orientation_constraint`; shape (2, 12). dt/dpsi0 = (0, -tz, ty)."""
+    c0, s0, c1, s1, c2, s2 = _cos(q[9]), _sin(q[9]), _cos(q[10]), _sin(q[10]), _cos(q[11]), _sin(q[11])
+    s1c2 = s1 * c2
+    tx, ty, tz = c1 * c2, c0 * s2 + s0 * s1c2, s0 * s2 - c0 * s1c2
+    rx, ry, rz = q[3], q[4], q[5]
+    a1x, a1y, a1z = -s1c2, s0 * c1 * c2, -c0 * c1 * c2                                 # dt/dpsi1
+    a2x, a2y, a2z = -c1 * s2, c0 * c2 - s0 * s1 * s2, s0 * c2 + c0 * s1 * s2           # dt/dpsi2
+    return [[0.0, 0.0, 0.0, tz, 0.0, -tx, 0.0, 0.0, 0.0, rx * ty, rx * a1z - rz * a1x, rx * a2z - rz * a2x],
+            [0.0, 0.0, 0.0, -ty, tx, 0.0, 0.0, 0.0, 0.0, rx * tz, ry * a1x - rx * a1y, ry * a2x - rx * a2y]]
 
 
 def hermite_slope_mass(n_elements: int, length: float, rho_i: float, dim: int = 3) -> np.ndarray:
@@ -217,10 +232,13 @@ class FemModel:
             mc = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.beam_nodes[0], coordinate=c))
             mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_ground, mc]))
         if self.rotary_inertia:
-            mr = hermite_slope_mass(n, L, rho * I)
-            zero = np.zeros_like(mr)
-            mbs.AddObject(ObjectGenericODE2(nodeNumbers=self.beam_nodes, massMatrix=mr,
-                                            stiffnessMatrix=zero, dampingMatrix=zero))
+            # one 12x12 mass-only object per element: exudyn differentiates an ObjectGenericODE2
+            # without jacobianUserFunction numerically over all its coordinates, and a single
+            # object over all nodes (with zero K, D) made each Jacobian ~2x as expensive and
+            # the per-residual mass-matrix assembly ~20 % of a step (measured, docs/fem-model.md)
+            me = hermite_slope_mass(1, h, rho * I)
+            for i in range(n):
+                mbs.AddObject(ObjectGenericODE2(nodeNumbers=self.beam_nodes[i:i + 2], massMatrix=me))
 
         # tip body: reference point at the beam end, CoM at [e, 0, 0]
         self.tip_node = mbs.AddNode(NodeRigidBodyRxyz(referenceCoordinates=[L, 0, 0, 0, 0, 0],
