@@ -110,8 +110,9 @@ def stable_orbits_at(curve, freq_hz: float) -> list[dict]:
 
 def settled_branch(curve, freq_hz: float, fem: dict) -> str:
     """Which ROM stable branch the FEM orbit is on at ``freq_hz``: "lower"/"upper" where two
-    coexist (by q amplitude), "single" where one exists, "none" if FEM did not settle."""
-    if fem.get("outcome") != "steady" or fem.get("q_max") is None:
+    coexist (by q amplitude), "single" where one exists, "none" without a final orbit (pull-in,
+    failure). A run that hit its period limit is classified by its last orbit."""
+    if fem.get("outcome") not in ("steady", "not-converged") or fem.get("q_max") is None:
         return "none"
     cands = sorted(stable_orbits_at(curve, freq_hz), key=lambda d: d["q_max"] - d["q_min"])
     if len(cands) <= 1:

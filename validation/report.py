@@ -233,13 +233,16 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     fem = {k: row[f"fem_{k}"] for k in compare.EXTREMA} | {"outcome": row["fem_outcome"]}
     rom_ext = {k: row[f"rom_{k}"] for k in compare.EXTREMA}
     steady = row["fem_outcome"] == "steady"
-    row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if steady else None
+    # a run that hit max_periods is still scored (its table row says so), but only steady runs
+    # enter the summary metrics: near a fold the slowest multiplier -> 1 and convergence crawls
+    scored = steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)
+    row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if scored else None
     if not row["rom_stable"]:
         # started on an unstable ROM orbit: did FEM leave it? (the stable orbits differ from it by
         # O(0.1) of the orbit scale, ROM-vs-FEM differences are O(1e-3))
         row["fem_left_unstable_orbit"] = (row["abs_freq"]["max_rel"] > 1e-2) if row["abs_freq"] else None
     row["detuning"] = None
-    if steady and row["rom_stable"]:
+    if scored and row["rom_stable"]:
         par = rom.par(row["freq_hz"] * ratio, row["vac_v"])
         try:
             x = periodic_orbit(problem, par, x_guess=np.array(row["rom_x0"]))
@@ -281,10 +284,11 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings) -> dict:
         rows = [r for r in frc["checks"] if r["vac_v"] == vac]
         for mode in ("abs_freq", "detuning"):
             errs = [r[mode]["max_rel"] for r in rows if r.get(mode) and r[mode].get("max_rel") is not None
-                    and r["rom_stable"]]
+                    and r["rom_stable"] and r["fem_outcome"] == "steady"]
             m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = _metric(
                 max(errs) if errs else None, "1",
-                f"largest |FEM - ROM| / orbit scale over the stable checked points at v_ac = {vac:g} V "
+                f"largest |FEM - ROM| / orbit scale over the stable checked points where FEM reached "
+                f"steady state, v_ac = {vac:g} V "
                 f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
         stable_rows = [r for r in rows if r["rom_stable"]]
         m[f"frc.stable_points_steady.vac{vac:g}"] = _metric(
