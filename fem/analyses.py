@@ -668,6 +668,14 @@ class RingdownResult:
     def quality_factors(self) -> np.ndarray:
         return 1.0 / (2.0 * self.damping_ratios)
 
+    @property
+    def natural_frequencies_hz(self) -> np.ndarray:
+        """Undamped frequencies of the continuous model, (2,): the fitted damped ones divided by
+        sqrt(1 - zeta^2) and by the integrator's frequency ratio (:func:`integrator_frequency_ratio`,
+        -9.25e-6 at 600 steps per period); comparable with the ROM's undamped frequencies."""
+        return self.frequencies_hz / np.sqrt(1.0 - self.damping_ratios**2) / integrator_frequency_ratio(
+            self.steps_per_period)
+
 
 def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | None = None,
              v_dc_v: float | None = None, periods: int = 120, steps_per_period: int = STEPS_PER_PERIOD,

@@ -62,6 +62,7 @@ def test_gyroscopic_split_matches_rom():
     rom = linear_frequencies(P)
     r = an.ringdown(P, 8, periods=150, steps_per_period=600)
     fn = r.frequencies_hz / np.sqrt(1 - r.damping_ratios**2) * (1 + (2 * math.pi / 600) ** 2 / 12)
+    np.testing.assert_allclose(r.natural_frequencies_hz, fn, rtol=5e-7)  # exact ratio vs leading term, both at 600 steps per f_ref period
     assert fn[0] == pytest.approx(rom["sense_hz"], rel=5e-6)
     assert fn[1] == pytest.approx(rom["drive_hz"], rel=5e-6)
 

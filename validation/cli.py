@@ -89,7 +89,7 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
     else:
         rd = ringdown(params, n_elements=n)
         rom = linear_frequencies(params)
-        lo, hi = (float(f) for f in rd.frequencies_hz)
+        lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
         sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
         data = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
                 "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,

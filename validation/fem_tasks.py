@@ -48,7 +48,7 @@ def fem_modes(device: dict, n_elements: int) -> dict:
         r = modes(params, n_elements=n_elements)
         return {"outcome": "ok", "method": "eigen", "sense_hz": r.sense_hz, "drive_hz": r.drive_hz}
     rd = ringdown(params, n_elements=n_elements)
-    lo, hi = (float(f) for f in rd.frequencies_hz)
+    lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
     return {"outcome": "ok", "method": "ring-down", "low_hz": lo, "high_hz": hi,
             "quality_factors": [float(q) for q in rd.quality_factors], "fit_rms": rd.fit_rms,
             "wall_s": rd.wall_s}
