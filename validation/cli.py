@@ -397,7 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
-    p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (1500; quick 600)")
+    p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p = add("regress", cmd_regress, "compare a run's metrics with a stored baseline; exit 1 if worse")
     p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "

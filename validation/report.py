@@ -42,8 +42,10 @@ class ReportSettings:
     elements: int = 8
     steps_per_period: int = 600
     steady_rtol: float = 1e-5
-    max_periods: int = 1500
-    unstable_min_periods: int = 400   # FEM started on an unstable ROM orbit runs at least this long
+    # cost cap per FEM transient: warm starts settle in 130-320 periods; near a fold or at 0.1 V
+    # resonance (sense/drive beating) they do not within 1500 either, and are scored from the last orbit
+    max_periods: int = 600
+    unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
     convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
