@@ -320,6 +320,19 @@ def cmd_report(args: argparse.Namespace) -> None:
 def cmd_regress(args: argparse.Namespace) -> None:
     from validation.regress import compare_to_baseline, load_json
 
+    if args.create:
+        from pathlib import Path
+
+        from validation.regress import make_baseline
+        from validation.tasks import atomic_write_text
+        if not args.metrics:
+            raise CliError("--create needs --metrics FILE (a report's metrics.json)")
+        base = make_baseline(load_json(args.metrics, "--metrics"))
+        atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
+        n = sum("tolerance" in m for m in base["metrics"].values())
+        _emit(args, {"baseline": args.baseline, "metrics_with_tolerance": n},
+              f"wrote baseline {args.baseline} ({n} metrics with tolerances)")
+        return
     baseline = load_json(args.baseline, "--baseline")
     if args.metrics:
         run = load_json(args.metrics, "--metrics")
@@ -402,6 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "
                                                      "ROM side against the FEM reference stored in the baseline)")
+    p.add_argument("--create", action="store_true", help="write --baseline from --metrics with default tolerances")
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")

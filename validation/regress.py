@@ -99,7 +99,7 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
             x = periodic_orbit(problem, par, x_guess=row["rom_x0"])
             row.update({f"rom_{k}": v for k, v in orbit_extrema(rom, x, par).items()})
             row["rom_x0"] = list(x)
-        except RuntimeError:
+        except (RuntimeError, FloatingPointError):  # the ROM lost this orbit: its metrics go missing
             row.update({f"rom_{k}": float("nan") for k in EXTREMA})
         checks.append(score_check(rom, problem, row, ratio))
     frc = {"curves": [], "checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"]}

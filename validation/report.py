@@ -237,7 +237,8 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     steady = row["fem_outcome"] == "steady"
     # a run that hit max_periods is still scored (its table row says so), but only steady runs
     # enter the summary metrics: near a fold the slowest multiplier -> 1 and convergence crawls
-    scored = steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)
+    scored = (steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)) and all(
+        np.isfinite(v) for v in rom_ext.values())
     row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if scored else None
     if not row["rom_stable"]:
         # started on an unstable ROM orbit: did FEM leave it? (the stable orbits differ from it by
@@ -250,7 +251,7 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
             x = periodic_orbit(problem, par, x_guess=np.array(row["rom_x0"]))
             row["rom_detuned"] = orbit_extrema(rom, x, par)
             row["detuning"] = compare.extrema_errors(fem, row["rom_detuned"])
-        except RuntimeError as exc:
+        except (RuntimeError, FloatingPointError) as exc:
             row["detuning"] = {"error": str(exc)}
     return row
 
@@ -294,11 +295,15 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings) -> dict:
                 f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
         stable_rows = [r for r in rows if r["rom_stable"]]
         m[f"frc.stable_points_steady.vac{vac:g}"] = _metric(
-            sum(r["fem_outcome"] == "steady" for r in stable_rows), "count", "stable ROM points where FEM settled")
-        m[f"frc.points_checked.vac{vac:g}"] = _metric(len(rows), "count", "ROM points checked by FEM transients")
+            sum(r["fem_outcome"] == "steady" for r in stable_rows), "count", "stable ROM points where FEM settled", "count")
+        m[f"frc.points_checked.vac{vac:g}"] = _metric(len(rows), "count", "ROM points checked by FEM transients", "count")
+        m[f"frc.rom_orbits_found.vac{vac:g}"] = _metric(
+            sum(all(math.isfinite(r[f"rom_{k}"]) for k in compare.EXTREMA) for r in rows), "count",
+            "checked points at which the ROM has its orbit (a regressed ROM may lose some)", "count")
         both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
         m[f"frc.bistable_branches_reached.vac{vac:g}"] = _metric(
-            len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled")
+            len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled",
+            "count")
     for k, v in timings.items():
         m[f"cost.{k.lower().replace(' ', '_')}_s"] = _metric(v, "s", f"wall time: {k}", "cost")
     reference = {"linear": lin, "static": stat, "mesh": {k: v for k, v in mesh.items() if k != "rows"},
