@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sl
@@ -465,7 +465,7 @@ class _Monitor:
         uy, uz = q[self.jb + 1], q[self.jb + 2]
         psi0, psi1, psi2 = q[self.jr + 3], q[self.jr + 4], q[self.jr + 5]
         # CoM = r(L) + e t(psi): displacement = u(L) + e (t - e_x)
-        c1, s1, c2, s2 = math.cos(psi1), math.sin(psi1), math.cos(psi2), math.sin(psi2)
+        s1, c2, s2 = math.sin(psi1), math.cos(psi2), math.sin(psi2)
         c0, s0 = math.cos(psi0), math.sin(psi0)
         e = self.model.ecc
         cy = uy + e * (c0 * s2 + s0 * s1 * c2)

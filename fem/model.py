@@ -41,7 +41,7 @@ All internal values are in fem.units (um, us, ng); public methods take and retur
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import exudyn as exu

@@ -5,7 +5,6 @@ import functools
 import time
 
 import numpy as np
-import pytest
 
 from rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
                               periodic_orbit)

@@ -1,6 +1,5 @@
 """FEM natural frequencies and static flexibility against exact Euler-Bernoulli values."""
 
-import numpy as np
 import pytest
 
 from fem import analyses as an

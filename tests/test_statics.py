@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq, fsolve
+from scipy.optimize import fsolve
 
 from rom.model import GyroscopeROM
 from rom.modes import sense_plane, static_flexibility

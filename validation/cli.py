@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -162,9 +163,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     _emit(args, data, text)
 
 
-def _out_dir(path: str) -> "Path":
-    from pathlib import Path
-
+def _out_dir(path: str) -> Path:
     out = Path(path)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,7 @@ import io
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -349,7 +349,7 @@ def _fmt(v, spec=".3e"):
 def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str]) -> str:
     m = metrics["metrics"]
     s = metrics["settings"]
-    L = [f"# gyroval report", "",
+    L = ["# gyroval report", "",
          f"Device: seed Table 1 geometry, V_DC = {metrics['device']['v_dc_v']:g} V, "
          f"Omega = {metrics['device']['omega_rad_s']:g} rad/s, Q = {metrics['device']['quality_factor']:g}. "
          f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period "

@@ -45,7 +45,6 @@ def _lagrange(nodes: np.ndarray, z: np.ndarray):
 
 def _bary(nodes: np.ndarray):
     """Barycentric weights (m+1,) and differentiation matrix (m+1, m+1) on `nodes`."""
-    m1 = len(nodes)
     diff = nodes[:, None] - nodes[None, :]
     np.fill_diagonal(diff, 1.0)
     w = 1.0 / np.prod(diff, axis=1)

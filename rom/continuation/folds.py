@@ -103,7 +103,6 @@ class _FoldSystem:
     def residual_and_matrix(self, Y, lin):
         u, p = Y[:-2], self.params(Y)
         g, v, w = self.gvw(lin.Ju)
-        N = u.size
         hu = self.eps * (1.0 + np.max(np.abs(u))) / max(np.max(np.abs(v)), 1e-300)
         dJ = (self._Ju(u + hu * v, p) - self._Ju(u - hu * v, p)) / (2.0 * hu)
         gu = -(dJ.T @ w)
