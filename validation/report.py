@@ -66,8 +66,10 @@ class ReportSettings:
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
-        """About a minute: 3 points per curve, coarse steady-state tolerance, no ring-down."""
-        base = dict(points=3, steady_rtol=1e-4, max_periods=600, static_vdcs=(0.0, 10.0, 30.0),
+        """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
+        1.6e-6), 300 steps per period, coarse steady-state tolerance, no ring-down."""
+        base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300,
+                    unstable_min_periods=150, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(**base)
