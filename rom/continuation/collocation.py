@@ -24,6 +24,7 @@ from numpy.polynomial.legendre import leggauss
 
 from .extrema import orbit_extrema
 from .discretisation import Linearisation
+from .linalg import chain_product
 
 __all__ = ["Collocation"]
 
@@ -172,11 +173,7 @@ class Collocation:
         def mono(blocks=blocks):
             # condensation: [B_rest] [x_int; x_end] = -B_first x_start  ->  T_j (N, n, n)
             B = blocks.transpose(0, 1, 3, 2, 4).reshape(N, m * n, (m + 1) * n)
-            T = -np.linalg.solve(B[:, :, n:], B[:, :, :n])[:, -n:, :]
-            Mo = np.eye(n)
-            for j in range(N):
-                Mo = T[j] @ Mo
-            return Mo
+            return chain_product(-np.linalg.solve(B[:, :, n:], B[:, :, :n])[:, -n:, :])
 
         return Linearisation(F, Ju, Jp, mono)
 

@@ -78,3 +78,11 @@ class BorderedSolver:
         if not np.all(np.isfinite(z)):
             raise np.linalg.LinAlgError("singular bordered system")
         return z
+
+
+def chain_product(blocks) -> np.ndarray:
+    """Monodromy from per-segment transfer matrices: blocks[K-1] @ ... @ blocks[0], shape (n, n)."""
+    out = np.eye(blocks[0].shape[0])
+    for b in blocks:
+        out = b @ out
+    return out

@@ -23,6 +23,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from .discretisation import Linearisation
 from .extrema import orbit_extrema
+from .linalg import chain_product
 from .problem import PeriodicForcedProblem
 
 __all__ = ["Shooting"]
@@ -264,10 +265,7 @@ class Shooting:
         Jp = Psi.reshape(M * n, k)
 
         def mono(Phi=Phi):
-            Mo = np.eye(n)
-            for j in range(M):
-                Mo = Phi[j] @ Mo
-            return Mo
+            return chain_product(Phi)
 
         return Linearisation(F, Ju, Jp, mono)
 
