@@ -394,6 +394,68 @@ class RomState:
     dq_dt: float = 0.0
 
 
+@dataclass(frozen=True)
+class FemState:
+    """The model's full state at the start of a drive period (model units, ODE2 coordinates
+    q and velocities q_t, shape (n,)), expressed with the base frame at angle 0 and the drive
+    at phase 0: a later :func:`simulate` continues from it at t = 0 (a frequency sweep's
+    hand-off from step to step). Valid for a model with the same ``n_elements`` and
+    rotary-inertia setting."""
+
+    n_elements: int
+    q: tuple
+    q_t: tuple
+
+    def to_dict(self) -> dict:
+        return {"n_elements": self.n_elements, "q": list(self.q), "q_t": list(self.q_t)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FemState":
+        return cls(int(d["n_elements"]), tuple(float(x) for x in d["q"]), tuple(float(x) for x in d["q_t"]))
+
+
+def rotated_about_spin_axis(model: FemModel, q: np.ndarray, q_t: np.ndarray,
+                            theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """The state (q, q_t) rotated rigidly by -theta about the spin axis x: a state reached at
+    base angle theta re-expressed at base angle 0. The model is invariant under rotations
+    about x (clamp on the axis, electrodes in the base frame), so the rotated state evolves
+    as the original one does, with the base frame and the drive restarted at t = 0.
+
+    Beam nodes (NodePointSlope1, reference on the axis): the y, z parts of position and
+    slope displacements and of their rates rotate. Tip node (NodeRigidBodyRxyz,
+    R = Rx(psi0) Ry(psi1) Rz(psi2)): Rx(-theta) R only shifts psi0 by -theta, the angle
+    rates are unchanged; its position displacement rotates."""
+    c, s = math.cos(theta), math.sin(theta)
+    q, q_t = np.array(q, dtype=float), np.array(q_t, dtype=float)
+    mbs = model.mbs
+
+    def rot(v: np.ndarray, i: int) -> None:
+        y, z = v[i], v[i + 1]
+        v[i], v[i + 1] = c * y + s * z, -s * y + c * z
+
+    for node in model.beam_nodes:
+        j = mbs.GetNodeODE2Index(node)
+        for v in (q, q_t):
+            rot(v, j + 1)
+            rot(v, j + 4)
+    j = mbs.GetNodeODE2Index(model.tip_node)
+    rot(q, j + 1)
+    rot(q_t, j + 1)
+    q[j + 3] -= theta
+    return q, q_t
+
+
+def set_initial_from_fem(model: FemModel, state: FemState) -> None:
+    """Set the model's initial coordinates and velocities to ``state`` (see FemState)."""
+    mbs = model.mbs
+    n = len(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial))
+    if state.n_elements != model.n_elements or len(state.q) != n or len(state.q_t) != n:
+        raise ValueError(f"FemState of {state.n_elements} elements ({len(state.q)} coordinates) does not fit "
+                         f"a model of {model.n_elements} elements ({n} coordinates)")
+    mbs.systemData.SetODE2Coordinates(list(state.q), exu.ConfigurationType.Initial)
+    mbs.systemData.SetODE2Coordinates_t(list(state.q_t), exu.ConfigurationType.Initial)
+
+
 def set_initial_from_rom(model: FemModel, state: RomState) -> None:
     """Set the model's initial coordinates and velocities (t = 0, base frame = inertial frame)
     to v = g p phi(x/L), w = g q psi(x/L) with the exact first modes of each plane; the
@@ -474,6 +536,39 @@ class _Monitor:
         return ((c * uy + s * uz) / g, (-s * uy + c * uz) / g, (c * cy + s * cz) / g, (-s * cy + c * cz) / g)
 
 
+class PeriodExtrema:
+    """Running max/min of ``n`` sampled channels over one period, refined between samples:
+    where the middle of three consecutive samples (a, b, c) is a local extremum, the vertex
+    of the parabola through them, b - (c - a)^2 / (8 (a - 2 b + c)), counts too. Sampling
+    alone reads a sinusoid's peak up to (pi/N)^2/2 low at N samples per period (1.4e-5 at
+    600); the vertex leaves < (2 pi/N)^4/24 (tests/test_fem_dynamics.py)."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.cur = [-math.inf, math.inf] * n  # max, min per channel
+        self._a: tuple | None = None
+        self._b: tuple | None = None
+
+    def add(self, vals) -> None:
+        a, b, cur = self._a, self._b, self.cur
+        for i, x in enumerate(vals):
+            hi, lo = max(cur[2 * i], x), min(cur[2 * i + 1], x)
+            if a is not None:
+                curv = a[i] - 2.0 * b[i] + x
+                if curv != 0.0 and (b[i] - a[i]) * (b[i] - x) > 0.0:
+                    v = b[i] - (x - a[i]) ** 2 / (8.0 * curv)
+                    hi, lo = max(hi, v), min(lo, v)
+            cur[2 * i], cur[2 * i + 1] = hi, lo
+        self._a, self._b = b, tuple(vals)
+
+    def close(self) -> list[float]:
+        """This period's [max, min] per channel (flat, 2 n); starts the next period. A peak at
+        the period's last sample is refined once the next sample arrives, in the next period."""
+        out = self.cur
+        self.cur = [-math.inf, math.inf] * self.n
+        return out
+
+
 @dataclass
 class TransientResult:
     """Outcome and per-period extrema of a forced transient (p, q: beam end / g; com: CoM / g)."""
@@ -496,6 +591,7 @@ class TransientResult:
     message: str = ""
     excitation_hz: float = math.nan    # drive frequency applied to the beam (see period_correction)
     jacobian_refreshes: int = 0        # requested by JacobianRefresh
+    final_state: "FemState | None" = None  # state after the last period (base angle 0, drive phase 0)
 
     @property
     def steps_per_s(self) -> float:
@@ -503,13 +599,19 @@ class TransientResult:
 
 
 def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, n_elements: int = 8,
-             initial: RomState | None = None, max_periods: int = 2000, min_periods: int = 20,
+             initial: RomState | FemState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
              steady_periods: int = 5, omega_rad_s: float | None = None,
              steady_estimate: str = "change", period_correction: bool = True) -> TransientResult:
     """Forced transient at drive frequency ``freq_hz`` from rest (straight, co-rotating beam,
-    voltages switched on at t = 0) or from a ROM state; stops at steady state, at dynamic
-    pull-in, or after ``max_periods``.
+    voltages switched on at t = 0), from a ROM state mapped onto the beam (RomState), or from
+    the final state of an earlier run (FemState, e.g. the previous step of a sweep); stops at
+    steady state, at dynamic pull-in, or after ``max_periods``. A run that ends on a period
+    boundary (steady or max-periods) returns its state as ``final_state``.
+
+    Per-period extrema: the largest/smallest time-step sample, refined by the vertex of the
+    parabola through it and its two neighbours (sampling alone reads a peak up to
+    (pi/N)^2/2 low at N steps per period: 1.4e-5 at 600; the vertex leaves O((2 pi/N)^4)).
 
     Steady state (checked after every drive period, once ``min_periods`` are done), with
     D_k the largest change of the eight per-period extrema (p, q, CoM y, z; max and min)
@@ -542,15 +644,16 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
     model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=f_exc,
                                            omega_rad_s=omega_rad_s))
-    if initial is not None:
+    if isinstance(initial, FemState):
+        set_initial_from_fem(model, initial)
+    elif initial is not None:
         set_initial_from_rom(model, initial)
     period = U.to_model(1.0 / f_exc, "time")
     h = period / steps_per_period
     mon = _Monitor(model)
     refresh = JacobianRefresh()
     hist: list[list[float]] = []
-    cur = [-math.inf, math.inf] * 4
-    state = {"k": 0, "step": 0}
+    state = {"step": 0}
     if steady_estimate == "change":
         steady = _is_steady
     else:
@@ -559,19 +662,22 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
         def steady(hist, rtol, n):
             return _is_steady_aitken(hist, rtol, n, r_min)
 
+    ext = PeriodExtrema(4)
+
     def post_step(mbs, t):
-        refresh(mbs)
-        state["step"] += 1
+        # exudyn calls this once for the initial state (t = 0), then after every step: the
+        # count of steps done is round(t / h), and period k ends at step k * steps_per_period
+        first = state["step"] == 0 and t < 0.5 * h
+        if not first:
+            refresh(mbs)
+            state["step"] += 1
         vals = mon.observe(t)
-        for i, x in enumerate(vals):
-            cur[2 * i] = max(cur[2 * i], x)
-            cur[2 * i + 1] = min(cur[2 * i + 1], x)
+        ext.add(vals)
         if max(vals[2], vals[3]) >= DYNAMIC_PULLIN_FRACTION:
             mon.stop_reason = "pull-in"
             return False
-        if state["step"] % steps_per_period == 0:
-            hist.append(cur.copy())
-            cur[:] = [-math.inf, math.inf] * 4
+        if not first and state["step"] % steps_per_period == 0:
+            hist.append(ext.close())
             if len(hist) >= max(min_periods, steady_periods + 1) and steady(hist, steady_rtol, steady_periods):
                 mon.stop_reason = "steady"
                 return False
@@ -587,14 +693,20 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     except exu.ExudynError as exc:
         if not mon.stop_reason:
             message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            last = max(cur[4], cur[6]) if cur[4] > -math.inf else 0.0
+            last = max(ext.cur[4], ext.cur[6]) if ext.cur[4] > -math.inf else 0.0
             mon.stop_reason = "pull-in" if last > 1.0 / 3.0 else "solver-failure"
     wall = time.perf_counter() - t0
     outcome = mon.stop_reason or "max-periods"
     arr = np.array(hist) if hist else np.full((0, 8), np.nan)
     last = arr[-1] if len(arr) else np.full(8, np.nan)
+    final = None
+    if outcome in ("steady", "max-periods") and state["step"] == len(hist) * steps_per_period:
+        sd = model.mbs.systemData
+        qf, vf = rotated_about_spin_axis(model, np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t()),
+                                         U.to_model(model.omega_rad_s, "rate") * state["step"] * h)
+        final = FemState(n_elements, tuple(float(x) for x in qf), tuple(float(x) for x in vf))
     return TransientResult(outcome, len(hist), *[float(x) for x in last], arr, wall, state["step"],
-                           n_elements, steps_per_period, message, f_exc, refresh.refreshes)
+                           n_elements, steps_per_period, message, f_exc, refresh.refreshes, final)
 
 
 def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:

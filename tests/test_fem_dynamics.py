@@ -86,3 +86,43 @@ def test_low_drive_far_from_resonance_matches_rom():
 
 
 TOL_AMP = 1e-3
+
+
+@pytest.mark.parametrize("omega_rad_s", [100.0, 5000.0])
+def test_restart_from_final_state_continues_the_run(omega_rad_s):
+    # the hand-off of a frequency sweep: 15 + 15 periods from FemState equal 30 periods in one
+    # run. The state is rotated back to base angle 0 (at 5000 rad/s the base has turned 2.2 rad
+    # by period 15), the drive restarts at phase 0; generalized-alpha restarts its algorithmic
+    # acceleration from the exact one, a perturbation of O(h^2): measured 3.7e-6 of the
+    # amplitude at 100 steps per period, 5.5e-8 at 300. Required: 1e-5 (the steady-state
+    # tolerance), and at 100 rad/s (base turned 0.04 rad) 1e-6.
+    p = P.replace(v_ac_v=1.0, omega_rad_s=omega_rad_s)
+    kw = dict(v_ac_v=1.0, n_elements=2, steps_per_period=100, min_periods=10**6,
+              initial=an.RomState(0.05, 0.2, 0.0, 0.0))
+    whole = an.simulate(p, 34700.0, max_periods=30, **kw)
+    first = an.simulate(p, 34700.0, max_periods=15, **kw)
+    assert first.steps == 15 * 100 and first.final_state is not None
+    kw["initial"] = first.final_state
+    second = an.simulate(p, 34700.0, max_periods=15, **kw)
+    amp = whole.history[-1, 2] - whole.history[-1, 3]
+    err = np.max(np.abs(whole.history[15:] - second.history)) / amp
+    assert err < (1e-6 if omega_rad_s == 100.0 else 1e-5)
+    # the state really is the motion's: a run restarted from rest would differ at O(1)
+    assert np.max(np.abs(first.history[:, 2] - second.history[0, 2])) > 1e-3
+
+
+@pytest.mark.parametrize("n", [20, 100, 600])
+def test_period_extrema_are_refined_between_samples(n):
+    # a sampled cosine's peak reads up to (pi/n)^2/2 low (1.2 % at 20 samples); the parabola
+    # vertex through the three samples around it is within (2 pi/n)^4/24 (measured about half
+    # of that at every phase: 1.9e-4 at 20, 3.1e-7 at 100, 1.5e-10 at 600)
+    bound = (2 * math.pi / n) ** 4 / 24
+    for phase in np.linspace(0.0, 2 * math.pi, 37):
+        ext = an.PeriodExtrema(2)
+        t = np.arange(3 * n + 1) * 2 * math.pi / n
+        for k, x in enumerate(np.cos(t + phase)):
+            ext.add([x, 0.3 * x + 0.1])
+            if k and k % n == 0:
+                last = ext.close()
+        assert abs(last[0] - 1.0) < bound and abs(last[1] + 1.0) < bound
+        assert abs(last[2] - 0.4) < 0.3 * bound and abs(last[3] + 0.2) < 0.3 * bound

@@ -21,12 +21,18 @@ def _finite(x: float) -> float | None:
 
 def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
                   initial: list[float] | None, max_periods: int, steps_per_period: int,
-                  steady_rtol: float, min_periods: int = 20, period_correction: bool = True) -> dict:
-    """One forced exudyn transient to steady state; initial = ROM (p, q, dp/dt, dq/dt) in 1/s."""
-    from fem.analyses import RomState, simulate
+                  steady_rtol: float, min_periods: int = 20, period_correction: bool = True,
+                  initial_state: dict | None = None, return_state: bool = False) -> dict:
+    """One forced exudyn transient to steady state. Start: ``initial`` = ROM (p, q, dp/dt,
+    dq/dt) in 1/s mapped onto the beam, or ``initial_state`` = a FemState dict (the
+    ``final_state`` of an earlier run with ``return_state``, e.g. the previous sweep step)."""
+    from fem.analyses import FemState, RomState, simulate
 
     params = DeviceParams.from_dict(device)
-    init = RomState(*initial) if initial is not None else None
+    if initial_state is not None:
+        init = FemState.from_dict(initial_state)
+    else:
+        init = RomState(*initial) if initial is not None else None
     res = simulate(params, freq_hz, v_ac_v=v_ac_v, n_elements=n_elements, initial=init,
                    max_periods=max_periods, min_periods=min_periods, steps_per_period=steps_per_period,
                    steady_rtol=steady_rtol,
@@ -36,7 +42,8 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
             "q_max": _finite(res.q_max), "q_min": _finite(res.q_min),
             "wall_s": res.wall_s, "steps": res.steps, "message": res.message,
             "excitation_hz": _finite(getattr(res, "excitation_hz", math.nan)),
-            "history_q_max": [float(h[2]) for h in res.history[-50:]]}
+            "history_q_max": [float(h[2]) for h in res.history[-50:]],
+            **({"final_state": res.final_state.to_dict() if res.final_state else None} if return_state else {})}
 
 
 def fem_modes(device: dict, n_elements: int) -> dict:

@@ -1,0 +1,210 @@
+"""Stepwise frequency sweeps, up and down, with the jump located by bisection (issue 5, item 4).
+
+A sweep is a chain of transient runs: each step starts from the previous step's final state
+(``final_state`` of the task result) at the next frequency of a uniform grid. A *jump* is a
+step whose drive-axis peak-to-peak amplitude A = q_max - q_min differs from the previous
+step's by more than ``jump_rel`` (relative). Where a grid step does, the interval is bisected
+from the last state before the change until it is shorter than ``refine_hz`` (a mid-point
+run belongs to the end it is nearer to in log amplitude); it is a jump
+only if the change is still larger than ``jump_rel`` across that short interval (a steep
+continuous branch flattens out under bisection, a jump does not). The jump
+frequency is the middle of the final interval (half its width is the uncertainty, before the
+protocol's own delay: each step runs at most ``max_periods``, and just past a fold the orbit
+lingers near the fold's ghost).
+
+The chain is a generator that yields :class:`validation.tasks.Task` and receives their
+results, so every step is cached on disk like any other task (an interrupted sweep replays
+its finished steps from the cache and resumes), and several sweeps (up and down, FEM and ROM)
+advance together on one executor (:func:`run_chains`). Task results need ``outcome``,
+``q_max``, ``q_min`` and ``final_state`` (None when the run gives none: pull-in, failure).
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Callable, Generator
+
+import numpy as np
+from tqdm import tqdm
+
+from .tasks import Task, TaskCache, run_tasks
+
+#: outcomes after which a sweep can continue from the run's final state
+CONTINUABLE = ("steady", "not-converged")
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A uniform grid from ``f_start_hz`` to ``f_stop_hz`` (either direction), bisection of
+    jumps down to ``refine_hz``, jump threshold ``jump_rel`` on the q peak-to-peak amplitude."""
+
+    f_start_hz: float
+    f_stop_hz: float
+    step_hz: float
+    refine_hz: float
+    jump_rel: float = 0.2
+
+    def __post_init__(self) -> None:
+        for name in ("f_start_hz", "f_stop_hz", "step_hz", "refine_hz", "jump_rel"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} = {v!r}: must be a finite number > 0")
+        if self.f_start_hz == self.f_stop_hz:
+            raise ValueError(f"f_stop_hz = {self.f_stop_hz!r}: must differ from f_start_hz")
+        if self.refine_hz > self.step_hz:
+            raise ValueError(f"refine_hz = {self.refine_hz!r}: must be <= step_hz = {self.step_hz!r}")
+
+    @property
+    def direction(self) -> str:
+        return "up" if self.f_stop_hz > self.f_start_hz else "down"
+
+    def grid(self) -> np.ndarray:
+        """Step frequencies, Hz, from start to stop inclusive (the last step may be shorter)."""
+        n = int(math.ceil(abs(self.f_stop_hz - self.f_start_hz) / self.step_hz - 1e-9))
+        sign = 1.0 if self.direction == "up" else -1.0
+        f = self.f_start_hz + sign * self.step_hz * np.arange(n + 1)
+        f[-1] = self.f_stop_hz
+        return f
+
+    def reversed(self) -> "SweepPlan":
+        return SweepPlan(self.f_stop_hz, self.f_start_hz, self.step_hz, self.refine_hz, self.jump_rel)
+
+
+@dataclass
+class SweepResult:
+    """One sweep: its steps in the order they ran (grid and bisection), the jumps found."""
+
+    direction: str
+    steps: list[dict] = field(default_factory=list)   # freq_hz, kind ('grid'/'refine'), outcome, ...
+    jumps: list[dict] = field(default_factory=list)   # from_hz, to_hz, jump_hz, uncertainty_hz, amplitudes
+    ended: str = "completed"                           # or 'pull-in', 'failed' (the sweep stopped there)
+
+    @property
+    def first_jump_hz(self) -> float | None:
+        return self.jumps[0]["jump_hz"] if self.jumps else None
+
+    @property
+    def periods(self) -> int:
+        return int(sum(s.get("periods") or 0 for s in self.steps))
+
+    @property
+    def wall_s(self) -> float:
+        return float(sum(s.get("wall_s") or 0.0 for s in self.steps))
+
+    def grid_steps(self) -> list[dict]:
+        return sorted((s for s in self.steps if s["outcome"] in CONTINUABLE),
+                      key=lambda s: s["freq_hz"], reverse=self.direction == "down")
+
+    def to_dict(self) -> dict:
+        return {"direction": self.direction, "steps": self.steps, "jumps": self.jumps, "ended": self.ended,
+                "periods": self.periods, "wall_s": self.wall_s}
+
+
+def amplitude(result: dict) -> float | None:
+    """Drive-axis peak-to-peak amplitude q_max - q_min of a task result (None if missing)."""
+    hi, lo = result.get("q_max"), result.get("q_min")
+    return None if hi is None or lo is None else float(hi - lo)
+
+
+def jumped(before: dict, after: dict, jump_rel: float) -> bool:
+    """True if ``after`` is no continuation of ``before``: its amplitude differs by more than
+    ``jump_rel`` relative, or the run ended without an orbit (pull-in, failure)."""
+    if after.get("outcome") not in CONTINUABLE:
+        return True
+    a0, a1 = amplitude(before), amplitude(after)
+    if a0 is None or a1 is None:
+        return True
+    return abs(a1 - a0) > jump_rel * max(abs(a0), 1e-300)
+
+
+def _nearer_after(before: dict, mid: dict, after: dict) -> bool:
+    """Bisection side: True if ``mid`` belongs with ``after`` (nearer in log amplitude, or
+    without an orbit), so the switch lies between ``before`` and ``mid``."""
+    a0, am, a1 = amplitude(before), amplitude(mid), amplitude(after)
+    if mid.get("outcome") not in CONTINUABLE or am is None or am <= 0:
+        return True
+    if a1 is None or a1 <= 0 or after.get("outcome") not in CONTINUABLE:
+        return False  # mid has an orbit, after has none: the switch lies between them
+    return abs(math.log(am / a0)) > abs(math.log(a1 / am))
+
+
+def _record(freq_hz: float, kind: str, r: dict) -> dict:
+    keep = ("outcome", "periods", "p_max", "p_min", "q_max", "q_min", "wall_s", "message")
+    return {"freq_hz": float(freq_hz), "kind": kind, **{k: r.get(k) for k in keep}, "amplitude": amplitude(r)}
+
+
+MakeTask = Callable[[float, Any], Task]
+
+
+def sweep_chain(plan: SweepPlan, make_task: MakeTask, start: Any = None) -> Generator[Task, dict, SweepResult]:
+    """The sweep as a generator: yields each step's Task, receives its result, returns the
+    SweepResult. ``make_task(freq_hz, state)`` builds a step from the previous step's
+    ``final_state`` (``start`` for the first step)."""
+    out = SweepResult(plan.direction)
+    state, prev, prev_f = start, None, None
+    for f in plan.grid():
+        r = yield make_task(float(f), state)
+        out.steps.append(_record(f, "grid", r))
+        if prev is not None and jumped(prev, r, plan.jump_rel):
+            fa, sa, ra, fb, rb = prev_f, state, prev, float(f), r
+            while abs(fb - fa) > plan.refine_hz:
+                fm = 0.5 * (fa + fb)
+                rm = yield make_task(fm, sa)
+                out.steps.append(_record(fm, "refine", rm))
+                if _nearer_after(ra, rm, rb):
+                    fb, rb = fm, rm
+                else:
+                    fa, sa, ra = fm, rm["final_state"], rm
+            # a jump stays a jump as the interval shrinks; a steep but continuous branch does not
+            if jumped(ra, rb, plan.jump_rel):
+                out.jumps.append({"from_hz": fa, "to_hz": fb, "jump_hz": 0.5 * (fa + fb),
+                                  "uncertainty_hz": 0.5 * abs(fb - fa), "amplitude_before": amplitude(ra),
+                                  "amplitude_after": amplitude(rb), "outcome_after": rb.get("outcome")})
+        if r.get("outcome") not in CONTINUABLE or r.get("final_state") is None:
+            out.ended = r.get("outcome") if r.get("outcome") not in CONTINUABLE else "failed"
+            break
+        state, prev, prev_f = r["final_state"], r, float(f)
+    return out
+
+
+def run_chains(chains: dict[str, Generator[Task, dict, SweepResult]], cache: TaskCache, workers: int = 1,
+               executor: Executor | None = None, progress: bool = True,
+               desc: str = "sweeps") -> dict[str, SweepResult]:
+    """Advance several sweep chains together: each round runs the next step of every unfinished
+    chain in parallel (one process pool of ``workers`` for the whole run, or ``executor``);
+    every step is cached as it finishes."""
+    pending: dict[str, Task] = {}
+    done: dict[str, SweepResult] = {}
+    for name, ch in chains.items():
+        pending[name] = next(ch)
+    own = executor is None and workers > 1
+    ex = ProcessPoolExecutor(max_workers=workers) if own else executor
+    bar = tqdm(desc=desc, unit="step", disable=not progress, leave=False)
+    try:
+        while pending:
+            names = list(pending)
+            res = run_tasks([pending[n] for n in names], cache, workers=min(workers, len(names)), executor=ex,
+                            progress=False)
+            bar.update(len(names))
+            for n, r in zip(names, res):
+                try:
+                    pending[n] = chains[n].send(r)
+                except StopIteration as stop:
+                    done[n] = stop.value
+                    del pending[n]
+    finally:
+        bar.close()
+        if own:
+            ex.shutdown(cancel_futures=True)
+    return done
+
+
+def hysteresis(up: SweepResult, down: SweepResult) -> dict:
+    """Jump frequencies of an up and a down sweep and the hysteresis width (up - down), Hz."""
+    fu, fd = up.first_jump_hz, down.first_jump_hz
+    u = [j["uncertainty_hz"] for j in up.jumps[:1] + down.jumps[:1]]
+    return {"up_jump_hz": fu, "down_jump_hz": fd,
+            "width_hz": (fu - fd) if fu is not None and fd is not None else None,
+            "width_uncertainty_hz": sum(u) if len(u) == 2 else None}
