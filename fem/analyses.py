@@ -653,7 +653,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     mon = _Monitor(model)
     refresh = JacobianRefresh()
     hist: list[list[float]] = []
-    state = {"step": 0}
+    state = {"step": 0, "calls": 0, "t": 0.0}
     if steady_estimate == "change":
         steady = _is_steady
     else:
@@ -665,18 +665,26 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     ext = PeriodExtrema(4)
 
     def post_step(mbs, t):
-        # exudyn calls this once for the initial state (t = 0), then after every step: the
-        # count of steps done is round(t / h), and period k ends at step k * steps_per_period
-        first = state["step"] == 0 and t < 0.5 * h
+        # exudyn calls this once for the initial state (t = 0), then after every step. Steps
+        # are h long unless Newton fails and the adaptive step cuts one (then extra calls come
+        # between grid times): the grid step done is k = round(t / h), and period j ends at the
+        # call on the grid point k = j * steps_per_period. exudyn's accumulated time drifts
+        # from k h by round-off (1e-6 h after 2e5 steps, measured), a cut step by >= h/2
+        k = round(t / h)
+        on_grid = abs(t - k * h) <= 0.1 * h
+        state["t"] = t
+        first = k == 0
         if not first:
             refresh(mbs)
-            state["step"] += 1
+            state["calls"] += 1
+            if on_grid:
+                state["step"] = k
         vals = mon.observe(t)
         ext.add(vals)
         if max(vals[2], vals[3]) >= DYNAMIC_PULLIN_FRACTION:
             mon.stop_reason = "pull-in"
             return False
-        if not first and state["step"] % steps_per_period == 0:
+        if not first and on_grid and k == (len(hist) + 1) * steps_per_period:
             hist.append(ext.close())
             if len(hist) >= max(min_periods, steady_periods + 1) and steady(hist, steady_rtol, steady_periods):
                 mon.stop_reason = "steady"
@@ -703,9 +711,9 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     if outcome in ("steady", "max-periods") and state["step"] == len(hist) * steps_per_period:
         sd = model.mbs.systemData
         qf, vf = rotated_about_spin_axis(model, np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t()),
-                                         U.to_model(model.omega_rad_s, "rate") * state["step"] * h)
+                                         U.to_model(model.omega_rad_s, "rate") * state["t"])
         final = FemState(n_elements, tuple(float(x) for x in qf), tuple(float(x) for x in vf))
-    return TransientResult(outcome, len(hist), *[float(x) for x in last], arr, wall, state["step"],
+    return TransientResult(outcome, len(hist), *[float(x) for x in last], arr, wall, state["calls"],
                            n_elements, steps_per_period, message, f_exc, refresh.refreshes, final)
 
 

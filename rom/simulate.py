@@ -33,10 +33,17 @@ class SimulationOptions:
     min_periods: int = 10
     max_periods: int = 5000
     start: str = "linear"          # "linear" (harmonic response of the linearised ROM) or "rest"
+    # floor of the Aitken ratio: the slowest contraction per period the ROM can have
+    # (free_decay_per_period). Without it, fast-decaying components make the ratio small and
+    # the estimate optimistic: a sweep step started on an orbit that no longer exists was
+    # declared steady after 10 periods (0 keeps the plain estimate)
+    min_ratio: float = 0.0
 
     def __post_init__(self) -> None:
         if self.start not in ("linear", "rest"):
             raise ValueError(f"start = {self.start!r}: must be 'linear' or 'rest'")
+        if not (0.0 <= self.min_ratio < 1.0):
+            raise ValueError(f"min_ratio = {self.min_ratio!r}: must be in [0, 1)")
         if not (0 < self.tol < 1):
             raise ValueError(f"tol = {self.tol!r}: must be in (0, 1)")
         if self.max_periods < self.min_periods or self.min_periods < 2:
@@ -137,7 +144,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
             scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
             deltas.append(np.max(np.abs(np.subtract(ext, hist[-1]))) / scale)
         hist.append(ext)
-        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas) < options.tol:
+        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas, options.min_ratio) < options.tol:
             return SteadyState("steady", freq_hz, n + 1, *ext, state=x.copy(), history=np.array(hist))
     ext = hist[-1]
     return SteadyState("not-converged", freq_hz, options.max_periods, *ext, state=x.copy(),
@@ -145,12 +152,21 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
                        message=f"extrema still changing by {deltas[-1]:.2g} per period")
 
 
-def _remaining(deltas: list[float]) -> float:
-    """Aitken estimate of the distance to the limit from the last per-period changes."""
+def free_decay_per_period(rom: GyroscopeROM, freq_hz: float) -> float:
+    """exp(-pi f_mech / (Q f)): the first modes' free decay over one forcing period (damping
+    c = sqrt(k m)/Q decays at omega_mech / 2Q; f_mech the lower uncoupled mechanical frequency)."""
+    c = rom.coeffs
+    w = min(np.sqrt(c.k_p / c.m_p), np.sqrt(c.k_q / c.m_q)) / rom.kappa_s
+    return float(np.exp(-w / (2 * rom.params.quality_factor) / freq_hz))
+
+
+def _remaining(deltas: list[float], r_min: float = 0.0) -> float:
+    """Aitken estimate of the distance to the limit from the last per-period changes; the
+    ratio is at least ``r_min``."""
     d0, d1, d2 = deltas[-3:]
     if d2 == 0.0:
         return 0.0
-    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0)
+    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
     if r >= 1.0:
         return np.inf
     return d2 * r / (1.0 - r)

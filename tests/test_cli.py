@@ -59,6 +59,8 @@ def test_simulate_json(capsys):
     (["static", "--params", "/nonexistent.toml"], "cannot read parameter file"),
     (["simulate", "--freq-hz", "-3"], "--freq-hz = -3.0"),
     (["modes", "--vdc", "60"], "no static equilibrium"),
+    (["report", "--sweep", "--sweep-step-hz", "2", "--sweep-refine-hz", "4"], "sweep_refine_hz = 4.0: must be <="),
+    (["report", "--sweep", "--sweep-vac", "0.5"], "sweep_vac = 0.5: must be one of vacs"),
 ])
 def test_errors_one_line_exit_2(args, fragment):
     r = run(*args)
@@ -97,7 +99,7 @@ def test_fem_modes_static_simulate_json(capsys):
     d = json.loads(capsys.readouterr().out)
     assert {"p_max", "p_min", "q_max", "q_min", "outcome", "wall_s", "steps"} <= d.keys()
     assert d["outcome"] == "not-converged" and d["periods"] == 3
-    assert abs(d["steps"] - 3 * d["steps_per_period"]) <= 1  # exudyn may report the initial step too
+    assert abs(d["steps"] - 3 * d["steps_per_period"]) <= 1  # exudyn may call post-step once more at the end
 
 
 def test_converge_writes_table_and_figure(tmp_path, capsys):

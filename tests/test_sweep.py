@@ -71,3 +71,39 @@ def test_up_and_down_sweeps_jump_at_the_continuation_folds(tmp_path):
     n_files = len(list((tmp_path / "cache").glob("*.json")))
     again = run_chains({"up": sweep_chain(plan, make_task)}, cache, progress=False)["up"]
     assert again.jumps == up.jumps and len(list((tmp_path / "cache").glob("*.json"))) == n_files
+
+
+def test_chains_on_a_process_pool_match_the_in_process_run(tmp_path):
+    # the same sweeps on 2 worker processes (each chain's next step submitted as soon as its
+    # previous one returns) give the same steps and jumps as one after the other in process
+    plan = SweepPlan(1.0, 1.4, 0.1, 0.01)
+    runs = []
+    for workers, sub in ((1, "a"), (2, "b")):
+        chains = {"up": sweep_chain(plan, make_task), "down": sweep_chain(plan.reversed(), make_task)}
+        runs.append(run_chains(chains, TaskCache(tmp_path / sub), workers=workers, progress=False))
+    for d in ("up", "down"):
+        assert runs[0][d].steps == runs[1][d].steps and runs[0][d].jumps == runs[1][d].jumps
+    assert len(runs[0]["up"].jumps) == 1 and len(runs[0]["down"].jumps) == 1
+
+
+def test_interrupted_sweep_resumes_from_its_cached_steps(tmp_path):
+    # a sweep stopped after 7 finished steps (here by an exception, as Ctrl-C would) keeps
+    # them on disk; the rerun replays them from the cache and computes only the rest, and
+    # ends exactly as an uninterrupted sweep does
+    plan = SweepPlan(1.0, 1.4, 0.1, 0.01)
+    built = []
+
+    def failing_task(freq, state):
+        if len(built) == 7:
+            raise KeyboardInterrupt
+        built.append(freq)
+        return make_task(freq, state)
+
+    cache = TaskCache(tmp_path / "cache")
+    with pytest.raises(KeyboardInterrupt):
+        run_chains({"up": sweep_chain(plan, failing_task)}, cache, progress=False)
+    assert len(list((tmp_path / "cache").glob("*.json"))) == 7
+    resumed = run_chains({"up": sweep_chain(plan, make_task)}, cache, progress=False)["up"]
+    fresh = run_chains({"up": sweep_chain(plan, make_task)}, TaskCache(tmp_path / "fresh"), progress=False)["up"]
+    assert resumed.steps == fresh.steps and resumed.jumps == fresh.jumps
+    assert len(list((tmp_path / "cache").glob("*.json"))) == len(list((tmp_path / "fresh").glob("*.json")))

@@ -301,7 +301,10 @@ def cmd_report(args: argparse.Namespace) -> None:
     if args.workers < 1:
         raise CliError(f"--workers = {args.workers}: must be >= 1")
     kw = {"vacs": tuple(args.vac_list) if args.vac_list else None, "points": args.points,
-          "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods}
+          "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
+          "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
+          "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
+          "sweep_max_periods": args.sweep_max_periods}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = _out_dir(args.out)
@@ -310,7 +313,7 @@ def cmd_report(args: argparse.Namespace) -> None:
                      progress=not args.json).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
-    for key in sorted(k for k in m if k.startswith("frc.max_rel_err")):
+    for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
         lines.append(f"{key}: {m[key]['value']}")
     lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")
     _emit(args, metrics, "\n".join(lines))
@@ -410,6 +413,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
+    g = p.add_argument_group("frequency sweeps (off by default: about 10 min more on 2 cores)")
+    g.add_argument("--sweep", action="store_true",
+                   help="FEM and ROM stepwise sweeps up and down through the bistable band")
+    g.add_argument("--sweep-vac", type=float, metavar="V", help="drive amplitude swept (default: largest folding one)")
+    g.add_argument("--sweep-step-hz", type=float, metavar="HZ", help="grid step (default 5)")
+    g.add_argument("--sweep-refine-hz", type=float, metavar="HZ", help="jump bisected to this (default 0.5)")
+    g.add_argument("--sweep-elements", type=int, metavar="N", help="FEM elements of the sweeps (default 4)")
+    g.add_argument("--sweep-max-periods", type=int, metavar="N", help="periods per sweep step at most (1000)")
     p = add("regress", cmd_regress, "compare a run's metrics with a stored baseline; exit 1 if worse")
     p.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON (validation/baselines/)")
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "

@@ -8,6 +8,7 @@ huge.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +26,7 @@ class CheckPoint:
     role: str             # "arclength", "near-fold", "bistable-lower", "bistable-upper", "unstable"
     rom: dict             # p_max, p_min, q_max, q_min
     x0: tuple             # (p, q, dp/dt_hat, dq/dt_hat) at the start of a forcing period
+    multiplier: float = float("nan")   # largest Floquet multiplier modulus of the ROM orbit
 
 
 def _arclength(curve) -> np.ndarray:
@@ -70,8 +72,9 @@ def select_points(curve, n_points: int = 10) -> list[CheckPoint]:
     out = []
     for i in sorted(chosen):
         p = pts[i]
+        mu = max((float(np.hypot(*m)) for m in p.multipliers), default=float("nan"))
         out.append(CheckPoint(i, p.freq_hz, p.stable, chosen[i],
-                              {k: getattr(p, k) for k in EXTREMA}, tuple(float(v) for v in branch.x0[i])))
+                              {k: getattr(p, k) for k in EXTREMA}, tuple(float(v) for v in branch.x0[i]), mu))
     return out
 
 
@@ -120,3 +123,56 @@ def settled_branch(curve, freq_hz: float, fem: dict) -> str:
     amp = fem["q_max"] - fem["q_min"]
     k = int(np.argmin([abs(amp - (c["q_max"] - c["q_min"])) for c in cands]))
     return "lower" if k == 0 else "upper" if k == len(cands) - 1 else f"middle-{k}"
+
+
+#: an unstable start has left its orbit once the FEM's q amplitude differs from the ROM
+#: orbit's by this much (relative): the stable orbits at the same frequency differ from it by
+#: ~0.1-0.2, the FEM-ROM model difference on stable orbits is <= 1e-3
+LEFT_REL = 1e-2
+
+
+def departure_periods(multiplier: float, start_rel: float = 3e-4, end_rel: float = 0.3) -> float:
+    """Periods for a deviation along the unstable direction to grow from ``start_rel`` (the
+    FEM-ROM mismatch that seeds it) to ``end_rel`` at the ROM's multiplier (inf if <= 1)."""
+    return math.log(end_rel / start_rel) / math.log(multiplier) if multiplier > 1.0 else math.inf
+
+
+def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fem_outcome: str,
+                       branch: str, curve=None, freq_hz: float | None = None) -> dict:
+    """What an FEM run started on an unstable ROM orbit did (docs/validation.md).
+
+    ``q_pp``: the FEM's q peak-to-peak amplitude per period; ``rom_q_pp``: the unstable ROM
+    orbit's. Near the orbit the deviation grows as g^k along the unstable direction; the
+    per-period change A_{k+1} - A_k (which cancels the constant FEM-ROM offset) is fitted by
+    log |A_{k+1} - A_k| = a + k log g over the exponential phase, where the relative deviation
+    d_k = |A_k / A_ROM - 1| lies between 3 x its initial value and 2e-2 (beyond, the nonlinear
+    saturation slows it). g is compared with the ROM orbit's unstable multiplier (measured at
+    1 V, 34 669 Hz, 8 elements: g = 1.00460 vs ROM 1.00464). Verdicts: "left to <branch>"
+    (steady on a stable branch at least LEFT_REL away), "leaving toward <branch>" (d beyond
+    LEFT_REL and still moving: the branch on the side it moves to), "not left" otherwise."""
+    a = np.asarray(q_pp, dtype=float)
+    out = {"rom_multiplier": multiplier, "growth_per_period": None, "verdict": "not left", "toward": None,
+           "final_deviation": None}
+    if a.size == 0 or not np.all(np.isfinite(a)) or rom_q_pp <= 0:
+        return out
+    d = np.abs(a / rom_q_pp - 1.0)
+    out["final_deviation"] = float(d[-1])
+    d0 = max(float(np.median(d[:10])), 1e-12)
+    da = np.abs(np.diff(a))
+    k = np.nonzero((d[1:] > 3 * d0) & (d[1:] < 2e-2) & (da > 0))[0]
+    if k.size >= 20:
+        out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
+    if d[-1] < LEFT_REL:
+        return out
+    if fem_outcome == "steady":
+        out["toward"] = branch
+        out["verdict"] = f"left to {branch}"
+        return out
+    # still moving: the stable orbit on the side it moves to (the unstable orbit of a fold pair
+    # lies between the lower and the upper branch in amplitude)
+    bigger = a[-1] > rom_q_pp
+    n_stable = len(stable_orbits_at(curve, freq_hz)) if curve is not None and freq_hz is not None else 0
+    out["toward"] = ("upper" if bigger else "lower") if n_stable >= 2 else (
+        "larger amplitude" if bigger else "smaller amplitude")
+    out["verdict"] = f"leaving toward {out['toward']}"
+    return out

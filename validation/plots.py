@@ -141,3 +141,37 @@ def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     return _save(fig, path, 120)
+
+
+def plot_sweeps(curve: dict, sweeps: dict, path: str | Path) -> Path:
+    """q peak-to-peak amplitude: the ROM FRC (stable solid, unstable dashed) with the stepwise
+    FEM and ROM sweeps up and down and their jump frequencies."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    pts = curve["points"]
+    f = np.array([p["freq_hz"] for p in pts])
+    a = np.array([p["q_max"] - p["q_min"] for p in pts])
+    st = np.array([p["stable"] for p in pts])
+    for k in range(len(pts) - 1):
+        ax.plot(f[k:k + 2], a[k:k + 2], "-" if st[k] and st[k + 1] else "--", color="k", lw=1.0,
+                label="ROM FRC (stable solid, unstable dashed)" if k == 0 else None)
+    style = {("fem", "up"): ("^", "tab:red"), ("fem", "down"): ("v", "tab:blue"),
+             ("rom", "up"): (".", "tab:orange"), ("rom", "down"): (".", "tab:cyan")}
+    for (model, d), (m, c) in style.items():
+        steps = sorted((s for s in sweeps[model][d]["steps"] if s["amplitude"] is not None), key=lambda s: s["freq_hz"])
+        ax.plot([s["freq_hz"] for s in steps], [s["amplitude"] for s in steps], m, color=c,
+                ms=7 if model == "fem" else 4, mfc="none" if model == "fem" else None,
+                label=f"{model.upper()} sweep {d}")
+        j = sweeps[model][f"{d}_jump_hz"]
+        if j is not None:
+            ax.axvline(j, color=c, lw=0.8, ls=":" if model == "rom" else "-")
+    for sp in curve["special_points"]:
+        if sp["type"] == "fold":
+            ax.plot(sp["freq_hz"], sp["q_max"] - sp["q_min"], "D", color="tab:red", ms=5)
+    lo, hi = sweeps["plan"]["f_start_hz"], sweeps["plan"]["f_stop_hz"]
+    ax.set_xlim(min(lo, hi), max(lo, hi))
+    ax.set_xlabel("excitation frequency (Hz)")
+    ax.set_ylabel("q peak-to-peak / g")
+    ax.set_title(f"stepwise sweeps, v_ac = {sweeps['vac_v']:g} V (vertical lines: jumps)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path, 120)

@@ -46,11 +46,27 @@ class ReportSettings:
     # resonance (sense/drive beating) they do not within 1500 either, and are scored from the last orbit
     max_periods: int = 600
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
+    # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
+    # departure ln(1000)/ln(mu) + 500 periods (1 V, mu = 1.00464: left 1100, settled ~1700)
+    unstable_max_periods: int = 2000
     static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
     convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
     ringdown: bool = True             # FEM gyroscopic frequencies at the device's Omega
     quick: bool = False
+    # FEM (and ROM) stepwise sweeps up and down through the bistable band (--sweep): jumps vs
+    # the ROM folds. The sweep's own mesh and step: 4 elements (mesh error 1.6e-6, 0.06 Hz),
+    # 300 steps per period (period error corrected in the excitation); the jump is bisected to
+    # sweep_refine_hz; each step runs to the Aitken estimate sweep_rtol or sweep_max_periods
+    sweep: bool = False
+    sweep_vac: float | None = None    # default: the largest v_ac whose ROM curve folds
+    sweep_step_hz: float = 5.0
+    sweep_refine_hz: float = 0.5
+    sweep_margin_hz: float = 25.0     # grid from fold_low - margin to fold_high + margin
+    sweep_elements: int = 4
+    sweep_steps_per_period: int = 300
+    sweep_max_periods: int = 1000
+    sweep_rtol: float = 1e-4
 
     def __post_init__(self) -> None:
         if self.points < 2:
@@ -63,14 +79,29 @@ class ReportSettings:
             raise ValueError(f"steps_per_period = {self.steps_per_period}: must be >= 20")
         if self.max_periods < 20:
             raise ValueError(f"max_periods = {self.max_periods}: must be >= 20 (the FEM's minimum run)")
+        for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} = {v!r}: must be > 0")
+        if self.sweep_refine_hz > self.sweep_step_hz:
+            raise ValueError(f"sweep_refine_hz = {self.sweep_refine_hz!r}: must be <= sweep_step_hz "
+                             f"= {self.sweep_step_hz!r}")
+        if self.sweep_vac is not None and self.sweep_vac not in self.vacs:
+            raise ValueError(f"sweep_vac = {self.sweep_vac!r}: must be one of vacs {list(self.vacs)}")
+        if not 1 <= self.sweep_elements <= 256:
+            raise ValueError(f"sweep_elements = {self.sweep_elements}: must be in [1, 256]")
+        if self.sweep_max_periods < 20:
+            raise ValueError(f"sweep_max_periods = {self.sweep_max_periods}: must be >= 20")
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
         1.6e-6), 300 steps per period, coarse steady-state tolerance, no ring-down."""
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300,
-                    unstable_min_periods=150, static_vdcs=(0.0, 10.0, 30.0),
-                    modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True)
+                    unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
+                    modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
+                    sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
+                    sweep_rtol=1e-3)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(**base)
 
@@ -91,6 +122,7 @@ class Report:
         self.rom = GyroscopeROM(params)
         self.device = params.to_dict()
         self.timings: dict[str, float] = {}
+        self.rom_curves: dict = {}  # v_ac -> rom.frc.FrcCurve, filled by frc()
 
     # --- helpers -------------------------------------------------------------------------
     def _run(self, tasks: list[Task], desc: str) -> list[dict]:
@@ -190,19 +222,25 @@ class Report:
         for vac in s.vacs:
             curve = frequency_response(rom, vac, opts)
             curves.append(curve)
+            self.rom_curves[vac] = curve
             for cp in compare.select_points(curve, s.points):
                 x0 = cp.x0
                 init = [x0[0], x0[1], x0[2] / rom.kappa_s, x0[3] / rom.kappa_s]
                 tasks.append(Task("validation.fem_tasks:fem_transient",
                                   {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
-                                   "n_elements": s.elements, "initial": init, "max_periods": s.max_periods,
+                                   "n_elements": s.elements, "initial": init,
+                                   "max_periods": self.check_periods(cp)[1],
                                    "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol,
-                                   # an orbit started on an unstable ROM orbit needs time to leave it
-                                   "min_periods": 20 if cp.stable else min(s.unstable_min_periods, s.max_periods)},
+                                   "min_periods": self.check_periods(cp)[0]},
                                   f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"))
                 checks.append((vac, curve, cp))
         self.timings["ROM continuation"] = time.perf_counter() - t0
-        fem = self._run(tasks, "FEM transients")
+        # longest runs first, so that the pool's last task is a short one
+        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].inputs["max_periods"])
+        done = self._run([tasks[i] for i in order], "FEM transients")
+        fem = [None] * len(tasks)
+        for i, r in zip(order, done):
+            fem[i] = r
         rows = []
         for (vac, curve, cp), r in zip(checks, fem):
             row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
@@ -210,12 +248,86 @@ class Report:
                    **{f"rom_{k}": v for k, v in cp.rom.items()},
                    "fem_outcome": r.get("outcome"), "fem_periods": r.get("periods"), "fem_wall_s": r.get("wall_s"),
                    **{f"fem_{k}": r.get(k) for k in compare.EXTREMA},
-                   "fem_branch": compare.settled_branch(curve, cp.freq_hz, r)}
+                   "fem_branch": compare.settled_branch(curve, cp.freq_hz, r),
+                   "rom_multiplier": cp.multiplier, "fem_max_periods": self.check_periods(cp)[1]}
+            if not cp.stable:
+                row["departure_periods_rom"] = compare.departure_periods(cp.multiplier)
+                row["departure"] = compare.unstable_departure(
+                    r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"], cp.multiplier,
+                    r.get("outcome"), row["fem_branch"], curve, cp.freq_hz)
             if r.get("outcome") == "failed":
                 row["fem_error"] = r.get("error") or r.get("message")
             rows.append(score_check(rom, problem, row, ratio))
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin}
+
+    def sweeps(self, frc: dict) -> dict:
+        """Stepwise FEM and ROM sweeps up and down through the ROM's bistable band (validation.sweep);
+        every step a cached task; jumps bisected; compared with the ROM's fold frequencies."""
+        from . import sweep as sw
+
+        s = self.settings
+        curves = {c["vac_v"]: c for c in frc["curves"]}
+        folded = [v for v, c in curves.items() if sum(sp["type"] == "fold" for sp in c["special_points"]) >= 2]
+        vac = s.sweep_vac if s.sweep_vac is not None else (max(folded) if folded else None)
+        if vac is None or vac not in folded:
+            return {"vac_v": vac, "skipped": "no ROM curve with two folds to sweep through"}
+        folds = sorted(sp["freq_hz"] for sp in curves[vac]["special_points"] if sp["type"] == "fold")[:2]
+        lo = s.sweep_step_hz * math.floor((folds[0] - s.sweep_margin_hz) / s.sweep_step_hz)
+        hi = s.sweep_step_hz * math.ceil((folds[1] + s.sweep_margin_hz) / s.sweep_step_hz)
+        up = sw.SweepPlan(lo, hi, s.sweep_step_hz, s.sweep_refine_hz)
+        rom, problem = self.rom, gyroscope_problem(self.rom)
+        device = self._device_at(v_ac_v=vac)
+        branch = self.rom_curves[vac]
+
+        def rom_start(f: float) -> list[float]:
+            # outside the band the orbit is unique: Newton from the nearest curve point
+            i = min(range(len(branch.points)), key=lambda k: abs(branch.points[k].freq_hz - f))
+            x = periodic_orbit(problem, rom.par(f, vac), x_guess=np.array(branch.branch.x0[i]))
+            return [float(v) for v in x]
+
+        def fem_task(f: float, state) -> Task:
+            inputs = {"device": device, "freq_hz": f, "v_ac_v": vac, "n_elements": s.sweep_elements,
+                      "max_periods": s.sweep_max_periods, "steps_per_period": s.sweep_steps_per_period,
+                      "steady_rtol": s.sweep_rtol, "return_state": True}
+            if isinstance(state, dict) and "rom" in state:
+                x = state["rom"]
+                inputs["initial"] = [x[0], x[1], x[2] / rom.kappa_s, x[3] / rom.kappa_s]
+            else:
+                inputs.update(initial=None, initial_state=state)
+            return Task("validation.fem_tasks:fem_transient", inputs, f"FEM sweep f={f:.3f}")
+
+        def rom_task(f: float, state) -> Task:
+            return Task("validation.rom_tasks:rom_transient",
+                        {"device": device, "freq_hz": f, "v_ac_v": vac, "initial_state": state,
+                         "max_periods": s.sweep_max_periods, "steady_rtol": s.sweep_rtol}, f"ROM sweep f={f:.3f}")
+
+        x_lo, x_hi = rom_start(lo), rom_start(hi)
+        chains = {"fem_up": sw.sweep_chain(up, fem_task, {"rom": x_lo}),
+                  "fem_down": sw.sweep_chain(up.reversed(), fem_task, {"rom": x_hi}),
+                  "rom_up": sw.sweep_chain(up, rom_task, x_lo),
+                  "rom_down": sw.sweep_chain(up.reversed(), rom_task, x_hi)}
+        t0 = time.perf_counter()
+        res = sw.run_chains(chains, self.cache, workers=self.workers, executor=self.executor,
+                            progress=self.progress, desc="sweeps")
+        self.timings["sweeps"] = time.perf_counter() - t0
+        out = {"vac_v": vac, "rom_folds_hz": folds, "plan": asdict(up), "elements": s.sweep_elements,
+               "steps_per_period": s.sweep_steps_per_period, "freq_ratio_rom_over_fem": frc["freq_ratio_rom_over_fem"]}
+        for model in ("fem", "rom"):
+            u, d = res[f"{model}_up"], res[f"{model}_down"]
+            out[model] = {"up": u.to_dict(), "down": d.to_dict(), **sw.hysteresis(u, d)}
+        return out
+
+    def check_periods(self, cp) -> tuple[int, int]:
+        """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
+        Unstable: at least unstable_min_periods; as long as the ROM's multiplier needs to leave
+        (compare.departure_periods) and settle (+500), if that fits in unstable_max_periods."""
+        s = self.settings
+        if cp.stable:
+            return 20, s.max_periods
+        lo = min(s.unstable_min_periods, s.max_periods)
+        need = compare.departure_periods(cp.multiplier) + 500
+        return lo, (int(math.ceil(need)) if need <= s.unstable_max_periods else s.max_periods)
 
     # --- assembly ------------------------------------------------------------------------
     def run(self) -> dict:
@@ -225,9 +337,10 @@ class Report:
         stat = self.static()
         mesh = self.mesh()
         frc = self.frc(lin)
+        sweeps = self.sweeps(frc) if self.settings.sweep else None
         self.timings["total"] = time.perf_counter() - t_all
-        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings)
-        write_outputs(self.out, metrics, lin, stat, mesh, frc)
+        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps)
+        write_outputs(self.out, metrics, lin, stat, mesh, frc, sweeps)
         return metrics
 
 
@@ -242,10 +355,6 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     scored = (steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)) and all(
         np.isfinite(v) for v in rom_ext.values())
     row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if scored else None
-    if not row["rom_stable"]:
-        # started on an unstable ROM orbit: did FEM leave it? (the stable orbits differ from it by
-        # O(0.1) of the orbit scale, ROM-vs-FEM differences are O(1e-3))
-        row["fem_left_unstable_orbit"] = (row["abs_freq"]["max_rel"] > 1e-2) if row["abs_freq"] else None
     row["detuning"] = None
     if scored and row["rom_stable"]:
         par = rom.par(row["freq_hz"] * ratio, row["vac_v"])
@@ -258,7 +367,34 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     return row
 
 
-def build_metrics(params, settings, lin, stat, mesh, frc, timings) -> dict:
+def sweep_metrics(sweeps: dict) -> dict[str, dict]:
+    """The sweep section's metrics (docs/validation.md, "Sweeps")."""
+    m: dict[str, dict] = {}
+    if not sweeps or sweeps.get("skipped"):
+        return m
+    tag = f"vac{sweeps['vac_v']:g}"
+    f_lo, f_hi = sweeps["rom_folds_hz"]
+    ratio = sweeps["freq_ratio_rom_over_fem"]
+    m[f"sweep.rom_fold_width_hz.{tag}"] = _metric(f_hi - f_lo, "Hz", "ROM hysteresis width: upper - lower fold frequency")
+    for model, name in (("fem", "FEM"), ("rom", "ROM")):
+        r = sweeps[model]
+        for d, fold, word in (("up", f_hi, "upper"), ("down", f_lo, "lower")):
+            j = r[f"{d}_jump_hz"]
+            m[f"sweep.{model}_{d}_jump_hz.{tag}"] = _metric(j, "Hz", f"{name} {d}-sweep jump frequency (bisected)")
+            diff = None if j is None else (j * ratio if model == "fem" else j) - fold
+            m[f"sweep.{model}_{d}_jump_minus_rom_fold_hz.{tag}"] = _metric(
+                diff, "Hz", f"{name} {d}-sweep jump minus the ROM's {word} fold"
+                + (" (FEM at equal detuning: jump x f_lin,ROM / f_lin,FEM)" if model == "fem" else
+                   " (the sweep protocol's own delay and resolution)"), "error" if model == "fem" else "value")
+        m[f"sweep.{model}_width_hz.{tag}"] = _metric(r["width_hz"], "Hz", f"{name} hysteresis width: up jump - down jump")
+        m[f"sweep.{model}_periods.{tag}"] = _metric(r["up"]["periods"] + r["down"]["periods"], "count",
+                                                    f"{name} forcing periods integrated by both sweeps", "cost")
+        m[f"sweep.{model}_steps.{tag}"] = _metric(len(r["up"]["steps"]) + len(r["down"]["steps"]), "count",
+                                                  f"{name} sweep steps (grid + bisection), both directions", "cost")
+    return m
+
+
+def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None) -> dict:
     """metrics.json: every number with unit and definition (docs/validation.md)."""
     m: dict[str, dict] = {}
     for r in lin["rows"]:
@@ -302,14 +438,27 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings) -> dict:
         m[f"frc.rom_orbits_found.vac{vac:g}"] = _metric(
             sum(all(math.isfinite(r[f"rom_{k}"]) for k in compare.EXTREMA) for r in rows), "count",
             "checked points at which the ROM has its orbit (a regressed ROM may lose some)", "count")
+        unst = [r for r in rows if not r["rom_stable"] and r.get("departure")]
+        m[f"frc.unstable_starts_left.vac{vac:g}"] = _metric(
+            sum(r["departure"]["verdict"].startswith("left to") for r in unst), "count",
+            "FEM runs started on unstable ROM orbits that left them and settled on a stable branch", "count")
+        for r in unst:
+            if r["role"] == "unstable" and r["departure"]["growth_per_period"]:
+                m[f"frc.unstable_growth_rel_diff.vac{vac:g}"] = _metric(
+                    (r["departure"]["growth_per_period"] - 1) / (r["rom_multiplier"] - 1) - 1, "1",
+                    "FEM growth rate per period of the departure from the mid-branch unstable ROM orbit "
+                    "relative to the ROM's (mu - 1), minus 1 (not recomputed by gyroval regress)")
         both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
         m[f"frc.bistable_branches_reached.vac{vac:g}"] = _metric(
             len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled",
             "count")
+    m.update(sweep_metrics(sweeps))
     for k, v in timings.items():
         m[f"cost.{k.lower().replace(' ', '_')}_s"] = _metric(v, "s", f"wall time: {k}", "cost")
     reference = {"linear": lin, "static": stat, "mesh": {k: v for k, v in mesh.items() if k != "rows"},
                  "frc_checks": frc["checks"], "fem_linear_drive_hz": frc["fem_linear_drive_hz"]}
+    if sweeps:
+        reference["sweeps"] = sweeps
     return {"metrics_version": METRICS_VERSION, "code_version": code_version(), "device": params.to_dict(),
             "settings": asdict(settings), "metrics": m, "reference": reference}
 
@@ -327,7 +476,8 @@ def _csv(path: Path, rows: list[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict) -> None:
+def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
+                  sweeps: dict | None = None) -> None:
     from . import plots
 
     atomic_write_text(out / "metrics.json", json.dumps(jsonable(metrics), indent=1))
@@ -339,7 +489,13 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
             "frc_errors.png": plots.plot_check_errors(frc["checks"], out / "frc_errors.png")}
     if mesh.get("rows"):
         figs["convergence.png"] = plots.plot_convergence(mesh["rows"], out / "convergence.png")
-    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs))
+    if sweeps and not sweeps.get("skipped"):
+        rows = [{"model": model, "direction": d, **st} for model in ("fem", "rom") for d in ("up", "down")
+                for st in sweeps[model][d]["steps"]]
+        _csv(out / "sweeps.csv", rows)
+        curve = next(c for c in frc["curves"] if c["vac_v"] == sweeps["vac_v"])
+        figs["sweeps.png"] = plots.plot_sweeps(curve, sweeps, out / "sweeps.png")
+    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps)
     atomic_write_text(out / "report.md", md)
     atomic_write_text(out / "report.html", render_html(md, {k: out / k for k in figs}))
 
@@ -348,7 +504,8 @@ def _fmt(v, spec=".3e"):
     return "—" if v is None else format(v, spec)
 
 
-def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str]) -> str:
+def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str],
+                    sweeps: dict | None = None) -> str:
     m = metrics["metrics"]
     s = metrics["settings"]
     L = ["# gyroval report", "",
@@ -388,6 +545,19 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
         d = r["detuning"].get("max_rel") if isinstance(r.get("detuning"), dict) else None
         L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {'yes' if r['rom_stable'] else 'no'} | "
                  f"{r['fem_outcome']} | {r['fem_periods']} | {r['fem_branch']} | {_fmt(a, '.2e')} | {_fmt(d, '.2e')} |")
+    unst = [r for r in frc["checks"] if r.get("departure")]
+    if unst:
+        L += ["", "FEM started on unstable ROM orbits (verdict, docs/validation.md): growth of the "
+                  "departure per period vs the ROM's unstable multiplier.", "",
+              "| v_ac (V) | f (Hz) | ROM multiplier | FEM growth | periods run / ROM departure estimate | "
+              "final deviation | verdict |", "|---:|---:|---:|---:|---:|---:|---|"]
+        for r in unst:
+            dep = r["departure"]
+            L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['rom_multiplier']:.5f} | "
+                     f"{_fmt(dep['growth_per_period'], '.5f')} | {r['fem_periods']} / "
+                     f"{_fmt(r['departure_periods_rom'], '.0f')} | {_fmt(dep['final_deviation'], '.2e')} | "
+                     f"{dep['verdict']} |")
+    L += render_sweeps(sweeps, s)
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):
@@ -398,6 +568,39 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
             L.append(f"| {k[5:-2]} | {_fmt(v['value'], '.1f')} |")
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     return "\n".join(L) + "\n"
+
+
+def render_sweeps(sweeps: dict | None, settings: dict) -> list[str]:
+    """Markdown of the sweep section (empty without --sweep)."""
+    if not sweeps:
+        return ["", "### Frequency sweeps", "", "Not run (`gyroval report --sweep` runs them)."]
+    if sweeps.get("skipped"):
+        return ["", "### Frequency sweeps", "", f"Skipped: {sweeps['skipped']}."]
+    p = sweeps["plan"]
+    f_lo, f_hi = sweeps["rom_folds_hz"]
+    L = ["", f"### Frequency sweeps, v_ac = {sweeps['vac_v']:g} V", "",
+         f"Stepwise sweeps from {p['f_start_hz']:.1f} to {p['f_stop_hz']:.1f} Hz and back in {p['step_hz']:g} Hz "
+         f"steps, each step continuing from the previous step's final state; a jump (q peak-to-peak change "
+         f"> {p['jump_rel']:.0%}) is bisected to {p['refine_hz']:g} Hz. FEM: {sweeps['elements']} elements, "
+         f"{sweeps['steps_per_period']} steps per period; ROM: the same protocol on the ROM (its jumps minus its "
+         f"folds are the protocol's own delay). ROM folds: {f_lo:.3f} and {f_hi:.3f} Hz "
+         f"(width {f_hi - f_lo:.3f} Hz).", "",
+         "| model | up jump (Hz) | down jump (Hz) | width (Hz) | ± (Hz) | steps | periods | wall (s) |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for model in ("fem", "rom"):
+        r = sweeps[model]
+        L.append(f"| {model.upper()} | {_fmt(r['up_jump_hz'], '.3f')} | {_fmt(r['down_jump_hz'], '.3f')} | "
+                 f"{_fmt(r['width_hz'], '.3f')} | {_fmt(r['width_uncertainty_hz'], '.3f')} | "
+                 f"{len(r['up']['steps']) + len(r['down']['steps'])} | {r['up']['periods'] + r['down']['periods']} | "
+                 f"{r['up']['wall_s'] + r['down']['wall_s']:.1f} |")
+    ratio = sweeps["freq_ratio_rom_over_fem"]
+    fu, fd = sweeps["fem"]["up_jump_hz"], sweeps["fem"]["down_jump_hz"]
+    if fu is not None and fd is not None:
+        L += ["", f"FEM jumps at equal detuning (x {ratio:.9f}): up {fu * ratio:.3f} Hz "
+                  f"({fu * ratio - f_hi:+.3f} from the ROM's upper fold), down {fd * ratio:.3f} Hz "
+                  f"({fd * ratio - f_lo:+.3f} from the lower fold). Wall times are summed task times "
+                  f"(the sweeps run in parallel)."]
+    return L
 
 
 def render_html(md: str, figures: dict[str, Path]) -> str:

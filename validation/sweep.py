@@ -15,21 +15,22 @@ lingers near the fold's ghost).
 The chain is a generator that yields :class:`validation.tasks.Task` and receives their
 results, so every step is cached on disk like any other task (an interrupted sweep replays
 its finished steps from the cache and resumes), and several sweeps (up and down, FEM and ROM)
-advance together on one executor (:func:`run_chains`). Task results need ``outcome``,
+run side by side on one executor (:func:`run_chains`), each chain's next step submitted as
+soon as its previous one returns. Task results need ``outcome``,
 ``q_max``, ``q_min`` and ``final_state`` (None when the run gives none: pull-in, failure).
 """
 
 from __future__ import annotations
 
 import math
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any, Callable, Generator
 
 import numpy as np
 from tqdm import tqdm
 
-from .tasks import Task, TaskCache, run_tasks
+from .tasks import Task, TaskCache, execute
 
 #: outcomes after which a sweep can continue from the run's final state
 CONTINUABLE = ("steady", "not-converged")
@@ -45,6 +46,8 @@ class SweepPlan:
     step_hz: float
     refine_hz: float
     jump_rel: float = 0.2
+    extensions: int = 2     # a step not steady after its task's periods is run on this many times
+
 
     def __post_init__(self) -> None:
         for name in ("f_start_hz", "f_stop_hz", "step_hz", "refine_hz", "jump_rel"):
@@ -53,6 +56,8 @@ class SweepPlan:
                 raise ValueError(f"{name} = {v!r}: must be a finite number > 0")
         if self.f_start_hz == self.f_stop_hz:
             raise ValueError(f"f_stop_hz = {self.f_stop_hz!r}: must differ from f_start_hz")
+        if not (isinstance(self.extensions, int) and 0 <= self.extensions <= 100):
+            raise ValueError(f"extensions = {self.extensions!r}: must be an integer in [0, 100]")
         if self.refine_hz > self.step_hz:
             raise ValueError(f"refine_hz = {self.refine_hz!r}: must be <= step_hz = {self.step_hz!r}")
 
@@ -69,7 +74,8 @@ class SweepPlan:
         return f
 
     def reversed(self) -> "SweepPlan":
-        return SweepPlan(self.f_stop_hz, self.f_start_hz, self.step_hz, self.refine_hz, self.jump_rel)
+        return SweepPlan(self.f_stop_hz, self.f_start_hz, self.step_hz, self.refine_hz, self.jump_rel,
+                         self.extensions)
 
 
 @dataclass
@@ -119,23 +125,40 @@ def jumped(before: dict, after: dict, jump_rel: float) -> bool:
     return abs(a1 - a0) > jump_rel * max(abs(a0), 1e-300)
 
 
-def _nearer_after(before: dict, mid: dict, after: dict) -> bool:
-    """Bisection side: True if ``mid`` belongs with ``after`` (nearer in log amplitude, or
-    without an orbit), so the switch lies between ``before`` and ``mid``."""
+def _nearer_after(before: dict, mid: dict, after: dict, jump_rel: float) -> bool:
+    """Bisection side: True if ``mid`` belongs with ``after``, so that the switch lies between
+    ``before`` and ``mid``. A steady mid belongs to the end nearer in log amplitude; a mid
+    still moving after all its runs ('not-converged') belongs with ``after`` once it is more
+    than jump_rel/2 away from ``before`` (in transit: past a fold the orbit drifts off slowly
+    near the fold's ghost), else with ``before`` (slow convergence on the same branch)."""
     a0, am, a1 = amplitude(before), amplitude(mid), amplitude(after)
     if mid.get("outcome") not in CONTINUABLE or am is None or am <= 0:
         return True
     if a1 is None or a1 <= 0 or after.get("outcome") not in CONTINUABLE:
         return False  # mid has an orbit, after has none: the switch lies between them
+    if mid.get("outcome") != "steady":
+        return abs(am / a0 - 1.0) > 0.5 * jump_rel
     return abs(math.log(am / a0)) > abs(math.log(a1 / am))
 
 
 def _record(freq_hz: float, kind: str, r: dict) -> dict:
-    keep = ("outcome", "periods", "p_max", "p_min", "q_max", "q_min", "wall_s", "message")
+    keep = ("outcome", "periods", "runs", "p_max", "p_min", "q_max", "q_min", "wall_s", "message")
     return {"freq_hz": float(freq_hz), "kind": kind, **{k: r.get(k) for k in keep}, "amplitude": amplitude(r)}
 
 
 MakeTask = Callable[[float, Any], Task]
+
+
+def _settle(plan: SweepPlan, make_task: MakeTask, f: float, state: Any) -> Generator[Task, dict, dict]:
+    """One step at ``f``: its task, then up to ``plan.extensions`` more from its final state
+    while it is 'not-converged' (near a fold the transient crawls: the slowest multiplier -> 1;
+    just past one the orbit lingers at the fold's ghost). Periods and wall time add up."""
+    r = yield make_task(f, state)
+    periods, wall, runs = r.get("periods") or 0, r.get("wall_s") or 0.0, 1
+    while r.get("outcome") == "not-converged" and r.get("final_state") is not None and runs <= plan.extensions:
+        r = yield make_task(f, r["final_state"])
+        periods, wall, runs = periods + (r.get("periods") or 0), wall + (r.get("wall_s") or 0.0), runs + 1
+    return {**r, "periods": periods, "wall_s": wall, "runs": runs}
 
 
 def sweep_chain(plan: SweepPlan, make_task: MakeTask, start: Any = None) -> Generator[Task, dict, SweepResult]:
@@ -145,15 +168,15 @@ def sweep_chain(plan: SweepPlan, make_task: MakeTask, start: Any = None) -> Gene
     out = SweepResult(plan.direction)
     state, prev, prev_f = start, None, None
     for f in plan.grid():
-        r = yield make_task(float(f), state)
+        r = yield from _settle(plan, make_task, float(f), state)
         out.steps.append(_record(f, "grid", r))
         if prev is not None and jumped(prev, r, plan.jump_rel):
             fa, sa, ra, fb, rb = prev_f, state, prev, float(f), r
             while abs(fb - fa) > plan.refine_hz:
                 fm = 0.5 * (fa + fb)
-                rm = yield make_task(fm, sa)
+                rm = yield from _settle(plan, make_task, fm, sa)
                 out.steps.append(_record(fm, "refine", rm))
-                if _nearer_after(ra, rm, rb):
+                if _nearer_after(ra, rm, rb, plan.jump_rel):
                     fb, rb = fm, rm
                 else:
                     fa, sa, ra = fm, rm["final_state"], rm
@@ -172,33 +195,58 @@ def sweep_chain(plan: SweepPlan, make_task: MakeTask, start: Any = None) -> Gene
 def run_chains(chains: dict[str, Generator[Task, dict, SweepResult]], cache: TaskCache, workers: int = 1,
                executor: Executor | None = None, progress: bool = True,
                desc: str = "sweeps") -> dict[str, SweepResult]:
-    """Advance several sweep chains together: each round runs the next step of every unfinished
-    chain in parallel (one process pool of ``workers`` for the whole run, or ``executor``);
-    every step is cached as it finishes."""
-    pending: dict[str, Task] = {}
+    """Run several sweep chains side by side: each chain's next step is submitted as soon as its
+    previous one returns (one process pool of ``workers`` for the whole run, or ``executor``;
+    in this process, one chain after the other, when ``workers == 1``). A step found in
+    ``cache`` is not run again; every step is cached as it finishes."""
     done: dict[str, SweepResult] = {}
-    for name, ch in chains.items():
-        pending[name] = next(ch)
+    bar = tqdm(desc=desc, unit="step", disable=not progress, leave=False)
+
+    def advance(name: str, result: dict | None) -> Task | None:
+        """Feed ``result`` to chain ``name`` (None: start it); its next task not in the cache."""
+        ch = chains[name]
+        try:
+            task = next(ch) if result is None else ch.send(result)
+            while (hit := cache.get(task)) is not None:
+                bar.update()
+                task = ch.send(hit)
+            return task
+        except StopIteration as stop:
+            done[name] = stop.value
+            return None
+
     own = executor is None and workers > 1
     ex = ProcessPoolExecutor(max_workers=workers) if own else executor
-    bar = tqdm(desc=desc, unit="step", disable=not progress, leave=False)
     try:
-        while pending:
-            names = list(pending)
-            res = run_tasks([pending[n] for n in names], cache, workers=min(workers, len(names)), executor=ex,
-                            progress=False)
-            bar.update(len(names))
-            for n, r in zip(names, res):
-                try:
-                    pending[n] = chains[n].send(r)
-                except StopIteration as stop:
-                    done[n] = stop.value
-                    del pending[n]
+        if ex is None:
+            for name in chains:
+                task = advance(name, None)
+                while task is not None:
+                    r = execute(task.func, task.inputs)
+                    cache.put(task, r)
+                    bar.update()
+                    task = advance(name, r)
+            return done
+        running = {}
+        for name in chains:
+            task = advance(name, None)
+            if task is not None:
+                running[ex.submit(execute, task.func, task.inputs)] = (name, task)
+        while running:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                name, task = running.pop(fut)
+                r = fut.result()
+                cache.put(task, r)
+                bar.update()
+                nxt = advance(name, r)
+                if nxt is not None:
+                    running[ex.submit(execute, nxt.func, nxt.inputs)] = (name, nxt)
+        return done
     finally:
         bar.close()
         if own:
             ex.shutdown(cancel_futures=True)
-    return done
 
 
 def hysteresis(up: SweepResult, down: SweepResult) -> dict:

@@ -1,0 +1,48 @@
+"""validation.compare: the verdict on FEM runs started on unstable ROM orbits."""
+
+import math
+
+import numpy as np
+import pytest
+
+from validation.compare import LEFT_REL, departure_periods, unstable_departure
+
+A_ROM = 0.7135
+
+
+def logistic_departure(mu: float, periods: int, offset: float = 4e-4, seed: float = 3e-4,
+                       target: float = 0.8465) -> np.ndarray:
+    """Amplitude per period leaving an unstable orbit at multiplier mu: a constant model
+    offset plus a deviation growing as mu^k that saturates at the stable orbit ``target``."""
+    k = np.arange(periods)
+    span = target / A_ROM - 1.0
+    dev = span / (1.0 + (span / seed - 1.0) * mu ** (-k.astype(float)))
+    return A_ROM * (1.0 + offset + dev)
+
+
+@pytest.mark.parametrize("mu", [1.002, 1.0046, 1.02])
+def test_growth_rate_recovered_despite_a_constant_model_offset(mu):
+    # the fit uses per-period changes, which cancel the offset; a logistic's growth stays
+    # within 2 % of mu - 1 while the deviation is below 2e-2 of a 0.19 span
+    n = int(departure_periods(mu, 3e-4, 0.3)) + 400
+    r = unstable_departure(list(logistic_departure(mu, n)), A_ROM, mu, "steady", "upper")
+    assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=0.1)
+    assert r["verdict"] == "left to upper" and r["final_deviation"] > 0.1
+
+
+def test_leaving_and_not_left_verdicts():
+    mu = 1.0046
+    a = logistic_departure(mu, 900)  # deviation 0.05 after 900 periods: moving, not arrived
+    r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper")
+    assert r["verdict"] == "leaving toward larger amplitude"  # no curve given: sides unnamed
+    a = logistic_departure(mu, 300)  # 1.2e-3: inside LEFT_REL
+    r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper")
+    assert r["verdict"] == "not left" and r["final_deviation"] < LEFT_REL
+    down = 2 * A_ROM - logistic_departure(mu, 2000)   # toward the smaller amplitude
+    r = unstable_departure(list(down), A_ROM, mu, "steady", "lower")
+    assert r["verdict"] == "left to lower"
+
+
+def test_departure_periods():
+    assert departure_periods(1.0046, 3e-4, 0.3) == pytest.approx(math.log(1000) / math.log(1.0046))
+    assert departure_periods(0.999) == math.inf
