@@ -33,16 +33,17 @@ class SimulationOptions:
     min_periods: int = 10
     max_periods: int = 5000
     start: str = "linear"          # "linear" (harmonic response of the linearised ROM) or "rest"
-    # floor of the Aitken ratio: the slowest contraction per period the ROM can have
-    # (free_decay_per_period). Without it, fast-decaying components make the ratio small and
-    # the estimate optimistic: a sweep step started on an orbit that no longer exists was
-    # declared steady after 10 periods (0 keeps the plain estimate)
-    min_ratio: float = 0.0
+    # floor of the Aitken ratio; None: the first modes' free decay per forcing period
+    # (free_decay_per_period), the slowest contraction the linear ROM has. Without it,
+    # fast-decaying components make the ratio small and the estimate optimistic: a sweep
+    # step started on an orbit that no longer exists was declared steady after 10 periods.
+    # 0 gives the plain estimate
+    min_ratio: float | None = None
 
     def __post_init__(self) -> None:
         if self.start not in ("linear", "rest"):
             raise ValueError(f"start = {self.start!r}: must be 'linear' or 'rest'")
-        if not (0.0 <= self.min_ratio < 1.0):
+        if self.min_ratio is not None and not (0.0 <= self.min_ratio < 1.0):
             raise ValueError(f"min_ratio = {self.min_ratio!r}: must be in [0, 1)")
         if not (0 < self.tol < 1):
             raise ValueError(f"tol = {self.tol!r}: must be in (0, 1)")
@@ -118,6 +119,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
     x = np.asarray(x0, dtype=float)
     period = 2 * np.pi / par[0]
     c = rom.coeffs
+    r_min = free_decay_per_period(rom, freq_hz) if options.min_ratio is None else options.min_ratio
 
     def gap_event(t, y, _par):
         return min(1 - c.phi_com * y[0], 1 - c.psi_com * y[1]) - PULLIN_GAP
@@ -144,7 +146,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
             scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
             deltas.append(np.max(np.abs(np.subtract(ext, hist[-1]))) / scale)
         hist.append(ext)
-        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas, options.min_ratio) < options.tol:
+        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas, r_min) < options.tol:
             return SteadyState("steady", freq_hz, n + 1, *ext, state=x.copy(), history=np.array(hist))
     ext = hist[-1]
     return SteadyState("not-converged", freq_hz, options.max_periods, *ext, state=x.copy(),

@@ -115,3 +115,29 @@ def test_regress_cli_exit_codes(tmp_path):
     r = subprocess.run([sys.executable, "-m", "validation.cli", "regress", "--baseline", str(BASELINE),
                         "--metrics", str(f)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 1 and f"WORSE {key}" in r.stdout
+
+
+def test_mini_report_with_sweeps(tmp_path):
+    # the --sweep glue end to end on a miniature (2 elements, 100 steps per period, 10 Hz grid,
+    # bisection to 5 Hz, <= 3 x 150 periods per step): files, metrics and one physical bound.
+    # A stepwise sweep cannot jump before the branch it rides ends: the ROM's up jump lies at
+    # or beyond its upper fold and the down jump at or below the lower fold (to the 5 Hz
+    # bisection); the FEM sweeps run on the same grid (their jumps are too coarse here to assert).
+    s = ReportSettings(vacs=(1.0,), points=2, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
+                       unstable_max_periods=40, static_vdcs=(10.0,), modes_vdcs=(10.0,), convergence_elements=(2,),
+                       ringdown=False, quick=True, sweep=True, sweep_step_hz=10.0, sweep_refine_hz=5.0,
+                       sweep_margin_hz=10.0, sweep_elements=2, sweep_steps_per_period=100, sweep_max_periods=150,
+                       sweep_rtol=1e-3)
+    metrics = Report(DeviceParams(), s, tmp_path, workers=2, progress=False).run()
+    m = metrics["metrics"]
+    for name in ("sweeps.csv", "sweeps.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    sw = metrics["reference"]["sweeps"]
+    f_lo, f_hi = sw["rom_folds_hz"]
+    assert f_hi - f_lo == pytest.approx(35.88, abs=0.01)  # the ROM's 1 V band (tests/test_frc.py)
+    up, down = m["sweep.rom_up_jump_hz.vac1"]["value"], m["sweep.rom_down_jump_hz.vac1"]["value"]
+    assert up is not None and down is not None
+    assert up >= f_hi - 2.5 and down <= f_lo + 2.5
+    assert m["sweep.rom_width_hz.vac1"]["value"] == pytest.approx(up - down)
+    assert m["sweep.fem_steps.vac1"]["value"] >= 2 * 8  # both grids (34630 .. 34700) at least
+    assert "### Frequency sweeps, v_ac = 1 V" in (tmp_path / "report.md").read_text()

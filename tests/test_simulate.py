@@ -62,3 +62,30 @@ def test_bad_options(kw, msg):
 def test_bad_frequency():
     with pytest.raises(ValueError, match="freq_hz"):
         simulate_steady(ROM, -5.0)
+
+
+def test_steady_estimate_has_the_free_decay_as_its_ratio_floor():
+    # warm start 10 Hz away (v_ac 0.1 V, 35.5 kHz): fast components die first and make the
+    # consecutive-change ratio small, so the plain Aitken estimate stops early, 2.3x its
+    # tolerance from the limit (measured); with the ratio floored at the first modes' free
+    # decay per period (0.984) it stops within 0.53x (measured). Reference: the periodic orbit
+    # by Newton. Bounds: plain > 1.5 tol, floored < 1.0 tol.
+    from rom.continuation import periodic_orbit
+    from rom.frc import gyroscope_problem
+    from rom.simulate import free_decay_per_period, linear_response_state, orbit_extrema
+
+    rom = GyroscopeROM(DeviceParams(v_ac_v=0.1))
+    pr = gyroscope_problem(rom)
+    par0, par1 = rom.par(35500.0, 0.1), rom.par(35510.0, 0.1)
+    x0 = periodic_orbit(pr, par0, x_guess=linear_response_state(rom, par0))
+    ref = orbit_extrema(rom, periodic_orbit(pr, par1, x_guess=x0), par1)
+    scale = max(ref["q_max"] - ref["q_min"], ref["p_max"] - ref["p_min"])
+    # exp(-pi f_1 / (Q f)) with f_1 = 35 179.036 Hz, the exact first (sense) frequency
+    assert free_decay_per_period(rom, 35510.0) == pytest.approx(np.exp(-np.pi * 35179.036 / (200 * 35510.0)),
+                                                                rel=1e-8)
+    errs = {}
+    for floor in (0.0, None):
+        r = simulate_steady(rom, 35510.0, 0.1, x0=x0, options=SimulationOptions(tol=1e-5, min_ratio=floor))
+        assert r.outcome == "steady"
+        errs[floor] = max(abs(getattr(r, k) - ref[k]) for k in ref) / scale
+    assert errs[0.0] > 1.5e-5 and errs[None] < 1.0e-5

@@ -158,9 +158,14 @@ def plot_sweeps(curve: dict, sweeps: dict, path: str | Path) -> Path:
              ("rom", "up"): (".", "tab:orange"), ("rom", "down"): (".", "tab:cyan")}
     for (model, d), (m, c) in style.items():
         steps = sorted((s for s in sweeps[model][d]["steps"] if s["amplitude"] is not None), key=lambda s: s["freq_hz"])
-        ax.plot([s["freq_hz"] for s in steps], [s["amplitude"] for s in steps], m, color=c,
+        settled = [s for s in steps if s["outcome"] == "steady"]
+        moving = [s for s in steps if s["outcome"] != "steady"]
+        ax.plot([s["freq_hz"] for s in settled], [s["amplitude"] for s in settled], m, color=c,
                 ms=7 if model == "fem" else 4, mfc="none" if model == "fem" else None,
                 label=f"{model.upper()} sweep {d}")
+        if moving:
+            ax.plot([s["freq_hz"] for s in moving], [s["amplitude"] for s in moving], "x", color=c,
+                    ms=6 if model == "fem" else 3, label=f"{model.upper()} sweep {d}: not settled (last period)")
         j = sweeps[model][f"{d}_jump_hz"]
         if j is not None:
             ax.axvline(j, color=c, lw=0.8, ls=":" if model == "rom" else "-")

@@ -7,7 +7,7 @@ import time
 
 from rom.model import GyroscopeROM
 from rom.params import DeviceParams
-from rom.simulate import SimulationOptions, free_decay_per_period, simulate_steady
+from rom.simulate import SimulationOptions, simulate_steady
 
 
 def rom_transient(device: dict, freq_hz: float, v_ac_v: float, initial_state: list[float] | None,
@@ -20,8 +20,7 @@ def rom_transient(device: dict, freq_hz: float, v_ac_v: float, initial_state: li
     t0 = time.perf_counter()
     res = simulate_steady(rom, freq_hz, v_ac_v, x0=initial_state,
                           options=SimulationOptions(tol=steady_rtol, min_periods=min_periods,
-                                                    max_periods=max_periods,
-                                                    min_ratio=free_decay_per_period(rom, freq_hz)))
+                                                    max_periods=max_periods))
     fin = [float(x) for x in res.state]
     return {"outcome": res.outcome, "periods": res.periods,
             **{k: (float(getattr(res, k)) if math.isfinite(getattr(res, k)) else None)

@@ -4,10 +4,10 @@ A sweep is a chain of transient runs: each step starts from the previous step's 
 (``final_state`` of the task result) at the next frequency of a uniform grid. A *jump* is a
 step whose drive-axis peak-to-peak amplitude A = q_max - q_min differs from the previous
 step's by more than ``jump_rel`` (relative). Where a grid step does, the interval is bisected
-from the last state before the change until it is shorter than ``refine_hz`` (a mid-point
-run belongs to the end it is nearer to in log amplitude); it is a jump
-only if the change is still larger than ``jump_rel`` across that short interval (a steep
-continuous branch flattens out under bisection, a jump does not). The jump
+from the last state before the change until it is shorter than ``refine_hz`` (see
+:func:`_nearer_after` for the side a mid-point run belongs to); it is a jump only if, across
+that short interval, the change is still larger than ``jump_rel`` or the far end is still in
+transit (a steep continuous branch flattens out under bisection, a jump does not). The jump
 frequency is the middle of the final interval (half its width is the uncertainty, before the
 protocol's own delay: each step runs at most ``max_periods``, and just past a fold the orbit
 lingers near the fold's ghost).
@@ -180,11 +180,13 @@ def sweep_chain(plan: SweepPlan, make_task: MakeTask, start: Any = None) -> Gene
                     fb, rb = fm, rm
                 else:
                     fa, sa, ra = fm, rm["final_state"], rm
-            # a jump stays a jump as the interval shrinks; a steep but continuous branch does not
-            if jumped(ra, rb, plan.jump_rel):
+            # a jump stays a jump as the interval shrinks (across it: a change > jump_rel, or an
+            # orbit still in transit), a steep but continuous branch does not
+            if jumped(ra, rb, plan.jump_rel) or rb.get("outcome") != "steady":
                 out.jumps.append({"from_hz": fa, "to_hz": fb, "jump_hz": 0.5 * (fa + fb),
                                   "uncertainty_hz": 0.5 * abs(fb - fa), "amplitude_before": amplitude(ra),
-                                  "amplitude_after": amplitude(rb), "outcome_after": rb.get("outcome")})
+                                  "amplitude_edge": amplitude(rb), "outcome_edge": rb.get("outcome"),
+                                  "amplitude_after": amplitude(r)})
         if r.get("outcome") not in CONTINUABLE or r.get("final_state") is None:
             out.ended = r.get("outcome") if r.get("outcome") not in CONTINUABLE else "failed"
             break
