@@ -417,6 +417,7 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
     m["static.fem_pullin_v"] = _metric(stat["fem_pullin_v"], "V", "FEM static pull-in voltage (bisection)")
     m["mesh.residual_rel_error"] = _metric(mesh["residual_rel_error"], "1",
                                            "FEM first-frequency error vs exact at the validation mesh", "error")
+
     for c in frc["curves"]:
         for i, sp in enumerate(sorted((sp for sp in c["special_points"] if sp["type"] == "fold"),
                                       key=lambda s: s["freq_hz"])):
@@ -534,6 +535,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
           "## 3. Frequency response, point by point", "",
           f"ROM linear drive frequency {frc['rom_linear_drive_hz']:.4f} Hz, FEM {frc['fem_linear_drive_hz']:.4f} Hz; "
           f"equal-detuning comparisons evaluate the ROM at f x {frc['freq_ratio_rom_over_fem']:.9f}.", ""]
+    L += _residuals_note(metrics, lin, mesh)
     for c in frc["curves"]:
         folds = sorted(sp["freq_hz"] for sp in c["special_points"] if sp["type"] == "fold")
         L.append(f"* v_ac = {c['vac_v']:g} V: {len(c['points'])} ROM points, {len(folds)} folds"
@@ -557,7 +559,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
                      f"{_fmt(dep['growth_per_period'], '.5f')} | {r['fem_periods']} / "
                      f"{_fmt(r['departure_periods_rom'], '.0f')} | {_fmt(dep['final_deviation'], '.2e')} | "
                      f"{dep['verdict']} |")
-    L += render_sweeps(sweeps, s)
+    L += render_sweeps(sweeps, s, mesh)
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):
@@ -570,18 +572,35 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     return "\n".join(L) + "\n"
 
 
-def render_sweeps(sweeps: dict | None, settings: dict) -> list[str]:
-    """Markdown of the sweep section (empty without --sweep)."""
+def _residuals_note(metrics: dict, lin: dict, mesh: dict) -> list[str]:
+    """The FEM's own errors, to read next to the ROM-vs-FEM differences (docs/validation.md)."""
+    q = metrics["device"]["quality_factor"]
+    out = []
+    res = mesh.get("residual_rel_error")
+    if res is not None:
+        out.append(f"FEM residuals: mesh error {res:.1e} in the first frequency; a frequency error e moves an "
+                   f"orbit by at most ~2 Q e = {2 * q * res:.1e} of its amplitude (at resonance).")
+    out.append("Per-period extrema are refined between time steps by the parabola vertex (error < (2 pi/N)^4/24 "
+               "at N steps per period); the integrator's period error is corrected in the excitation.")
+    return out + [""]
+
+
+def render_sweeps(sweeps: dict | None, settings: dict, mesh: dict | None = None) -> list[str]:
+    """Markdown of the sweep section (a line saying how to run it without --sweep)."""
     if not sweeps:
         return ["", "### Frequency sweeps", "", "Not run (`gyroval report --sweep` runs them)."]
     if sweeps.get("skipped"):
         return ["", "### Frequency sweeps", "", f"Skipped: {sweeps['skipped']}."]
     p = sweeps["plan"]
     f_lo, f_hi = sweeps["rom_folds_hz"]
+    row = next((r for r in (mesh or {}).get("rows", []) if r["n_elements"] == sweeps["elements"]), None)
+    mesh_note = "" if row is None else (
+        f" (mesh error {max(abs(row['sense_rel_error']), abs(row['drive_rel_error'])):.1e}, "
+        f"{max(abs(row['sense_rel_error']), abs(row['drive_rel_error'])) * f_hi:.2f} Hz)")
     L = ["", f"### Frequency sweeps, v_ac = {sweeps['vac_v']:g} V", "",
          f"Stepwise sweeps from {p['f_start_hz']:.1f} to {p['f_stop_hz']:.1f} Hz and back in {p['step_hz']:g} Hz "
          f"steps, each step continuing from the previous step's final state; a jump (q peak-to-peak change "
-         f"> {p['jump_rel']:.0%}) is bisected to {p['refine_hz']:g} Hz. FEM: {sweeps['elements']} elements, "
+         f"> {p['jump_rel']:.0%}) is bisected to {p['refine_hz']:g} Hz. FEM: {sweeps['elements']} elements{mesh_note}, "
          f"{sweeps['steps_per_period']} steps per period; ROM: the same protocol on the ROM (its jumps minus its "
          f"folds are the protocol's own delay). ROM folds: {f_lo:.3f} and {f_hi:.3f} Hz "
          f"(width {f_hi - f_lo:.3f} Hz).", "",
