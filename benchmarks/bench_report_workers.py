@@ -17,8 +17,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--points", type=int, default=3)
     args = ap.parse_args()
+    # unstable starts capped like the rest: one 2000-period departure run would set the
+    # makespan on its own (measured: speed-up 1.36 instead of 1.8) and hide the pool's scaling
     settings = ReportSettings(points=args.points, elements=4, steps_per_period=300, max_periods=150,
-                              steady_rtol=1e-4, ringdown=False, static_vdcs=(10.0,), modes_vdcs=(0.0,),
+                              unstable_max_periods=150, steady_rtol=1e-4, ringdown=False, static_vdcs=(10.0,), modes_vdcs=(0.0,),
                               convergence_elements=(2, 4), quick=True)
     times = {}
     for workers in (1, 2):
