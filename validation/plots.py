@@ -23,6 +23,15 @@ def _save(fig, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
+def _finish(fig, ax, path: str | Path, xlabel: str, ylabel: str) -> Path:
+    """Axis labels, a light grid, the legend; save (120 dpi)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path, 120)
+
+
 def _panel(ax, curve: dict, coord: str, title: str) -> None:
     pts = curve["points"]
     f = np.array([p["freq_hz"] for p in pts]) / 1e3
@@ -121,11 +130,7 @@ def plot_check_errors(checks: Sequence[dict], path: str | Path) -> Path:
                 f, e = np.array(pts).T
                 ax.semilogy(f / 1e3, np.maximum(e, 1e-12), marker, mfc="none" if mode == "detuning" else None,
                             label=f"v_ac = {vac:g} V, {'same frequency' if mode == 'abs_freq' else 'same detuning'}")
-    ax.set_xlabel("excitation frequency (kHz)")
-    ax.set_ylabel("max |FEM - ROM| / orbit scale")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    return _save(fig, path, 120)
+    return _finish(fig, ax, path, "excitation frequency (kHz)", "max |FEM - ROM| / orbit scale")
 
 
 def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
@@ -136,11 +141,7 @@ def plot_convergence(rows: Sequence[dict], path: str | Path) -> Path:
         for key, ls in (("sense_rel_error", "o-"), ("drive_rel_error", "s--")):
             ax.loglog([r["h_m"] * 1e6 for r in rs], [max(abs(r[key]), 1e-16) for r in rs], ls,
                       label=f"{form}, {key.split('_')[0]}")
-    ax.set_xlabel("element length h (um)")
-    ax.set_ylabel("|f_FEM / f_exact - 1|")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    return _save(fig, path, 120)
+    return _finish(fig, ax, path, "element length h (um)", "|f_FEM / f_exact - 1|")
 
 
 def plot_sweeps(curve: dict, sweeps: dict, path: str | Path) -> Path:
@@ -174,9 +175,5 @@ def plot_sweeps(curve: dict, sweeps: dict, path: str | Path) -> Path:
             ax.plot(sp["freq_hz"], sp["q_max"] - sp["q_min"], "D", color="tab:red", ms=5)
     lo, hi = sweeps["plan"]["f_start_hz"], sweeps["plan"]["f_stop_hz"]
     ax.set_xlim(min(lo, hi), max(lo, hi))
-    ax.set_xlabel("excitation frequency (Hz)")
-    ax.set_ylabel("q peak-to-peak / g")
     ax.set_title(f"stepwise sweeps, v_ac = {sweeps['vac_v']:g} V (vertical lines: jumps)", fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    return _save(fig, path, 120)
+    return _finish(fig, ax, path, "excitation frequency (Hz)", "q peak-to-peak / g")
