@@ -36,7 +36,9 @@ import scipy.linalg as sl
 import exudyn as exu
 
 from rom import modes as rom_modes
+from rom.model import GyroscopeROM
 from rom.params import DeviceParams
+from rom.simulate import free_decay_per_period
 
 from . import units as U
 from .model import FemModel, FemOptions, build_model
@@ -753,14 +755,12 @@ def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
 
 
 def slowest_decay_per_period(params: DeviceParams, freq_hz: float) -> float:
-    """exp(-sigma T_e) = exp(-pi (f_1 / f_e) / Q): free decay of the first modes (the least
-    damped: stiffness-proportional damping grows with frequency) over one drive period.
-    The decay rate of the damping beta K_beam is sigma = beta w_1^2 / 2 = pi f_1 / Q with
-    f_1 the exact first mechanical frequency (the lower of sense/drive; beta from
-    fem.model.damping_beta_s); the undamped electrostatic softening does not change it."""
-    f = rom_modes.first_frequencies_hz(params, 1)
-    f1 = min(f["sense"][0], f["drive"][0])
-    return math.exp(-math.pi * f1 / (params.quality_factor * freq_hz))
+    """exp(-pi (f_1 / f_e) / Q): free decay of the first modes (the least damped:
+    stiffness-proportional damping grows with frequency) over one drive period. The decay
+    rate of the damping beta K_beam is sigma = beta w_1^2 / 2 = pi f_1 / Q, the ROM's
+    omega_mech / 2Q (beta from fem.model.damping_beta_s), so this is the ROM's
+    rom.simulate.free_decay_per_period; the undamped electrostatic softening does not change it."""
+    return free_decay_per_period(GyroscopeROM(params), freq_hz)
 
 
 def _is_steady_aitken(hist: list[list[float]], rtol: float, n: int, r_min: float = 0.0) -> bool:

@@ -22,8 +22,9 @@ def logistic_departure(mu: float, periods: int, offset: float = 4e-4, seed: floa
 
 @pytest.mark.parametrize("mu", [1.002, 1.0046, 1.02])
 def test_growth_rate_recovered_despite_a_constant_model_offset(mu):
-    # the fit uses per-period changes, which cancel the offset; a logistic's growth stays
-    # within 2 % of mu - 1 while the deviation is below 2e-2 of a 0.19 span
+    # the fit uses per-period changes, which cancel the offset; a logistic's growth rate falls
+    # as the deviation nears its 0.19 span (the fit window reaches 2e-2, 11 % of it): measured
+    # 7.4 % below mu - 1 at all three mu; allowed 10 %
     n = int(departure_periods(mu, 3e-4, 0.3)) + 400
     r = unstable_departure(list(logistic_departure(mu, n)), A_ROM, mu, "steady", "upper")
     assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=0.1)

@@ -42,7 +42,6 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
             "q_max": _finite(res.q_max), "q_min": _finite(res.q_min),
             "wall_s": res.wall_s, "steps": res.steps, "message": res.message,
             "excitation_hz": _finite(getattr(res, "excitation_hz", math.nan)),
-            "history_q_max": [float(h[2]) for h in res.history[-50:]],
             "history_q_pp": [float(h[2] - h[3]) for h in res.history],
             **({"final_state": res.final_state.to_dict() if res.final_state else None} if return_state else {})}
 

@@ -224,14 +224,12 @@ class Report:
             curves.append(curve)
             self.rom_curves[vac] = curve
             for cp in compare.select_points(curve, s.points):
-                x0 = cp.x0
-                init = [x0[0], x0[1], x0[2] / rom.kappa_s, x0[3] / rom.kappa_s]
+                lo, hi = self.check_periods(cp)
                 tasks.append(Task("validation.fem_tasks:fem_transient",
                                   {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
-                                   "n_elements": s.elements, "initial": init,
-                                   "max_periods": self.check_periods(cp)[1],
-                                   "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol,
-                                   "min_periods": self.check_periods(cp)[0]},
+                                   "n_elements": s.elements, "initial": self._beam_initial(cp.x0),
+                                   "max_periods": hi, "steps_per_period": s.steps_per_period,
+                                   "steady_rtol": s.steady_rtol, "min_periods": lo},
                                   f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"))
                 checks.append((vac, curve, cp))
         self.timings["ROM continuation"] = time.perf_counter() - t0
@@ -242,14 +240,14 @@ class Report:
         for i, r in zip(order, done):
             fem[i] = r
         rows = []
-        for (vac, curve, cp), r in zip(checks, fem):
+        for (vac, curve, cp), task, r in zip(checks, tasks, fem):
             row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
                    "rom_x0": list(cp.x0),
                    **{f"rom_{k}": v for k, v in cp.rom.items()},
                    "fem_outcome": r.get("outcome"), "fem_periods": r.get("periods"), "fem_wall_s": r.get("wall_s"),
                    **{f"fem_{k}": r.get(k) for k in compare.EXTREMA},
                    "fem_branch": compare.settled_branch(curve, cp.freq_hz, r),
-                   "rom_multiplier": cp.multiplier, "fem_max_periods": self.check_periods(cp)[1]}
+                   "rom_multiplier": cp.multiplier, "fem_max_periods": task.inputs["max_periods"]}
             if not cp.stable:
                 row["departure_periods_rom"] = compare.departure_periods(cp.multiplier)
                 row["departure"] = compare.unstable_departure(
@@ -267,18 +265,17 @@ class Report:
         from . import sweep as sw
 
         s = self.settings
-        curves = {c["vac_v"]: c for c in frc["curves"]}
-        folded = [v for v, c in curves.items() if sum(sp["type"] == "fold" for sp in c["special_points"]) >= 2]
+        folded = [v for v, c in self.rom_curves.items() if len(c.folds()) >= 2]
         vac = s.sweep_vac if s.sweep_vac is not None else (max(folded) if folded else None)
         if vac is None or vac not in folded:
             return {"vac_v": vac, "skipped": "no ROM curve with two folds to sweep through"}
-        folds = sorted(sp["freq_hz"] for sp in curves[vac]["special_points"] if sp["type"] == "fold")[:2]
+        branch = self.rom_curves[vac]
+        folds = sorted(sp["freq_hz"] for sp in branch.folds())[:2]
         lo = s.sweep_step_hz * math.floor((folds[0] - s.sweep_margin_hz) / s.sweep_step_hz)
         hi = s.sweep_step_hz * math.ceil((folds[1] + s.sweep_margin_hz) / s.sweep_step_hz)
         up = sw.SweepPlan(lo, hi, s.sweep_step_hz, s.sweep_refine_hz)
         rom, problem = self.rom, gyroscope_problem(self.rom)
         device = self._device_at(v_ac_v=vac)
-        branch = self.rom_curves[vac]
 
         def rom_start(f: float) -> list[float]:
             # outside the band the orbit is unique: Newton from the nearest curve point
@@ -291,8 +288,7 @@ class Report:
                       "max_periods": s.sweep_max_periods, "steps_per_period": s.sweep_steps_per_period,
                       "steady_rtol": s.sweep_rtol, "return_state": True}
             if isinstance(state, dict) and "rom" in state:
-                x = state["rom"]
-                inputs["initial"] = [x[0], x[1], x[2] / rom.kappa_s, x[3] / rom.kappa_s]
+                inputs["initial"] = self._beam_initial(state["rom"])
             else:
                 inputs.update(initial=None, initial_state=state)
             return Task("validation.fem_tasks:fem_transient", inputs, f"FEM sweep f={f:.3f}")
@@ -317,6 +313,11 @@ class Report:
             u, d = res[f"{model}_up"], res[f"{model}_down"]
             out[model] = {"up": u.to_dict(), "down": d.to_dict(), **sw.hysteresis(u, d)}
         return out
+
+    def _beam_initial(self, x) -> list[float]:
+        """A ROM state (p, q, dp/dt_hat, dq/dt_hat) as fem_transient's ``initial`` (rates in 1/s)."""
+        k = self.rom.kappa_s
+        return [float(x[0]), float(x[1]), float(x[2]) / k, float(x[3]) / k]
 
     def check_periods(self, cp) -> tuple[int, int]:
         """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).

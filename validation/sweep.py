@@ -99,10 +99,6 @@ class SweepResult:
     def wall_s(self) -> float:
         return float(sum(s.get("wall_s") or 0.0 for s in self.steps))
 
-    def grid_steps(self) -> list[dict]:
-        return sorted((s for s in self.steps if s["outcome"] in CONTINUABLE),
-                      key=lambda s: s["freq_hz"], reverse=self.direction == "down")
-
     def to_dict(self) -> dict:
         return {"direction": self.direction, "steps": self.steps, "jumps": self.jumps, "ended": self.ended,
                 "periods": self.periods, "wall_s": self.wall_s}
