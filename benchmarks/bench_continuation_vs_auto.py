@@ -9,10 +9,10 @@ import argparse
 import statistics
 import time
 
-from rom.continuation.auto07p import auto_available, frequency_response as auto_frc
-from rom.frc import auto_system, default_range_hz, frequency_response
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
+from gyroval.rom.continuation.auto07p import auto_available, frequency_response as auto_frc
+from gyroval.rom.frc import auto_system, default_range_hz, frequency_response
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
 
 
 def timed(fn):

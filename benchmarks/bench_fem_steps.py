@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from fem import analyses as an
-from fem.model import build_model
-from rom.params import DeviceParams
+from gyroval.fem import analyses as an
+from gyroval.fem.model import build_model
+from gyroval.rom.params import DeviceParams
 
 
 def run(electrostatics: bool, n_elements: int = 8, steps: int = 4000,

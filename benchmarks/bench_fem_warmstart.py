@@ -38,11 +38,11 @@ import time
 
 import numpy as np
 
-from fem import analyses as an
-from rom.frequencies import linear_frequencies
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import simulate_steady
+from gyroval.fem import analyses as an
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import simulate_steady
 
 RTOL = 1e-5
 RUN = 5  # periods in a row

@@ -9,8 +9,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from rom.params import DeviceParams
-from validation.report import Report, ReportSettings
+from gyroval.rom.params import DeviceParams
+from gyroval.validation.report import Report, ReportSettings
 
 
 def main() -> None:

@@ -35,10 +35,10 @@ import numpy as np
 import scipy.linalg as sl
 import exudyn as exu
 
-from rom import modes as rom_modes
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import free_decay_per_period
+from gyroval.rom import modes as rom_modes
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import free_decay_per_period
 
 from . import units as U
 from .model import FemModel, FemOptions, build_model

@@ -39,8 +39,8 @@ from exudyn.itemInterface import (
     ObjectJointGeneric, ObjectRigidBody, ObjectRigidBody2D,
 )
 
-from rom import modes as rom_modes
-from rom.params import DeviceParams
+from gyroval.rom import modes as rom_modes
+from gyroval.rom.params import DeviceParams
 
 from . import units as U
 from .model import FemOptions, build_model, hermite_slope_mass

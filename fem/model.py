@@ -53,8 +53,8 @@ from exudyn.itemInterface import (
     ObjectConnectorCoordinateVector, ObjectGenericODE2, ObjectGround, ObjectRigidBody,
 )
 
-from rom import modes as rom_modes
-from rom.params import DeviceParams
+from gyroval.rom import modes as rom_modes
+from gyroval.rom.params import DeviceParams
 
 from . import units as U
 

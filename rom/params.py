@@ -156,7 +156,7 @@ def _range_text(meta: dict[str, Any]) -> str:
 
 def default_params() -> DeviceParams:
     """The seed's device (Table 1) at gyroval's documented operating point."""
-    return load_params(resources.files("rom") / "data" / "table1.toml")
+    return load_params(resources.files("gyroval.rom") / "data" / "table1.toml")
 
 
 def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:

@@ -37,7 +37,7 @@ import pytest
 from scipy.integrate import odeint, solve_ivp
 from scipy.optimize import fsolve, minimize_scalar
 
-from rom.continuation.auto07p import (
+from gyroval.rom.continuation.auto07p import (
     AUTO_MISSING_MESSAGE,
     AutoOptions,
     ForcedODE,

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from rom.continuation.auto07p import auto_available, frequency_response as auto_frc
-from rom.frc import FrcOptions, auto_system, frequency_response
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
+from gyroval.rom.continuation.auto07p import auto_available, frequency_response as auto_frc
+from gyroval.rom.frc import FrcOptions, auto_system, frequency_response
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
 
 pytestmark = pytest.mark.skipif(not auto_available(), reason="AUTO-07p cross-check needs the extra 'auto' and gfortran")
 
@@ -37,9 +37,9 @@ def test_extrema_along_the_curve_agree_with_auto(both):
     """At 15 of AUTO's points spread along the curve (stable and unstable), our orbit at AUTO's
     frequency (Newton from our nearest branch point) has AUTO's extrema to 1e-8 (AUTO's collocation
     NTST=60, NCOL=4 and output digits give ~1e-11; our shooting ~1e-12)."""
-    from rom.continuation import periodic_orbit
-    from rom.frc import gyroscope_problem
-    from rom.simulate import orbit_extrema
+    from gyroval.rom.continuation import periodic_orbit
+    from gyroval.rom.frc import gyroscope_problem
+    from gyroval.rom.simulate import orbit_extrema
 
     ours, theirs = both
     br = ours.branch

@@ -6,13 +6,13 @@ import sys
 
 import pytest
 
-from rom.params import DeviceParams, load_params
-from validation.cli import main
+from gyroval.rom.params import DeviceParams, load_params
+from gyroval.validation.cli import main
 
 
 def run(*args):
     """The installed console entry point, as a user runs it."""
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "gyroval.validation.cli", *args], capture_output=True, text=True)
 
 
 def test_params_round_trip(tmp_path, capsys):
@@ -86,13 +86,13 @@ def test_fem_modes_static_simulate_json(capsys):
     assert main(["modes", "--model", "fem", "--omega", "0", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     # FEM about the 10 V static state vs the ROM's uncoupled frequency: agree to ~1e-6 (docs/fem-model.md)
-    from rom.frequencies import linear_frequencies
+    from gyroval.rom.frequencies import linear_frequencies
     rom = linear_frequencies(DeviceParams(omega_rad_s=0.0))
     assert d["sense_hz"] == pytest.approx(rom["sense_hz"], rel=1e-5)
     assert d["drive_hz"] == pytest.approx(rom["drive_hz"], rel=1e-5)
     assert main(["static", "--model", "fem", "--json", "--elements", "4"]) == 0
     d = json.loads(capsys.readouterr().out)
-    from rom.statics import beam_pullin_voltage_v
+    from gyroval.rom.statics import beam_pullin_voltage_v
     # issue 4: FEM static pull-in within 0.5 % of the exact static value (measured +9e-6)
     assert d["pullin_voltage_v"] == pytest.approx(beam_pullin_voltage_v(DeviceParams()), rel=5e-3)
     assert main(["simulate", "--model", "fem", "--json", "--freq-hz", "30000", "--max-periods", "3"]) == 0

@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
+from gyroval.rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
                               periodic_orbit)
-from rom.continuation.examples import gyroscopic_2dof
+from gyroval.rom.continuation.examples import gyroscopic_2dof
 
 # omega, F, g, c1, c2, k1, k2, a1, a2: weakly nonlinear (a A^2 <~ 0.08), lightly damped
 P0 = np.array([0.85, 0.012, 0.1, 0.01, 0.01, 1.0, 1.1, 0.05, 0.1])

@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from rom.continuation import (Collocation, ContinuationOptions, PeriodicForcedProblem, Shooting,
+from gyroval.rom.continuation import (Collocation, ContinuationOptions, PeriodicForcedProblem, Shooting,
                               amplitude_homotopy, continuation, periodic_orbit)
-from rom.continuation.examples import duffing
+from gyroval.rom.continuation.examples import duffing
 
 P_HARD = np.array([0.6, 0.1, 0.06, 1.0, 0.5, 0.0, 0.0])  # hardening Duffing, folds near 1.13/1.28
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.integrate import odeint
 
-from rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
+from gyroval.rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
                               periodic_orbit)
-from rom.continuation.examples import duffing, van_der_pol
+from gyroval.rom.continuation.examples import duffing, van_der_pol
 
 from test_continuation_duffing import assert_count_changes_explained
 

@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import odeint
 from scipy.optimize import fsolve
 
-from rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
+from gyroval.rom.continuation import (Collocation, ContinuationOptions, Shooting, continuation,
                               periodic_orbit)
-from rom.continuation.examples import duffing
+from gyroval.rom.continuation.examples import duffing
 
 # (zeta, alpha, F): a hardening and a softening case with a clear bistable window
 CASES = {"hardening": (0.03, 0.5, 0.1), "softening": (0.03, -0.1, 0.08)}

@@ -4,9 +4,9 @@ fold curve in (w, F) closes at the cusp; compared with the one-harmonic-balance 
 import numpy as np
 import pytest
 
-from rom.continuation import (Collocation, ContinuationOptions, continuation, fold_continuation,
+from gyroval.rom.continuation import (Collocation, ContinuationOptions, continuation, fold_continuation,
                               periodic_orbit)
-from rom.continuation.examples import duffing
+from gyroval.rom.continuation.examples import duffing
 
 ALPHA = 0.3
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from rom.continuation import Collocation, ContinuationOptions, Shooting, continuation, periodic_orbit
-from rom.continuation.examples import duffing
+from gyroval.rom.continuation import Collocation, ContinuationOptions, Shooting, continuation, periodic_orbit
+from gyroval.rom.continuation.examples import duffing
 
 ZETA, W0, F = 0.05, 1.3, 0.2
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import exudyn as exu
 
-from fem import analyses as an
-from fem.model import build_model
-from rom.frequencies import linear_frequencies
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import simulate_steady
+from gyroval.fem import analyses as an
+from gyroval.fem.model import build_model
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import simulate_steady
 
 P = DeviceParams()
 

@@ -2,10 +2,10 @@
 
 import pytest
 
-from fem import analyses as an
-from fem import convergence as cv
-from rom.frequencies import linear_frequencies
-from rom.params import DeviceParams
+from gyroval.fem import analyses as an
+from gyroval.fem import convergence as cv
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.params import DeviceParams
 
 P = DeviceParams()
 

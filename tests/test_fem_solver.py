@@ -8,9 +8,9 @@ import exudyn as exu
 from exudyn.itemInterface import (MarkerNodeCoordinate, NodePoint, NodePointGround,
                                   ObjectConnectorCoordinateSpringDamper, ObjectMassPoint)
 
-from fem import analyses as an
-from fem.model import build_model, hermite_slope_mass
-from rom.params import DeviceParams
+from gyroval.fem import analyses as an
+from gyroval.fem.model import build_model, hermite_slope_mass
+from gyroval.rom.params import DeviceParams
 
 P = DeviceParams()
 

@@ -5,9 +5,9 @@ import math
 import pytest
 from scipy.optimize import brentq
 
-from fem import analyses as an
-from rom import modes
-from rom.params import DeviceParams
+from gyroval.fem import analyses as an
+from gyroval.rom import modes
+from gyroval.rom.params import DeviceParams
 
 P = DeviceParams()
 

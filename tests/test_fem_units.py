@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fem import units as U
+from gyroval.fem import units as U
 
 
 def test_derived_units_follow_from_base_units():

@@ -4,10 +4,10 @@ the second discretisation and the linear limit."""
 import numpy as np
 import pytest
 
-from rom.frc import FrcOptions, frequency_response
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import SimulationOptions, linear_response_state, simulate_steady
+from gyroval.rom.frc import FrcOptions, frequency_response
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import SimulationOptions, linear_response_state, simulate_steady
 
 ROM = GyroscopeROM(DeviceParams())
 BAND = FrcOptions(freq_min_hz=34_550.0, freq_max_hz=34_760.0)  # around the 1 V folds
@@ -42,16 +42,16 @@ def test_one_volt_curve_two_folds_unstable_between(curve_1v):
 
 
 def _shooting():
-    from rom.continuation import Shooting
+    from gyroval.rom.continuation import Shooting
     return Shooting(nseg=10, method="rk8", nsteps=30)  # 300 fixed RK8 steps per period: error ~1e-13
 
 
 def test_two_discretisations_agree_on_orbits(curve_1v):
     """Shooting Newton at five branch frequencies (stable and unstable) reproduces the collocation
     orbits' extrema to <= 1e-8 (issue 3)."""
-    from rom.continuation import periodic_orbit
-    from rom.frc import gyroscope_problem
-    from rom.simulate import orbit_extrema
+    from gyroval.rom.continuation import periodic_orbit
+    from gyroval.rom.frc import gyroscope_problem
+    from gyroval.rom.simulate import orbit_extrema
     problem = gyroscope_problem(ROM)
     br = curve_1v.branch
     unstable = np.nonzero(~br.stable)[0]
@@ -65,8 +65,8 @@ def test_two_discretisations_agree_on_orbits(curve_1v):
 
 def test_two_discretisations_agree_on_folds(curve_1v):
     """Each fold re-located by shooting continuation in a 6 Hz window around it."""
-    from rom.continuation import ContinuationOptions, continuation
-    from rom.frc import gyroscope_problem
+    from gyroval.rom.continuation import ContinuationOptions, continuation
+    from gyroval.rom.frc import gyroscope_problem
     problem = gyroscope_problem(ROM)
     br = curve_1v.branch
     for sp in curve_1v.branch.points_of("fold"):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from rom.frequencies import linear_frequencies
-from rom.model import GyroscopeROM
-from rom.modes import PlaneBeam
-from rom.params import DeviceParams
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.modes import PlaneBeam
+from gyroval.rom.params import DeviceParams
 
 ROM = GyroscopeROM(DeviceParams())
 
@@ -45,7 +45,7 @@ def test_bare_cantilever_coefficients():
 def test_single_mode_frequency_is_the_exact_one():
     # The ROM uses the exact mode, so its Rayleigh quotient k/m is the exact lam^4 of each plane.
     f = linear_frequencies(DeviceParams(omega_rad_s=0.0, v_dc_v=0.0))
-    from rom.modes import first_frequencies_hz
+    from gyroval.rom.modes import first_frequencies_hz
     ex = first_frequencies_hz(DeviceParams())
     assert f["sense_hz"] == pytest.approx(ex["sense"][0], rel=1e-12)
     assert f["drive_hz"] == pytest.approx(ex["drive"][0], rel=1e-12)
@@ -96,7 +96,7 @@ def test_coupled_frequencies_match_eigenvalues_of_linearised_system():
     p = DeviceParams(quality_factor=1e12, omega_rad_s=3000.0)
     rom = GyroscopeROM(p)
     f = linear_frequencies(p, rom)
-    from rom.statics import static_equilibrium
+    from gyroval.rom.statics import static_equilibrium
     st = static_equilibrium(rom)
     x = np.array([st.sense.coordinate, st.drive.coordinate, 0, 0])
     ev = np.linalg.eigvals(rom.jac_x(0.0, x, np.array([0.0, 0.0, p.v_dc_v])))

@@ -6,8 +6,8 @@ import pytest
 from reference.hermite_fe import eigenvalues_lam, static_com_deflection
 from scipy.optimize import brentq
 
-from rom.modes import PlaneBeam, drive_plane, first_frequencies_hz, hybrid_inner, sense_plane, static_flexibility
-from rom.params import DeviceParams
+from gyroval.rom.modes import PlaneBeam, drive_plane, first_frequencies_hz, hybrid_inner, sense_plane, static_flexibility
+from gyroval.rom.params import DeviceParams
 
 BARE = PlaneBeam(alpha=0.0, mass=0.0, ecc=0.0, inertia=0.0)
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from rom.params import DeviceParams, ParameterError, default_params, load_params
+from gyroval.rom.params import DeviceParams, ParameterError, default_params, load_params
 
 
 def test_defaults_are_seed_table1_and_operating_point():

@@ -27,7 +27,7 @@ def _main_job(tmp_path, extra=()):
     assert cmd.startswith("pip install . && gyroval report --out ")
     args = shlex.split(cmd.split(" && ")[1])[1:]
     args[args.index("--out") + 1] = str(tmp_path / "report")
-    r = subprocess.run([sys.executable, "-m", "validation.cli", *args, *extra], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", *args, *extra], capture_output=True, text=True,
                        timeout=1800)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "report" / "report.html").exists()
@@ -46,10 +46,10 @@ def test_quick_start_main_job_runs_as_written(tmp_path):
 
 
 def test_readme_numbers_are_the_codes():
-    from rom.frequencies import linear_frequencies
-    from rom.params import default_params
-    from rom.model import GyroscopeROM
-    from rom.statics import static_equilibrium
+    from gyroval.rom.frequencies import linear_frequencies
+    from gyroval.rom.params import default_params
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.rom.statics import static_equilibrium
 
     p = default_params()
     f = linear_frequencies(p)

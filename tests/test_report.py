@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from rom.params import DeviceParams
-from validation.report import Report, ReportSettings
+from gyroval.rom.params import DeviceParams
+from gyroval.validation.report import Report, ReportSettings
 
 # Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes.
 MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
@@ -61,7 +61,7 @@ CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3"
 
 def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "validation.cli", *CLI_MINI, "--out", str(out)]
+    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     cache = out / "cache"
     deadline = time.time() + 240
@@ -86,8 +86,8 @@ BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "d
 
 @pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
 def test_shipped_baseline_passes_and_perturbed_rom_fails():
-    from rom.model import GyroscopeROM
-    from validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
 
     base = load_json(str(BASELINE), "--baseline")
     ok = compare_to_baseline(rom_metrics_against_baseline(base), base)
@@ -103,7 +103,7 @@ def test_shipped_baseline_passes_and_perturbed_rom_fails():
 
 @pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
 def test_regress_cli_exit_codes(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "validation.cli", "regress", "--baseline", str(BASELINE)],
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "regress", "--baseline", str(BASELINE)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     base = json.loads(BASELINE.read_text())
@@ -112,7 +112,7 @@ def test_regress_cli_exit_codes(tmp_path):
     worse["metrics"][key]["value"] *= 3.0
     f = tmp_path / "run.json"
     f.write_text(json.dumps(worse))
-    r = subprocess.run([sys.executable, "-m", "validation.cli", "regress", "--baseline", str(BASELINE),
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "regress", "--baseline", str(BASELINE),
                         "--metrics", str(f)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 1 and f"WORSE {key}" in r.stdout
 

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import SimulationOptions, linear_response_state, simulate_steady
-from rom.statics import static_equilibrium
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import SimulationOptions, linear_response_state, simulate_steady
+from gyroval.rom.statics import static_equilibrium
 
 # Q = 50 keeps the ring-up short (periods to steady state scale with Q); physics is Q-independent here.
 ROM = GyroscopeROM(DeviceParams(quality_factor=50.0))
@@ -70,9 +70,9 @@ def test_steady_estimate_has_the_free_decay_as_its_ratio_floor():
     # tolerance from the limit (measured); with the ratio floored at the first modes' free
     # decay per period (0.984) it stops within 0.53x (measured). Reference: the periodic orbit
     # by Newton. Bounds: plain > 1.5 tol, floored < 1.0 tol.
-    from rom.continuation import periodic_orbit
-    from rom.frc import gyroscope_problem
-    from rom.simulate import free_decay_per_period, linear_response_state, orbit_extrema
+    from gyroval.rom.continuation import periodic_orbit
+    from gyroval.rom.frc import gyroscope_problem
+    from gyroval.rom.simulate import free_decay_per_period, linear_response_state, orbit_extrema
 
     rom = GyroscopeROM(DeviceParams(v_ac_v=0.1))
     pr = gyroscope_problem(rom)

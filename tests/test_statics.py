@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from rom.model import GyroscopeROM
-from rom.modes import sense_plane, static_flexibility
-from rom.params import DeviceParams
-from rom.statics import static_equilibrium, static_residual
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.modes import sense_plane, static_flexibility
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.statics import static_equilibrium, static_residual
 
 ROM = GyroscopeROM(DeviceParams())
 
@@ -78,7 +78,7 @@ def test_spin_softening_lowers_pullin():
 
 
 def test_beam_pullin_vs_rom_pullin():
-    from rom.statics import beam_pullin_voltage_v
+    from gyroval.rom.statics import beam_pullin_voltage_v
     p = DeviceParams(omega_rad_s=0.0)
     v_beam = beam_pullin_voltage_v(p, "sense")
     v_rom = static_equilibrium(GyroscopeROM(p)).sense.pullin_voltage_v

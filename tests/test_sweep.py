@@ -5,10 +5,10 @@ import functools
 import numpy as np
 import pytest
 
-from rom.continuation import Collocation, ContinuationOptions, continuation, periodic_orbit
-from rom.continuation.examples import duffing
-from validation.sweep import SweepPlan, hysteresis, jumped, run_chains, sweep_chain
-from validation.tasks import Task, TaskCache
+from gyroval.rom.continuation import Collocation, ContinuationOptions, continuation, periodic_orbit
+from gyroval.rom.continuation.examples import duffing
+from gyroval.validation.sweep import SweepPlan, hysteresis, jumped, run_chains, sweep_chain
+from gyroval.validation.tasks import Task, TaskCache
 
 ZETA, ALPHA, F = 0.03, 0.5, 0.1   # hardening Duffing with a bistable window (tests/test_continuation_duffing.py)
 

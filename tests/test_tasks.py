@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from validation.tasks import Task, TaskCache, atomic_write_text, run_tasks
+from gyroval.validation.tasks import Task, TaskCache, atomic_write_text, run_tasks
 
 HERE = Path(__file__).parent
 

@@ -14,8 +14,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from rom.params import DeviceParams, ParameterError, default_params, load_params
-from validation.jsonutil import jsonable
+from gyroval.rom.params import DeviceParams, ParameterError, default_params, load_params
+from gyroval.validation.jsonutil import jsonable
 
 EXIT_USAGE = 2
 
@@ -65,7 +65,7 @@ def _check_elements(args: argparse.Namespace) -> int:
 
 
 def cmd_modes(args: argparse.Namespace) -> None:
-    from rom.frequencies import linear_frequencies
+    from gyroval.rom.frequencies import linear_frequencies
 
     params = _device(args)
     if args.model == "fem":
@@ -80,8 +80,8 @@ def cmd_modes(args: argparse.Namespace) -> None:
 
 def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
     """FEM frequencies: eigen solve at Omega = 0, ring-down fit of the two split modes otherwise."""
-    from fem.analyses import modes, ringdown
-    from rom.frequencies import linear_frequencies
+    from gyroval.fem.analyses import modes, ringdown
+    from gyroval.rom.frequencies import linear_frequencies
 
     n = _check_elements(args)
     if params.omega_rad_s == 0.0:
@@ -101,7 +101,7 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
 
 
 def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
-    from fem.analyses import static_equilibrium, static_pullin
+    from gyroval.fem.analyses import static_equilibrium, static_pullin
 
     n = _check_elements(args)
     st = static_equilibrium(params, n_elements=n)
@@ -117,8 +117,8 @@ def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
 
 
 def cmd_static(args: argparse.Namespace) -> None:
-    from rom.model import GyroscopeROM
-    from rom.statics import static_equilibrium
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.rom.statics import static_equilibrium
 
     params = _device(args)
     if args.model == "fem":
@@ -144,8 +144,8 @@ def cmd_static(args: argparse.Namespace) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    from rom.model import GyroscopeROM
-    from rom.simulate import SimulationOptions, simulate_steady
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
     params = _device(args)
     if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
@@ -173,17 +173,17 @@ def _out_dir(path: str) -> Path:
 
 
 def _frc_options(args: argparse.Namespace):
-    from rom.frc import FrcOptions
+    from gyroval.rom.frc import FrcOptions
 
     return FrcOptions(freq_min_hz=args.freq_min_hz, freq_max_hz=args.freq_max_hz,
                       discretisation=args.discretisation)
 
 
 def cmd_frc(args: argparse.Namespace) -> None:
-    from rom.frc import frequency_response
-    from rom.model import GyroscopeROM
-    from validation.plots import plot_frc
-    from validation.tasks import atomic_write_text
+    from gyroval.rom.frc import frequency_response
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.validation.plots import plot_frc
+    from gyroval.validation.tasks import atomic_write_text
 
     params = _device(args)
     out = _out_dir(args.out)
@@ -214,10 +214,10 @@ def cmd_frc(args: argparse.Namespace) -> None:
 
 
 def cmd_folds(args: argparse.Namespace) -> None:
-    from rom.frc import fold_map
-    from rom.model import GyroscopeROM
-    from validation.plots import plot_fold_map
-    from validation.tasks import atomic_write_text
+    from gyroval.rom.frc import fold_map
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.validation.plots import plot_fold_map
+    from gyroval.validation.tasks import atomic_write_text
 
     params = _device(args)
     out = _out_dir(args.out)
@@ -225,7 +225,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
         raise CliError(f"--vac-max = {args.vac_max}: must be a positive voltage")
     rom = GyroscopeROM(params)
     opts = _frc_options(args)
-    from rom.statics import static_equilibrium
+    from gyroval.rom.statics import static_equilibrium
 
     maps, texts = [], []
     fm_ac = fold_map(rom, "v_ac", start_v=min(1.0, args.vac_max), bounds_v=(0.0, args.vac_max), options=opts)
@@ -250,8 +250,8 @@ def cmd_folds(args: argparse.Namespace) -> None:
 
 def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     """FEM transient; ``--start linear`` maps the ROM's linear response onto the beam."""
-    from fem.analyses import RomState, simulate
-    from rom.simulate import linear_response_state
+    from gyroval.fem.analyses import RomState, simulate
+    from gyroval.rom.simulate import linear_response_state
 
     n = _check_elements(args)
     initial = None
@@ -271,7 +271,7 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
 
 
 def cmd_converge(args: argparse.Namespace) -> None:
-    from fem.convergence import FORMULATIONS, rates, run_study, write_outputs
+    from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
     params = _device(args)
     out = _out_dir(args.out)
@@ -294,8 +294,8 @@ def cmd_converge(args: argparse.Namespace) -> None:
 def cmd_report(args: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from validation.report import Report, ReportSettings
-    from validation.tasks import dask_executor
+    from gyroval.validation.report import Report, ReportSettings
+    from gyroval.validation.tasks import dask_executor
 
     params = _device(args)
     if args.workers < 1:
@@ -320,13 +320,13 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 def cmd_regress(args: argparse.Namespace) -> None:
-    from validation.regress import compare_to_baseline, load_json
+    from gyroval.validation.regress import compare_to_baseline, load_json
 
     if args.create:
         from pathlib import Path
 
-        from validation.regress import make_baseline
-        from validation.tasks import atomic_write_text
+        from gyroval.validation.regress import make_baseline
+        from gyroval.validation.tasks import atomic_write_text
         if not args.metrics:
             raise CliError("--create needs --metrics FILE (a report's metrics.json)")
         base = make_baseline(load_json(args.metrics, "--metrics"))
@@ -339,7 +339,7 @@ def cmd_regress(args: argparse.Namespace) -> None:
     if args.metrics:
         run = load_json(args.metrics, "--metrics")
     else:
-        from validation.regress import rom_metrics_against_baseline
+        from gyroval.validation.regress import rom_metrics_against_baseline
         run = rom_metrics_against_baseline(baseline, _device(args) if args.params else None)
     result = compare_to_baseline(run, baseline)
     lines = [f"{len(result['checked'])} metrics checked, {len(result['worse'])} worse than the baseline"]

@@ -13,13 +13,13 @@ import copy
 import json
 from pathlib import Path
 
-from rom.frequencies import linear_frequencies
-from rom.frc import gyroscope_problem
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.statics import static_equilibrium
-from rom.continuation import periodic_orbit
-from rom.simulate import orbit_extrema
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.frc import gyroscope_problem
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.statics import static_equilibrium
+from gyroval.rom.continuation import periodic_orbit
+from gyroval.rom.simulate import orbit_extrema
 
 from .compare import EXTREMA
 from .report import ReportSettings, build_metrics, score_check

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.continuation import periodic_orbit
-from rom.frc import FrcOptions, frequency_response, gyroscope_problem
-from rom.frequencies import linear_frequencies
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import orbit_extrema
-from rom.statics import beam_pullin_voltage_v, static_equilibrium
+from gyroval.rom.continuation import periodic_orbit
+from gyroval.rom.frc import FrcOptions, frequency_response, gyroscope_problem
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import orbit_extrema
+from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
 
 from . import compare
 from .jsonutil import jsonable
@@ -139,11 +139,11 @@ class Report:
     def linear(self) -> dict:
         s = self.settings
         rows = []
-        tasks = [Task("validation.fem_tasks:fem_modes", {"device": self._device_at(omega_rad_s=0.0, v_dc_v=v),
+        tasks = [Task("gyroval.validation.fem_tasks:fem_modes", {"device": self._device_at(omega_rad_s=0.0, v_dc_v=v),
                                                          "n_elements": s.elements}, f"modes V_DC={v}")
                  for v in s.modes_vdcs]
         fem = self._run(tasks, "FEM modes")
-        from rom.modes import first_frequencies_hz
+        from gyroval.rom.modes import first_frequencies_hz
         exact = first_frequencies_hz(self.params)
         for v, r in zip(s.modes_vdcs, fem):
             rom = linear_frequencies(self.params.replace(omega_rad_s=0.0, v_dc_v=v))
@@ -153,7 +153,7 @@ class Report:
                    "exact_drive_hz": float(exact["drive"][0]) if v == 0 else None, "method": "eigen"}
             rows.append(row)
         if s.ringdown and self.params.omega_rad_s != 0.0:
-            r = self._run([Task("validation.fem_tasks:fem_modes", {"device": self.device,
+            r = self._run([Task("gyroval.validation.fem_tasks:fem_modes", {"device": self.device,
                                                                    "n_elements": s.elements}, "ring-down")],
                           "FEM ring-down")[0]
             rom = linear_frequencies(self.params)
@@ -173,9 +173,9 @@ class Report:
 
     def static(self) -> dict:
         s = self.settings
-        tasks = [Task("validation.fem_tasks:fem_static", {"device": self._device_at(v_dc_v=v), "n_elements": s.elements},
+        tasks = [Task("gyroval.validation.fem_tasks:fem_static", {"device": self._device_at(v_dc_v=v), "n_elements": s.elements},
                       f"static V_DC={v}") for v in s.static_vdcs]
-        tasks.append(Task("validation.fem_tasks:fem_pullin", {"device": self.device, "n_elements": s.elements},
+        tasks.append(Task("gyroval.validation.fem_tasks:fem_pullin", {"device": self.device, "n_elements": s.elements},
                           "pull-in"))
         res = self._run(tasks, "FEM statics")
         rows = []
@@ -194,7 +194,7 @@ class Report:
     def mesh(self) -> dict:
         s = self.settings
         els = sorted(set(s.convergence_elements) | {s.elements})
-        r = self._run([Task("validation.fem_tasks:fem_convergence",
+        r = self._run([Task("gyroval.validation.fem_tasks:fem_convergence",
                             {"device": self._device_at(omega_rad_s=0.0), "elements": els,
                              "formulations": ["cable"]}, "convergence")], "FEM convergence")[0]
         if r.get("outcome") != "ok":
@@ -225,7 +225,7 @@ class Report:
             self.rom_curves[vac] = curve
             for cp in compare.select_points(curve, s.points):
                 lo, hi = self.check_periods(cp)
-                tasks.append(Task("validation.fem_tasks:fem_transient",
+                tasks.append(Task("gyroval.validation.fem_tasks:fem_transient",
                                   {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
                                    "n_elements": s.elements, "initial": self._beam_initial(cp.x0),
                                    "max_periods": hi, "steps_per_period": s.steps_per_period,
@@ -291,10 +291,10 @@ class Report:
                 inputs["initial"] = self._beam_initial(state["rom"])
             else:
                 inputs.update(initial=None, initial_state=state)
-            return Task("validation.fem_tasks:fem_transient", inputs, f"FEM sweep f={f:.3f}")
+            return Task("gyroval.validation.fem_tasks:fem_transient", inputs, f"FEM sweep f={f:.3f}")
 
         def rom_task(f: float, state) -> Task:
-            return Task("validation.rom_tasks:rom_transient",
+            return Task("gyroval.validation.rom_tasks:rom_transient",
                         {"device": device, "freq_hz": f, "v_ac_v": vac, "initial_state": state,
                          "max_periods": s.sweep_max_periods, "steady_rtol": s.sweep_rtol}, f"ROM sweep f={f:.3f}")
 

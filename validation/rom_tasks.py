@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 import time
 
-from rom.model import GyroscopeROM
-from rom.params import DeviceParams
-from rom.simulate import SimulationOptions, simulate_steady
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
 
 def rom_transient(device: dict, freq_hz: float, v_ac_v: float, initial_state: list[float] | None,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.metadata
 import json
 import os
 import tempfile
@@ -53,16 +54,20 @@ def _json_default(obj: Any) -> Any:
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """Hash of the model sources (rom/, fem/): part of every task key."""
+    """Hash of all of gyroval's sources (rom, fem, validation) and of the numerical libraries'
+    versions (exudyn, numpy, scipy): part of every task key, so any code a task can run, or a
+    library upgrade, invalidates cached results."""
     h = hashlib.sha256()
-    for pkg in ("rom", "fem"):
-        try:
-            roots = [Path(p) for p in importlib.import_module(pkg).__path__]
-        except ImportError:
-            continue
+    for pkg in ("gyroval.rom", "gyroval.fem", "gyroval.validation"):
+        roots = [Path(p) for p in importlib.import_module(pkg).__path__]
         for root, path in sorted((r, p) for r in roots for p in r.rglob("*.py")):
-            h.update(str(path.relative_to(root)).encode())
+            h.update(f"{pkg}/{path.relative_to(root)}".encode())
             h.update(path.read_bytes())
+    for dist in ("exudyn", "numpy", "scipy"):
+        try:
+            h.update(f"{dist}=={importlib.metadata.version(dist)}".encode())
+        except importlib.metadata.PackageNotFoundError:
+            h.update(f"{dist} absent".encode())
     return h.hexdigest()[:16]
 
 
