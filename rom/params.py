@@ -21,8 +21,10 @@ from typing import Any
 
 import tomli_w
 
+from .errors import UsageError
 
-class ParameterError(ValueError):
+
+class ParameterError(UsageError):
     """A device parameter is missing, unknown or out of its allowed range."""
 
 
