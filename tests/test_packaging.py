@@ -1,4 +1,5 @@
 """Packaging: `pip install .` adds one top-level import name, ``gyroval`` (issue 9)."""
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,9 +11,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.skipif(not (ROOT / "pyproject.toml").exists(), reason="needs the source tree")
 def test_install_adds_only_gyroval(tmp_path):
-    target = tmp_path / "site"
+    src, target = tmp_path / "src", tmp_path / "site"
+    # build from a copy: setuptools writes build/ and *.egg-info next to the sources
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".ci-venv", "build", "*.egg-info",
+                                                             "__pycache__", "gyroval-report*"))
     r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
-                        str(ROOT)], capture_output=True, text=True, timeout=600)
+                        str(src)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     top = sorted(p.name for p in target.iterdir() if p.name not in ("bin", "__pycache__")
                  and not p.name.endswith(".dist-info"))
