@@ -16,7 +16,7 @@ collocation's own linearisation, so a multiplier at +1 is exactly a singular Ju.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -68,6 +68,28 @@ def _bary_eval(nodes, w, t, V):
     return out
 
 
+class _CsrPattern(NamedTuple):
+    """Data order (permutation of the assembled entries), column indices and row pointers."""
+
+    order: np.ndarray
+    cols: np.ndarray
+    indptr: np.ndarray
+
+
+def _csr_pattern(N: int, m: int, n: int) -> _CsrPattern:
+    """CSR structure of the collocation Jacobian: N intervals, degree m, state dimension n."""
+    j, i, k, a, b = np.meshgrid(np.arange(N), np.arange(m), np.arange(m + 1), np.arange(n),
+                                np.arange(n), indexing="ij")
+    rows = ((j * m + i) * n + a).ravel()
+    cols = ((j * m + k) * n + b).ravel()
+    nu = n * (N * m + 1)
+    pr = N * m * n + np.arange(n)
+    rows = np.concatenate([rows, pr, pr])
+    cols = np.concatenate([cols, nu - n + np.arange(n), np.arange(n)])
+    order = np.lexsort((cols, rows))
+    return _CsrPattern(order, cols[order], np.searchsorted(rows[order], np.arange(nu + 1)))
+
+
 class Collocation:
     """Orthogonal collocation with NTST intervals and degree m (m Gauss points).
 
@@ -100,27 +122,19 @@ class Collocation:
         # global positions of nodes and collocation points
         self.s_nodes = np.append((mesh[:-1, None] + self.h[:, None] * self.tau[None, :-1]).ravel(), 1.0)
         self.s_coll = (mesh[:-1, None] + self.h[:, None] * self.zg[None, :]).ravel()
-        self._pattern_n = None
+        self._patterns: dict = {}
 
     # -- sparse pattern -----------------------------------------------------------------------
-    def _pattern(self, n):
-        """CSR structure of Ju (fixed for given n): row/col index arrays in data order."""
-        if self._pattern_n == n:
-            return
-        N, m = self.ntst, self.m
-        j, i, k, a, b = np.meshgrid(np.arange(N), np.arange(m), np.arange(m + 1), np.arange(n),
-                                    np.arange(n), indexing="ij")
-        rows = ((j * m + i) * n + a).ravel()
-        cols = ((j * m + k) * n + b).ravel()
-        nu = n * (N * m + 1)
-        pr = N * m * n + np.arange(n)
-        rows = np.concatenate([rows, pr, pr])
-        cols = np.concatenate([cols, nu - n + np.arange(n), np.arange(n)])
-        order = np.lexsort((cols, rows))
-        self._order, self._rows, self._cols = order, rows[order], cols[order]
-        self._indptr = np.searchsorted(self._rows, np.arange(nu + 1))
-        self._pattern_n = n
-        self._I = np.eye(n)
+    def _pattern(self, n) -> "_CsrPattern":
+        """CSR structure of Ju for state dimension n (a pure function of the mesh, m and n).
+
+        Memoised per n in ``self._patterns``: the one mutable member, a cache that can only
+        return what a fresh computation would (the object's results never depend on calls).
+        """
+        pat = self._patterns.get(n)
+        if pat is None:
+            pat = self._patterns[n] = _csr_pattern(self.ntst, self.m, n)
+        return pat
 
     # -- helpers -------------------------------------------------------------------------------
     def _split(self, u, n):
@@ -163,10 +177,10 @@ class Collocation:
         blocks = ((self.Ld[None, :, :, None, None] / self.h[:, None, None, None, None])
                   * np.eye(n)[None, None, None] - self.L[None, :, :, None, None]
                   * A[:, :, None, :, :])
-        self._pattern(n)
-        data = np.concatenate([blocks.ravel(), np.ones(n), -np.ones(n)])[self._order]
+        pat = self._pattern(n)
+        data = np.concatenate([blocks.ravel(), np.ones(n), -np.ones(n)])[pat.order]
         nu = n * (N * m + 1)
-        Ju = sp.csr_matrix((data, self._cols, self._indptr), shape=(nu, nu))
+        Ju = sp.csr_matrix((data, pat.cols, pat.indptr), shape=(nu, nu))
         Jp = np.zeros((nu, len(ip)))
         Jp[:N * m * n] = -gp.reshape(N * m * n, len(ip))
 

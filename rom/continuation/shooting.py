@@ -9,8 +9,12 @@ are the Floquet multipliers (forced systems: no trivial multiplier at 1).
 
 Integrators: any ``scipy.integrate.solve_ivp`` method ("DOP853" default; "Radau"/"BDF" for
 stiff problems, given the block-diagonal Jacobian), or "rk8": fixed-step explicit DOP853
-tableau, ``nsteps`` steps per segment, all segments advanced together in one vectorised
-sweep (lower overhead than adaptive solve_ivp for smooth, non-stiff problems).
+tableau (dop853_tableau.py, the published coefficients), ``nsteps`` steps per segment, all
+segments advanced together in one vectorised sweep (lower overhead than adaptive solve_ivp
+for smooth, non-stiff problems).
+
+A ``Shooting`` object holds its settings only: no state changes between calls, so results
+never depend on the order of calls.
 """
 
 from __future__ import annotations
@@ -19,8 +23,8 @@ from typing import Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from . import dop853_tableau as _dop
 from .discretisation import Linearisation
 from .extrema import orbit_extrema
 from .linalg import chain_product
@@ -28,9 +32,7 @@ from .problem import PeriodicForcedProblem
 
 __all__ = ["Shooting"]
 
-_A = _dop.A[:_dop.N_STAGES, :_dop.N_STAGES]
-_B = _dop.B
-_C = _dop.C[:_dop.N_STAGES]
+_A, _B, _C = _dop.A, _dop.B, _dop.C
 
 
 def _aug_rhs(problem: PeriodicForcedProblem, p, ip, s, Y, n, with_var):
@@ -104,7 +106,6 @@ class Shooting:
         self.nsteps = int(nsteps) if nsteps else int(np.ceil(120 / self.nseg))
         self.extrema_samples = int(extrema_samples)
         self.name = f"shooting(nseg={nseg}, {method})"
-        self._hist = None
 
     # -- integration ------------------------------------------------------------------------
     def _flow(self, problem, X0, p, ip, with_var, dense=False):
@@ -119,10 +120,7 @@ class Shooting:
         else:
             Y0 = X0.copy()
         if self.method == "rk8" and not dense:
-            H = []
-            Y = self._rk8(problem, p, ip, s0, Y0, ds, n, with_var, history=H)
-            self._hist = ((X0.ravel().tobytes(), np.asarray(p, dtype=float).tobytes()), H)
-            return Y, None
+            return self._rk8(problem, p, ip, s0, Y0, ds, n, with_var), None
         out, dens = np.empty_like(Y0), []
         rhs = _point_rhs(problem, p, ip, n, with_var)
         method = "DOP853" if self.method == "rk8" else self.method
@@ -140,7 +138,6 @@ class Shooting:
             if not sol.success:
                 raise FloatingPointError(f"integration failed: {sol.message}")
             out[j] = sol.y[:, -1]
-            self.nfev = getattr(self, "nfev", 0) + sol.nfev
             if dense:
                 dens.append(sol.sol)
         if not np.all(np.isfinite(out)):
@@ -183,13 +180,9 @@ class Shooting:
         """Extrema from the fixed-step samples, refined by secant on x_i'(s) = 0, where x is
         advanced from the nearest sample by one exact-order RK8 step of variable length."""
         M, n = self.nseg, problem.n
-        key = (u.tobytes(), np.asarray(p, dtype=float).tobytes())
-        if self._hist is not None and self._hist[0] == key:
-            H = self._hist[1]
-        else:
-            H = []
-            self._rk8(problem, p, [], np.arange(M) / M, u.reshape(M, n).copy(), 1.0 / M, n,
-                      False, history=H)
+        H = []
+        self._rk8(problem, p, [], np.arange(M) / M, u.reshape(M, n).copy(), 1.0 / M, n,
+                  False, history=H)
         H = np.asarray(H)[:-1]                                  # (nsteps, M, n)
         h = 1.0 / (M * self.nsteps)
         X = H.transpose(1, 0, 2).reshape(-1, n)                 # sample j at s = j h
