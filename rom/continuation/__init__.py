@@ -1,8 +1,12 @@
 """General periodic-orbit continuation engine for periodically forced ODEs.
 
 problem (PeriodicForcedProblem) | discretisation (Shooting, Collocation) |
-algorithm + options (continuation, fold_continuation, ContinuationOptions) |
-result (Branch, SpecialPoint, FoldCurve).  Knows nothing about any particular device.
+one pseudo-arclength driver (driver.run: corrector, tangent, step size, bounds, events on a
+typed state) following curve problems: periodic orbits in one parameter
+(``continuation``, palc.OrbitProblem) and folds in two (``fold_continuation``,
+folds.FoldCurveProblem, minimally augmented; the cusp is an event) | options
+(ContinuationOptions) | result (Branch, SpecialPoint, FoldCurve; each with the driver's
+``run`` record).  Knows nothing about any particular device.
 """
 
 from .branch import Branch, PointInfo, SpecialPoint

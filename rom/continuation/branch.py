@@ -72,7 +72,8 @@ class Branch:
     Arrays over the K points: par (K,), params (K, npar), x0 (K, n), xmax/xmin (K, n),
     multipliers (K, n) complex (sorted by decreasing modulus), n_unstable (K,), stable (K,),
     ds (K,) step that produced the point, newton_iters (K,); u: list of unknown vectors;
-    tangents (K, N+1); special_points; stop_reason.
+    tangents (K, N+1); special_points; stop_reason; run: the driver's record
+    (``driver.ContinuationRun``: problem kind "periodic-orbit", points, step log).
     """
 
     par_name: str
@@ -94,6 +95,7 @@ class Branch:
     stop_reason: str
     warnings: list = field(default_factory=list)
     elapsed_s: float = 0.0
+    run: object = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.par)

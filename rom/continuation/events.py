@@ -1,7 +1,12 @@
-"""Detection and location of bifurcations of forced periodic orbits.
+"""Events of the continuation driver: detection and location of special points.
 
-Test functions (Kuznetsov, Elements of Applied Bifurcation Theory, sec. 10.2; Govaerts 2000),
-evaluated at every point from the monodromy matrix M (multipliers mu) and the tangent t:
+``EventLocator`` is generic: it locates the sign change of any test function a problem
+defines (``test_values``) along an accepted step, and the problem names what it found
+(``classify_event``).  The periodic-orbit problem's test functions are defined here
+(the fold-curve problem's cusp test is in folds.py).
+
+Test functions of forced periodic orbits (Kuznetsov, Elements of Applied Bifurcation
+Theory, sec. 10.2; Govaerts 2000), evaluated at every point from the monodromy matrix M (multipliers mu) and the tangent t:
 
     fold             t_lam                     (parameter component of the tangent; robust)
     branch point     det(M - I) = prod(mu - 1) (real multiplier through +1 without a turn)
@@ -12,7 +17,7 @@ evaluated at every point from the monodromy matrix M (multipliers mu) and the ta
 Forced (non-autonomous) orbits have no trivial multiplier at +1, so these are used as is.
 A step is consistent when the change of the number of multipliers outside the unit circle
 is explained by the sign changes (each real crossing +-1, each complex pair +-2); otherwise
-the caller shortens the step.  A sign change is located by Brent's method on the arclength
+the driver shortens the step.  A sign change is located by Brent's method on the arclength
 sigma along the step, each evaluation a converged corrector solve on the hyperplane
 <t_k, y - y_k>_W = sigma.
 """
@@ -26,7 +31,13 @@ from scipy.optimize import brentq
 
 from .branch import SpecialPoint
 
-__all__ = ["test_functions", "classify_step", "EventLocator", "multipliers"]
+__all__ = ["test_functions", "classify_step", "EventLocator", "LocatedEvent", "StepEvents",
+           "multipliers", "NewtonFailure"]
+
+
+class NewtonFailure(RuntimeError):
+    """The corrector did not converge (message says why)."""
+
 
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker")
 
@@ -77,8 +88,22 @@ def classify_step(tf0: dict, tf1: dict) -> StepEvents:
     return StepEvents(crossings, dcount, ok)
 
 
+@dataclass
+class LocatedEvent:
+    """A located special point and the converged point there: y (Ny,), its linearisation
+    and unit tangent t (Ny,)."""
+
+    point: SpecialPoint
+    y: np.ndarray
+    lin: object
+    t: np.ndarray
+
+
 class EventLocator:
-    """Locates sign changes of test functions along an accepted step (Brent on arclength)."""
+    """Locates sign changes of a problem's test functions along an accepted step (Brent on
+    the arclength sigma; every evaluation a converged corrector solve on the hyperplane
+    <t_0, y - y_0>_W = sigma).  The problem names and classifies what it found
+    (``classify_event``) and builds the ``SpecialPoint`` (``special_point``)."""
 
     def __init__(self, corrector, opts):
         self.cor, self.opts = corrector, opts
@@ -93,15 +118,17 @@ class EventLocator:
                          2 * self.opts.newton_maxit)
         lin = cor.linearise(y)
         t = cor.tangent(lin, t0)
-        out = (y, lin, t, test_functions(lin.monodromy(), t))
+        out = (y, lin, t, cor.problem.test_values(lin, t))
         cache[sigma] = out
         return out
 
-    def locate(self, y0, t0, tf0, y1, tf1, s1, crossings, index) -> list:
-        """SpecialPoints for the given crossing kinds between y0 (sigma = 0) and y1 (sigma = s1)."""
+    def locate(self, y0, t0, tf0, y1, t1, tf1, s1, crossings, index) -> list:
+        """``LocatedEvent``s for the crossing kinds between y0 (sigma = 0, tangent t0) and
+        y1 (sigma = s1, tangent t1), sorted by sigma; index: the step's start point."""
         found = []
         cache = {}
-        problem, disc = self.cor.problem, self.cor.disc
+        problem = self.cor.problem
+        lin1 = None
         for kind in crossings:
             def psi(sig, kind=kind):
                 if sig == 0.0:
@@ -113,33 +140,23 @@ class EventLocator:
                 sig = brentq(psi, 0.0, s1, xtol=self.opts.event_tol * abs(s1),
                              rtol=4 * np.finfo(float).eps, maxiter=100)
                 y, lin, t, tf = self._point(y0, t0, y1, s1, sig, cache)
-            except Exception as exc:  # location failed: report at the step's end, flagged
-                y, lin, t = y1, self.cor.linearise(y1), None
+            except (NewtonFailure, ValueError, RuntimeError) as exc:
+                # location failed: report at the step's end, flagged
+                lin1 = self.cor.linearise(y1) if lin1 is None else lin1
+                y, lin, t = y1, lin1, t1
                 sig, tf = s1, tf1
                 note = f"location failed: {exc}"
             else:
                 note = None
-            mu = multipliers(lin.monodromy())
             info = {"sigma": float(sig), "test_value": float(tf[kind])}
             if note:
                 info["note"] = note
-            typ = kind
-            if kind == "neimark-sacker":
-                iu = np.triu_indices(len(mu), 1)
-                prods = np.outer(mu, mu)[iu]
-                j = int(np.argmin(np.abs(prods - 1.0)))
-                a, b = iu[0][j], iu[1][j]
-                if abs(mu[a].imag) < 1e-8 * max(1.0, abs(mu[a])) or abs(mu[a] - np.conj(mu[b])) > 1e-6:
-                    continue  # neutral saddle (real pair with product 1): no bifurcation
-                info["angle_rad"] = float(abs(np.angle(mu[a])))
-            elif kind in ("fold", "branch-point", "period-doubling"):
-                target = -1.0 if kind == "period-doubling" else 1.0
-                info["critical_multiplier"] = float(np.real(mu[np.argmin(np.abs(mu - target))]))
-            p = self.cor.params(y[-1])
-            xmax, xmin = (disc.extrema(problem, y[:-1], p) if self.opts.compute_extrema
-                          else (np.full(problem.n, np.nan),) * 2)
-            found.append(SpecialPoint(typ, float(y[-1]), p, y[:-1].copy(),
-                                      disc.state0(problem, y[:-1]), xmax, xmin, mu, index,
-                                      None if t is None else t.copy(), info))
-        found.sort(key=lambda sp: sp.info["sigma"])
+            named = problem.classify_event(kind, y, lin, t, tf, t0, t1)
+            if named is None:
+                continue  # not a bifurcation (e.g. a neutral saddle)
+            typ, extra = named
+            info.update(extra)
+            found.append(LocatedEvent(problem.special_point(typ, y, lin, t, index, info),
+                                      y.copy(), lin, t.copy()))
+        found.sort(key=lambda ev: ev.point.info["sigma"])
         return found

@@ -10,7 +10,9 @@ __all__ = ["ContinuationOptions"]
 
 @dataclass
 class ContinuationOptions:
-    """Step control, Newton, bounds, events and stopping of ``continuation``.
+    """Step control, Newton, bounds, events and stopping of the driver (driver.run), for
+    ``continuation`` and ``fold_continuation`` alike (the latter takes its bounds and
+    direction as arguments instead of par_min/par_max/direction).
 
     The arclength norm is ||(u, lam)||^2 = theta <u, u>_w + (1 - theta) lam^2, where <.,.>_w is
     the discretisation's inner product (collocation: int |x|^2 ds over the orbit; shooting:
