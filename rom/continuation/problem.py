@@ -114,7 +114,9 @@ class PeriodicForcedProblem:
             ref = np.array([fun(ti, xi, p) for ti, xi in zip(t[:k], X[:k])], dtype=float)
             return bool(np.allclose(np.moveaxis(r, -1, 0), ref.reshape((k,) + tail),
                                     rtol=1e-13, atol=1e-300))
-        except Exception:
+        except (TypeError, ValueError, IndexError, ArithmeticError):
+            # what a one-point function does with stacked arrays (math.cos of an array, the
+            # truth value of an array, a ragged result): not vectorised
             return False
 
     def f_many(self, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> np.ndarray:
