@@ -17,12 +17,12 @@ import numpy as np
 
 from . import driver
 from .branch import Branch, PointInfo, SpecialPoint
-from .driver import STEP_FAILURES, Corrector, NewtonFailure
+from .driver import STEP_FAILURES, NewtonFailure
 from .events import classify_step, multipliers, test_functions
 from .linalg import BorderedSolver
 from .options import ContinuationOptions
 
-__all__ = ["continuation", "OrbitProblem", "NewtonFailure", "Corrector"]
+__all__ = ["continuation", "OrbitProblem", "NewtonFailure"]
 
 
 def _with(p, ip, lam):
