@@ -58,7 +58,7 @@ def test_sigkill_then_resume_loses_no_finished_task(tmp_path):
     marker.mkdir()
     script = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from validation.tasks import Task, TaskCache, run_tasks\n"
+        "from gyroval.validation.tasks import Task, TaskCache, run_tasks\n"
         "tasks = [Task('reference.toy_tasks:square', {'x': float(i), 'delay_s': 0.3, 'marker_dir': %r})"
         " for i in range(12)]\n"
         "run_tasks(tasks, TaskCache(%r), workers=1, progress=False)\n"

@@ -10,6 +10,11 @@ import math
 
 from gyroval.rom.params import DeviceParams
 
+from .jsonutil import jsonable
+from .tasks import task_result
+
+EXTREMA = ("p_max", "p_min", "q_max", "q_min")
+
 #: FEM transient outcomes under the ROM's names
 FEM_OUTCOME = {"steady": "steady", "pull-in": "pull-in", "max-periods": "not-converged",
                "solver-failure": "failed"}
@@ -19,6 +24,8 @@ def _finite(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
 
+@task_result(nullable=(*EXTREMA, "excitation_hz", "final_state", "history_q_pp.*"),
+             required={"steady": EXTREMA})
 def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
                   initial: list[float] | None, max_periods: int, steps_per_period: int,
                   steady_rtol: float, min_periods: int = 20, period_correction: bool = True,
@@ -42,10 +49,11 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
             "q_max": _finite(res.q_max), "q_min": _finite(res.q_min),
             "wall_s": res.wall_s, "steps": res.steps, "message": res.message,
             "excitation_hz": _finite(getattr(res, "excitation_hz", math.nan)),
-            "history_q_pp": [float(h[2] - h[3]) for h in res.history],
+            "history_q_pp": [_finite(h[2] - h[3]) for h in res.history],
             **({"final_state": res.final_state.to_dict() if res.final_state else None} if return_state else {})}
 
 
+@task_result()
 def fem_modes(device: dict, n_elements: int) -> dict:
     """Eigenfrequencies about the static state (Omega = 0) or ring-down fit (Omega != 0)."""
     from gyroval.fem.analyses import modes, ringdown
@@ -61,6 +69,8 @@ def fem_modes(device: dict, n_elements: int) -> dict:
             "wall_s": rd.wall_s}
 
 
+@task_result(nullable=("sense_deflection_m", "drive_deflection_m", "reason"),
+             required={"ok": ("sense_deflection_m", "drive_deflection_m")})
 def fem_static(device: dict, n_elements: int) -> dict:
     """Static CoM deflections under the device's V_DC (Omega = 0)."""
     from gyroval.fem.analyses import static_equilibrium
@@ -71,6 +81,7 @@ def fem_static(device: dict, n_elements: int) -> dict:
             "drive_deflection_m": _finite(st.drive_deflection_m), "reason": st.reason}
 
 
+@task_result()
 def fem_pullin(device: dict, n_elements: int) -> dict:
     from gyroval.fem.analyses import static_pullin
 
@@ -78,8 +89,9 @@ def fem_pullin(device: dict, n_elements: int) -> dict:
     return {"outcome": "ok", "pullin_voltage_v": r.pullin_voltage_v, "bracket_v": list(r.bracket_v)}
 
 
+@task_result(nullable=("rates.*",))  # a rate is undefined (null) where an error does not vary
 def fem_convergence(device: dict, elements: list[int], formulations: list[str]) -> dict:
     from gyroval.fem.convergence import rates, run_study
 
     rows = run_study(DeviceParams.from_dict(device), elements=tuple(elements), formulations=tuple(formulations))
-    return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": rates(rows)}
+    return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": jsonable(rates(rows))}

@@ -9,6 +9,12 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
+from .tasks import task_result
+
+EXTREMA = ("p_max", "p_min", "q_max", "q_min")
+
+
+@task_result(nullable=(*EXTREMA, "final_state"), required={"steady": EXTREMA})
 
 def rom_transient(device: dict, freq_hz: float, v_ac_v: float, initial_state: list[float] | None,
                   max_periods: int, steady_rtol: float, min_periods: int = 20) -> dict:

@@ -3,6 +3,8 @@
 import os
 import time
 
+from gyroval.validation.tasks import task_result
+
 
 def square(x: float, delay_s: float = 0.0, marker_dir: str = "") -> dict:
     """x^2 after an optional delay; leaves a marker file per execution when asked."""
@@ -39,3 +41,50 @@ def duffing_step(freq: float, state: list | None, zeta: float, alpha: float, for
     x = odeint(rhs, y0, np.linspace(0.0, T, 201), rtol=1e-10, atol=1e-12)[:, 0]
     return {"outcome": "steady" if moved < tol else "not-converged", "periods": done,
             "q_max": float(x.max()), "q_min": float(x.min()), "final_state": [float(v) for v in y]}
+
+
+def die_once(x: float, marker_dir: str) -> dict:
+    """Kills its own worker process (SIGKILL, as the OOM killer would) the first time it runs
+    (no marker file yet), returns x^2 afterwards."""
+    import signal
+
+    marker = os.path.join(marker_dir, "died")
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"outcome": "ok", "value": x * x}
+
+
+def die_always() -> dict:
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+    return {"outcome": "ok"}
+
+
+def out_of_memory_once(marker_dir: str) -> dict:
+    """MemoryError the first time (no marker file yet), a result afterwards."""
+    marker = os.path.join(marker_dir, "oom")
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        raise MemoryError("cannot allocate 8 GiB")
+    return {"outcome": "ok", "value": 1.0}
+
+
+def sleep_and_record_pid(seconds: float, pid_dir: str, i: int) -> dict:
+    """Writes this worker's pid to ``pid_dir/<i>.pid``, then sleeps."""
+    with open(os.path.join(pid_dir, f"{i}.pid"), "w") as fh:
+        fh.write(str(os.getpid()))
+    time.sleep(seconds)
+    return {"outcome": "ok", "value": float(i)}
+
+
+def returns(result: dict) -> dict:
+    """Returns ``result`` as given (to check result validation); no declared nulls."""
+    return result
+
+
+@task_result(nullable=("note",), required={"steady": ("amplitude",)})
+def returns_declared(result: dict) -> dict:
+    """Returns ``result``; declares ``note`` nullable and ``amplitude`` required when steady."""
+    return result
