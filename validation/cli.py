@@ -341,12 +341,10 @@ def cmd_regress(args: argparse.Namespace) -> None:
     else:
         from gyroval.validation.regress import rom_metrics_against_baseline
         run = rom_metrics_against_baseline(baseline, _device(args) if args.params else None)
+    from gyroval.validation.regress import summary_lines
+
     result = compare_to_baseline(run, baseline)
-    lines = [f"{len(result['checked'])} metrics checked, {len(result['worse'])} worse than the baseline"]
-    lines += [f"WORSE {w['metric']}: {w['value']:.6g} vs baseline {w['baseline']:.6g} (allowed {w['allowed']:.6g})"
-              for w in result["worse"]]
-    lines += [f"missing {k}" for k in result["missing"]]
-    _emit(args, result, "\n".join(lines))
+    _emit(args, result, "\n".join(summary_lines(result)))
     if result["worse"] or result["missing"]:
         raise SystemExit(1)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Iterable
 
 import numpy as np
 
@@ -83,17 +84,27 @@ def orbit_scale(ext: dict, coord: str) -> float:
     return max(abs(hi), abs(lo), hi - lo, 1e-300)
 
 
+def max_abs(values: Iterable[float | None]) -> float | None:
+    """Largest |v| of ``values``; None (a missing metric) if there are none or if any is missing
+    or not finite: a maximum never silently drops a point."""
+    vals = list(values)
+    if not vals or any(v is None or not math.isfinite(v) for v in vals):
+        return None
+    return max(abs(v) for v in vals)
+
+
 def extrema_errors(fem: dict, rom: dict) -> dict:
-    """Absolute and relative (to the ROM orbit's scale) errors FEM - ROM of the four extrema."""
+    """Absolute and relative (to the ROM orbit's scale) errors FEM - ROM of the four extrema;
+    ``max_rel`` is None unless all four are defined (:func:`max_abs`)."""
     out = {}
     for key in EXTREMA:
-        if fem.get(key) is None:
+        f, r = fem.get(key), rom.get(key)
+        if f is None or r is None or not (math.isfinite(f) and math.isfinite(r)):
             out[key] = {"abs": None, "rel": None}
             continue
-        d = fem[key] - rom[key]
+        d = f - r
         out[key] = {"abs": d, "rel": d / orbit_scale(rom, key[0])}
-    out["max_rel"] = max((abs(v["rel"]) for k, v in out.items() if k in EXTREMA and v["rel"] is not None),
-                         default=None)
+    out["max_rel"] = max_abs(out[k]["rel"] for k in EXTREMA)
     return out
 
 

@@ -426,10 +426,10 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
     for vac in settings.vacs:
         rows = [r for r in frc["checks"] if r["vac_v"] == vac]
         for mode in ("abs_freq", "detuning"):
-            errs = [r[mode]["max_rel"] for r in rows if r.get(mode) and r[mode].get("max_rel") is not None
-                    and r["rom_stable"] and r["fem_outcome"] == "steady"]
+            # every stable point where FEM settled counts; one without its error makes the max missing
+            errs = [(r.get(mode) or {}).get("max_rel") for r in rows if r["rom_stable"] and r["fem_outcome"] == "steady"]
             m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = _metric(
-                max(errs) if errs else None, "1",
+                compare.max_abs(errs), "1",
                 f"largest |FEM - ROM| / orbit scale over the stable checked points where FEM reached "
                 f"steady state, v_ac = {vac:g} V "
                 f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
