@@ -81,15 +81,17 @@ def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["metrics"]["frc.points_checked.vac1"]["value"] >= 3
 
 
-BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "default.json"
+BASELINES = Path(__file__).resolve().parents[1] / "validation" / "baselines"
+BASELINE = BASELINES / "default.json"
+QUICK_BASELINE = BASELINES / "quick.json"
 
 
-@pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
-def test_shipped_baseline_passes_and_perturbed_rom_fails():
+@pytest.mark.parametrize("baseline", [BASELINE, QUICK_BASELINE], ids=["default", "quick"])
+def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline):
     from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
 
-    base = load_json(str(BASELINE), "--baseline")
+    base = load_json(str(baseline), "--baseline")
     ok = compare_to_baseline(rom_metrics_against_baseline(base), base)
     assert not ok["worse"] and not ok["missing"] and len(ok["checked"]) > 20
     rom = GyroscopeROM(DeviceParams.from_dict(base["device"]))
@@ -141,3 +143,21 @@ def test_mini_report_with_sweeps(tmp_path):
     assert m["sweep.rom_width_hz.vac1"]["value"] == pytest.approx(up - down)
     assert m["sweep.fem_steps.vac1"]["value"] >= 2 * 8  # both grids (34630 .. 34700) at least
     assert "### Frequency sweeps, v_ac = 1 V" in (tmp_path / "report.md").read_text()
+
+
+def test_quick_report_passes_the_shipped_quick_baseline(tmp_path):
+    # CI's ROM-accuracy regression with FEM-side metrics (issue 11, class 4): a fresh
+    # `gyroval report --quick` (about 30 s on 2 cores) compared with the shipped quick baseline.
+    # Its tolerances catch a ROM stiffness off by 0.1 % (test above: the linear, FRC-error and
+    # orbit-count metrics all fail). Regenerate it when metrics change on purpose:
+    # docs/validation.md, "Regression".
+    out = tmp_path / "quick"
+    cli = [sys.executable, "-m", "gyroval.validation.cli"]
+    r = subprocess.run([*cli, "report", "--quick", "--out", str(out), "--json"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = subprocess.run([*cli, "regress", "--baseline", str(QUICK_BASELINE), "--metrics", str(out / "metrics.json"),
+                        "--json"], capture_output=True, text=True, timeout=600)
+    result = json.loads(r.stdout)
+    assert r.returncode == 0 and result["worse"] == [] and result["missing"] == [], r.stdout
+    assert len(result["checked"]) >= 20
