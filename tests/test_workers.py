@@ -38,10 +38,12 @@ run_tasks(tasks, TaskCache({cache!r}), workers=2, progress=False)
 """
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
 def test_killing_the_main_process_stops_its_workers(tmp_path, sig):
     # measured before the fix: workers kept running their task (>= 80 s) after the main
-    # process was killed. Now they exit within about a second (parent-death signal).
+    # process was killed. Now they exit within about a second (parent-death signal); on
+    # Ctrl-C (SIGINT: KeyboardInterrupt in the main process) the pool's workers are killed
+    # instead of waited for (the tasks here would run 120 s).
     pids = tmp_path / "pids"
     pids.mkdir()
     script = ORPHANS.format(tests=str(HERE), pids=str(pids), cache=str(tmp_path / "cache"))

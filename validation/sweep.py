@@ -23,14 +23,17 @@ soon as its previous one returns. Task results need ``outcome``,
 from __future__ import annotations
 
 import math
-from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Generator
 
 import numpy as np
 from tqdm import tqdm
 
-from .tasks import Task, TaskCache, execute
+from gyroval.rom.errors import NumericalFailure
+
+from .tasks import Task, TaskCache, execute, stop_pool, worker_pool
 
 #: outcomes after which a sweep can continue from the run's final state
 CONTINUABLE = ("steady", "not-converged")
@@ -214,7 +217,8 @@ def run_chains(chains: dict[str, Generator[Task, dict, SweepResult]], cache: Tas
             return None
 
     own = executor is None and workers > 1
-    ex = ProcessPoolExecutor(max_workers=workers) if own else executor
+    ex = worker_pool(workers) if own else executor
+    finished_ok = False
     try:
         if ex is None:
             for name in chains:
@@ -234,17 +238,22 @@ def run_chains(chains: dict[str, Generator[Task, dict, SweepResult]], cache: Tas
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
                 name, task = running.pop(fut)
-                r = fut.result()
+                try:
+                    r = fut.result()
+                except BrokenProcessPool:
+                    raise NumericalFailure(f"sweeps: a worker process died (killed, or out of memory) at "
+                                           f"{task.label or task.func}; rerun to resume from the cache") from None
                 cache.put(task, r)
                 bar.update()
                 nxt = advance(name, r)
                 if nxt is not None:
                     running[ex.submit(execute, nxt.func, nxt.inputs)] = (name, nxt)
+        finished_ok = True
         return done
     finally:
         bar.close()
         if own:
-            ex.shutdown(cancel_futures=True)
+            stop_pool(ex, interrupted=not finished_ok)
 
 
 def hysteresis(up: SweepResult, down: SweepResult) -> dict:
