@@ -141,6 +141,9 @@ def test_gyroval_task_functions_declare_their_nullable_fields():
     assert "wall_s = inf is not finite" in result_problem(
         f, {"outcome": "pull-in", "p_max": None, "p_min": None, "q_max": None, "q_min": None, **base,
             "wall_s": math.inf})
+    # an FEM solver failure is a result of its own (outcome "failed" with a message, no extrema)
+    assert result_problem(f, {"outcome": "failed", "p_max": None, "p_min": None, "q_max": None, "q_min": None,
+                              **base}) is None
     g = "gyroval.validation.fem_tasks:fem_static"
     assert "sense_deflection_m is null for outcome 'ok'" in result_problem(
         g, {"outcome": "ok", "sense_deflection_m": None, "drive_deflection_m": 1e-9, "reason": ""})

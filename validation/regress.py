@@ -52,7 +52,7 @@ _FIELD_TYPES = {"int": {"type": "integer"}, "float": {"type": "number"}, "bool":
                 "tuple[int, ...]": {"type": "array", "items": {"type": "integer"}}}
 #: the report settings a metrics file may hold: exactly ReportSettings' fields and types
 _SETTINGS = {"type": "object", "additionalProperties": False,
-             "properties": {f.name: _FIELD_TYPES[f.type] for f in dataclasses.fields(ReportSettings)}}
+             "properties": {f.name: _FIELD_TYPES.get(f.type, {}) for f in dataclasses.fields(ReportSettings)}}
 
 
 def _rows(required: tuple[str, ...], **props) -> dict:

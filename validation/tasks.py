@@ -113,8 +113,8 @@ def atomic_write_text(path: Path, text: str) -> None:
 class ResultSpec:
     """What a task function's result must hold; checked when it returns and on every cache read.
 
-    Every result is a non-empty JSON object with a string ``outcome``; ``"failed"`` results
-    (from :func:`execute`) carry an ``error`` and nothing else is required. Otherwise every
+    Every result is a non-empty JSON object with a string ``outcome``; a ``"failed"`` record
+    of :func:`execute` (with an ``error`` string) needs nothing else. Otherwise every
     number must be finite and no value may be null, except at the dotted paths matching a
     pattern in ``nullable`` (fnmatch: ``"p_max"``, ``"rates.*"``); ``required`` maps an
     outcome to the keys that must then be present and non-null (``{"steady": ("q_max",)}``).
@@ -130,8 +130,8 @@ class ResultSpec:
         outcome = result.get("outcome")
         if not isinstance(outcome, str) or not outcome:
             return "result has no outcome"
-        if outcome == "failed":
-            return None if isinstance(result.get("error"), str) else "failed result without an error message"
+        if outcome == "failed" and isinstance(result.get("error"), str):
+            return None
         for key in self.required.get(outcome, ()):
             if result.get(key) is None:
                 return f"{key} is {'null' if key in result else 'missing'} for outcome {outcome!r}"
@@ -206,7 +206,7 @@ class TaskCache:
         except FileNotFoundError:
             return None
         except IsADirectoryError:
-            why, result = "a directory, not a file", None
+            why, result = "is a directory, not a file", None
         except OSError as exc:
             why, result = f"cannot be read ({exc.strerror})", None
         else:
@@ -312,7 +312,7 @@ def stop_pool(pool: ProcessPoolExecutor, interrupted: bool) -> None:
     """Shut ``pool`` down; when ``interrupted`` (an exception, Ctrl-C) kill its running workers
     instead of waiting for their tasks."""
     if interrupted:
-        for proc in list(getattr(pool, "_processes", {}).values()):  # no public API for this
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):  # no public API for this
             proc.kill()
     pool.shutdown(wait=not interrupted, cancel_futures=True)
 
