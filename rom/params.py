@@ -62,6 +62,12 @@ class DeviceParams:
             _check(f, value)
             if f.metadata["kind"] == "float":
                 object.__setattr__(self, f.name, float(value))  # TOML integers -> float
+        if self.eccentricity_m > self.tip_length_m:
+            # the model joins the tip body rigidly to the beam end with its CoM at x = L + e; past
+            # one body length the "tip body" floats detached from the beam (no physical device)
+            raise ParameterError(f"eccentricity_m = {self.eccentricity_m!r}: out of range, allowed "
+                                 f"[0, tip_length_m = {self.tip_length_m!r}] (the tip body's CoM lies "
+                                 f"at most one body length beyond the beam end)")
 
     # --- derived quantities (SI) -------------------------------------------------
     @property
@@ -156,6 +162,43 @@ def _range_text(meta: dict[str, Any]) -> str:
     return f"{left}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'})"
 
 
+#: Smallest length a parameter file may give (m): below it the device is no MEMS device and the
+#: electrostatic and modal formulas over- or underflow (issue 11). Code may build smaller ones
+#: (tests take the bare-beam limit with a 1e-15 m tip body); files and the CLI may not.
+MIN_FILE_LENGTH_M = 1e-9
+
+
+#: the geometry fields held to MIN_FILE_LENGTH_M (the eccentricity may be 0: CoM at the beam end)
+GEOMETRY_FIELDS = ("beam_length_m", "beam_width_m", "beam_thickness_m", "tip_length_m", "tip_width_m",
+                   "tip_thickness_m", "electrode_height_m", "gap_m")
+
+
+def _check_file_lengths(device: DeviceParams, path: Any) -> None:
+    for name in GEOMETRY_FIELDS:
+        value = getattr(device, name)
+        if value < MIN_FILE_LENGTH_M:
+            raise ParameterError(f"{name} = {value!r} in '{path}': out of range, allowed "
+                                 f"[{MIN_FILE_LENGTH_M:g}, inf) m")
+
+
+def _read_text(path: str | Path | Any) -> str:
+    """The file's text; only regular files (a FIFO or device would block or never end)."""
+    if hasattr(path, "read_text") and not isinstance(path, Path):
+        return path.read_text()  # a package resource
+    p = Path(path)
+    try:
+        if not p.is_file():
+            what = ("a directory" if p.is_dir() else "not a regular file") if p.exists() else None
+            if what is None:
+                raise FileNotFoundError(2, "No such file or directory")
+            raise ParameterError(f"cannot read parameter file '{path}': {what}")
+        return p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file '{path}': {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"parameter file '{path}' is not UTF-8 text (TOML)") from None
+
+
 def default_params() -> DeviceParams:
     """The seed's device (Table 1) at gyroval's documented operating point."""
     return load_params(resources.files("gyroval.rom") / "data" / "table1.toml")
@@ -163,10 +206,7 @@ def default_params() -> DeviceParams:
 
 def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:
     """Read a TOML file (table ``[device]``), apply overrides, validate."""
-    try:
-        text = Path(path).read_text() if not hasattr(path, "read_text") else path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file '{path}': {exc.strerror}") from None
+    text = _read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -175,6 +215,8 @@ def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:
     if extra or "device" not in data:
         raise ParameterError(f"parameter file '{path}' must hold one table [device]"
                              + (f"; found '{extra[0]}'" if extra else ""))
-    device = dict(data["device"])
-    device.update({k: v for k, v in overrides.items() if v is not None})
-    return DeviceParams.from_dict(device)
+    if not isinstance(data["device"], dict):
+        raise ParameterError(f"parameter file '{path}': 'device' must be a table [device]")
+    device = DeviceParams.from_dict(dict(data["device"]) | {k: v for k, v in overrides.items() if v is not None})
+    _check_file_lengths(device, path)
+    return device

@@ -1,7 +1,9 @@
 """`gyroval` command line: parses, calls, prints; no physics here.
 
 Every command takes ``--params FILE`` and the overrides ``--vdc --vac --omega --q``.
-Errors: one line on stderr, exit code 2, no traceback.
+Inputs (ranges, files, output directories) are checked before any computation
+(validation.cli_checks); exit codes and the clean stdout are validation.console's:
+0 result, 1 numerical failure or regression, 2 usage error (one line), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,14 +16,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from gyroval.rom.params import DeviceParams, ParameterError, default_params, load_params
+from gyroval.rom.errors import EXIT_USAGE, NumericalFailure
+from gyroval.rom.params import DeviceParams, default_params, load_params
+from gyroval.validation import cli_checks as checks
+from gyroval.validation.cli_checks import CliError
+from gyroval.validation.console import run as run_command
 from gyroval.validation.jsonutil import jsonable
-
-EXIT_USAGE = 2
-
-
-class CliError(Exception):
-    """A user-facing error: printed as one line, exit code 2."""
 
 
 # --- shared options ---------------------------------------------------------------------
@@ -35,21 +35,28 @@ def _add_device_options(p: argparse.ArgumentParser, vac: bool = True) -> None:
     g.add_argument("--q", type=float, metavar="Q", help="quality factor of each first mode")
 
 
-def _device(args: argparse.Namespace, vac: float | None = None) -> DeviceParams:
+def _device(args: argparse.Namespace, vac: float | None = None, check_vac: bool = True) -> DeviceParams:
+    """The device of ``--params`` (or Table 1) with the overrides; V_DC, v_ac and Omega checked
+    against their physical ranges (cli_checks.check_operating_point)."""
     overrides = {"v_dc_v": args.vdc, "v_ac_v": getattr(args, "vac", None) if vac is None else vac,
                  "omega_rad_s": args.omega, "quality_factor": args.q}
     if args.params:
-        return load_params(args.params, **overrides)
-    return default_params().replace(**{k: v for k, v in overrides.items() if v is not None})
+        params = load_params(args.params, **overrides)
+    else:
+        params = default_params().replace(**{k: v for k, v in overrides.items() if v is not None})
+    given = {"vdc": args.vdc is not None, "vac": overrides["v_ac_v"] is not None, "omega": args.omega is not None}
+    checks.check_operating_point(params, given, args.params, vac=check_vac)
+    return params
 
 
 def _emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
-    print(json.dumps(jsonable(data), indent=2) if getattr(args, "json", False) else text)
+    """Queue the command's result for stdout (written once the command is done: console.run)."""
+    args.outputs.append((json.dumps(jsonable(data), indent=2) if getattr(args, "json", False) else text) + "\n")
 
 
 # --- commands ---------------------------------------------------------------------------
 def cmd_params(args: argparse.Namespace) -> None:
-    print(_device(args).to_toml(), end="")
+    args.outputs.append(_device(args).to_toml())
 
 
 #: FEM transient outcomes under the ROM's names (same JSON interface for both models)
@@ -64,10 +71,23 @@ def _check_elements(args: argparse.Namespace) -> int:
     return n
 
 
+def _need_equilibrium(params: DeviceParams, what: str) -> None:
+    """Linear frequencies exist only about a static equilibrium: below pull-in, as a usage range."""
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.rom.statics import static_equilibrium
+
+    st = static_equilibrium(GyroscopeROM(params))
+    if not st.has_equilibrium:
+        reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
+        raise CliError(f"--vdc = {params.v_dc_v:g}: {reason}; {what} need V_DC below the static pull-in "
+                       f"voltage {st.pullin_voltage_v:.6g} V")
+
+
 def cmd_modes(args: argparse.Namespace) -> None:
     from gyroval.rom.frequencies import linear_frequencies
 
     params = _device(args)
+    _need_equilibrium(params, "modes")
     if args.model == "fem":
         return _fem_modes(args, params)
     res = linear_frequencies(params)
@@ -148,12 +168,15 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
     params = _device(args)
-    if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
-        raise CliError(f"--freq-hz = {args.freq_hz}: must be a positive excitation frequency in Hz")
+    checks.check_frequency(args.freq_hz, "--freq-hz", params)
+    min_periods = 1 if args.model == "fem" else SimulationOptions.min_periods
+    checks.check_count(args.max_periods, "--max-periods", min_periods, checks.MAX_PERIODS_LIMIT)
     rom = GyroscopeROM(params)
     if args.model == "fem":
         return _fem_simulate(args, params, rom)
     opts = SimulationOptions(max_periods=args.max_periods, start=args.start)
+    _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
+                   args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
     res = simulate_steady(rom, args.freq_hz, options=opts)
     data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom"}
     text = (f"{res.outcome} after {res.periods} periods at {res.freq_hz:.6f} Hz"
@@ -161,22 +184,33 @@ def cmd_simulate(args: argparse.Namespace) -> None:
             f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
             + (f"\n{res.message}" if res.message else ""))
     _emit(args, data, text)
+    _raise_if_failed(data, "ROM transient (scipy solve_ivp)")
 
 
-def _out_dir(path: str) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CliError(f"--out {path}: cannot create directory ({exc.strerror})") from None
-    return out
+def _progress_note(args: argparse.Namespace, text: str, long: bool = True) -> None:
+    """One line on stderr before a run that may take more than a few seconds."""
+    if long:
+        print(f"gyroval {args.command}: {text} ...", file=sys.stderr, flush=True)
 
 
-def _frc_options(args: argparse.Namespace):
+def _frc_options(args: argparse.Namespace, params: DeviceParams):
     from gyroval.rom.frc import FrcOptions
 
+    for opt in ("freq_min_hz", "freq_max_hz"):
+        if getattr(args, opt) is not None:
+            checks.check_frequency(getattr(args, opt), "--" + opt.replace("_", "-"), params)
+    if args.freq_min_hz is not None and args.freq_max_hz is not None and args.freq_min_hz >= args.freq_max_hz:
+        raise CliError(f"--freq-min-hz = {args.freq_min_hz!r}: must be below --freq-max-hz = {args.freq_max_hz!r}")
     return FrcOptions(freq_min_hz=args.freq_min_hz, freq_max_hz=args.freq_max_hz,
                       discretisation=args.discretisation)
+
+
+def _vac_list(args: argparse.Namespace, params: DeviceParams) -> list[float]:
+    """The repeated ``--vac`` values, each checked like --vac (finite, <= 10 pull-in voltages)."""
+    v_pi = checks.pullin_voltage_v(params)
+    for v in args.vac_list or []:
+        checks.check_voltage(v, "--vac", v_pi)
+    return list(args.vac_list or [])
 
 
 def cmd_frc(args: argparse.Namespace) -> None:
@@ -186,9 +220,10 @@ def cmd_frc(args: argparse.Namespace) -> None:
     from gyroval.validation.tasks import atomic_write_text
 
     params = _device(args)
-    out = _out_dir(args.out)
-    vacs = args.vac_list or [params.v_ac_v]
-    opts = _frc_options(args)
+    out = checks.check_out_dir(args.out)
+    vacs = _vac_list(args, params) or [params.v_ac_v]
+    opts = _frc_options(args, params)
+    checks.make_out_dir(out)
     rom = GyroscopeROM(params)
     curves = []
     for vac in vacs:
@@ -213,6 +248,22 @@ def cmd_frc(args: argparse.Namespace) -> None:
     _emit(args, data, "\n".join(lines))
 
 
+#: default fixed drive amplitude of the (f, V_DC) fold map, V
+FOLDS_VAC_V = 1.0
+
+
+def _fold_map(fold_map, what: str, *a, **kw):
+    """rom.frc.fold_map; its "no fold on the FRC at start_v" (a ValueError naming its internal
+    argument) is a usage error naming the CLI options; any other ValueError stays a bug."""
+    try:
+        return fold_map(*a, **kw)
+    except ValueError as exc:
+        if not str(exc).startswith("no fold on the FRC"):
+            raise
+        raise CliError(f"{what} has no fold to start the fold curve from: raise it (the default device "
+                       f"folds above v_ac ~ 0.91 V at V_DC = 10 V)") from None
+
+
 def cmd_folds(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import fold_map
     from gyroval.rom.model import GyroscopeROM
@@ -220,18 +271,30 @@ def cmd_folds(args: argparse.Namespace) -> None:
     from gyroval.validation.tasks import atomic_write_text
 
     params = _device(args)
-    out = _out_dir(args.out)
-    if not (np.isfinite(args.vac_max) and args.vac_max > 0):
-        raise CliError(f"--vac-max = {args.vac_max}: must be a positive voltage")
+    out = checks.check_out_dir(args.out)
+    v_pi = checks.pullin_voltage_v(params)
+    if not (np.isfinite(args.vac_max) and 0 < args.vac_max <= checks.VOLTAGE_LIMIT_PULLINS * v_pi):
+        raise CliError(f"--vac-max = {args.vac_max}: out of range, allowed (0, "
+                       f"{checks.VOLTAGE_LIMIT_PULLINS * v_pi:.6g}] V")
+    # the (f, V_DC) map at the fixed drive amplitude --vac (default 1 V: the default device's
+    # 0.1 V curve does not fold)
+    fixed_vac = args.vac if args.vac is not None else FOLDS_VAC_V
+    if fixed_vac <= 0:
+        raise CliError(f"--vac = {fixed_vac!r}: out of range, the (f, V_DC) fold map needs v_ac > 0")
+    if not 0 <= params.v_dc_v < 0.99 * v_pi:
+        raise CliError(f"--vdc = {params.v_dc_v!r}: out of range, the fold maps start at V_DC in "
+                       f"[0, {0.99 * v_pi:.6g}) V (below static pull-in)")
     rom = GyroscopeROM(params)
-    opts = _frc_options(args)
-    from gyroval.rom.statics import static_equilibrium
-
+    opts = _frc_options(args, params)
+    checks.make_out_dir(out)
+    start_ac = min(1.0, args.vac_max)
     maps, texts = [], []
-    fm_ac = fold_map(rom, "v_ac", start_v=min(1.0, args.vac_max), bounds_v=(0.0, args.vac_max), options=opts)
-    v_pi = static_equilibrium(rom).pullin_voltage_v
-    fm_dc = fold_map(rom, "v_dc", start_v=params.v_dc_v, bounds_v=(0.0, 0.99 * v_pi), options=opts,
-                     fixed_vac_v=1.0)
+    _progress_note(args, "fold continuation in (f, v_ac) and (f, V_DC)")
+    fm_ac = _fold_map(fold_map, f"--vac-max = {args.vac_max!r}: the FRC at v_ac = {start_ac:g} V",
+                      rom, "v_ac", start_v=start_ac, bounds_v=(0.0, args.vac_max), options=opts)
+    fm_dc = _fold_map(fold_map, f"--vac = {fixed_vac!r}, --vdc = {params.v_dc_v!r}: the FRC at these voltages",
+                      rom, "v_dc", start_v=params.v_dc_v, bounds_v=(0.0, 0.99 * v_pi), options=opts,
+                      fixed_vac_v=fixed_vac)
     for fm, key, label, fname in ((fm_ac, "v_ac_v", "v_ac (V)", "folds_vac.png"),
                                   (fm_dc, "v_dc_v", "V_DC (V)", "folds_vdc.png")):
         maps.append(fm.to_dict())
@@ -254,6 +317,7 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     from gyroval.rom.simulate import linear_response_state
 
     n = _check_elements(args)
+    _progress_note(args, f"exudyn transient ({n} elements) at {args.freq_hz:g} Hz, up to {args.max_periods} periods")
     initial = None
     if args.start == "linear":
         x = linear_response_state(rom, rom.par(args.freq_hz))
@@ -268,17 +332,37 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
                       f"elements, {res.steps} steps in {res.wall_s:.1f} s)\n"
                       f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
                       + (f"\n{res.message}" if res.message else ""))
+    _raise_if_failed(data, f"exudyn transient ({n} elements)")
+
+
+def _raise_if_failed(data: dict[str, Any], where: str) -> None:
+    """An integrator failure is a numerical failure (exit 1), not an outcome; the result stays
+    on stdout (its ``outcome`` is "failed")."""
+    if data["outcome"] == "failed":
+        raise NumericalFailure(f"{where} at {data['freq_hz']:g} Hz failed after {data['periods']} periods: "
+                               f"{data['message'] or 'no message'}")
 
 
 def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
+    unused = [opt for opt, v in (("--vdc", args.vdc), ("--vac", args.vac), ("--omega", args.omega),
+                                 ("--q", args.q)) if v is not None]
+    if unused:
+        raise CliError(f"{unused[0]} = {getattr(args, unused[0][2:])!r}: not used by converge (the study "
+                       f"compares the beam's first frequencies and static deflection at Omega = 0 without "
+                       f"electrostatics or damping with their exact values); drop it")
     params = _device(args)
-    out = _out_dir(args.out)
+    out = checks.check_out_dir(args.out)
     for n in args.elements_list:
         if n < 1 or n > 256:
             raise CliError(f"--elements = {n}: must be in [1, 256]")
+    if len(set(args.elements_list)) < len(args.elements_list) or len(args.elements_list) < 2:
+        raise CliError(f"--elements = {' '.join(map(str, args.elements_list))}: give at least two different "
+                       f"meshes, each once (a convergence rate is fitted across meshes)")
     forms = args.formulations or list(FORMULATIONS)
+    checks.make_out_dir(out)
+    _progress_note(args, f"{len(forms) * len(args.elements_list)} exudyn linear and static analyses")
     rows = run_study(params, elements=tuple(args.elements_list), formulations=tuple(forms))
     paths = write_outputs(rows, out)
     rt = rates(rows)
@@ -300,17 +384,19 @@ def cmd_report(args: argparse.Namespace) -> None:
     params = _device(args)
     if args.workers < 1:
         raise CliError(f"--workers = {args.workers}: must be >= 1")
-    kw = {"vacs": tuple(args.vac_list) if args.vac_list else None, "points": args.points,
+    vacs = _vac_list(args, params)
+    kw = {"vacs": tuple(vacs) if vacs else None, "points": args.points,
           "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
           "sweep_max_periods": args.sweep_max_periods}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
-    out = _out_dir(args.out)
+    out = checks.check_out_dir(args.out)
     executor = dask_executor(args.scheduler) if args.scheduler else None
+    source = (f"{args.params} (sha256 {_sha256(args.params)[:12]})" if args.params else "built-in Table 1")
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
-                     progress=not args.json).run()
+                     progress=not args.json, device_source=source).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
     for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
@@ -319,8 +405,26 @@ def cmd_report(args: argparse.Namespace) -> None:
     _emit(args, metrics, "\n".join(lines))
 
 
+def _sha256(path: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _load_json(path: str, option: str):
+    """regress.load_json on a checked regular file; its "cannot read / not valid JSON" errors
+    (ValueError) are usage errors naming the option."""
+    from gyroval.validation.regress import load_json
+
+    checks.check_input_file(path, option)
+    try:
+        return load_json(path, option)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
 def cmd_regress(args: argparse.Namespace) -> None:
-    from gyroval.validation.regress import compare_to_baseline, load_json
+    from gyroval.validation.regress import compare_to_baseline
 
     if args.create:
         from pathlib import Path
@@ -329,15 +433,15 @@ def cmd_regress(args: argparse.Namespace) -> None:
         from gyroval.validation.tasks import atomic_write_text
         if not args.metrics:
             raise CliError("--create needs --metrics FILE (a report's metrics.json)")
-        base = make_baseline(load_json(args.metrics, "--metrics"))
+        base = make_baseline(_load_json(args.metrics, "--metrics"))
         atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
         n = sum("tolerance" in m for m in base["metrics"].values())
         _emit(args, {"baseline": args.baseline, "metrics_with_tolerance": n},
               f"wrote baseline {args.baseline} ({n} metrics with tolerances)")
         return
-    baseline = load_json(args.baseline, "--baseline")
+    baseline = _load_json(args.baseline, "--baseline")
     if args.metrics:
-        run = load_json(args.metrics, "--metrics")
+        run = _load_json(args.metrics, "--metrics")
     else:
         from gyroval.validation.regress import rom_metrics_against_baseline
         run = rom_metrics_against_baseline(baseline, _device(args) if args.params else None)
@@ -441,17 +545,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
         return int(exc.code or 0)
-    try:
-        args.func(args)
-    except (CliError, ParameterError, ValueError) as exc:
-        print(f"gyroval {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except SystemExit as exc:  # a command's own exit status (regress: 1 when worse)
-        return int(exc.code or 0)
-    except BrokenPipeError:  # e.g. `gyroval params | head`
-        sys.stderr.close()
-        return 0
-    return 0
+    args.outputs = []  # what the command prints on stdout, written after it (console.run)
+    return run_command(args.command, lambda: args.func(args), args.outputs)
 
 
 if __name__ == "__main__":

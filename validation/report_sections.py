@@ -1,0 +1,289 @@
+"""The report's sections (validation.report): linear frequencies, statics, mesh, point-by-point
+FRC checks and the frequency sweeps.
+
+Each section computes the ROM side in process, schedules every FEM run as a cached task
+(validation.tasks) and returns a plain dict that validation.report_metrics turns into
+metrics and validation.report_render into tables and figures. The physics decisions (which
+points are checked, for how long, how a FEM run is scored against the ROM) live here;
+definitions in docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gyroval.rom.continuation import periodic_orbit
+from gyroval.rom.frc import FrcOptions, frequency_response, gyroscope_problem
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import orbit_extrema
+from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
+
+from . import compare
+from .tasks import Task, TaskCache, run_tasks
+
+if TYPE_CHECKING:
+    from .report import ReportSettings
+
+
+def _default_source(params: DeviceParams) -> str:
+    from gyroval.rom.params import default_params
+
+    return "built-in Table 1" if params == default_params() else "device parameters given in code"
+
+
+
+class ReportSections:
+    """The report's sections: ROM results computed here, every FEM run a cached task
+    (validation.tasks); each section returns a plain dict for metrics and rendering."""
+
+    def __init__(self, params: DeviceParams, settings: "ReportSettings", out: Path,
+                 workers: int = 1, executor=None, progress: bool = True, device_source: str | None = None):
+        """``device_source`` names where the device came from in the report ("built-in Table 1",
+        or a TOML file's path and content hash); default: Table 1 if ``params`` is it, else
+        "given in code"."""
+        self.params, self.settings, self.out = params, settings, Path(out)
+        self.device_source = device_source or _default_source(params)
+        self.workers, self.executor, self.progress = workers, executor, progress
+        self.cache = TaskCache(self.out / "cache")
+        self.rom = GyroscopeROM(params)
+        self.device = params.to_dict()
+        self.timings: dict[str, float] = {}
+        self.rom_curves: dict = {}  # v_ac -> rom.frc.FrcCurve, filled by frc()
+
+    # --- helpers -------------------------------------------------------------------------
+    def _run(self, tasks: list[Task], desc: str) -> list[dict]:
+        t0 = time.perf_counter()
+        res = run_tasks(tasks, self.cache, workers=self.workers, executor=self.executor,
+                        progress=self.progress, desc=desc)
+        self.timings[desc] = self.timings.get(desc, 0.0) + time.perf_counter() - t0
+        return res
+
+    def _device_at(self, **changes) -> dict:
+        return self.params.replace(**changes).to_dict()
+
+    # --- sections ------------------------------------------------------------------------
+    def linear(self) -> dict:
+        s = self.settings
+        rows = []
+        tasks = [Task("gyroval.validation.fem_tasks:fem_modes", {"device": self._device_at(omega_rad_s=0.0, v_dc_v=v),
+                                                         "n_elements": s.elements}, f"modes V_DC={v}")
+                 for v in s.modes_vdcs]
+        fem = self._run(tasks, "FEM modes")
+        from gyroval.rom.modes import first_frequencies_hz
+        exact = first_frequencies_hz(self.params)
+        for v, r in zip(s.modes_vdcs, fem):
+            rom = linear_frequencies(self.params.replace(omega_rad_s=0.0, v_dc_v=v))
+            row = {"omega_rad_s": 0.0, "v_dc_v": v, "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
+                   "fem_sense_hz": r.get("sense_hz"), "fem_drive_hz": r.get("drive_hz"),
+                   "exact_sense_hz": float(exact["sense"][0]) if v == 0 else None,
+                   "exact_drive_hz": float(exact["drive"][0]) if v == 0 else None, "method": "eigen"}
+            rows.append(row)
+        if s.ringdown and self.params.omega_rad_s != 0.0:
+            r = self._run([Task("gyroval.validation.fem_tasks:fem_modes", {"device": self.device,
+                                                                   "n_elements": s.elements}, "ring-down")],
+                          "FEM ring-down")[0]
+            rom = linear_frequencies(self.params)
+            if r.get("outcome") == "ok":
+                lo, hi = r["low_hz"], r["high_hz"]
+                sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
+                rows.append({"omega_rad_s": self.params.omega_rad_s, "v_dc_v": self.params.v_dc_v,
+                             "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
+                             "fem_sense_hz": sense, "fem_drive_hz": drive, "exact_sense_hz": None,
+                             "exact_drive_hz": None, "method": "ring-down",
+                             "fem_quality_factors": r["quality_factors"]})
+        for row in rows:
+            for ax in ("sense", "drive"):
+                f, g = row[f"rom_{ax}_hz"], row[f"fem_{ax}_hz"]
+                row[f"{ax}_rel_diff"] = (f / g - 1) if g else None
+        return {"rows": rows}
+
+    def static(self) -> dict:
+        s = self.settings
+        tasks = [Task("gyroval.validation.fem_tasks:fem_static", {"device": self._device_at(v_dc_v=v), "n_elements": s.elements},
+                      f"static V_DC={v}") for v in s.static_vdcs]
+        tasks.append(Task("gyroval.validation.fem_tasks:fem_pullin", {"device": self.device, "n_elements": s.elements},
+                          "pull-in"))
+        res = self._run(tasks, "FEM statics")
+        rows = []
+        for v, r in zip(s.static_vdcs, res[:-1]):
+            st = static_equilibrium(self.rom, v)
+            rom_d = st.sense.deflection_m if st.has_equilibrium else None
+            fem_d = r.get("sense_deflection_m")
+            rows.append({"v_dc_v": v, "rom_sense_deflection_m": rom_d, "fem_sense_deflection_m": fem_d,
+                         "rel_diff": (rom_d / fem_d - 1) if rom_d and fem_d else None})
+        pull = res[-1]
+        rom_pi = static_equilibrium(self.rom).pullin_voltage_v
+        return {"rows": rows, "rom_pullin_v": rom_pi, "fem_pullin_v": pull.get("pullin_voltage_v"),
+                "beam_pullin_v": beam_pullin_voltage_v(self.params),
+                "pullin_rel_diff": rom_pi / pull["pullin_voltage_v"] - 1 if pull.get("pullin_voltage_v") else None}
+
+    def mesh(self) -> dict:
+        s = self.settings
+        els = sorted(set(s.convergence_elements) | {s.elements})
+        r = self._run([Task("gyroval.validation.fem_tasks:fem_convergence",
+                            {"device": self._device_at(omega_rad_s=0.0), "elements": els,
+                             "formulations": ["cable"]}, "convergence")], "FEM convergence")[0]
+        if r.get("outcome") != "ok":
+            return {"rows": [], "residual_rel_error": None, "error": r.get("error")}
+        rows = r["rows"]
+        at = next(x for x in rows if x["n_elements"] == s.elements)
+        residual = max(abs(at["sense_rel_error"]), abs(at["drive_rel_error"]))
+        return {"rows": rows, "rates": r["rates"], "residual_rel_error": residual, "elements": s.elements}
+
+    def frc(self, linear: dict) -> dict:
+        """ROM FRCs, selected points checked by FEM transients started on the ROM orbit."""
+        s = self.settings
+        rom = self.rom
+        opts = FrcOptions()
+        problem = gyroscope_problem(rom)
+        rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
+        rom_lin = linear_frequencies(self.params)["drive_hz"]
+        fem_lin = rd[0]["fem_drive_hz"] if rd else None
+        if fem_lin is None:  # no ring-down: FEM's frequency at Omega = 0 about the same V_DC
+            z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
+            fem_lin = z[0]["fem_drive_hz"] * (rom_lin / z[0]["rom_drive_hz"]) if z else rom_lin
+        ratio = rom_lin / fem_lin  # ROM frequency at the FEM's detuning = f * ratio
+        curves, checks, tasks = [], [], []
+        t0 = time.perf_counter()
+        for vac in s.vacs:
+            curve = frequency_response(rom, vac, opts)
+            curves.append(curve)
+            self.rom_curves[vac] = curve
+            for cp in compare.select_points(curve, s.points):
+                lo, hi = self.check_periods(cp)
+                tasks.append(Task("gyroval.validation.fem_tasks:fem_transient",
+                                  {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
+                                   "n_elements": s.elements, "initial": self._beam_initial(cp.x0),
+                                   "max_periods": hi, "steps_per_period": s.steps_per_period,
+                                   "steady_rtol": s.steady_rtol, "min_periods": lo},
+                                  f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"))
+                checks.append((vac, curve, cp))
+        self.timings["ROM continuation"] = time.perf_counter() - t0
+        # longest runs first, so that the pool's last task is a short one
+        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].inputs["max_periods"])
+        done = self._run([tasks[i] for i in order], "FEM transients")
+        fem = [None] * len(tasks)
+        for i, r in zip(order, done):
+            fem[i] = r
+        rows = []
+        for (vac, curve, cp), task, r in zip(checks, tasks, fem):
+            row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
+                   "rom_x0": list(cp.x0),
+                   **{f"rom_{k}": v for k, v in cp.rom.items()},
+                   "fem_outcome": r.get("outcome"), "fem_periods": r.get("periods"), "fem_wall_s": r.get("wall_s"),
+                   **{f"fem_{k}": r.get(k) for k in compare.EXTREMA},
+                   "fem_branch": compare.settled_branch(curve, cp.freq_hz, r),
+                   "rom_multiplier": cp.multiplier, "fem_max_periods": task.inputs["max_periods"]}
+            if not cp.stable:
+                row["departure_periods_rom"] = compare.departure_periods(cp.multiplier)
+                row["departure"] = compare.unstable_departure(
+                    r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"], cp.multiplier,
+                    r.get("outcome"), row["fem_branch"], curve, cp.freq_hz)
+            if r.get("outcome") == "failed":
+                row["fem_error"] = r.get("error") or r.get("message")
+            rows.append(score_check(rom, problem, row, ratio))
+        return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
+                "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin}
+
+    def sweeps(self, frc: dict) -> dict:
+        """Stepwise FEM and ROM sweeps up and down through the ROM's bistable band (validation.sweep);
+        every step a cached task; jumps bisected; compared with the ROM's fold frequencies."""
+        from . import sweep as sw
+
+        s = self.settings
+        folded = [v for v, c in self.rom_curves.items() if len(c.folds()) >= 2]
+        vac = s.sweep_vac if s.sweep_vac is not None else (max(folded) if folded else None)
+        if vac is None or vac not in folded:
+            return {"vac_v": vac, "skipped": "no ROM curve with two folds to sweep through"}
+        branch = self.rom_curves[vac]
+        folds = sorted(sp["freq_hz"] for sp in branch.folds())[:2]
+        lo = s.sweep_step_hz * math.floor((folds[0] - s.sweep_margin_hz) / s.sweep_step_hz)
+        hi = s.sweep_step_hz * math.ceil((folds[1] + s.sweep_margin_hz) / s.sweep_step_hz)
+        up = sw.SweepPlan(lo, hi, s.sweep_step_hz, s.sweep_refine_hz)
+        rom, problem = self.rom, gyroscope_problem(self.rom)
+        device = self._device_at(v_ac_v=vac)
+
+        def rom_start(f: float) -> list[float]:
+            # outside the band the orbit is unique: Newton from the nearest curve point
+            i = min(range(len(branch.points)), key=lambda k: abs(branch.points[k].freq_hz - f))
+            x = periodic_orbit(problem, rom.par(f, vac), x_guess=np.array(branch.branch.x0[i]))
+            return [float(v) for v in x]
+
+        def fem_task(f: float, state) -> Task:
+            inputs = {"device": device, "freq_hz": f, "v_ac_v": vac, "n_elements": s.sweep_elements,
+                      "max_periods": s.sweep_max_periods, "steps_per_period": s.sweep_steps_per_period,
+                      "steady_rtol": s.sweep_rtol, "return_state": True}
+            if isinstance(state, dict) and "rom" in state:
+                inputs["initial"] = self._beam_initial(state["rom"])
+            else:
+                inputs.update(initial=None, initial_state=state)
+            return Task("gyroval.validation.fem_tasks:fem_transient", inputs, f"FEM sweep f={f:.3f}")
+
+        def rom_task(f: float, state) -> Task:
+            return Task("gyroval.validation.rom_tasks:rom_transient",
+                        {"device": device, "freq_hz": f, "v_ac_v": vac, "initial_state": state,
+                         "max_periods": s.sweep_max_periods, "steady_rtol": s.sweep_rtol}, f"ROM sweep f={f:.3f}")
+
+        x_lo, x_hi = rom_start(lo), rom_start(hi)
+        chains = {"fem_up": sw.sweep_chain(up, fem_task, {"rom": x_lo}),
+                  "fem_down": sw.sweep_chain(up.reversed(), fem_task, {"rom": x_hi}),
+                  "rom_up": sw.sweep_chain(up, rom_task, x_lo),
+                  "rom_down": sw.sweep_chain(up.reversed(), rom_task, x_hi)}
+        t0 = time.perf_counter()
+        res = sw.run_chains(chains, self.cache, workers=self.workers, executor=self.executor,
+                            progress=self.progress, desc="sweeps")
+        self.timings["sweeps"] = time.perf_counter() - t0
+        out = {"vac_v": vac, "rom_folds_hz": folds, "plan": asdict(up), "elements": s.sweep_elements,
+               "steps_per_period": s.sweep_steps_per_period, "freq_ratio_rom_over_fem": frc["freq_ratio_rom_over_fem"]}
+        for model in ("fem", "rom"):
+            u, d = res[f"{model}_up"], res[f"{model}_down"]
+            out[model] = {"up": u.to_dict(), "down": d.to_dict(), **sw.hysteresis(u, d)}
+        return out
+
+    def _beam_initial(self, x) -> list[float]:
+        """A ROM state (p, q, dp/dt_hat, dq/dt_hat) as fem_transient's ``initial`` (rates in 1/s)."""
+        k = self.rom.kappa_s
+        return [float(x[0]), float(x[1]), float(x[2]) / k, float(x[3]) / k]
+
+    def check_periods(self, cp) -> tuple[int, int]:
+        """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
+        Unstable: at least unstable_min_periods; as long as the ROM's multiplier needs to leave
+        (compare.departure_periods) and settle (+500), if that fits in unstable_max_periods."""
+        s = self.settings
+        if cp.stable:
+            return 20, s.max_periods
+        lo = min(s.unstable_min_periods, s.max_periods)
+        need = compare.departure_periods(cp.multiplier) + 500
+        return lo, (int(math.ceil(need)) if need <= s.unstable_max_periods else s.max_periods)
+
+
+def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
+    """Fill a check row's errors: at equal excitation frequency (ROM extrema of the row) and at
+    equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit)."""
+    fem = {k: row[f"fem_{k}"] for k in compare.EXTREMA} | {"outcome": row["fem_outcome"]}
+    rom_ext = {k: row[f"rom_{k}"] for k in compare.EXTREMA}
+    steady = row["fem_outcome"] == "steady"
+    # a run that hit max_periods is still scored (its table row says so), but only steady runs
+    # enter the summary metrics: near a fold the slowest multiplier -> 1 and convergence crawls
+    scored = (steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)) and all(
+        np.isfinite(v) for v in rom_ext.values())
+    row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if scored else None
+    row["detuning"] = None
+    if scored and row["rom_stable"]:
+        par = rom.par(row["freq_hz"] * ratio, row["vac_v"])
+        try:
+            x = periodic_orbit(problem, par, x_guess=np.array(row["rom_x0"]))
+            row["rom_detuned"] = orbit_extrema(rom, x, par)
+            row["detuning"] = compare.extrema_errors(fem, row["rom_detuned"])
+        except (RuntimeError, FloatingPointError) as exc:
+            row["detuning"] = {"error": str(exc)}
+    return row
+
