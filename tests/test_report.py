@@ -35,6 +35,42 @@ def test_outputs_exist_and_html_is_self_contained(mini):
     assert html.count("data:image/png;base64,") == 3 and "<table>" in html and 'src="frc' not in html
 
 
+def test_html_is_rendered_markdown(mini):
+    # report.html comes from report.md through the markdown library: bold is <strong>, every
+    # Markdown table is an HTML table with a header row, no Markdown syntax is left over
+    out, _ = mini
+    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
+    assert "**" not in html and "<strong>Quick run</strong>" in html
+    n_tables = sum(line.startswith("|---") for line in md.splitlines())
+    assert n_tables >= 5 and html.count("<table>") == n_tables and html.count("<thead>") == n_tables
+    assert "<td>" in html and not any(line.lstrip().startswith("|") for line in html.splitlines())
+    assert "<h1>gyroval report</h1>" in html and "<li>" in html
+
+
+def test_report_names_the_builtin_device(mini):
+    out, _ = mini
+    assert "Device: built-in Table 1, V_DC = 10 V" in (out / "report.md").read_text()
+
+
+def test_report_cli_json_names_its_device(tmp_path):
+    # a device from a TOML file (Q = 150): the report names the file and its content hash, never
+    # "Table 1"; `report --json` prints one JSON document on stdout
+    import hashlib
+
+    dev = tmp_path / "dev.toml"
+    dev.write_text(DeviceParams(quality_factor=150.0).to_toml())
+    out = tmp_path / "r"
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "report", "--quick", "--vac", "0.1",
+                        "--points", "2", "--elements", "2", "--steps-per-period", "120", "--max-periods", "40",
+                        "--workers", "1", "--params", str(dev), "--out", str(out), "--json"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["device"]["quality_factor"] == 150.0
+    md = (out / "report.md").read_text()
+    digest = hashlib.sha256(dev.read_bytes()).hexdigest()[:12]
+    assert f"Device: {dev} (sha256 {digest})" in md and "Table 1" not in md
+
+
 def test_metrics_have_units_definitions_and_physical_values(mini):
     _, metrics = mini
     m = metrics["metrics"]
@@ -75,6 +111,7 @@ def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
     assert before and not (out / "metrics.json").exists()
     r = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["metrics"]  # stdout is the JSON alone (exudyn's prints go to stderr)
     after = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
     assert all(after[k] == v for k, v in before.items())  # finished tasks were reused, not rerun
     assert len(after) > len(before)
