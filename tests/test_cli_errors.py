@@ -123,6 +123,7 @@ def test_params_fifo_and_directory_are_one_line(tmp_path):
     (["simulate", "--freq-hz", "30000", "--vac", "1e308"], "--vac = 1e+308: out of range"),
     (["static", "--vdc", "1e308"], "--vdc = 1e+308: out of range"),
     (["modes", "--omega", "1e9"], "--omega = 1000000000.0: out of range"),
+    (["simulate", "--freq-hz", "34700", "--q", "1e-300"], "--q = 1e-300: out of range, allowed [0.5, inf)"),
     (["simulate", "--freq-hz", "30000", "--max-periods", "1"], "--max-periods = 1: out of range, allowed [10,"),
     (["simulate", "--freq-hz", "30000", "--model", "fem", "--max-periods", "0"], "--max-periods = 0: out of range"),
     (["converge", "--vdc", "5", "--out", "x"], "--vdc = 5.0: not used by converge"),

@@ -44,7 +44,8 @@ def _device(args: argparse.Namespace, vac: float | None = None, check_vac: bool 
         params = load_params(args.params, **overrides)
     else:
         params = default_params().replace(**{k: v for k, v in overrides.items() if v is not None})
-    given = {"vdc": args.vdc is not None, "vac": overrides["v_ac_v"] is not None, "omega": args.omega is not None}
+    given = {"vdc": args.vdc is not None, "vac": overrides["v_ac_v"] is not None, "omega": args.omega is not None,
+             "q": args.q is not None}
     checks.check_operating_point(params, given, args.params, vac=check_vac)
     return params
 
@@ -105,7 +106,12 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
 
     n = _check_elements(args)
     if params.omega_rad_s == 0.0:
-        res = modes(params, n_elements=n)
+        try:
+            res = modes(params, n_elements=n)
+        except ValueError as exc:  # fem.analyses.modes: V_DC between the FEM's and the ROM's pull-in
+            if not str(exc).startswith("no static equilibrium"):
+                raise
+            raise CliError(f"--vdc = {params.v_dc_v:g}: {exc}; FEM modes need V_DC below it") from None
         data = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
     else:
         rd = ringdown(params, n_elements=n)

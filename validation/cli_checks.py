@@ -21,6 +21,9 @@ VOLTAGE_LIMIT_PULLINS = 10.0
 #: excitation frequencies within this factor of the first mechanical frequency: at 1 Hz one
 #: forcing period holds 35 000 natural periods and a transient ran for minutes (issue 11)
 FREQ_LIMIT_FACTOR = 10.0
+#: smallest quality factor: below 1/2 the first modes are overdamped (no ring-down to fit, and
+#: with Q = 1e-300 the damping made the transient so stiff that it hung; issue 11)
+MIN_QUALITY_FACTOR = 0.5
 #: largest transient length a command accepts (periods)
 MAX_PERIODS_LIMIT = 100_000
 
@@ -112,6 +115,10 @@ def check_operating_point(params: DeviceParams, given: dict[str, bool], params_f
                           vac: bool = True) -> None:
     """V_DC, v_ac and Omega of ``params`` in their physical ranges; ``given`` says which came from
     the options (``{"vdc": True, ...}``) so that the error names the option or the TOML key."""
+    if params.quality_factor < MIN_QUALITY_FACTOR:
+        name = _source("--q", given.get("q", False), "quality_factor", params_file)
+        raise CliError(f"{name} = {params.quality_factor!r}: out of range, allowed [{MIN_QUALITY_FACTOR:g}, inf) "
+                       f"(underdamped first modes)")
     lim = spin_limit_rad_s(params)
     if not abs(params.omega_rad_s) < lim:
         name = _source("--omega", given.get("omega", False), "omega_rad_s", params_file)
