@@ -399,7 +399,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
-    executor = dask_executor(args.scheduler) if args.scheduler else None
+    executor = _executor(args.scheduler, dask_executor) if args.scheduler else None
     source = (f"{args.params} (sha256 {_sha256(args.params)[:12]})" if args.params else "built-in Table 1")
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
                      progress=not args.json, device_source=source).run()
@@ -409,6 +409,15 @@ def cmd_report(args: argparse.Namespace) -> None:
         lines.append(f"{key}: {m[key]['value']}")
     lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")
     _emit(args, metrics, "\n".join(lines))
+
+
+def _executor(address: str, dask_executor):
+    """The Dask executor at ``--scheduler``; a missing extra or an unreachable address is a usage
+    error (one line), not a numerical failure or a traceback."""
+    try:
+        return dask_executor(address)
+    except (RuntimeError, OSError, ValueError, TypeError) as exc:  # dask: OSError / TimeoutError on connect
+        raise CliError(f"--scheduler {address}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
 
 
 def _sha256(path: str) -> str:
@@ -439,6 +448,9 @@ def cmd_regress(args: argparse.Namespace) -> None:
         from gyroval.validation.tasks import atomic_write_text
         if not args.metrics:
             raise CliError("--create needs --metrics FILE (a report's metrics.json)")
+        if Path(args.baseline).is_dir():
+            raise CliError(f"--baseline {args.baseline}: is a directory (--create writes a file)")
+        checks.check_out_dir(str(Path(args.baseline).parent), "--baseline")
         base = make_baseline(_load_json(args.metrics, "--metrics"))
         atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
         n = sum("tolerance" in m for m in base["metrics"].values())
