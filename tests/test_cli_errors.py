@@ -126,6 +126,7 @@ def test_params_fifo_and_directory_are_one_line(tmp_path):
     (["simulate", "--freq-hz", "34700", "--q", "1e-300"], "--q = 1e-300: out of range, allowed [0.5, inf)"),
     (["simulate", "--freq-hz", "30000", "--max-periods", "1"], "--max-periods = 1: out of range, allowed [10,"),
     (["simulate", "--freq-hz", "30000", "--model", "fem", "--max-periods", "0"], "--max-periods = 0: out of range"),
+    (["frc", "--freq-min-hz", "40000", "--out", "x"], "--freq-min-hz = 40000.0: must be below --freq-max-hz"),
     (["converge", "--vdc", "5", "--out", "x"], "--vdc = 5.0: not used by converge"),
     (["converge", "--q", "5", "--out", "x"], "--q = 5.0: not used by converge"),
     (["converge", "--elements", "4", "4", "8", "--out", "x"], "two different meshes, each once"),

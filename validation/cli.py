@@ -205,8 +205,16 @@ def _frc_options(args: argparse.Namespace, params: DeviceParams):
     for opt in ("freq_min_hz", "freq_max_hz"):
         if getattr(args, opt) is not None:
             checks.check_frequency(getattr(args, opt), "--" + opt.replace("_", "-"), params)
-    if args.freq_min_hz is not None and args.freq_max_hz is not None and args.freq_min_hz >= args.freq_max_hz:
-        raise CliError(f"--freq-min-hz = {args.freq_min_hz!r}: must be below --freq-max-hz = {args.freq_max_hz!r}")
+    if args.freq_min_hz is not None or args.freq_max_hz is not None:
+        from gyroval.rom.frc import default_range_hz
+        from gyroval.rom.model import GyroscopeROM
+
+        lo, hi = default_range_hz(GyroscopeROM(params), FrcOptions.span)
+        f_lo = args.freq_min_hz if args.freq_min_hz is not None else lo
+        f_hi = args.freq_max_hz if args.freq_max_hz is not None else hi
+        if f_lo >= f_hi:
+            raise CliError(f"--freq-min-hz = {f_lo!r}: must be below --freq-max-hz = {f_hi!r} (defaults: "
+                           f"{lo:.6g} and {hi:.6g} Hz, +-{FrcOptions.span:.0%} of the drive resonance)")
     return FrcOptions(freq_min_hz=args.freq_min_hz, freq_max_hz=args.freq_max_hz,
                       discretisation=args.discretisation)
 
