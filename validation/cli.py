@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -72,23 +71,11 @@ def _check_elements(args: argparse.Namespace) -> int:
     return n
 
 
-def _need_equilibrium(params: DeviceParams, what: str) -> None:
-    """Linear frequencies exist only about a static equilibrium: below pull-in, as a usage range."""
-    from gyroval.rom.model import GyroscopeROM
-    from gyroval.rom.statics import static_equilibrium
-
-    st = static_equilibrium(GyroscopeROM(params))
-    if not st.has_equilibrium:
-        reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
-        raise CliError(f"--vdc = {params.v_dc_v:g}: {reason}; {what} need V_DC below the static pull-in "
-                       f"voltage {st.pullin_voltage_v:.6g} V")
-
-
 def cmd_modes(args: argparse.Namespace) -> None:
     from gyroval.rom.frequencies import linear_frequencies
 
     params = _device(args)
-    _need_equilibrium(params, "modes")
+    checks.need_equilibrium(params, "modes")
     if args.model == "fem":
         return _fem_modes(args, params)
     res = linear_frequencies(params)
@@ -202,29 +189,9 @@ def _progress_note(args: argparse.Namespace, text: str, long: bool = True) -> No
 def _frc_options(args: argparse.Namespace, params: DeviceParams):
     from gyroval.rom.frc import FrcOptions
 
-    for opt in ("freq_min_hz", "freq_max_hz"):
-        if getattr(args, opt) is not None:
-            checks.check_frequency(getattr(args, opt), "--" + opt.replace("_", "-"), params)
-    if args.freq_min_hz is not None or args.freq_max_hz is not None:
-        from gyroval.rom.frc import default_range_hz
-        from gyroval.rom.model import GyroscopeROM
-
-        lo, hi = default_range_hz(GyroscopeROM(params), FrcOptions.span)
-        f_lo = args.freq_min_hz if args.freq_min_hz is not None else lo
-        f_hi = args.freq_max_hz if args.freq_max_hz is not None else hi
-        if f_lo >= f_hi:
-            raise CliError(f"--freq-min-hz = {f_lo!r}: must be below --freq-max-hz = {f_hi!r} (defaults: "
-                           f"{lo:.6g} and {hi:.6g} Hz, +-{FrcOptions.span:.0%} of the drive resonance)")
+    checks.check_frc_range(args.freq_min_hz, args.freq_max_hz, params)
     return FrcOptions(freq_min_hz=args.freq_min_hz, freq_max_hz=args.freq_max_hz,
                       discretisation=args.discretisation)
-
-
-def _vac_list(args: argparse.Namespace, params: DeviceParams) -> list[float]:
-    """The repeated ``--vac`` values, each checked like --vac (finite, <= 10 pull-in voltages)."""
-    v_pi = checks.pullin_voltage_v(params)
-    for v in args.vac_list or []:
-        checks.check_voltage(v, "--vac", v_pi)
-    return list(args.vac_list or [])
 
 
 def cmd_frc(args: argparse.Namespace) -> None:
@@ -235,7 +202,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
 
     params = _device(args)
     out = checks.check_out_dir(args.out)
-    vacs = _vac_list(args, params) or [params.v_ac_v]
+    vacs = checks.check_vac_list(args.vac_list, params) or [params.v_ac_v]
     opts = _frc_options(args, params)
     checks.make_out_dir(out)
     rom = GyroscopeROM(params)
@@ -398,7 +365,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     params = _device(args)
     if args.workers < 1:
         raise CliError(f"--workers = {args.workers}: must be >= 1")
-    vacs = _vac_list(args, params)
+    vacs = checks.check_vac_list(args.vac_list, params)
     kw = {"vacs": tuple(vacs) if vacs else None, "points": args.points,
           "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
@@ -407,8 +374,8 @@ def cmd_report(args: argparse.Namespace) -> None:
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
-    executor = _executor(args.scheduler, dask_executor) if args.scheduler else None
-    source = (f"{args.params} (sha256 {_sha256(args.params)[:12]})" if args.params else "built-in Table 1")
+    executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
+    source = checks.device_source(args.params)
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
                      progress=not args.json, device_source=source).run()
     m = metrics["metrics"]
@@ -417,33 +384,6 @@ def cmd_report(args: argparse.Namespace) -> None:
         lines.append(f"{key}: {m[key]['value']}")
     lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")
     _emit(args, metrics, "\n".join(lines))
-
-
-def _executor(address: str, dask_executor):
-    """The Dask executor at ``--scheduler``; a missing extra or an unreachable address is a usage
-    error (one line), not a numerical failure or a traceback."""
-    try:
-        return dask_executor(address)
-    except (RuntimeError, OSError, ValueError, TypeError) as exc:  # dask: OSError / TimeoutError on connect
-        raise CliError(f"--scheduler {address}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
-
-
-def _sha256(path: str) -> str:
-    import hashlib
-
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _load_json(path: str, option: str):
-    """regress.load_json on a checked regular file; its "cannot read / not valid JSON" errors
-    (ValueError) are usage errors naming the option."""
-    from gyroval.validation.regress import load_json
-
-    checks.check_input_file(path, option)
-    try:
-        return load_json(path, option)
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
 
 
 def cmd_regress(args: argparse.Namespace) -> None:
@@ -459,15 +399,15 @@ def cmd_regress(args: argparse.Namespace) -> None:
         if Path(args.baseline).is_dir():
             raise CliError(f"--baseline {args.baseline}: is a directory (--create writes a file)")
         checks.check_out_dir(str(Path(args.baseline).parent), "--baseline")
-        base = make_baseline(_load_json(args.metrics, "--metrics"))
+        base = make_baseline(checks.load_json_input(args.metrics, "--metrics"))
         atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
         n = sum("tolerance" in m for m in base["metrics"].values())
         _emit(args, {"baseline": args.baseline, "metrics_with_tolerance": n},
               f"wrote baseline {args.baseline} ({n} metrics with tolerances)")
         return
-    baseline = _load_json(args.baseline, "--baseline")
+    baseline = checks.load_json_input(args.baseline, "--baseline")
     if args.metrics:
-        run = _load_json(args.metrics, "--metrics")
+        run = checks.load_json_input(args.metrics, "--metrics")
     else:
         from gyroval.validation.regress import rom_metrics_against_baseline
         run = rom_metrics_against_baseline(baseline, _device(args) if args.params else None)

@@ -156,3 +156,73 @@ def check_count(value: int, option: str, lo: int, hi: int) -> int:
     if not lo <= value <= hi:
         raise CliError(f"{option} = {value}: out of range, allowed [{lo}, {hi}]")
     return value
+
+
+def need_equilibrium(params: DeviceParams, what: str) -> None:
+    """Linear frequencies exist only about a static equilibrium: V_DC below pull-in, a usage range."""
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.rom.statics import static_equilibrium
+
+    st = static_equilibrium(GyroscopeROM(params))
+    if not st.has_equilibrium:
+        reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
+        raise CliError(f"--vdc = {params.v_dc_v:g}: {reason}; {what} need V_DC below the static pull-in "
+                       f"voltage {st.pullin_voltage_v:.6g} V")
+
+
+def check_vac_list(values: list[float] | None, params: DeviceParams) -> list[float]:
+    """Repeated ``--vac`` values, each checked like --vac (finite, <= 10 pull-in voltages)."""
+    v_pi = pullin_voltage_v(params)
+    for v in values or []:
+        check_voltage(v, "--vac", v_pi)
+    return list(values or [])
+
+
+def check_frc_range(freq_min_hz: float | None, freq_max_hz: float | None, params: DeviceParams) -> None:
+    """--freq-min-hz / --freq-max-hz: each a valid excitation frequency, the range (with the
+    defaults of rom.frc for the one not given) not empty."""
+    from gyroval.rom.frc import FrcOptions, default_range_hz
+    from gyroval.rom.model import GyroscopeROM
+
+    if freq_min_hz is None and freq_max_hz is None:
+        return
+    for value, option in ((freq_min_hz, "--freq-min-hz"), (freq_max_hz, "--freq-max-hz")):
+        if value is not None:
+            check_frequency(value, option, params)
+    lo, hi = default_range_hz(GyroscopeROM(params), FrcOptions.span)
+    f_lo = freq_min_hz if freq_min_hz is not None else lo
+    f_hi = freq_max_hz if freq_max_hz is not None else hi
+    if f_lo >= f_hi:
+        raise CliError(f"--freq-min-hz = {f_lo!r}: must be below --freq-max-hz = {f_hi!r} (defaults: "
+                       f"{lo:.6g} and {hi:.6g} Hz, +-{FrcOptions.span:.0%} of the drive resonance)")
+
+
+def device_source(params_file: str | None) -> str:
+    """How the report names its device: "built-in Table 1", or the TOML's path and the first
+    12 hex digits of its content's SHA-256."""
+    if not params_file:
+        return "built-in Table 1"
+    import hashlib
+
+    return f"{params_file} (sha256 {hashlib.sha256(Path(params_file).read_bytes()).hexdigest()[:12]})"
+
+
+def scheduler_executor(address: str, dask_executor):
+    """The Dask executor at ``--scheduler``; a missing extra or an unreachable address is a usage
+    error (one line), not a numerical failure or a traceback."""
+    try:
+        return dask_executor(address)
+    except (RuntimeError, OSError, ValueError, TypeError) as exc:  # dask: OSError / TimeoutError on connect
+        raise CliError(f"--scheduler {address}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
+
+
+def load_json_input(path: str, option: str):
+    """regress.load_json on a checked regular file; its "cannot read / not valid JSON" errors
+    (ValueError) are usage errors naming the option."""
+    from gyroval.validation.regress import load_json
+
+    check_input_file(path, option)
+    try:
+        return load_json(path, option)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
