@@ -187,3 +187,30 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
         with pytest.raises(Stop):
             main(argv)
         assert seen == {"v_ac": None, "v_dc": expected}
+
+
+def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):
+    # the models' solvers raise RuntimeError for "did not converge" (numerical failure, exit 1);
+    # the same type raised by the validation layer itself is a bug and keeps its traceback
+    from gyroval.validation import cli
+
+    def bug(*a, **k):
+        raise RuntimeError("dictionary changed size during iteration")
+
+    monkeypatch.setattr(cli.checks, "need_equilibrium", bug)
+    with pytest.raises(RuntimeError):
+        main(["modes"])
+
+
+def test_a_model_solver_failure_is_exit_1(monkeypatch, capsys):
+    # rom.modes raises RuntimeError when its frequency equation has no root: a numerical failure
+    import gyroval.rom.modes as modes
+
+    def no_root(*a, **k):
+        raise RuntimeError("frequency equation: roots not found below lam = 1000")
+
+    no_root.__code__ = no_root.__code__.replace(co_filename=modes.__file__)  # raised "in" rom/modes.py
+    monkeypatch.setattr(modes.PlaneBeam, "eigenvalues", no_root)
+    assert main(["modes", "--omega", "0"]) == 1
+    err = capsys.readouterr().err
+    assert one_line(err) and "numerical failure in modes.no_root" in err and "roots not found" in err
