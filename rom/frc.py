@@ -1,6 +1,6 @@
 """The gyroscope's frequency-response curves (FRC) and fold map, built on rom.continuation.
 
-The ROM (R1-R2) becomes a :class:`~rom.continuation.PeriodicForcedProblem` with
+The ROM (R5; R1-R2 for one mode) becomes a :class:`~rom.continuation.PeriodicForcedProblem` with
 parameters (om_e, v_ac, v_dc) and period 2 pi / om_e (nondimensional time). Results are
 converted to SI here: frequencies in Hz, voltages in V; p, q stay in gap units.
 """
@@ -23,7 +23,7 @@ DEFAULT_GAP_LIMIT = 0.9
 
 def gyroscope_problem(rom: GyroscopeROM) -> PeriodicForcedProblem:
     """The forced ROM as a continuation problem (vectorised evaluation for collocation)."""
-    return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=4, par_names=PAR_NAMES,
+    return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=rom.state_size, par_names=PAR_NAMES,
                                  period="om_e", dfdt=rom.jac_t, vectorized=True, name="gyroscope ROM")
 
 
@@ -114,10 +114,8 @@ def _mults(mu) -> list:
 
 
 def _gap_stop(rom: GyroscopeROM, limit: float):
-    c = rom.coeffs
-
     def stop(pt):
-        u = max(c.phi_com * pt.xmax[0], c.psi_com * pt.xmax[1])
+        u = max(rom.com_max_bound(pt.xmax[:rom.n_dof], pt.xmin[:rom.n_dof]))  # exact for N = 1
         if u >= limit:
             return (f"pull-in: the orbit's CoM deflection reached {u:.3f} g "
                     f"(limit {limit:g} g) at {float(rom.hz_from_om(pt.par)):.6f} Hz")
@@ -216,7 +214,7 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
         fixed = {"v_dc_v": rom.params.v_dc_v}
     else:
         vac = rom.params.v_ac_v if fixed_vac_v is None else fixed_vac_v
-        curve = frequency_response(GyroscopeROM(rom.params.replace(v_dc_v=start_v)), vac, options)
+        curve = frequency_response(rom.at_operating_point(v_dc_v=start_v), vac, options)
         fixed = {"v_ac_v": vac}
     folds = [sp for sp in curve.branch.special_points if sp.type == "fold"]
     if not folds:

@@ -1,16 +1,22 @@
-"""Single-mode two-degree-of-freedom gyroscope ROM (docs/rom-derivation.md, eqs. R1-R2).
+"""The N-mode gyroscope ROM (docs/rom-derivation.md, eqs. R1-R2 for N = 1, R3-R5 for N modes).
 
 Nondimensional time t_hat = t / kappa, kappa = sqrt(rho A L^4 / (E I_y)) (the seed's
-kappa of eq. 6, which must be a square root). Coordinates p = v(L)/g (sense, y) and
-q = w(L)/g (drive, z); state x = (p, q, p', q') with ' = d/dt_hat.
+kappa of eq. 6, which must be a square root). N exact beam + tip-body modes per bending
+plane: v = g sum_i phi_i(xi) a_i(t) (sense, y), w = g sum_j psi_j(xi) b_j(t) (drive, z),
+every mode normalised to phi_i(1) = 1, so p = v(L)/g = sum_i a_i and q = w(L)/g = sum_j b_j.
+The generalised coordinates are
 
-    m_p p'' + c_p p' + (k_p - Om^2 s_p) p - G Om q' = nu V_s^2      phiY / (1 - phiY p)^2   (R1)
-    m_q q'' + c_q q' + (k_q - Om^2 s_q) q + G Om p' = nu V_d(t)^2   psiZ / (1 - psiZ q)^2   (R2)
+    z = (p, q, a_2, ..., a_N, b_2, ..., b_N)      (a_1 = p - sum_{i>=2} a_i, b_1 likewise)
 
-    V_s = V_DC,  V_d(t) = V_DC + v_ac cos(Om_e t_hat),  Om = kappa Omega,  Om_e = kappa Omega_e.
+and the state is x = (z, z') with ' = d/dt_hat (size 4N; for N = 1, x = (p, q, p', q')).
 
-Continuation parameters, in this order: ``PAR_NAMES`` = (om_e, v_ac, v_dc), with om_e
-the nondimensional excitation frequency and the voltages in volts.
+    M z'' + (C - Om Gy) z' + (K - Om^2 S) z = nu V_s^2 e_s / (1 - e_s.z)^2 + nu V_d(t)^2 e_d / (1 - e_d.z)^2   (R5)
+
+    V_s = V_DC,  V_d(t) = V_DC + v_ac cos(Om_e t_hat),  Om = kappa Omega,  Om_e = kappa Omega_e,
+
+with e_s.z = sum_i phiY_i a_i the sense CoM deflection / g (and e_d.z the drive one). For
+N = 1 this is (R1-R2). Continuation parameters, in this order: ``PAR_NAMES`` = (om_e, v_ac,
+v_dc), with om_e the nondimensional excitation frequency and the voltages in volts.
 """
 
 from __future__ import annotations
@@ -25,10 +31,14 @@ from .params import DeviceParams
 
 PAR_NAMES = ("om_e", "v_ac", "v_dc")
 
+#: Mode counts per bending plane the ROM accepts (8 modes: lam_8 ~ 25, f_8 ~ 600 f_1).
+MAX_MODES = 8
+
 
 @dataclass(frozen=True)
 class RomCoefficients:
-    """Nondimensional ROM coefficients (mass unit rho A L g^2, stiffness E I_y g^2 / L^3)."""
+    """Nondimensional coefficients of the first mode pair (mass unit rho A L g^2, stiffness
+    E I_y g^2 / L^3): the single-mode ROM (R1-R2), and the [0, 0] entries of ModalMatrices."""
 
     m_p: float      # Lambda + alpha_z Lambda' + M phiY^2 + J33 phi'(1)^2
     m_q: float      # Gamma + alpha_y Gamma' + M psiZ^2 + J22 psi'(1)^2
@@ -49,19 +59,108 @@ class RomCoefficients:
         return asdict(self)
 
 
-class GyroscopeROM:
-    """The ROM of one device: coefficients, right-hand side, Jacobians, linear frequencies."""
+@dataclass(frozen=True)
+class ModalMatrices:
+    """Per-plane matrices in modal coordinates (docs, R3-R4), each (N, N); index i = mode i + 1.
 
-    def __init__(self, params: DeviceParams):
+    ``*_s``: sense plane (a_i), ``*_d``: drive plane (b_j); ``gyro[i, j]`` couples sense mode i
+    with drive mode j; ``com_s[i]`` = phiY_i, ``com_d[j]`` = psiZ_j (CoM factors).
+    """
+
+    mass_s: np.ndarray
+    mass_d: np.ndarray
+    stiff_s: np.ndarray
+    stiff_d: np.ndarray
+    centrifugal_s: np.ndarray
+    centrifugal_d: np.ndarray
+    damping_s: np.ndarray
+    damping_d: np.ndarray
+    gyro: np.ndarray
+    com_s: np.ndarray
+    com_d: np.ndarray
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.com_s)
+
+
+#: RomCoefficients field -> (ModalMatrices field, entry) that it is the first-mode value of
+_FIRST_ENTRY = {"m_p": ("mass_s", (0, 0)), "m_q": ("mass_d", (0, 0)), "k_p": ("stiff_s", (0, 0)),
+                "k_q": ("stiff_d", (0, 0)), "s_p": ("centrifugal_s", (0, 0)),
+                "s_q": ("centrifugal_d", (0, 0)), "c_p": ("damping_s", (0, 0)),
+                "c_q": ("damping_d", (0, 0)), "gyro": ("gyro", (0, 0)), "phi_com": ("com_s", (0,)),
+                "psi_com": ("com_d", (0,))}
+
+
+@dataclass(frozen=True)
+class SystemMatrices:
+    """(R5) in the generalised coordinates z, each (n, n) or (n,), n = 2N; ``gyro`` is skew."""
+
+    mass: np.ndarray
+    stiff: np.ndarray         # K - Om^2 S (elastic minus centrifugal)
+    damping: np.ndarray
+    gyro: np.ndarray          # Gy: the term is -Om Gy z'
+    e_s: np.ndarray           # sense CoM deflection / g = e_s . z; force direction
+    e_d: np.ndarray
+    acc_disp: np.ndarray      # -M^-1 (K - Om^2 S)
+    acc_vel: np.ndarray       # -M^-1 (C - Om Gy)
+    f_s: np.ndarray           # M^-1 e_s
+    f_d: np.ndarray           # M^-1 e_d
+
+
+def _matvec(a: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """a @ z column by column (the same rounding for z (n,) and stacked z (n, k))."""
+    shape = (a.shape[0],) + (1,) * (z.ndim - 1)
+    out = a[:, 0].reshape(shape) * z[0]
+    for j in range(1, a.shape[1]):
+        out = out + a[:, j].reshape(shape) * z[j]
+    return out
+
+
+def _col(v: np.ndarray, like: np.ndarray) -> np.ndarray:
+    return v.reshape(v.shape + (1,) * like.ndim)
+
+
+class GyroscopeROM:
+    """The ROM of one device with ``n_modes`` modes per plane: coefficients, right-hand side,
+    Jacobians, linear frequencies. ``n_modes = 1`` is the seed's single-mode model."""
+
+    def __init__(self, params: DeviceParams, n_modes: int = 1):
+        if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or not 1 <= n_modes <= MAX_MODES:
+            raise ValueError(f"n_modes = {n_modes!r}: must be an integer in [1, {MAX_MODES}]")
         self.params = params
-        self.sense_mode: ModeShape = sense_plane(params).modes(1)[0]
-        self.drive_mode: ModeShape = drive_plane(params).modes(1)[0]
+        self.n_modes = int(n_modes)
+        self.sense_modes: list[ModeShape] = sense_plane(params).modes(self.n_modes)
+        self.drive_modes: list[ModeShape] = drive_plane(params).modes(self.n_modes)
+        self.sense_mode, self.drive_mode = self.sense_modes[0], self.drive_modes[0]
         self.coeffs = _coefficients(params, self.sense_mode, self.drive_mode)
+        self.modal = modal_matrices(params, self.sense_modes, self.drive_modes, self.coeffs)
+        self.system = system_matrices(self.modal, self.coeffs.omega)
+
+    @property
+    def n_dof(self) -> int:
+        """Generalised coordinates z: 2N."""
+        return 2 * self.n_modes
+
+    @property
+    def state_size(self) -> int:
+        """State x = (z, z'): 4N."""
+        return 4 * self.n_modes
 
     def with_coefficients(self, **changes: float) -> "GyroscopeROM":
-        """A copy with some coefficients replaced (e.g. a deliberately perturbed ROM)."""
+        """A copy with some first-mode coefficients replaced (e.g. a deliberately perturbed ROM);
+        the matching [0, 0] entries of the modal matrices follow."""
         other = copy.copy(self)
         other.coeffs = replace(self.coeffs, **changes)
+        modal = {}
+        for name, value in changes.items():
+            if name in _FIRST_ENTRY:
+                field_name, idx = _FIRST_ENTRY[name]
+                arr = modal.get(field_name, getattr(self.modal, field_name)).copy()
+                arr[idx] = value
+                modal[field_name] = arr
+        other.modal = replace(self.modal, **modal)
+        other.system = system_matrices(other.modal, other.coeffs.omega)
         return other
 
     def at_operating_point(self, **changes: float) -> "GyroscopeROM":
@@ -73,6 +172,7 @@ class GyroscopeROM:
         other = copy.copy(self)
         other.params = self.params.replace(**changes)
         other.coeffs = replace(self.coeffs, omega=self.coeffs.kappa_s * other.params.omega_rad_s)
+        other.system = system_matrices(self.modal, other.coeffs.omega)
         return other
 
     # --- units -------------------------------------------------------------------------
@@ -93,88 +193,102 @@ class GyroscopeROM:
                          self.params.v_ac_v if v_ac_v is None else v_ac_v,
                          self.params.v_dc_v if v_dc_v is None else v_dc_v], dtype=float)
 
-    # --- right-hand side (R1-R2) ----------------------------------------------------------
+    # --- right-hand side (R5) ------------------------------------------------------------
+    def _forces(self, z: np.ndarray):
+        """(1/(1-u_s)^2, 1/(1-u_d)^2, u_s, u_d) at z; u = CoM deflection / g."""
+        s = self.system
+        u_s, u_d = _matvec(s.e_s[None, :], z)[0], _matvec(s.e_d[None, :], z)[0]
+        return 1.0 / (1.0 - u_s) ** 2, 1.0 / (1.0 - u_d) ** 2, u_s, u_d
+
     def rhs(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """x' = f(t_hat, x, par), x = (p, q, p', q'); shape (4,), or (4, k) for x (4, k), t (k,)."""
-        c = self.coeffs
-        p, q, dp, dq = x
+        """x' = f(t_hat, x, par), x = (z, z'); shape (4N,), or (4N, k) for x (4N, k), t (k,)."""
+        s, nu, n = self.system, self.coeffs.nu, self.n_dof
+        x = np.asarray(x, dtype=float)
+        z, dz = x[:n], x[n:]
         om_e, v_ac, v_dc = par
         vd = v_dc + v_ac * np.cos(om_e * t)
-        fp = c.nu * v_dc**2 * c.phi_com / (1.0 - c.phi_com * p) ** 2
-        fq = c.nu * vd**2 * c.psi_com / (1.0 - c.psi_com * q) ** 2
-        kp = c.k_p - c.omega**2 * c.s_p
-        kq = c.k_q - c.omega**2 * c.s_q
-        ddp = (fp - c.c_p * dp - kp * p + c.gyro * c.omega * dq) / c.m_p
-        ddq = (fq - c.c_q * dq - kq * q - c.gyro * c.omega * dp) / c.m_q
-        return np.array([dp, dq, ddp, ddq])
+        gs, gd, _, _ = self._forces(z)
+        ddz = (_matvec(s.acc_disp, z) + _matvec(s.acc_vel, dz) + _col(s.f_s, gs) * (nu * v_dc**2 * gs)
+               + _col(s.f_d, gd) * (nu * vd**2 * gd))
+        return np.concatenate([dz, ddz])
 
     def jac_x(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dx, shape (4, 4), or (4, 4, k) for stacked x (4, k) and t (k,)."""
-        c = self.coeffs
+        """df/dx, shape (4N, 4N), or (4N, 4N, k) for stacked x (4N, k) and t (k,)."""
+        s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
-        p, q = x[0], x[1]
         om_e, v_ac, v_dc = par
         vd = v_dc + v_ac * np.cos(om_e * np.asarray(t))
-        kp = c.k_p - c.omega**2 * c.s_p
-        kq = c.k_q - c.omega**2 * c.s_q
-        g = c.gyro * c.omega
-        out = np.zeros((4, 4) + x.shape[1:])
-        out[0, 2] = out[1, 3] = 1.0
-        out[2, 0] = (2.0 * c.nu * v_dc**2 * c.phi_com**2 / (1.0 - c.phi_com * p) ** 3 - kp) / c.m_p
-        out[3, 1] = (2.0 * c.nu * vd**2 * c.psi_com**2 / (1.0 - c.psi_com * q) ** 3 - kq) / c.m_q
-        out[2, 2] = -c.c_p / c.m_p
-        out[2, 3] = g / c.m_p
-        out[3, 2] = -g / c.m_q
-        out[3, 3] = -c.c_q / c.m_q
+        _, _, u_s, u_d = self._forces(x[:n])
+        ks = 2.0 * nu * v_dc**2 / (1.0 - u_s) ** 3   # d/du of nu V^2/(1-u)^2
+        kd = 2.0 * nu * vd**2 / (1.0 - u_d) ** 3
+        extra = x.shape[1:]
+        out = np.zeros((2 * n, 2 * n) + extra)
+        out[:n, n:] = np.eye(n).reshape((n, n) + (1,) * len(extra))
+        out[n:, :n] = (s.acc_disp.reshape((n, n) + (1,) * len(extra))
+                       + np.outer(s.f_s, s.e_s).reshape((n, n) + (1,) * len(extra)) * ks
+                       + np.outer(s.f_d, s.e_d).reshape((n, n) + (1,) * len(extra)) * kd)
+        out[n:, n:] = s.acc_vel.reshape((n, n) + (1,) * len(extra))
         return out
 
     def jac_par(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dpar at fixed t_hat, columns (om_e, v_ac, v_dc); shape (4, 3) or (4, 3, k)."""
-        c = self.coeffs
+        """df/dpar at fixed t_hat, columns (om_e, v_ac, v_dc); shape (4N, 3) or (4N, 3, k)."""
+        s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         t = np.asarray(t)
-        p, q = x[0], x[1]
         om_e, v_ac, v_dc = par
         cs, sn = np.cos(om_e * t), np.sin(om_e * t)
         vd = v_dc + v_ac * cs
-        gp = c.nu * c.phi_com / (1.0 - c.phi_com * p) ** 2 / c.m_p
-        gq = c.nu * c.psi_com / (1.0 - c.psi_com * q) ** 2 / c.m_q
-        out = np.zeros((4, 3) + x.shape[1:])
-        out[3, 0] = gq * 2.0 * vd * (-v_ac * sn * t)
-        out[3, 1] = gq * 2.0 * vd * cs
-        out[2, 2] = gp * 2.0 * v_dc
-        out[3, 2] = gq * 2.0 * vd
+        gs, gd, _, _ = self._forces(x[:n])
+        out = np.zeros((2 * n, 3) + x.shape[1:])
+        dfd = _col(s.f_d, gd) * (nu * gd * 2.0 * vd)   # d(acceleration)/d(V_d)
+        out[n:, 0] = dfd * (-v_ac * sn * t)
+        out[n:, 1] = dfd * cs
+        out[n:, 2] = _col(s.f_s, gs) * (nu * gs * 2.0 * v_dc) + dfd
         return out
 
     def jac_t(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dt_hat (explicit time dependence of the drive), shape (4,) or (4, k)."""
-        c = self.coeffs
+        """df/dt_hat (explicit time dependence of the drive), shape (4N,) or (4N, k)."""
+        s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         t = np.asarray(t)
-        q = x[1]
         om_e, v_ac, v_dc = par
         vd = v_dc + v_ac * np.cos(om_e * t)
-        gq = c.nu * c.psi_com / (1.0 - c.psi_com * q) ** 2 / c.m_q
-        out = np.zeros((4,) + x.shape[1:])
-        out[3] = gq * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t))
+        _, gd, _, _ = self._forces(x[:n])
+        out = np.zeros((2 * n,) + x.shape[1:])
+        out[n:] = _col(s.f_d, gd) * (nu * gd * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t)))
         return out
 
     # --- gap -----------------------------------------------------------------------------
     def com_gap_fraction(self, x: np.ndarray) -> tuple[float, float]:
         """(u_p, u_q): tip-body CoM deflections toward the electrodes, in units of g."""
-        return self.coeffs.phi_com * x[0], self.coeffs.psi_com * x[1]
+        _, _, u_s, u_d = self._forces(np.asarray(x, dtype=float)[:self.n_dof])
+        return u_s, u_d
+
+    def com_max_bound(self, zmax: np.ndarray, zmin: np.ndarray) -> tuple[float, float]:
+        """Upper bounds of max_t u_p, max_t u_q from per-coordinate extrema of z (exact for N = 1)."""
+        s = self.system
+        return (float(np.sum(np.where(s.e_s > 0, s.e_s * zmax, s.e_s * zmin))),
+                float(np.sum(np.where(s.e_d > 0, s.e_d * zmax, s.e_d * zmin))))
 
     # --- linear frequencies ---------------------------------------------------------------
     def linear_stiffness(self, p_static: float, q_static: float, v_dc_v: float) -> tuple[float, float]:
-        """Tangent stiffnesses (k_p,eff, k_q,eff) about a static state, incl. centrifugal
-        softening and the electrostatic negative stiffness 2 nu V^2 phiY^2/(1-u)^3."""
+        """First-mode tangent stiffnesses (k_p,eff, k_q,eff) about a static state (single-mode
+        model), incl. centrifugal softening and the electrostatic negative stiffness
+        2 nu V^2 phiY^2/(1-u)^3."""
         c = self.coeffs
         kp = c.k_p - c.omega**2 * c.s_p - 2 * c.nu * v_dc_v**2 * c.phi_com**2 / (1 - c.phi_com * p_static) ** 3
         kq = c.k_q - c.omega**2 * c.s_q - 2 * c.nu * v_dc_v**2 * c.psi_com**2 / (1 - c.psi_com * q_static) ** 3
         return kp, kq
 
+    def tangent_stiffness(self, z_static: np.ndarray, v_dc_v: float) -> np.ndarray:
+        """K - Om^2 S - sum 2 nu V^2 e e^T / (1-u)^3 about a static state z (2N,): (2N, 2N)."""
+        s, nu = self.system, self.coeffs.nu
+        _, _, u_s, u_d = self._forces(np.asarray(z_static, dtype=float))
+        return (s.stiff - 2 * nu * v_dc_v**2 * (np.outer(s.e_s, s.e_s) / (1 - u_s) ** 3
+                                                 + np.outer(s.e_d, s.e_d) / (1 - u_d) ** 3))
+
     def coupled_frequencies_om(self, kp: float, kq: float) -> tuple[float, float]:
-        """Undamped gyroscopic frequencies (sense-like, drive-like), nondimensional.
+        """Undamped gyroscopic frequencies of the single-mode model (sense-like, drive-like).
 
         det(K - w^2 M + i w Om G J) = 0 with J skew:
         m_p m_q w^4 - (k_p m_q + k_q m_p + (G Om)^2) w^2 + k_p k_q = 0.
@@ -197,7 +311,7 @@ class GyroscopeROM:
 
 
 def _coefficients(params: DeviceParams, phi: ModeShape, psi: ModeShape) -> RomCoefficients:
-    """Evaluate the coefficients of (R1-R2) from the exact modes (docs, section 4)."""
+    """Evaluate the coefficients of (R1-R2) from the exact first modes (docs, section 4)."""
     L, A, rho, E = params.beam_length_m, params.beam_area_m2, params.density_kg_m3, params.youngs_modulus_pa
     i_y, i_z = params.second_moment_y_m4, params.second_moment_z_m4
     mass_unit, inertia_unit = rho * A * L, rho * A * L**3
@@ -223,3 +337,83 @@ def _coefficients(params: DeviceParams, phi: ModeShape, psi: ModeShape) -> RomCo
         phi_com=phi_c, psi_com=psi_c,
         omega=kappa * params.omega_rad_s, kappa_s=kappa,
     )
+
+
+def _pairs(fun, modes_a: list[ModeShape], modes_b: list[ModeShape]) -> np.ndarray:
+    return np.array([[fun(a, b) for b in modes_b] for a in modes_a])
+
+
+def modal_matrices(params: DeviceParams, phis: list[ModeShape], psis: list[ModeShape],
+                   first: RomCoefficients) -> ModalMatrices:
+    """The bilinear forms of T and U (docs, section 2) on the exact modes: (R3-R4).
+
+    Damping: C = beta K per plane with beta = c_1/k_1 = 1/(Q omega_1) (stiffness-proportional,
+    the FEM's strain-rate damping): mode i has zeta_i = zeta_1 omega_i / omega_1.
+    """
+    L, A, rho = params.beam_length_m, params.beam_area_m2, params.density_kg_m3
+    big_m = params.tip_mass_kg / (rho * A * L)
+    j11, j22, j33 = (j / (rho * A * L**3) for j in params.tip_inertia_kg_m2)
+    a_z, a_y = phis[0].plane.alpha, psis[0].plane.alpha
+    ratio = params.second_moment_z_m4 / params.second_moment_y_m4
+
+    def plane(modes, alpha, j_bend, j_spin_minus):
+        def mass(a, b):
+            return a.integral(0, b) + alpha * a.integral(1, b) + big_m * a.com * b.com + j_bend * a.tip(1) * b.tip(1)
+
+        def cent(a, b):
+            return (a.integral(0, b) - alpha * a.integral(1, b) + big_m * a.com * b.com
+                    - j_spin_minus * a.tip(1) * b.tip(1))
+        return _pairs(mass, modes, modes), _pairs(cent, modes, modes), _pairs(lambda a, b: a.integral(2, b), modes, modes)
+
+    m_s, s_s, k_s = plane(phis, a_z, j33, j11 - j22)
+    m_d, s_d, k_d = plane(psis, a_y, j22, j11 - j33)
+    k_s = ratio * k_s
+    gyro = _pairs(lambda a, b: 2 * a.integral(0, b) + 2 * big_m * a.com * b.com
+                  + (j22 + j33 - j11) * a.tip(1) * b.tip(1), phis, psis)
+    return ModalMatrices(mass_s=m_s, mass_d=m_d, stiff_s=k_s, stiff_d=k_d, centrifugal_s=s_s,
+                         centrifugal_d=s_d, damping_s=k_s * (first.c_p / first.k_p),
+                         damping_d=k_d * (first.c_q / first.k_q), gyro=gyro,
+                         com_s=np.array([a.com for a in phis]), com_d=np.array([b.com for b in psis]))
+
+
+def coordinate_map(n_modes: int) -> np.ndarray:
+    """T (2N, 2N): modal coordinates (a_1..a_N, b_1..b_N) = T z, z = (p, q, a_2..a_N, b_2..b_N)."""
+    n = n_modes
+    t = np.zeros((2 * n, 2 * n))
+    sense = [0] + list(range(2, n + 1))          # z indices of (p, a_2, ..., a_N)
+    drive = [1] + list(range(n + 1, 2 * n))      # z indices of (q, b_2, ..., b_N)
+    for offset, idx in ((0, sense), (n, drive)):
+        t[offset, idx[0]] = 1.0
+        for k in range(1, n):
+            t[offset, idx[k]] = -1.0                 # a_1 = p - sum_{i>=2} a_i
+            t[offset + k, idx[k]] = 1.0
+    return t
+
+
+def plane_indices(n_modes: int) -> tuple[list[int], list[int]]:
+    """z indices of the sense coordinates (p, a_2..) and of the drive ones (q, b_2..)."""
+    n = n_modes
+    return [0] + list(range(2, n + 1)), [1] + list(range(n + 1, 2 * n))
+
+
+def system_matrices(modal: ModalMatrices, omega: float) -> SystemMatrices:
+    """(R5) in z: M = T^T blockdiag(M_s, M_d) T etc.; Gy = T^T [[0, G], [-G^T, 0]] T."""
+    n = modal.n_modes
+    t = coordinate_map(n)
+    zero = np.zeros((n, n))
+
+    def block(a, b):
+        return t.T @ np.block([[a, zero], [zero, b]]) @ t
+    mass = block(modal.mass_s, modal.mass_d)
+    stiff = block(modal.stiff_s - omega**2 * modal.centrifugal_s, modal.stiff_d - omega**2 * modal.centrifugal_d)
+    damping = block(modal.damping_s, modal.damping_d)
+    gyro = t.T @ np.block([[zero, modal.gyro], [-modal.gyro.T, zero]]) @ t
+    e_s = t.T @ np.concatenate([modal.com_s, np.zeros(n)])
+    e_d = t.T @ np.concatenate([np.zeros(n), modal.com_d])
+    if n == 1:  # diagonal mass: divide, as (R1-R2) do
+        inv = np.diag(1.0 / np.diag(mass))
+    else:
+        inv = np.linalg.inv(mass)
+    return SystemMatrices(mass=mass, stiff=stiff, damping=damping, gyro=gyro, e_s=e_s, e_d=e_d,
+                          acc_disp=-inv @ stiff, acc_vel=-inv @ (damping - omega * gyro),
+                          f_s=inv @ e_s, f_d=inv @ e_d)

@@ -63,7 +63,7 @@ class SteadyState:
     p_min: float = np.nan
     q_max: float = np.nan
     q_min: float = np.nan
-    state: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # x at the period start
+    state: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # x (4N,) at the period start
     history: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))   # per-period extrema
     message: str = ""
 
@@ -76,33 +76,45 @@ class SteadyState:
 def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     """State at t = 0 on the steady response of the ROM linearised about its statics.
 
-    The drive force's first harmonic 2 nu psiZ V_DC v_ac cos(om_e t)/(1-u_q)^2 is
-    applied to the linearised equations (complex amplitudes, 2x2 solve).
+    The drive force's first harmonic 2 nu V_DC v_ac cos(om_e t) e_d/(1-u_q)^2 is applied to
+    the linearised equations of (R5): complex amplitudes Z from
+    (K_t - w^2 M + i w (C - Om Gy)) Z = F (a 2x2 solve for N = 1).
     """
     om_e, v_ac, v_dc = par
     st = static_equilibrium(rom, v_dc)
+    n = rom.n_dof
     if not st.has_equilibrium:
-        return np.zeros(4)
-    c = rom.coeffs
-    p0, q0 = st.sense.coordinate, st.drive.coordinate
-    kp, kq = rom.linear_stiffness(p0, q0, v_dc)
-    g = c.gyro * c.omega
+        return np.zeros(2 * n)
     w = om_e
-    dyn = np.array([[kp - w * w * c.m_p + 1j * w * c.c_p, -1j * w * g],
-                    [1j * w * g, kq - w * w * c.m_q + 1j * w * c.c_q]])
-    force = np.array([0.0, 2 * c.nu * c.psi_com * v_dc * v_ac / (1 - c.psi_com * q0) ** 2])
+    if rom.n_modes == 1:
+        c = rom.coeffs
+        p0, q0 = st.sense.coordinate, st.drive.coordinate
+        kp, kq = rom.linear_stiffness(p0, q0, v_dc)
+        g = c.gyro * c.omega
+        dyn = np.array([[kp - w * w * c.m_p + 1j * w * c.c_p, -1j * w * g],
+                        [1j * w * g, kq - w * w * c.m_q + 1j * w * c.c_q]])
+        force = np.array([0.0, 2 * c.nu * c.psi_com * v_dc * v_ac / (1 - c.psi_com * q0) ** 2])
+        z0 = np.array([p0, q0])
+    else:
+        s = rom.system
+        z0 = st.coordinates()
+        u_d = rom.com_gap_fraction(np.concatenate([z0, np.zeros(n)]))[1]
+        dyn = (rom.tangent_stiffness(z0, v_dc) - w * w * s.mass
+               + 1j * w * (s.damping - rom.coeffs.omega * s.gyro))
+        force = 2 * rom.coeffs.nu * v_dc * v_ac / (1 - u_d) ** 2 * s.e_d
     amp = np.linalg.solve(dyn, force)
-    return np.array([p0 + amp[0].real, q0 + amp[1].real, (1j * w * amp[0]).real, (1j * w * amp[1]).real])
+    return np.concatenate([z0 + amp.real, (1j * w * amp).real])
 
 
-def _extrema(sol, t0: float, t1: float, k: int) -> tuple[float, float]:
-    """Max and min of component k over [t0, t1] from the dense output (roots of x_k')."""
+def _extrema(sol, t0: float, t1: float, k: int, n_dof: int = 2) -> tuple[float, float]:
+    """Max and min of coordinate k over [t0, t1] from the dense output (roots of x_k', the
+    state component k + n_dof)."""
     ts = np.linspace(t0, t1, 65)
     xs = sol.sol(ts)
     vals = list(xs[k, [0, -1]])
-    dv = xs[k + 2]
+    dv = xs[k + n_dof]
     for i in np.nonzero(np.sign(dv[:-1]) * np.sign(dv[1:]) < 0)[0]:
-        tr = brentq(lambda t: sol.sol(t)[k + 2], ts[i], ts[i + 1], xtol=1e-14 * (t1 - t0))
+        tr = brentq(lambda t: sol.sol(t)[k + n_dof], ts[i], ts[i + 1], xtol=1e-14 * (t1 - t0))
         vals.append(sol.sol(tr)[k])
     return max(vals), min(vals)
 
@@ -118,11 +130,12 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
         x0 = linear_response_state(rom, par) if options.start == "linear" else _rest_state(rom, par)
     x = np.asarray(x0, dtype=float)
     period = 2 * np.pi / par[0]
-    c = rom.coeffs
+    nd = rom.n_dof
     r_min = free_decay_per_period(rom, freq_hz) if options.min_ratio is None else options.min_ratio
 
     def gap_event(t, y, _par):
-        return min(1 - c.phi_com * y[0], 1 - c.psi_com * y[1]) - PULLIN_GAP
+        u_p, u_q = rom.com_gap_fraction(y)
+        return min(1 - u_p, 1 - u_q) - PULLIN_GAP
     gap_event.terminal = True
 
     kwargs = dict(method=options.method, rtol=options.rtol, atol=options.atol, dense_output=True,
@@ -140,7 +153,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
                                        f"t = {sol.t_events[0][0] * rom.kappa_s:.6g} s")
         if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
             return SteadyState("failed", freq_hz, n + 1, history=np.array(hist), message=sol.message)
-        ext = (*_extrema(sol, t0, t0 + period, 0), *_extrema(sol, t0, t0 + period, 1))
+        ext = (*_extrema(sol, t0, t0 + period, 0, nd), *_extrema(sol, t0, t0 + period, 1, nd))
         x = sol.y[:, -1]
         if hist:
             scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
@@ -156,7 +169,8 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
 
 def free_decay_per_period(rom: GyroscopeROM, freq_hz: float) -> float:
     """exp(-pi f_mech / (Q f)): the first modes' free decay over one forcing period (damping
-    c = sqrt(k m)/Q decays at omega_mech / 2Q; f_mech the lower uncoupled mechanical frequency)."""
+    c = sqrt(k m)/Q decays at omega_mech / 2Q; f_mech the lower uncoupled mechanical frequency).
+    With N modes this is still the slowest decay: mode i decays at zeta_1 omega_i^2 / omega_1."""
     c = rom.coeffs
     w = min(np.sqrt(c.k_p / c.m_p), np.sqrt(c.k_q / c.m_q)) / rom.kappa_s
     return float(np.exp(-w / (2 * rom.params.quality_factor) / freq_hz))
@@ -178,8 +192,8 @@ def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     """At rest at the static equilibrium under V_DC (or undeflected if there is none)."""
     st = static_equilibrium(rom, par[2])
     if not st.has_equilibrium:
-        return np.zeros(4)
-    return np.array([st.sense.coordinate, st.drive.coordinate, 0.0, 0.0])
+        return np.zeros(rom.state_size)
+    return np.concatenate([st.coordinates(), np.zeros(rom.n_dof)])
 
 
 def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float | None = None,
@@ -205,6 +219,6 @@ def orbit_extrema(rom: GyroscopeROM, x0: np.ndarray, par: np.ndarray) -> dict[st
     period = 2 * np.pi / par[0]
     sol = solve_ivp(rom.rhs, (0.0, period), np.asarray(x0, dtype=float), method="DOP853", rtol=1e-11,
                     atol=1e-13, dense_output=True, args=(par,))
-    p_max, p_min = _extrema(sol, 0.0, period, 0)
-    q_max, q_min = _extrema(sol, 0.0, period, 1)
+    p_max, p_min = _extrema(sol, 0.0, period, 0, rom.n_dof)
+    q_max, q_min = _extrema(sol, 0.0, period, 1, rom.n_dof)
     return {"p_max": p_max, "p_min": p_min, "q_max": q_max, "q_min": q_min}

@@ -1,12 +1,14 @@
 """Static equilibrium and static pull-in of the ROM (docs/rom-derivation.md, section 6).
 
-Each axis is statically independent (the gyroscopic term acts on velocities). With
-u = phiY p the CoM deflection in units of g, the static balance of (R1) reads
+Each plane is statically independent (the gyroscopic term acts on velocities). With N modes
+per plane, K_e = K - Om^2 S (modal, N x N), the CoM factors c = (phiY_1..phiY_N) and
+u = c.a the CoM deflection in units of g, the static balance of (R5) is
 
-    k u (1 - u)^2 = nu phiY^2 V^2,    k = k_p - Om^2 s_p  (tangent-free stiffness),
+    K_e a = c nu V^2 / (1 - u)^2   =>   a = K_e^-1 c u / h,   u (1 - u)^2 = nu h V^2,   (S1)
 
-whose stable branch u in [0, 1/3) ends at the fold u = 1/3 (static pull-in),
-V_PI^2 = 4 k / (27 nu phiY^2).
+h = c^T K_e^-1 c the modal CoM flexibility (h = phiY^2 / k for N = 1). The N-dimensional
+static branch is the one-parameter family a(u): its stable part u in [0, 1/3) ends at the
+fold u = 1/3 (static pull-in), V_PI^2 = 4 / (27 nu h)   (S2).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ class AxisStatics:
     pullin_voltage_v: float    # static pull-in voltage of this axis, V
     pullin_deflection_m: float  # CoM deflection at pull-in (g/3), m
     reason: str = ""
+    modal: tuple = ()          # modal amplitudes (a_1..a_N) or (b_1..b_N); () without equilibrium
 
 
 @dataclass(frozen=True)
@@ -49,24 +52,47 @@ class StaticResult:
         """Lowest V_DC (on both electrodes) at which static equilibrium is lost."""
         return min(self.sense.pullin_voltage_v, self.drive.pullin_voltage_v)
 
+    def coordinates(self) -> np.ndarray:
+        """The static state in the ROM's coordinates z = (p, q, a_2..a_N, b_2..b_N), shape (2N,)."""
+        if not self.has_equilibrium:
+            raise ValueError("no static equilibrium: " + "; ".join(r for r in (self.sense.reason, self.drive.reason) if r))
+        a, b = np.array(self.sense.modal), np.array(self.drive.modal)
+        return np.concatenate([[self.sense.coordinate, self.drive.coordinate], a[1:], b[1:]])
+
+
+def _plane_data(rom: GyroscopeROM, axis: str) -> tuple[np.ndarray, np.ndarray]:
+    """(K - Om^2 S, CoM factors) of one plane in modal coordinates."""
+    m, om = rom.modal, rom.coeffs.omega
+    if axis == "sense":
+        return m.stiff_s - om**2 * m.centrifugal_s, m.com_s
+    return m.stiff_d - om**2 * m.centrifugal_d, m.com_d
+
 
 def _axis(rom: GyroscopeROM, axis: str, v_dc_v: float) -> AxisStatics:
     c = rom.coeffs
-    k, s, shape = (c.k_p, c.s_p, c.phi_com) if axis == "sense" else (c.k_q, c.s_q, c.psi_com)
-    k_eff = k - c.omega**2 * s
+    k_eff, com = _plane_data(rom, axis)
     gap = rom.params.gap_m
-    if k_eff <= 0:
+    if rom.n_modes == 1:
+        k_min = float(k_eff[0, 0])
+    else:
+        k_min = float(np.linalg.eigvalsh(0.5 * (k_eff + k_eff.T))[0])
+    if k_min <= 0:
         return AxisStatics(axis, False, np.nan, np.nan, 0.0, gap * PULLIN_FRACTION,
-                           f"spin softening exceeds the elastic stiffness (k = {k_eff:.3g})")
-    load = c.nu * shape**2 * v_dc_v**2 / k_eff  # right-hand side of u (1-u)^2 = load
-    v_pi = float(np.sqrt(4.0 * k_eff / (27.0 * c.nu * shape**2)))
+                           f"spin softening exceeds the elastic stiffness (k = {k_min:.3g})")
+    # modal CoM flexibility h = c^T K_e^-1 c (N = 1: phiY^2 / k, written so)
+    direction = com / k_eff[0, 0] if rom.n_modes == 1 else np.linalg.solve(k_eff, com)
+    h = com[0] ** 2 / k_eff[0, 0] if rom.n_modes == 1 else float(com @ direction)
+    load = c.nu * h * v_dc_v**2  # right-hand side of u (1-u)^2 = load
+    v_pi = float(np.sqrt(4.0 / (27.0 * c.nu * h)))
     if load >= 4.0 / 27.0:
         return AxisStatics(axis, False, np.nan, np.nan, v_pi, gap * PULLIN_FRACTION,
                            f"no static equilibrium: V_DC = {v_dc_v:g} V is at or above the "
                            f"{axis} pull-in voltage {v_pi:.6g} V")
     u = 0.0 if load == 0.0 else brentq(lambda u: u * (1 - u) ** 2 - load, 0.0, PULLIN_FRACTION,
                                        xtol=1e-16, rtol=1e-15)
-    return AxisStatics(axis, True, u / shape, u * gap, v_pi, gap * PULLIN_FRACTION)
+    modal = direction * (u / h) if rom.n_modes > 1 else np.array([u / com[0]])
+    return AxisStatics(axis, True, float(np.sum(modal)), u * gap, v_pi, gap * PULLIN_FRACTION,
+                       modal=tuple(float(a) for a in modal))
 
 
 def static_equilibrium(rom: GyroscopeROM, v_dc_v: float | None = None) -> StaticResult:
@@ -75,10 +101,12 @@ def static_equilibrium(rom: GyroscopeROM, v_dc_v: float | None = None) -> Static
     return StaticResult(sense=_axis(rom, "sense", v), drive=_axis(rom, "drive", v))
 
 
-def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float) -> np.ndarray:
-    """Static residual of (R1-R2) at rest, shape (2,): used by tests as a second method."""
-    x = np.array([p, q, 0.0, 0.0])
-    return rom.rhs(0.0, x, np.array([0.0, 0.0, v_dc_v]))[2:]
+def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float, higher=()) -> np.ndarray:
+    """Static residual of (R5) at rest at z = (p, q, *higher) (higher: a_2..a_N, b_2..b_N),
+    shape (2N,): used by tests as a second method."""
+    z = np.concatenate([[p, q], np.asarray(higher, dtype=float)])
+    x = np.concatenate([z, np.zeros(rom.n_dof)])
+    return rom.rhs(0.0, x, np.array([0.0, 0.0, v_dc_v]))[rom.n_dof:]
 
 
 def beam_pullin_voltage_v(params: DeviceParams, axis: str = "sense") -> float:
