@@ -64,13 +64,23 @@ def _check_elements(args: argparse.Namespace) -> int:
     return n
 
 
+def _rom(args: argparse.Namespace, params: DeviceParams):
+    """The ROM with ``--modes`` modes per bending plane."""
+    from gyroval.rom.model import MAX_MODES, GyroscopeROM
+
+    n = args.modes
+    if not 1 <= n <= MAX_MODES:
+        raise CliError(f"--modes = {n}: must be an integer in [1, {MAX_MODES}]")
+    return GyroscopeROM(params, n_modes=n)
+
+
 def cmd_modes(args: argparse.Namespace) -> None:
     from gyroval.rom.frequencies import linear_frequencies
 
     params = _device(args)
     if args.model == "fem":
         return _fem_modes(args, params)
-    res = linear_frequencies(params)
+    res = linear_frequencies(params, _rom(args, params)) | {"modes": args.modes}
     text = (f"sense  {res['sense_hz']:.6f} Hz   (uncoupled {res['sense_uncoupled_hz']:.6f} Hz,"
             f" mechanical {res['sense_mechanical_hz']:.6f} Hz)\n"
             f"drive  {res['drive_hz']:.6f} Hz   (uncoupled {res['drive_uncoupled_hz']:.6f} Hz,"
@@ -117,13 +127,12 @@ def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
 
 
 def cmd_static(args: argparse.Namespace) -> None:
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.statics import static_equilibrium
 
     params = _device(args)
     if args.model == "fem":
         return _fem_static(args, params)
-    st = static_equilibrium(GyroscopeROM(params))
+    st = static_equilibrium(_rom(args, params))
     data = {
         "pullin_voltage_v": st.pullin_voltage_v,
         "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
@@ -134,6 +143,7 @@ def cmd_static(args: argparse.Namespace) -> None:
         "sense_deflection_m": st.sense.deflection_m,
         "drive_deflection_m": st.drive.deflection_m,
         "message": "; ".join(r for r in (st.sense.reason, st.drive.reason) if r),
+        "modes": args.modes,
     }
     if st.has_equilibrium:
         state = (f"sense CoM deflection {st.sense.deflection_m:.6e} m, "
@@ -144,18 +154,17 @@ def cmd_static(args: argparse.Namespace) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
     params = _device(args)
     if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
         raise CliError(f"--freq-hz = {args.freq_hz}: must be a positive excitation frequency in Hz")
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     if args.model == "fem":
         return _fem_simulate(args, params, rom)
     opts = SimulationOptions(max_periods=args.max_periods, start=args.start)
     res = simulate_steady(rom, args.freq_hz, options=opts)
-    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom"}
+    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom", "modes": args.modes}
     text = (f"{res.outcome} after {res.periods} periods at {res.freq_hz:.6f} Hz"
             f" (v_ac = {params.v_ac_v:g} V)\n"
             f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
@@ -181,7 +190,6 @@ def _frc_options(args: argparse.Namespace):
 
 def cmd_frc(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import frequency_response
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.plots import plot_frc
     from gyroval.validation.tasks import atomic_write_text
 
@@ -189,7 +197,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     vacs = args.vac_list or [params.v_ac_v]
     opts = _frc_options(args)
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     curves = []
     for vac in vacs:
         curve = frequency_response(rom, vac, opts)
@@ -198,7 +206,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
-    data = {"device": params.to_dict(), "curves": curves}
+    data = {"device": params.to_dict(), "curves": curves, "modes": args.modes}
     atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
     plot_frc(curves, out / "frc.png")
     lines = []
@@ -215,7 +223,6 @@ def cmd_frc(args: argparse.Namespace) -> None:
 
 def cmd_folds(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import fold_map
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.plots import plot_fold_map
     from gyroval.validation.tasks import atomic_write_text
 
@@ -223,7 +230,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     if not (np.isfinite(args.vac_max) and args.vac_max > 0):
         raise CliError(f"--vac-max = {args.vac_max}: must be a positive voltage")
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     opts = _frc_options(args)
     from gyroval.rom.statics import static_equilibrium
 
@@ -242,7 +249,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
                       out / fname, "excitation frequency (kHz)", label, f"fold curves at {fixed}: bistable between them")
         texts.append(f"({fm.second}, {fixed}) cusp (onset of bistability) at {fm.second} = {fm.cusp[key]:.6f} V, "
                      f"{fm.cusp['freq_hz']:.3f} Hz" if fm.cusp else f"({fm.second}) no cusp found in range")
-    data = {"device": params.to_dict(), "maps": maps}
+    data = {"device": params.to_dict(), "maps": maps, "modes": args.modes}
     atomic_write_text(out / "folds.json", json.dumps(jsonable(data), indent=1))
     text = "\n".join(texts) + f"\nwrote {out / 'folds.json'}, {out / 'folds_vac.png'}, {out / 'folds_vdc.png'}"
     _emit(args, data, text)
@@ -257,7 +264,8 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     initial = None
     if args.start == "linear":
         x = linear_response_state(rom, rom.par(args.freq_hz))
-        initial = RomState(x[0], x[1], x[2] / rom.kappa_s, x[3] / rom.kappa_s)
+        n = rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
+        initial = RomState(x[0], x[1], x[n] / rom.kappa_s, x[n + 1] / rom.kappa_s)
     res = simulate(params, args.freq_hz, n_elements=n, initial=initial, max_periods=args.max_periods)
     data = {"outcome": _FEM_OUTCOME.get(res.outcome, res.outcome), "freq_hz": args.freq_hz,
             "periods": res.periods, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max,
@@ -374,9 +382,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("params", cmd_params, "print the effective device parameters as TOML (the --params format)",
         json_flag=False)
+    def add_modes(p):
+        p.add_argument("--modes", type=int, default=1, metavar="N",
+                       help="ROM modes per bending plane, 1..8 (default 1: the seed's single-mode model)")
+        return p
+
     def add_model(p):
         p.add_argument("--model", choices=("rom", "fem"), default="rom", help="ROM (default) or exudyn FEM")
         p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+        add_modes(p)
 
     add_model(add("modes", cmd_modes, "first linear natural frequencies (gyroscopic, about the static state)"))
     add_model(add("static", cmd_static, "static equilibrium under V_DC and the static pull-in voltage"))
@@ -398,9 +412,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vac", dest="vac_list", type=float, action="append", metavar="V",
                    help="AC amplitude, V (repeat for several curves; default: the device's)")
     add_range(p)
+    add_modes(p)
     p = add("folds", cmd_folds, "fold curves in (excitation frequency, v_ac): the bistable region")
     p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
     add_range(p)
+    add_modes(p)
     p = add("report", cmd_report, "validate the ROM against the exudyn model; HTML + Markdown + JSON + figures",
             vac=False)
     p.add_argument("--out", default="gyroval-report", metavar="DIR", help="output directory (default gyroval-report)")
