@@ -9,8 +9,9 @@ import argparse
 import statistics
 import time
 
-from gyroval.rom.continuation.auto07p import auto_available, frequency_response as auto_frc
-from gyroval.rom.frc import auto_system, default_range_hz, frequency_response
+from gyroval.validation.adapters.auto07p import auto_available, frequency_response as auto_frc
+from gyroval.rom.frc import default_range_hz, frequency_response
+from gyroval.validation.adapters.gyroscope_auto import auto_system
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 

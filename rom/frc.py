@@ -245,23 +245,3 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
         cusp = {"freq_hz": float(rom.hz_from_om(sp.params[0])), key: float(sp.params[problem.index(second)])}
     return FoldMap(second, fixed, curves, cusp, time.perf_counter() - t0)
 
-
-def auto_system(rom: GyroscopeROM, v_ac_v: float | None = None):
-    """The ROM (R1-R2) as an AUTO-07p system for the cross-check (rom.continuation.auto07p;
-    optional extra 'auto'). Coefficients enter as float constants; parameters as in PAR_NAMES."""
-    from .continuation.auto07p import ForcedODE
-
-    c = rom.coeffs
-    consts = {"m_p": c.m_p, "m_q": c.m_q, "c_p": c.c_p, "c_q": c.c_q, "nu": c.nu, "phiY": c.phi_com,
-              "psiZ": c.psi_com, "kp": c.k_p - c.omega**2 * c.s_p, "kq": c.k_q - c.omega**2 * c.s_q,
-              "GOm": c.gyro * c.omega}
-    return ForcedODE.from_expressions(
-        ["p", "q", "dp", "dq"],
-        ["dp", "dq",
-         "(nu*v_dc**2*phiY/(1-phiY*p)**2 - c_p*dp - kp*p + GOm*dq)/m_p",
-         "(nu*V**2*psiZ/(1-psiZ*q)**2 - c_q*dq - kq*q - GOm*dp)/m_q"],
-        parameters={"om_e": float(rom.om_from_hz(default_range_hz(rom)[0])),
-                    "v_ac": rom.params.v_ac_v if v_ac_v is None else float(v_ac_v),
-                    "v_dc": rom.params.v_dc_v},
-        constants={k: float(v) for k, v in consts.items()},
-        auxiliaries={"V": "v_dc + v_ac*cos(om_e*t)"}, frequency="om_e")

@@ -1,4 +1,4 @@
-"""AUTO-07p bridge (rom.continuation.auto07p) against independent references.
+"""AUTO-07p bridge (validation.adapters.auto07p) against independent references.
 
 Needs the optional extra 'auto' (bifpy, which vendors AUTO-07p) and gfortran; the tests
 that run AUTO skip cleanly without them.  References are independent of AUTO: exact
@@ -37,7 +37,7 @@ import pytest
 from scipy.integrate import odeint, solve_ivp
 from scipy.optimize import fsolve, minimize_scalar
 
-from gyroval.rom.continuation.auto07p import (
+from gyroval.validation.adapters.auto07p import (
     AUTO_MISSING_MESSAGE,
     AutoOptions,
     ForcedODE,

@@ -1,30 +1,34 @@
-"""The gyroscope FRC in AUTO-07p (bifpy) against our engine: folds <= 1e-7, extrema along the curve."""
+"""The gyroscope FRC in AUTO-07p (bifpy) against our engine: folds <= 1e-7, extrema along the curve,
+for the single-mode ROM and the two-mode ROM (state size 8; AUTO's equations generated from the
+ROM's matrices by validation.adapters.gyroscope_auto)."""
 
 import numpy as np
 import pytest
 
-from gyroval.rom.continuation.auto07p import auto_available, frequency_response as auto_frc
-from gyroval.rom.frc import FrcOptions, auto_system, frequency_response
+from gyroval.validation.adapters.auto07p import auto_available, frequency_response as auto_frc
+from gyroval.rom.frc import FrcOptions, frequency_response
+from gyroval.validation.adapters.gyroscope_auto import auto_system
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
 pytestmark = pytest.mark.skipif(not auto_available(), reason="AUTO-07p cross-check needs the extra 'auto' and gfortran")
 
-ROM = GyroscopeROM(DeviceParams())
+ROMS = {n: GyroscopeROM(DeviceParams(), n_modes=n) for n in (1, 2)}
 F_LO, F_HI = 34_550.0, 34_760.0
 
 
-@pytest.fixture(scope="module")
-def both():
+@pytest.fixture(scope="module", params=[1, 2], ids=["1 mode", "2 modes"])
+def both(request):
+    ROM = ROMS[request.param]
     ours = frequency_response(ROM, 1.0, FrcOptions(freq_min_hz=F_LO, freq_max_hz=F_HI))
     system = auto_system(ROM, 1.0)
     theirs = auto_frc(system, (float(ROM.om_from_hz(F_LO)), float(ROM.om_from_hz(F_HI))),
                       amplitude="v_ac", amplitude_target=1.0)
-    return ours, theirs
+    return ours, theirs, ROM
 
 
 def test_fold_frequencies_agree_with_auto(both):
-    ours, theirs = both
+    ours, theirs, ROM = both
     f_ours = sorted(sp["freq_hz"] for sp in ours.folds())
     f_auto = sorted(float(ROM.hz_from_om(sp.parameters["om_e"])) for sp in theirs.special("LP"))
     assert len(f_ours) == len(f_auto) == 2
@@ -41,7 +45,7 @@ def test_extrema_along_the_curve_agree_with_auto(both):
     from gyroval.rom.frc import gyroscope_problem
     from gyroval.rom.simulate import orbit_extrema
 
-    ours, theirs = both
+    ours, theirs, ROM = both
     br = ours.branch
     problem = gyroscope_problem(ROM)
     pts = [pt for pt in theirs.points if pt.x_max is not None]

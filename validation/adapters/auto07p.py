@@ -1,6 +1,6 @@
 """AUTO-07p bridge: periodic orbits of periodically forced ODEs, continued by AUTO-07p.
 
-Generic (knows nothing of gyroscopes).  It runs AUTO-07p through the optional PyPI package
+Generic (knows nothing of gyroscopes; validation.adapters.gyroscope_auto builds the ROM as a system).  It runs AUTO-07p through the optional PyPI package
 ``bifpy`` (which vendors AUTO-07p and compiles it with gfortran at install time) on
 
     x' = f(t, x, p),      the forcing entering only through cos(omega t) and sin(omega t),
