@@ -136,8 +136,11 @@ def start_orbit(rom: GyroscopeROM, par: np.ndarray, disc, problem: PeriodicForce
     """Unknowns of the periodic orbit at ``par``: Newton from the linear response, else
     homotopy in v_ac from 0 (the unforced static state)."""
     problem = problem or gyroscope_problem(rom)
+    # N > 1: the higher modes make adaptive DOP853 with variational equations slow; a start
+    # needs no more than fixed-step RK8 (120 N steps per period), the corrector refines it
+    shooting = None if rom.n_modes == 1 else Shooting(nseg=10, method="rk8", nsteps=12 * rom.n_modes)
     try:
-        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par))
+        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par), shooting=shooting)
         return disc.unknowns_from_orbit(problem, x0, par)
     except RuntimeError:
         u, _ = amplitude_homotopy(problem, par, "v_ac", disc,

@@ -106,10 +106,15 @@ class SystemMatrices:
     acc_vel: np.ndarray       # -M^-1 (C - Om Gy)
     f_s: np.ndarray           # M^-1 e_s
     f_d: np.ndarray           # M^-1 e_d
+    outer_s: np.ndarray       # f_s e_s^T (electrostatic stiffness direction, per unit dF/du)
+    outer_d: np.ndarray       # f_d e_d^T
 
 
 def _matvec(a: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """a @ z column by column (the same rounding for z (n,) and stacked z (n, k))."""
+    """a @ z; for up to 2 columns (N = 1) column by column, so that z (n,) and stacked z (n, k)
+    round identically (as the single-mode ROM did); BLAS for N > 1 (speed)."""
+    if a.shape[1] > 2:
+        return a @ z
     shape = (a.shape[0],) + (1,) * (z.ndim - 1)
     out = a[:, 0].reshape(shape) * z[0]
     for j in range(1, a.shape[1]):
@@ -222,12 +227,12 @@ class GyroscopeROM:
         ks = 2.0 * nu * v_dc**2 / (1.0 - u_s) ** 3   # d/du of nu V^2/(1-u)^2
         kd = 2.0 * nu * vd**2 / (1.0 - u_d) ** 3
         extra = x.shape[1:]
+        shape = (n, n) + (1,) * len(extra)
         out = np.zeros((2 * n, 2 * n) + extra)
-        out[:n, n:] = np.eye(n).reshape((n, n) + (1,) * len(extra))
-        out[n:, :n] = (s.acc_disp.reshape((n, n) + (1,) * len(extra))
-                       + np.outer(s.f_s, s.e_s).reshape((n, n) + (1,) * len(extra)) * ks
-                       + np.outer(s.f_d, s.e_d).reshape((n, n) + (1,) * len(extra)) * kd)
-        out[n:, n:] = s.acc_vel.reshape((n, n) + (1,) * len(extra))
+        out[:n, n:] = np.eye(n).reshape(shape)
+        out[n:, :n] = (s.acc_disp.reshape(shape) + s.outer_s.reshape(shape) * ks
+                       + s.outer_d.reshape(shape) * kd)
+        out[n:, n:] = s.acc_vel.reshape(shape)
         return out
 
     def jac_par(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
@@ -416,4 +421,5 @@ def system_matrices(modal: ModalMatrices, omega: float) -> SystemMatrices:
         inv = np.linalg.inv(mass)
     return SystemMatrices(mass=mass, stiff=stiff, damping=damping, gyro=gyro, e_s=e_s, e_d=e_d,
                           acc_disp=-inv @ stiff, acc_vel=-inv @ (damping - omega * gyro),
-                          f_s=inv @ e_s, f_d=inv @ e_d)
+                          f_s=inv @ e_s, f_d=inv @ e_d, outer_s=np.outer(inv @ e_s, e_s),
+                          outer_d=np.outer(inv @ e_d, e_d))

@@ -130,7 +130,7 @@ def _exact_com_deflection_m(params: DeviceParams, axis: str, v: float) -> float:
 def test_statics_converge_to_the_closed_form_beam(params, volts):
     """Issue 12 targets: CoM deflection and pull-in within 1e-4 at N = 2 and 1e-5 at N = 3.
     Measured (default device): pull-in +1.11e-3, +2.41e-5, +6.98e-7; deflection at 30 V
-    -2.61e-3, -5.64e-5, -1.64e-6 for N = 1, 2, 3 (second device, 25 V: -5.3e-4, -5.4e-6, -4.7e-6)."""
+    -2.93e-3, -6.34e-5, -1.84e-6 for N = 1, 2, 3 (second device, 25 V: -5.3e-4, -5.4e-6, -4.7e-6)."""
     errors = {}
     for n in (1, 2, 3):
         rom = GyroscopeROM(params, n_modes=n)
