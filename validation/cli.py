@@ -299,6 +299,21 @@ def cmd_converge(args: argparse.Namespace) -> None:
     _emit(args, data, "\n".join(lines))
 
 
+def cmd_modes_study(args: argparse.Namespace) -> None:
+    from gyroval.validation.mode_study import ModeStudySettings, run_study, table, write_outputs
+
+    params = _device(args)
+    out = _out_dir(args.out)
+    for n in args.modes_list:
+        if not 1 <= n <= 8:
+            raise CliError(f"--modes = {n}: must be an integer in [1, 8]")
+    settings = ModeStudySettings(modes=tuple(args.modes_list), elements=_check_elements(args))
+    rows = run_study(params, settings, fem=not args.no_fem)
+    paths = write_outputs(rows, out)
+    data = {"rows": rows, "files": {k: str(v) for k, v in paths.items()}, "modes": list(args.modes_list)}
+    _emit(args, data, table(rows) + f"\nwrote {', '.join(str(p) for p in paths.values())}")
+
+
 def cmd_report(args: argparse.Namespace) -> None:
     from pathlib import Path
 
@@ -417,6 +432,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
     add_range(p)
     add_modes(p)
+    p = add("modes-study", cmd_modes_study, "ROM accuracy against mode count: statics, pull-in and "
+            "frequencies for N = 1, 2, 3 vs the FEM and the closed form (Omega = 0)")
+    p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1, 2, 3], metavar="N",
+                   help="mode counts per bending plane (default 1 2 3)")
+    p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+    p.add_argument("--no-fem", action="store_true", help="ROM and closed form only")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p = add("report", cmd_report, "validate the ROM against the exudyn model; HTML + Markdown + JSON + figures",
             vac=False)
     p.add_argument("--out", default="gyroval-report", metavar="DIR", help="output directory (default gyroval-report)")

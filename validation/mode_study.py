@@ -1,0 +1,152 @@
+"""ROM accuracy against mode count (issue 12, item 3: statics and linear frequencies; the FRC
+part is not here): the N-mode ROM for N = 1, 2, 3 side by side with the exudyn FEM and, where
+one exists, the closed form (Euler-Bernoulli beam + rigid tip body under the CoM force).
+
+Quantities (Omega = 0, as the FEM's statics and eigen solve; sense axis):
+* static CoM deflection at several V_DC (closed form: u (1-u)^2 = nu h V^2, h = the exact CoM
+  flexibility rom.modes.static_flexibility; docs/rom-derivation.md section 10);
+* static pull-in voltage (closed form: rom.statics.beam_pullin_voltage_v);
+* first linear frequency under V_DC (exact at V_DC = 0: rom.modes.first_frequencies_hz; the
+  FEM's eigen solve about its static state otherwise).
+Errors are relative; the FEM's own residual (FEM against the closed form) is the floor below
+which a ROM-FEM difference says nothing about the ROM.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.modes import first_frequencies_hz, sense_plane, static_flexibility
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
+
+
+@dataclass(frozen=True)
+class ModeStudySettings:
+    modes: tuple[int, ...] = (1, 2, 3)
+    deflection_vdc_v: tuple[float, ...] = (10.0, 20.0, 30.0)
+    frequency_vdc_v: tuple[float, ...] = (0.0, 10.0, 20.0)
+    elements: int = 8
+
+    def __post_init__(self) -> None:
+        if not self.modes or any(not 1 <= n <= 8 for n in self.modes):
+            raise ValueError(f"modes = {self.modes}: each must be in [1, 8]")
+        if not 1 <= self.elements <= 256:
+            raise ValueError(f"elements = {self.elements}: must be in [1, 256]")
+
+
+def exact_com_deflection_m(params: DeviceParams, v_dc_v: float) -> float:
+    """Closed-form sense CoM deflection of the Euler-Bernoulli beam + tip body at Omega = 0;
+    nan at or above the exact pull-in."""
+    h = static_flexibility(sense_plane(params)) * params.second_moment_y_m4 / params.second_moment_z_m4
+    load = GyroscopeROM(params).coeffs.nu * h * v_dc_v**2
+    if load >= 4 / 27:
+        return float("nan")
+    return params.gap_m * brentq(lambda u: u * (1 - u) ** 2 - load, 0.0, 1 / 3, xtol=1e-17) if load else 0.0
+
+
+def _fem_values(params: DeviceParams, s: ModeStudySettings) -> dict:
+    from gyroval.fem.analyses import modes, static_equilibrium as fem_static, static_pullin
+
+    n = s.elements
+    out = {"pullin_voltage_v": static_pullin(params, n_elements=n).pullin_voltage_v}
+    for v in s.deflection_vdc_v:
+        st = fem_static(params, n_elements=n, v_dc_v=v)
+        out[("deflection", v)] = st.sense_deflection_m if st.has_equilibrium else float("nan")
+    for v in s.frequency_vdc_v:
+        out[("frequency", v)] = modes(params, n_elements=n, v_dc_v=v).sense_hz
+    return out
+
+
+def _rel(a: float, b: float) -> float | None:
+    return None if not (np.isfinite(a) and np.isfinite(b) and b != 0) else float(a / b - 1)
+
+
+def run_study(params: DeviceParams, settings: ModeStudySettings = ModeStudySettings(), fem: bool = True) -> list[dict]:
+    """Rows {quantity, v_dc_v, modes, rom, fem, exact, err_vs_fem, err_vs_exact, fem_vs_exact}."""
+    params = params.replace(omega_rad_s=0.0)
+    ref = _fem_values(params, settings) if fem else {}
+    exact_f = float(first_frequencies_hz(params, 1)["sense"][0])
+    rows = []
+    for n in settings.modes:
+        rom = GyroscopeROM(params, n_modes=n)
+        cases = [("pullin_voltage_v", None, static_equilibrium(rom).sense.pullin_voltage_v,
+                  beam_pullin_voltage_v(params, "sense"), ref.get("pullin_voltage_v", np.nan))]
+        for v in settings.deflection_vdc_v:
+            cases.append(("sense_com_deflection_m", v, static_equilibrium(rom, v).sense.deflection_m,
+                          exact_com_deflection_m(params, v), ref.get(("deflection", v), np.nan)))
+        for v in settings.frequency_vdc_v:
+            f = linear_frequencies(params.replace(v_dc_v=v), rom.at_operating_point(v_dc_v=v))["sense_hz"]
+            cases.append(("sense_hz", v, f, exact_f if v == 0.0 else np.nan, ref.get(("frequency", v), np.nan)))
+        for quantity, v, value, exact, fem_value in cases:
+            rows.append({"quantity": quantity, "v_dc_v": v, "modes": n, "rom": float(value),
+                         "fem": float(fem_value), "exact": float(exact),
+                         "err_vs_fem": _rel(value, fem_value), "err_vs_exact": _rel(value, exact),
+                         "fem_vs_exact": _rel(fem_value, exact)})
+    return rows
+
+
+def _label(r: dict) -> str:
+    return r["quantity"] + ("" if r["v_dc_v"] is None else f" at {r['v_dc_v']:g} V")
+
+
+def table(rows: list[dict]) -> str:
+    """Plain-text table of the study."""
+    head = f"{'quantity':<34} {'N':>2} {'ROM':>16} {'vs FEM':>10} {'vs exact':>10} {'FEM vs exact':>12}"
+
+    def fmt(x):
+        return f"{x:>10.2e}" if x is not None else f"{'-':>10}"
+    lines = [head] + [f"{_label(r):<34} {r['modes']:>2} {r['rom']:>16.9g} {fmt(r['err_vs_fem'])} "
+                      f"{fmt(r['err_vs_exact'])} {fmt(r['fem_vs_exact']):>12}" for r in rows]
+    return "\n".join(lines)
+
+
+def plot(rows: list[dict], path: Path) -> Path:
+    """|error| against N per quantity (vs the closed form where it exists, else vs the FEM), with
+    the FEM's own residual against the closed form dashed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, label in enumerate(dict.fromkeys(_label(r) for r in rows)):
+        rs = [r for r in rows if _label(r) == label]
+        use_exact = rs[0]["err_vs_exact"] is not None
+        key = "err_vs_exact" if use_exact else "err_vs_fem"
+        pts = [(r["modes"], abs(r[key])) for r in rs if r[key] is not None]
+        if not pts:
+            continue
+        n, e = np.array(pts).T
+        line, = ax.semilogy(n, np.maximum(e, 1e-16), "o-", label=f"{label} ({'exact' if use_exact else 'FEM'})")
+        floor = rs[0]["fem_vs_exact"]
+        if use_exact and floor is not None:
+            ax.axhline(max(abs(floor), 1e-16), color=line.get_color(), ls="--", lw=0.8)
+    ax.set_xlabel("modes per bending plane N")
+    ax.set_ylabel("|ROM / reference - 1|  (dashed: FEM vs exact)")
+    ax.set_xticks(sorted({r["modes"] for r in rows}))
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_outputs(rows: list[dict], out: Path) -> dict[str, Path]:
+    from gyroval.validation.tasks import atomic_write_text
+
+    out = Path(out)
+    paths = {"json": out / "mode_study.json", "csv": out / "mode_study.csv", "png": out / "mode_study.png"}
+    atomic_write_text(paths["json"], json.dumps({"rows": rows}, indent=1))
+    keys = list(rows[0])
+    atomic_write_text(paths["csv"], "\n".join([",".join(keys)] + [",".join("" if r[k] is None else repr(r[k]) for k in keys)
+                                                                for r in rows]) + "\n")
+    plot(rows, paths["png"])
+    return paths
