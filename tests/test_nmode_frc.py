@@ -1,6 +1,5 @@
 """Continuation of the N = 2 ROM (state size 8) against brute-force integration of the same ROM."""
 
-import numpy as np
 import pytest
 
 from gyroval.rom.frc import FrcOptions, frequency_response
