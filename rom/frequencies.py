@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import eigh
 
-from .model import GyroscopeROM, plane_indices
+from .modal_matrices import plane_indices
+from .model import GyroscopeROM
 from .params import DeviceParams
 from .statics import static_equilibrium
 
