@@ -1,6 +1,6 @@
 """The gyroscope's frequency-response curves (FRC) and fold map, built on rom.continuation.
 
-The ROM (R1-R2) becomes a :class:`~rom.continuation.PeriodicForcedProblem` with
+The ROM (R5; R1-R2 for one mode) becomes a :class:`~rom.continuation.PeriodicForcedProblem` with
 parameters (om_e, v_ac, v_dc) and period 2 pi / om_e (nondimensional time). Results are
 converted to SI here: frequencies in Hz, voltages in V; p, q stay in gap units.
 """
@@ -23,7 +23,7 @@ DEFAULT_GAP_LIMIT = 0.9
 
 def gyroscope_problem(rom: GyroscopeROM) -> PeriodicForcedProblem:
     """The forced ROM as a continuation problem (vectorised evaluation for collocation)."""
-    return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=4, par_names=PAR_NAMES,
+    return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=rom.state_size, par_names=PAR_NAMES,
                                  period="om_e", dfdt=rom.jac_t, vectorized=True, name="gyroscope ROM")
 
 
@@ -114,10 +114,8 @@ def _mults(mu) -> list:
 
 
 def _gap_stop(rom: GyroscopeROM, limit: float):
-    c = rom.coeffs
-
     def stop(pt):
-        u = max(c.phi_com * pt.xmax[0], c.psi_com * pt.xmax[1])
+        u = max(rom.com_max_bound(pt.xmax[:rom.n_dof], pt.xmin[:rom.n_dof]))  # exact for N = 1
         if u >= limit:
             return (f"pull-in: the orbit's CoM deflection reached {u:.3f} g "
                     f"(limit {limit:g} g) at {float(rom.hz_from_om(pt.par)):.6f} Hz")
@@ -138,8 +136,11 @@ def start_orbit(rom: GyroscopeROM, par: np.ndarray, disc, problem: PeriodicForce
     """Unknowns of the periodic orbit at ``par``: Newton from the linear response, else
     homotopy in v_ac from 0 (the unforced static state)."""
     problem = problem or gyroscope_problem(rom)
+    # N > 1: the higher modes make adaptive DOP853 with variational equations slow; a start
+    # needs no more than fixed-step RK8 (120 N steps per period), the corrector refines it
+    shooting = None if rom.n_modes == 1 else Shooting(nseg=10, method="rk8", nsteps=12 * rom.n_modes)
     try:
-        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par))
+        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par), shooting=shooting)
         return disc.unknowns_from_orbit(problem, x0, par)
     except RuntimeError:
         u, _ = amplitude_homotopy(problem, par, "v_ac", disc,
@@ -216,7 +217,7 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
         fixed = {"v_dc_v": rom.params.v_dc_v}
     else:
         vac = rom.params.v_ac_v if fixed_vac_v is None else fixed_vac_v
-        curve = frequency_response(GyroscopeROM(rom.params.replace(v_dc_v=start_v)), vac, options)
+        curve = frequency_response(rom.at_operating_point(v_dc_v=start_v), vac, options)
         fixed = {"v_ac_v": vac}
     folds = [sp for sp in curve.branch.special_points if sp.type == "fold"]
     if not folds:
@@ -247,23 +248,3 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
         cusp = {"freq_hz": float(rom.hz_from_om(sp.params[0])), key: float(sp.params[problem.index(second)])}
     return FoldMap(second, fixed, curves, cusp, time.perf_counter() - t0)
 
-
-def auto_system(rom: GyroscopeROM, v_ac_v: float | None = None):
-    """The ROM (R1-R2) as an AUTO-07p system for the cross-check (rom.continuation.auto07p;
-    optional extra 'auto'). Coefficients enter as float constants; parameters as in PAR_NAMES."""
-    from .continuation.auto07p import ForcedODE
-
-    c = rom.coeffs
-    consts = {"m_p": c.m_p, "m_q": c.m_q, "c_p": c.c_p, "c_q": c.c_q, "nu": c.nu, "phiY": c.phi_com,
-              "psiZ": c.psi_com, "kp": c.k_p - c.omega**2 * c.s_p, "kq": c.k_q - c.omega**2 * c.s_q,
-              "GOm": c.gyro * c.omega}
-    return ForcedODE.from_expressions(
-        ["p", "q", "dp", "dq"],
-        ["dp", "dq",
-         "(nu*v_dc**2*phiY/(1-phiY*p)**2 - c_p*dp - kp*p + GOm*dq)/m_p",
-         "(nu*V**2*psiZ/(1-psiZ*q)**2 - c_q*dq - kq*q - GOm*dp)/m_q"],
-        parameters={"om_e": float(rom.om_from_hz(default_range_hz(rom)[0])),
-                    "v_ac": rom.params.v_ac_v if v_ac_v is None else float(v_ac_v),
-                    "v_dc": rom.params.v_dc_v},
-        constants={k: float(v) for k, v in consts.items()},
-        auxiliaries={"V": "v_dc + v_ac*cos(om_e*t)"}, frequency="om_e")

@@ -69,14 +69,18 @@ def test_a_bug_keeps_its_traceback(monkeypatch):
 
 
 def test_ctrl_c_is_one_line_and_130():
-    # a ROM transient far from steady state (3.6 kHz, 1e5 periods at most) interrupted after 3 s
+    # a ROM transient far from steady state (3.6 kHz, 1e5 periods at most), interrupted 1 s after
+    # its progress line says the computation started (a fixed sleep raced the imports under load)
     proc = subprocess.Popen([sys.executable, "-m", "gyroval.validation.cli", "simulate", "--freq-hz", "3600",
                              "--max-periods", "100000", "--start", "rest"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    first = proc.stderr.readline()
+    assert first.startswith("gyroval simulate: ROM transient"), first
+    time.sleep(1.0)
     assert proc.poll() is None, "finished before the interrupt"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
+    err = first + err
     assert proc.returncode == 130
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "gyroval simulate: interrupted"
 

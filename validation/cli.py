@@ -71,6 +71,16 @@ def _check_elements(args: argparse.Namespace) -> int:
     return n
 
 
+def _rom(args: argparse.Namespace, params: DeviceParams):
+    """The ROM with ``--modes`` modes per bending plane."""
+    from gyroval.rom.model import MAX_MODES, GyroscopeROM
+
+    n = args.modes
+    if not 1 <= n <= MAX_MODES:
+        raise CliError(f"--modes = {n}: must be an integer in [1, {MAX_MODES}]")
+    return GyroscopeROM(params, n_modes=n)
+
+
 def cmd_modes(args: argparse.Namespace) -> None:
     from gyroval.rom.frequencies import linear_frequencies
 
@@ -78,7 +88,7 @@ def cmd_modes(args: argparse.Namespace) -> None:
     checks.need_equilibrium(params, "modes")
     if args.model == "fem":
         return _fem_modes(args, params)
-    res = linear_frequencies(params)
+    res = linear_frequencies(params, _rom(args, params)) | {"modes": args.modes}
     text = (f"sense  {res['sense_hz']:.6f} Hz   (uncoupled {res['sense_uncoupled_hz']:.6f} Hz,"
             f" mechanical {res['sense_mechanical_hz']:.6f} Hz)\n"
             f"drive  {res['drive_hz']:.6f} Hz   (uncoupled {res['drive_uncoupled_hz']:.6f} Hz,"
@@ -130,13 +140,12 @@ def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
 
 
 def cmd_static(args: argparse.Namespace) -> None:
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.statics import static_equilibrium
 
     params = _device(args)
     if args.model == "fem":
         return _fem_static(args, params)
-    st = static_equilibrium(GyroscopeROM(params))
+    st = static_equilibrium(_rom(args, params))
     data = {
         "pullin_voltage_v": st.pullin_voltage_v,
         "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
@@ -147,6 +156,7 @@ def cmd_static(args: argparse.Namespace) -> None:
         "sense_deflection_m": st.sense.deflection_m,
         "drive_deflection_m": st.drive.deflection_m,
         "message": "; ".join(r for r in (st.sense.reason, st.drive.reason) if r),
+        "modes": args.modes,
     }
     if st.has_equilibrium:
         state = (f"sense CoM deflection {st.sense.deflection_m:.6e} m, "
@@ -157,21 +167,20 @@ def cmd_static(args: argparse.Namespace) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.simulate import SimulationOptions, simulate_steady
 
     params = _device(args)
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     min_periods = 1 if args.model == "fem" else SimulationOptions.min_periods
     checks.check_count(args.max_periods, "--max-periods", min_periods, checks.MAX_PERIODS_LIMIT)
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     if args.model == "fem":
         return _fem_simulate(args, params, rom)
     opts = SimulationOptions(max_periods=args.max_periods, start=args.start)
     _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
                    args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
     res = simulate_steady(rom, args.freq_hz, options=opts)
-    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom"}
+    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom", "modes": args.modes}
     text = (f"{res.outcome} after {res.periods} periods at {res.freq_hz:.6f} Hz"
             f" (v_ac = {params.v_ac_v:g} V)\n"
             f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
@@ -196,7 +205,6 @@ def _frc_options(args: argparse.Namespace, params: DeviceParams):
 
 def cmd_frc(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import frequency_response
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.plots import plot_frc
     from gyroval.validation.tasks import atomic_write_text
 
@@ -205,7 +213,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
     vacs = checks.check_vac_list(args.vac_list, params) or [params.v_ac_v]
     opts = _frc_options(args, params)
     checks.make_out_dir(out)
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     curves = []
     for vac in vacs:
         curve = frequency_response(rom, vac, opts)
@@ -214,7 +222,7 @@ def cmd_frc(args: argparse.Namespace) -> None:
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
-    data = {"device": params.to_dict(), "curves": curves}
+    data = {"device": params.to_dict(), "curves": curves, "modes": args.modes}
     atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
     plot_frc(curves, out / "frc.png")
     lines = []
@@ -247,7 +255,6 @@ def _fold_map(fold_map, what: str, *a, **kw):
 
 def cmd_folds(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import fold_map
-    from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.plots import plot_fold_map
     from gyroval.validation.tasks import atomic_write_text
 
@@ -265,7 +272,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
     if not 0 <= params.v_dc_v < 0.99 * v_pi:
         raise CliError(f"--vdc = {params.v_dc_v!r}: out of range, the fold maps start at V_DC in "
                        f"[0, {0.99 * v_pi:.6g}) V (below static pull-in)")
-    rom = GyroscopeROM(params)
+    rom = _rom(args, params)
     opts = _frc_options(args, params)
     checks.make_out_dir(out)
     start_ac = min(1.0, args.vac_max)
@@ -286,7 +293,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
                       out / fname, "excitation frequency (kHz)", label, f"fold curves at {fixed}: bistable between them")
         texts.append(f"({fm.second}, {fixed}) cusp (onset of bistability) at {fm.second} = {fm.cusp[key]:.6f} V, "
                      f"{fm.cusp['freq_hz']:.3f} Hz" if fm.cusp else f"({fm.second}) no cusp found in range")
-    data = {"device": params.to_dict(), "maps": maps}
+    data = {"device": params.to_dict(), "maps": maps, "modes": args.modes}
     atomic_write_text(out / "folds.json", json.dumps(jsonable(data), indent=1))
     text = "\n".join(texts) + f"\nwrote {out / 'folds.json'}, {out / 'folds_vac.png'}, {out / 'folds_vdc.png'}"
     _emit(args, data, text)
@@ -302,7 +309,8 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     initial = None
     if args.start == "linear":
         x = linear_response_state(rom, rom.par(args.freq_hz))
-        initial = RomState(x[0], x[1], x[2] / rom.kappa_s, x[3] / rom.kappa_s)
+        n = rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
+        initial = RomState(x[0], x[1], x[n] / rom.kappa_s, x[n + 1] / rom.kappa_s)
     res = simulate(params, args.freq_hz, n_elements=n, initial=initial, max_periods=args.max_periods)
     data = {"outcome": _FEM_OUTCOME.get(res.outcome, res.outcome), "freq_hz": args.freq_hz,
             "periods": res.periods, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max,
@@ -354,6 +362,25 @@ def cmd_converge(args: argparse.Namespace) -> None:
     lines += [f"observed rate ({f}): frequency {rt[f]['sense_rel_error']:.2f}" for f in rt]
     lines.append(f"wrote {', '.join(str(p) for p in paths.values())}")
     _emit(args, data, "\n".join(lines))
+
+
+def cmd_modes_study(args: argparse.Namespace) -> None:
+    from gyroval.rom.model import MAX_MODES
+    from gyroval.validation.mode_study import ModeStudySettings, run_study, table, write_outputs
+
+    params = _device(args)
+    out = checks.check_out_dir(args.out)
+    for n in args.modes_list:
+        if not 1 <= n <= MAX_MODES:
+            raise CliError(f"--modes = {n}: must be an integer in [1, {MAX_MODES}]")
+    if len(set(args.modes_list)) != len(args.modes_list):
+        raise CliError(f"--modes = {' '.join(map(str, args.modes_list))}: each mode count at most once")
+    settings = ModeStudySettings(modes=tuple(args.modes_list), elements=_check_elements(args))
+    checks.make_out_dir(out)
+    rows = run_study(params, settings, fem=not args.no_fem)
+    paths = write_outputs(rows, out)
+    data = {"rows": rows, "files": {k: str(v) for k, v in paths.items()}, "modes": list(args.modes_list)}
+    _emit(args, data, table(rows) + f"\nwrote {', '.join(str(p) for p in paths.values())}")
 
 
 def cmd_report(args: argparse.Namespace) -> None:
@@ -442,9 +469,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("params", cmd_params, "print the effective device parameters as TOML (the --params format)",
         json_flag=False)
+    def add_modes(p):
+        p.add_argument("--modes", type=int, default=1, metavar="N",
+                       help="ROM modes per bending plane, 1..8 (default 1: the seed's single-mode model)")
+        return p
+
     def add_model(p):
         p.add_argument("--model", choices=("rom", "fem"), default="rom", help="ROM (default) or exudyn FEM")
         p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+        add_modes(p)
 
     add_model(add("modes", cmd_modes, "first linear natural frequencies (gyroscopic, about the static state)"))
     add_model(add("static", cmd_static, "static equilibrium under V_DC and the static pull-in voltage"))
@@ -466,9 +499,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vac", dest="vac_list", type=float, action="append", metavar="V",
                    help="AC amplitude, V (repeat for several curves; default: the device's)")
     add_range(p)
+    add_modes(p)
     p = add("folds", cmd_folds, "fold curves in (excitation frequency, v_ac): the bistable region")
     p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
     add_range(p)
+    add_modes(p)
+    p = add("modes-study", cmd_modes_study, "ROM accuracy against mode count: statics, pull-in and "
+            "frequencies for N = 1, 2, 3 vs the FEM and the closed form (Omega = 0)")
+    p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1, 2, 3], metavar="N",
+                   help="mode counts per bending plane (default 1 2 3)")
+    p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+    p.add_argument("--no-fem", action="store_true", help="ROM and closed form only")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p = add("report", cmd_report, "validate the ROM against the exudyn model; HTML + Markdown + JSON + figures",
             vac=False)
     p.add_argument("--out", default="gyroval-report", metavar="DIR", help="output directory (default gyroval-report)")
