@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.fem.model import build_model
 from gyroval.rom.params import DeviceParams
 

@@ -2,7 +2,7 @@
 
 Default device (Table 1: V_DC = 10 V, Omega = 100 rad/s, Q = 200), 8 elements, 600 steps
 per drive period, integrator period correction on (the defaults of
-``fem.analyses.simulate``; ``--no-period-correction`` turns it off). Cases:
+``gyroval.fem.simulate``; ``--no-period-correction`` turns it off). Cases:
 
 * v_ac = 1.0 V at 34.70 kHz (near the drive resonance, just above the 1 V bistable band);
 * v_ac = 0.1 V at the ROM's linear drive resonance (``rom.frequencies.linear_frequencies``).
@@ -38,7 +38,7 @@ import time
 
 import numpy as np
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams

@@ -1,4 +1,36 @@
 """Flexible multibody (exudyn) model of the beam + tip-body gyroscope (layer 2).
 
-Imports ``rom.params`` and ``rom.modes`` only. See docs/fem-model.md.
+Imports ``rom.params``, ``rom.modes`` and ``rom.simulate`` only. See docs/fem-model.md.
+The public API is flat (``from gyroval.fem import simulate, FemState``); modules, one job each:
+
+* ``model``     - the exudyn system (beam, tip body, clamp, electrostatics, damping);
+* ``settings``  - solver settings, Newton tolerances, Jacobian-refresh rule, integrator period error;
+* ``statics``   - static equilibrium and pull-in under V_DC;
+* ``eigen``     - natural frequencies about the static equilibrium;
+* ``states``    - ROM and FEM states, the ROM -> beam map, rotation about the spin axis;
+* ``observe``   - base-frame monitor and per-period extrema;
+* ``transient`` - forced transients and steady-state detection;
+* ``ringdown``  - free decay and the matrix-pencil fit;
+* ``convergence`` - the beam-element convergence study (import it as ``gyroval.fem.convergence``).
 """
+
+from .eigen import ModalResult, modes
+from .model import FemModel, FemModelError, FemOptions, build_model
+from .observe import BaseFrameMonitor, PeriodExtrema
+from .ringdown import RingdownResult, fit_damped_modes, ringdown
+from .settings import (DYNAMIC_PULLIN_FRACTION, JACOBIAN_REFRESH_EXCESS, SPECTRAL_RADIUS, STEPS_PER_PERIOD,
+                       JacobianRefresh, Quiet, dynamic_settings, install_jacobian_refresh,
+                       integrator_frequency_ratio, newton_abs_tol, static_settings)
+from .states import FemState, RomState, rotated_about_spin_axis, set_initial_from_fem, set_initial_from_rom
+from .statics import PullinResult, StaticResult, linearized_system, static_equilibrium, static_pullin
+from .transient import TransientResult, remaining_estimate, simulate, slowest_decay_per_period
+
+__all__ = [
+    "BaseFrameMonitor", "DYNAMIC_PULLIN_FRACTION", "FemModel", "FemModelError", "FemOptions", "FemState",
+    "JACOBIAN_REFRESH_EXCESS", "JacobianRefresh", "ModalResult", "PeriodExtrema", "PullinResult", "Quiet",
+    "RingdownResult", "RomState", "SPECTRAL_RADIUS", "STEPS_PER_PERIOD", "StaticResult", "TransientResult",
+    "build_model", "dynamic_settings", "fit_damped_modes", "install_jacobian_refresh",
+    "integrator_frequency_ratio", "linearized_system", "modes", "newton_abs_tol", "remaining_estimate",
+    "ringdown", "rotated_about_spin_axis", "set_initial_from_fem", "set_initial_from_rom", "simulate",
+    "slowest_decay_per_period", "static_equilibrium", "static_pullin", "static_settings",
+]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import exudyn as exu
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.fem.model import build_model
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM

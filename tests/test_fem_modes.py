@@ -2,7 +2,7 @@
 
 import pytest
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.fem import convergence as cv
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.params import DeviceParams

@@ -8,7 +8,7 @@ import exudyn as exu
 from exudyn.itemInterface import (MarkerNodeCoordinate, NodePoint, NodePointGround,
                                   ObjectConnectorCoordinateSpringDamper, ObjectMassPoint)
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.fem.model import build_model, hermite_slope_mass
 from gyroval.rom.params import DeviceParams
 
@@ -17,7 +17,7 @@ P = DeviceParams()
 
 def _sdof_frequency(steps_per_period: int, rho: float, periods: int = 100) -> float:
     """Frequency (in units of the exact one) of an undamped unit oscillator integrated by
-    exudyn with fem.analyses.dynamic_settings, from the slope of its upward zero crossings
+    exudyn with fem.settings.dynamic_settings, from the slope of its upward zero crossings
     (each located by a cubic through 5 samples: O(h^4) per crossing)."""
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()

@@ -5,7 +5,7 @@ import math
 import pytest
 from scipy.optimize import brentq
 
-from gyroval.fem import analyses as an
+from gyroval import fem as an
 from gyroval.rom import modes
 from gyroval.rom.params import DeviceParams
 

@@ -80,7 +80,7 @@ def cmd_modes(args: argparse.Namespace) -> None:
 
 def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
     """FEM frequencies: eigen solve at Omega = 0, ring-down fit of the two split modes otherwise."""
-    from gyroval.fem.analyses import modes, ringdown
+    from gyroval.fem import modes, ringdown
     from gyroval.rom.frequencies import linear_frequencies
 
     n = _check_elements(args)
@@ -101,7 +101,7 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
 
 
 def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
-    from gyroval.fem.analyses import static_equilibrium, static_pullin
+    from gyroval.fem import static_equilibrium, static_pullin
 
     n = _check_elements(args)
     st = static_equilibrium(params, n_elements=n)
@@ -250,7 +250,7 @@ def cmd_folds(args: argparse.Namespace) -> None:
 
 def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     """FEM transient; ``--start linear`` maps the ROM's linear response onto the beam."""
-    from gyroval.fem.analyses import RomState, simulate
+    from gyroval.fem import RomState, simulate
     from gyroval.rom.simulate import linear_response_state
 
     n = _check_elements(args)

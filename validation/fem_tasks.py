@@ -1,6 +1,6 @@
 """FEM runs as task functions: JSON in, JSON out (for validation.tasks executors and caches).
 
-Each function builds its own exudyn system (fem.analyses does), so tasks run in parallel
+Each function builds its own exudyn system (gyroval.fem does), so tasks run in parallel
 processes. Inputs are plain dicts and floats; the device travels as ``DeviceParams.to_dict()``.
 """
 
@@ -26,7 +26,7 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
     """One forced exudyn transient to steady state. Start: ``initial`` = ROM (p, q, dp/dt,
     dq/dt) in 1/s mapped onto the beam, or ``initial_state`` = a FemState dict (the
     ``final_state`` of an earlier run with ``return_state``, e.g. the previous sweep step)."""
-    from gyroval.fem.analyses import FemState, RomState, simulate
+    from gyroval.fem import FemState, RomState, simulate
 
     params = DeviceParams.from_dict(device)
     if initial_state is not None:
@@ -48,7 +48,7 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
 
 def fem_modes(device: dict, n_elements: int) -> dict:
     """Eigenfrequencies about the static state (Omega = 0) or ring-down fit (Omega != 0)."""
-    from gyroval.fem.analyses import modes, ringdown
+    from gyroval.fem import modes, ringdown
 
     params = DeviceParams.from_dict(device)
     if params.omega_rad_s == 0.0:
@@ -63,7 +63,7 @@ def fem_modes(device: dict, n_elements: int) -> dict:
 
 def fem_static(device: dict, n_elements: int) -> dict:
     """Static CoM deflections under the device's V_DC (Omega = 0)."""
-    from gyroval.fem.analyses import static_equilibrium
+    from gyroval.fem import static_equilibrium
 
     st = static_equilibrium(DeviceParams.from_dict(device), n_elements=n_elements)
     return {"outcome": "ok" if st.has_equilibrium else "no-equilibrium",
@@ -72,7 +72,7 @@ def fem_static(device: dict, n_elements: int) -> dict:
 
 
 def fem_pullin(device: dict, n_elements: int) -> dict:
-    from gyroval.fem.analyses import static_pullin
+    from gyroval.fem import static_pullin
 
     r = static_pullin(DeviceParams.from_dict(device), n_elements=n_elements)
     return {"outcome": "ok", "pullin_voltage_v": r.pullin_voltage_v, "bracket_v": list(r.bracket_v)}

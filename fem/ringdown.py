@@ -1,0 +1,119 @@
+"""Ring-down of the exudyn gyroscope model: free decay at any Omega; the two (gyroscopically
+split) frequencies and damping ratios by a two-channel matrix-pencil fit of damped sinusoids
+(Hua & Sarkar, IEEE Trans. ASSP 38 (1990) 814-824) to p(t), q(t)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sl
+
+from gyroval.rom import modes as rom_modes
+from gyroval.rom.params import DeviceParams
+
+from . import units as U
+from .model import FemOptions, build_model
+from .observe import BaseFrameMonitor
+from .settings import STEPS_PER_PERIOD, JacobianRefresh, dynamic_settings, integrator_frequency_ratio
+from .states import RomState, set_initial_from_rom
+
+
+@dataclass(frozen=True)
+class RingdownResult:
+    """Free decay about the static state under V_DC at spin Omega; two fitted modes."""
+
+    frequencies_hz: np.ndarray     # (2,) damped frequencies, ascending
+    damping_ratios: np.ndarray     # (2,)
+    omega_rad_s: float
+    v_dc_v: float
+    fit_rms: float                 # rms residual of the fit / rms signal
+    n_elements: int
+    steps_per_period: int
+    wall_s: float
+
+    @property
+    def quality_factors(self) -> np.ndarray:
+        return 1.0 / (2.0 * self.damping_ratios)
+
+    @property
+    def natural_frequencies_hz(self) -> np.ndarray:
+        """Undamped frequencies of the continuous model, (2,): the fitted damped ones divided by
+        sqrt(1 - zeta^2) and by the integrator's frequency ratio (:func:`integrator_frequency_ratio`,
+        -9.25e-6 at 600 steps per period); comparable with the ROM's undamped frequencies."""
+        return self.frequencies_hz / np.sqrt(1.0 - self.damping_ratios**2) / integrator_frequency_ratio(
+            self.steps_per_period)
+
+
+def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | None = None,
+             v_dc_v: float | None = None, periods: int = 120, steps_per_period: int = STEPS_PER_PERIOD,
+             kick: RomState = RomState(0.0, 0.0, 1.0, 1.0), samples_per_period: int = 12,
+             damping: bool = True) -> RingdownResult:
+    """Free decay from the straight beam with initial velocities ``kick`` (dp/dt, dq/dt in 1/s,
+    scaled to ~1e-3 g amplitude) under V_DC; fits 2 damped sinusoids + offsets to p(t), q(t)."""
+    om = params.omega_rad_s if omega_rad_s is None else float(omega_rad_s)
+    v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
+    f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
+    scale = 1e-3 * 2 * math.pi * f_ref
+    model = build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=om, v_dc_v=v, v_ac_v=0.0,
+                                           damping=damping, electrostatics=v != 0.0))
+    set_initial_from_rom(model, RomState(kick.p, kick.q, kick.dp_dt * scale, kick.dq_dt * scale))
+    period = U.to_model(1.0 / f_ref, "time")
+    h = period / steps_per_period
+    every = max(1, steps_per_period // samples_per_period)
+    mon = BaseFrameMonitor(model)
+    rec: list[tuple[float, float, float]] = []
+    state = {"step": 0}
+
+    refresh = JacobianRefresh()
+
+    def post_step(mbs, t):
+        refresh(mbs)
+        state["step"] += 1
+        if state["step"] % every == 0:
+            p, q, _, _ = mon.observe(t)
+            rec.append((t, p, q))
+        return True
+
+    model.mbs.SetPostStepUserFunction(post_step)
+    t0 = time.perf_counter()
+    model.mbs.SolveDynamic(dynamic_settings(n_elements, h, periods * steps_per_period))
+    wall = time.perf_counter() - t0
+    data = np.array(rec)
+    dt = U.to_si(h * every, "time")
+    poles, rms = fit_damped_modes(data[:, 1:].T, dt, n_modes=2, offset=True)
+    freqs = poles.imag / (2 * math.pi)
+    zeta = -poles.real / np.abs(poles)
+    order = np.argsort(freqs)
+    return RingdownResult(freqs[order], zeta[order], om, v, rms, n_elements, steps_per_period, wall)
+
+
+def fit_damped_modes(y: np.ndarray, dt: float, n_modes: int, offset: bool = True) -> tuple[np.ndarray, float]:
+    """Matrix-pencil fit of sum_k Re(c_k exp(s_k t)) (+ constant) to channels y (n_ch, N).
+
+    Returns the poles s_k with Im s_k > 0, shape (n_modes,), and the relative rms residual
+    of the linear least-squares amplitude fit with these poles.
+    """
+    y = np.atleast_2d(np.asarray(y, dtype=float))
+    n_ch, n = y.shape
+    order = 2 * n_modes + (1 if offset else 0)
+    lp = n // 3
+    blocks = [sl.hankel(ch[: n - lp], ch[n - lp - 1:]) for ch in y]
+    hk = np.vstack(blocks)                     # (n_ch (n-lp), lp+1)
+    _, _, vh = np.linalg.svd(hk, full_matrices=False)
+    v = vh[:order].conj().T                    # (lp+1, order)
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    s = np.log(z.astype(complex)) / dt
+    osc = s[s.imag > 1e-9 * np.abs(s)]
+    osc = osc[np.argsort(-np.abs(np.exp(osc * dt)))][:n_modes]  # least damped first
+    if len(osc) < n_modes:
+        raise RuntimeError(f"fit_damped_modes: found {len(osc)} oscillatory poles, expected {n_modes}")
+    t = np.arange(n) * dt
+    cols = [np.exp(np.outer(t, [sk, np.conj(sk)])) for sk in osc]
+    basis = np.hstack(cols + ([np.ones((n, 1))] if offset else []))
+    coef, *_ = np.linalg.lstsq(basis, y.T.astype(complex), rcond=None)
+    resid = y.T - (basis @ coef).real
+    rms = float(np.sqrt(np.mean(resid**2)) / max(np.sqrt(np.mean((y - y.mean(axis=1, keepdims=True))**2)), 1e-300))
+    return osc, rms

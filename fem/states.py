@@ -1,0 +1,136 @@
+"""States of the exudyn gyroscope model: the ROM state (p, q and rates), the full FEM state at
+a drive-period boundary, the ROM -> beam map (exact first modes of each plane) and the rigid
+rotation about the spin axis that re-expresses a state at base angle 0."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import exudyn as exu
+
+from gyroval.rom import modes as rom_modes
+
+from . import units as U
+from .model import FemModel
+
+
+@dataclass(frozen=True)
+class RomState:
+    """A ROM state: p = v(L)/g, q = w(L)/g and their time derivatives (1/s), rotating frame."""
+
+    p: float
+    q: float
+    dp_dt: float = 0.0
+    dq_dt: float = 0.0
+
+
+@dataclass(frozen=True)
+class FemState:
+    """The model's full state at the start of a drive period (model units, ODE2 coordinates
+    q and velocities q_t, shape (n,)), expressed with the base frame at angle 0 and the drive
+    at phase 0: a later :func:`simulate` continues from it at t = 0 (a frequency sweep's
+    hand-off from step to step). Valid for a model with the same ``n_elements`` and
+    rotary-inertia setting."""
+
+    n_elements: int
+    q: tuple
+    q_t: tuple
+
+    def to_dict(self) -> dict:
+        return {"n_elements": self.n_elements, "q": list(self.q), "q_t": list(self.q_t)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FemState":
+        return cls(int(d["n_elements"]), tuple(float(x) for x in d["q"]), tuple(float(x) for x in d["q_t"]))
+
+
+def rotated_about_spin_axis(model: FemModel, q: np.ndarray, q_t: np.ndarray,
+                            theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """The state (q, q_t) rotated rigidly by -theta about the spin axis x: a state reached at
+    base angle theta re-expressed at base angle 0. The model is invariant under rotations
+    about x (clamp on the axis, electrodes in the base frame), so the rotated state evolves
+    as the original one does, with the base frame and the drive restarted at t = 0.
+
+    Beam nodes (NodePointSlope1, reference on the axis): the y, z parts of position and
+    slope displacements and of their rates rotate. Tip node (NodeRigidBodyRxyz,
+    R = Rx(psi0) Ry(psi1) Rz(psi2)): Rx(-theta) R only shifts psi0 by -theta, the angle
+    rates are unchanged; its position displacement rotates."""
+    c, s = math.cos(theta), math.sin(theta)
+    q, q_t = np.array(q, dtype=float), np.array(q_t, dtype=float)
+    mbs = model.mbs
+
+    def rot(v: np.ndarray, i: int) -> None:
+        y, z = v[i], v[i + 1]
+        v[i], v[i + 1] = c * y + s * z, -s * y + c * z
+
+    for node in model.beam_nodes:
+        j = mbs.GetNodeODE2Index(node)
+        for v in (q, q_t):
+            rot(v, j + 1)
+            rot(v, j + 4)
+    j = mbs.GetNodeODE2Index(model.tip_node)
+    rot(q, j + 1)
+    rot(q_t, j + 1)
+    q[j + 3] -= theta
+    return q, q_t
+
+
+def set_initial_from_fem(model: FemModel, state: FemState) -> None:
+    """Set the model's initial coordinates and velocities to ``state`` (see FemState)."""
+    mbs = model.mbs
+    n = len(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial))
+    if state.n_elements != model.n_elements or len(state.q) != n or len(state.q_t) != n:
+        raise ValueError(f"FemState of {state.n_elements} elements ({len(state.q)} coordinates) does not fit "
+                         f"a model of {model.n_elements} elements ({n} coordinates)")
+    mbs.systemData.SetODE2Coordinates(list(state.q), exu.ConfigurationType.Initial)
+    mbs.systemData.SetODE2Coordinates_t(list(state.q_t), exu.ConfigurationType.Initial)
+
+
+def set_initial_from_rom(model: FemModel, state: RomState) -> None:
+    """Set the model's initial coordinates and velocities (t = 0, base frame = inertial frame)
+    to v = g p phi(x/L), w = g q psi(x/L) with the exact first modes of each plane; the
+    inertial velocities add the base spin Omega x r."""
+    p = model.params
+    g, L = p.gap_m, p.beam_length_m
+    phi = rom_modes.sense_plane(p).modes(1)[0]
+    psi = rom_modes.drive_plane(p).modes(1)[0]
+    om = model.omega_rad_s
+    mbs = model.mbs
+    n = model.n_elements
+    xi = np.linspace(0.0, 1.0, n + 1)
+    v, dv = g * state.p * phi(xi), g * state.p * phi(xi, 1) / L
+    w, dw = g * state.q * psi(xi), g * state.q * psi(xi, 1) / L
+    vt, dvt = g * state.dp_dt * phi(xi), g * state.dp_dt * phi(xi, 1) / L
+    wt, dwt = g * state.dq_dt * psi(xi), g * state.dq_dt * psi(xi, 1) / L
+    q0 = np.array(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial)) * 0.0
+    u0 = q0.copy()
+    lm, vm = U.to_model(1.0, "length"), U.to_model(1.0, "velocity")
+    for i, node in enumerate(model.beam_nodes):
+        j = mbs.GetNodeODE2Index(node)
+        q0[j:j + 6] = [0.0, v[i] * lm, w[i] * lm, 0.0, dv[i], dw[i]]
+        # inertial velocity: rotating-frame rate + Omega e_x x (.)
+        u0[j:j + 6] = [0.0, (vt[i] - om * w[i]) * vm, (wt[i] + om * v[i]) * vm,
+                       0.0, U.to_si(dvt[i] - om * dw[i], "time"), U.to_si(dwt[i] + om * dv[i], "time")]
+    j = mbs.GetNodeODE2Index(model.tip_node)
+    jb = mbs.GetNodeODE2Index(model.beam_nodes[-1])
+    q0[j:j + 3] = q0[jb:jb + 3]
+    u0[j:j + 3] = u0[jb:jb + 3]
+
+    def angles(sy: float, sz: float) -> tuple[float, float]:
+        """(psi1, psi2) with Ry(psi1) Rz(psi2) e_x parallel to (1, sy, sz)."""
+        nrm = math.sqrt(1.0 + sy * sy + sz * sz)
+        psi2 = math.asin(sy / nrm)
+        psi1 = -math.asin(sz / (nrm * math.cos(psi2)))
+        return psi1, psi2
+
+    a1, a2 = angles(dv[-1], dw[-1])
+    eps = 1e-7
+    j11, j21 = [(x - y) / (2 * eps) for x, y in zip(angles(dv[-1] + eps, dw[-1]), angles(dv[-1] - eps, dw[-1]))]
+    j12, j22 = [(x - y) / (2 * eps) for x, y in zip(angles(dv[-1], dw[-1] + eps), angles(dv[-1], dw[-1] - eps))]
+    q0[j + 3:j + 6] = [0.0, a1, a2]
+    u0[j + 3:j + 6] = [U.to_si(om, "time"), U.to_si(j11 * dvt[-1] + j12 * dwt[-1], "time"),
+                       U.to_si(j21 * dvt[-1] + j22 * dwt[-1], "time")]
+    mbs.systemData.SetODE2Coordinates(q0, exu.ConfigurationType.Initial)
+    mbs.systemData.SetODE2Coordinates_t(u0, exu.ConfigurationType.Initial)
