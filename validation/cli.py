@@ -270,6 +270,29 @@ def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
                       + (f"\n{res.message}" if res.message else ""))
 
 
+def cmd_orbit(args: argparse.Namespace) -> None:
+    """Periodic orbit at one frequency by Newton-Krylov shooting (gyroval.fem.orbit)."""
+    from gyroval.fem.orbit import periodic_orbit
+
+    params = _device(args)
+    if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
+        raise CliError(f"--freq-hz = {args.freq_hz}: must be a positive excitation frequency in Hz")
+    n = _check_elements(args) if args.model == "fem" else 0
+    res = periodic_orbit(params, args.freq_hz, model=args.model, n_elements=max(n, 1), start=args.start)
+    mults = [[float(m.real), float(m.imag)] for m in res.multipliers]
+    data = {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
+            "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
+            "stable": res.stable, "multipliers": mults, "residual": res.residual,
+            "periods_integrated": res.periods_integrated, "newton_steps": res.newton_steps, "wall_s": res.wall_s,
+            "message": res.message, **({"elements": n} if args.model == "fem" else {})}
+    mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
+    _emit(args, data, f"{res.outcome}: {res.model} orbit at {res.freq_hz:.6f} Hz (v_ac = {res.v_ac_v:g} V, start "
+                      f"{res.start}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
+                      f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]\n"
+                      f"|multipliers| {mu}: {'stable' if res.stable else 'unstable' if res.stable is False else '?'}"
+                      + (f"\n{res.message}" if res.message else ""))
+
+
 def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
@@ -386,6 +409,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-periods", type=int, default=5000, metavar="N", help="give up after N periods")
     p.add_argument("--start", choices=("linear", "rest"), default="linear",
                    help="initial state: linear steady response (default) or rest")
+
+    p = add("orbit", cmd_orbit, "periodic orbit at one excitation frequency (Newton-Krylov) and its multipliers")
+    add_model(p)
+    p.add_argument("--freq-hz", type=float, required=True, metavar="F", help="excitation frequency, Hz")
+    p.add_argument("--start", choices=("rom-upper", "rom-lower", "rom-unstable", "rest"), default="rom-upper",
+                   help="start: a ROM orbit at F (default: the upper, resonant branch) or rest")
 
     def add_range(p):
         p.add_argument("--freq-min-hz", type=float, metavar="F", help="lower end (default: -3 %% of resonance)")

@@ -1,0 +1,292 @@
+"""Periodic orbits of a black-box period map by Newton-Krylov shooting, with Floquet multipliers.
+
+The map P: R^N -> R^N (one forcing period from state x) is all the solver knows: a callable
+returning a :class:`MapValue` (next state, optional per-period extrema, an outcome). The fixed
+point P(x) = x is found by Newton's method; each step solves
+
+    (I - M) dx = P(x) - x,      M = dP/dx (the monodromy matrix),
+
+by GMRES (Saad & Schultz 1986) with finite-difference Jacobian-vector products
+M v ~ (P(x + eps v) - P(x)) / eps, eps = fd_step * ||x|| / ||v|| (Kelley, Solving Nonlinear
+Equations with Newton's Method, SIAM 2003, ch. 3). GMRES is written out here (modified
+Gram-Schmidt Arnoldi) because its Arnoldi basis V and Hessenberg matrix H are needed
+afterwards: scipy's gmres does not return them. The Floquet multipliers are the Ritz values of
+M on that Krylov space, mu = 1 - eig(H_m) (the Krylov spaces of I - M and M coincide), computed
+at the converged orbit by a further Arnoldi run of ``n_arnoldi`` products started from the last
+Newton correction (Lust et al., Int. J. Bifurcation Chaos 8 (1998) 303: the dominant
+multipliers of a dissipative system are well separated, so a short Arnoldi finds them).
+
+Stopping (all outcomes are results, never exceptions):
+* "converged": ||P(x) - x|| <= tol ||x||  and the per-period extrema changed by <= extrema_tol
+  (relative to their spread) from the previous Newton iterate;
+* "not-converged": the Newton steps or the period budget are used up, or a step stopped
+  decreasing the residual; the residual is reported;
+* any outcome the map returns (e.g. "pull-in"): passed on as it is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",
+           "flow_period_map"]
+
+
+@dataclass(frozen=True)
+class MapValue:
+    """One evaluation of a period map: state (N,) (None when the map failed), per-period
+    extrema (k,) or None, outcome "ok" or the reason it failed."""
+
+    state: np.ndarray | None
+    extrema: np.ndarray | None = None
+    outcome: str = "ok"
+
+
+@dataclass(frozen=True)
+class OrbitResult:
+    """Fixed point of a period map. ``multipliers``: complex, largest modulus first (empty if
+    not computed); ``residual``: ||P(x) - x|| / max(||x||, ||P(x)||) at ``state``; ``residuals``: after each
+    Newton step; ``periods_integrated``: map evaluations."""
+
+    state: np.ndarray
+    residual: float
+    periods_integrated: int
+    outcome: str
+    multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    extrema: np.ndarray | None = None
+    newton_steps: int = 0
+    residuals: tuple = ()
+    message: str = ""
+    newton_periods: int = 0    # map evaluations of the Newton iteration (the rest: multipliers)
+
+    @property
+    def stable(self) -> bool | None:
+        """All computed multipliers inside the unit circle (None without multipliers)."""
+        if len(self.multipliers) == 0:
+            return None
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+
+class _MapFailed(Exception):
+    """Internal: the map returned a non-ok outcome during a product (caught in this module)."""
+
+    def __init__(self, outcome: str):
+        super().__init__(outcome)
+        self.outcome = outcome
+
+
+class _Counter:
+    """Wraps the map: counts evaluations, raises _MapFailed on a failed evaluation."""
+
+    def __init__(self, fmap: Callable[[np.ndarray], MapValue]):
+        self.fmap, self.count = fmap, 0
+
+    def __call__(self, x: np.ndarray) -> MapValue:
+        self.count += 1
+        val = self.fmap(x)
+        if val.outcome != "ok" or val.state is None:
+            raise _MapFailed(val.outcome or "failed")
+        if not np.all(np.isfinite(val.state)):
+            raise _MapFailed("failed")
+        return val
+
+
+def _arnoldi(matvec, b: np.ndarray, m: int, tol: float = 0.0):
+    """Modified Gram-Schmidt Arnoldi: V (N, k+1), H (k+1, k) with A V_k = V_{k+1} H, k <= m;
+    stops early at a (near) breakdown or once the GMRES residual estimate is <= tol ||b||."""
+    beta = float(np.linalg.norm(b))
+    n = len(b)
+    V = np.zeros((n, m + 1))
+    H = np.zeros((m + 1, m))
+    if beta == 0.0:
+        return V[:, :1], H[:1, :0], beta
+    V[:, 0] = b / beta
+    k = 0
+    for k in range(1, m + 1):
+        w = matvec(V[:, k - 1])
+        for i in range(k):
+            H[i, k - 1] = V[:, i] @ w
+            w = w - H[i, k - 1] * V[:, i]
+        for i in range(k):  # one re-orthogonalisation pass (loss of orthogonality near convergence)
+            c = V[:, i] @ w
+            H[i, k - 1] += c
+            w = w - c * V[:, i]
+        H[k, k - 1] = np.linalg.norm(w)
+        if tol > 0.0:
+            e1 = np.zeros(k + 1)
+            e1[0] = beta
+            y, *_ = np.linalg.lstsq(H[:k + 1, :k], e1, rcond=None)
+            if np.linalg.norm(e1 - H[:k + 1, :k] @ y) <= tol * beta:
+                break
+        if H[k, k - 1] <= 1e-14 * beta:
+            break
+        V[:, k] = w / H[k, k - 1]
+    return V[:, :k + 1], H[:k + 1, :k], beta
+
+
+def _gmres(matvec, b: np.ndarray, m: int, tol: float):
+    """GMRES(m) without restart: x minimising ||b - A x|| over the Krylov space; also V, H."""
+    V, H, beta = _arnoldi(matvec, b, m, tol)
+    k = H.shape[1]
+    if k == 0:
+        return np.zeros_like(b), V, H
+    e1 = np.zeros(k + 1)
+    e1[0] = beta
+    y, *_ = np.linalg.lstsq(H, e1, rcond=None)
+    return V[:, :k] @ y, V, H
+
+
+def _scale(x: np.ndarray, px: np.ndarray) -> float:
+    """State norm for relative residuals and difference steps: max(||x||, ||P(x)||) (not 0 at rest)."""
+    return max(float(np.linalg.norm(x)), float(np.linalg.norm(px)), 1e-300)
+
+
+def _fd_monodromy_product(P, x: np.ndarray, px: np.ndarray, fd_step: float, central: bool = False):
+    """v -> M v by a forward (or central) difference of the map at x (P(x) = px given)."""
+    xn = _scale(x, px)
+
+    def mv(v: np.ndarray) -> np.ndarray:
+        vn = float(np.linalg.norm(v))
+        if vn == 0.0:
+            return np.zeros_like(v)
+        eps = fd_step * xn / vn
+        if central:
+            return (P(x + eps * v).state - P(x - eps * v).state) / (2.0 * eps)
+        return (P(x + eps * v).state - px) / eps
+
+    return mv
+
+
+def _ritz_multipliers(H: np.ndarray, n_mult: int) -> np.ndarray:
+    """Ritz values of M from the Arnoldi relation of A = I - M: mu = 1 - eig(H_k), largest
+    modulus first."""
+    k = H.shape[1]
+    if k == 0:
+        return np.zeros(0, complex)
+    mu = 1.0 - np.linalg.eigvals(H[:k, :k])
+    return mu[np.argsort(-np.abs(mu))][:n_mult]
+
+
+def floquet_multipliers_arnoldi(fmap: Callable[[np.ndarray], MapValue], x: np.ndarray, n_arnoldi: int = 16,
+                                n_multipliers: int = 6, fd_step: float = 1e-4, start: np.ndarray | None = None,
+                                px: np.ndarray | None = None, central: bool = True) -> tuple[np.ndarray, int]:
+    """Dominant Floquet multipliers (largest modulus first, <= n_multipliers) of the fixed point
+    x of ``fmap``: Ritz values of an ``n_arnoldi``-step Arnoldi run on the finite-difference
+    monodromy, started from ``start`` (default: a fixed pseudo-random vector). Returns
+    (multipliers, map evaluations).
+
+    Central differences (default; 2 evaluations per product) with step 1e-4 of the state norm:
+    truncation O(step^2) and noise / step both ~1e-8 .. 1e-5 for a map with noise ~1e-9. Near a
+    fold two real multipliers come from a complex pair that has just split, and such a pair is
+    sensitive to errors of the operator: measured on the FEM at 2 elements next to the fold,
+    forward differences moved the larger one by 2e-3 between steps 1e-4 and 1e-6."""
+    P = fmap if isinstance(fmap, _Counter) else _Counter(fmap)
+    c0 = P.count
+    x = np.asarray(x, dtype=float)
+    if px is None:
+        px = P(x).state
+    mv = _fd_monodromy_product(P, x, px, fd_step, central)
+    b = start if start is not None else np.random.default_rng(12345).standard_normal(len(x))
+    V, H, _ = _arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), min(n_arnoldi, len(x)))
+    return _ritz_multipliers(H, n_multipliers), P.count - c0
+
+
+def _extrema_change(e0, e1) -> float:
+    if e0 is None or e1 is None:
+        return 0.0
+    e0, e1 = np.asarray(e0, float), np.asarray(e1, float)
+    spread = max(float(np.max(e1) - np.min(e1)), 1e-300)
+    return float(np.max(np.abs(e1 - e0)) / spread)
+
+
+def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, tol: float = 1e-8,
+                        extrema_tol: float = 1e-6, max_newton: int = 12, max_periods: int = 200,
+                        krylov_dim: int = 20, fd_step: float = 1e-5, n_multipliers: int = 6,
+                        n_arnoldi: int = 16, multipliers: bool = True,
+                        multiplier_fd_step: float = 1e-4) -> OrbitResult:
+    """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
+    docstring for the method and the outcomes. ``tol``: relative residual
+    ||P(x) - x|| / max(||x||, ||P(x)||);
+    ``extrema_tol``: change of the per-period extrema (relative to their spread) between the
+    last two Newton iterates; ``max_periods``: budget of map evaluations for the Newton
+    iteration (the multipliers' Arnoldi run comes on top)."""
+    if not (tol > 0 and math.isfinite(tol)):
+        raise ValueError(f"tol = {tol!r}: must be finite and > 0")
+    if not (0 < fd_step < 1):
+        raise ValueError(f"fd_step = {fd_step!r}: must be in (0, 1)")
+    P = _Counter(fmap)
+    x = np.array(x0, dtype=float)
+    res_hist: list[float] = []
+    try:
+        val = P(x)
+    except _MapFailed as exc:
+        return OrbitResult(x, math.nan, P.count, exc.outcome, message="map failed at the start")
+    px, ext = val.state, val.extrema
+    res = float(np.linalg.norm(px - x) / _scale(x, px))
+    outcome, message, dx, steps = "not-converged", "", None, 0
+    ext_prev = None
+    try:
+        while True:
+            if res <= tol and steps > 0 and _extrema_change(ext_prev, ext) <= extrema_tol:
+                outcome = "converged"
+                break
+            if steps >= max_newton or P.count >= max_periods:
+                message = f"budget used up ({steps} Newton steps, {P.count} periods)"
+                break
+            mv = _fd_monodromy_product(P, x, px, fd_step)
+            r = px - x
+            # inexact Newton: relative GMRES tolerance well below the contraction wanted
+            eta = min(1e-2, max(1e-6, 0.1 * tol / max(res, 1e-300)))
+            dx, _, _ = _gmres(lambda v: v - mv(v), r, min(krylov_dim, len(x), max(1, max_periods - P.count - 1)),
+                              eta)
+            lam, accepted = 1.0, False
+            for _ in range(4):  # backtracking on the residual norm
+                xt = x + lam * dx
+                vt = P(xt)
+                rt = float(np.linalg.norm(vt.state - xt) / _scale(xt, vt.state))
+                if rt < res or rt <= tol:
+                    accepted = True
+                    break
+                lam *= 0.5
+            steps += 1
+            if not accepted:
+                message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
+                break
+            ext_prev, x, px, ext, res = ext, xt, vt.state, vt.extrema, rt
+            res_hist.append(res)
+    except _MapFailed as exc:
+        return OrbitResult(x, res, P.count, exc.outcome, newton_steps=steps, residuals=tuple(res_hist),
+                           extrema=ext, message="the map failed during the Newton iteration",
+                           newton_periods=P.count)
+    newton_periods = P.count
+    mu = np.zeros(0, complex)
+    if multipliers:
+        try:
+            mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
+                                                start=dx if dx is not None and np.any(dx) else None, px=px)
+        except _MapFailed as exc:
+            message = (message + "; " if message else "") + f"multipliers not computed: map {exc.outcome}"
+    return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(res_hist), message, newton_periods)
+
+
+def flow_period_map(problem, p, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853"):
+    """The period map of a ``PeriodicForcedProblem`` at parameters p, by scipy's solve_ivp over
+    one forcing period (scaled time s in [0, 1]): a black-box map for tests and for the ROM.
+    Extrema: per-state max and min over 64 dense-output samples (concatenated, (2 n,))."""
+    from scipy.integrate import solve_ivp
+
+    p = np.asarray(p, dtype=float)
+    s = np.linspace(0.0, 1.0, 65)
+
+    def fmap(x: np.ndarray) -> MapValue:
+        sol = solve_ivp(lambda t, y: problem.g(t, y, p), (0.0, 1.0), np.asarray(x, float), method=method,
+                        rtol=rtol, atol=atol, t_eval=s)
+        if not sol.success:
+            return MapValue(None, None, "failed")
+        return MapValue(sol.y[:, -1].copy(), np.concatenate([sol.y.max(axis=1), sol.y.min(axis=1)]))
+
+    return fmap

@@ -1,0 +1,97 @@
+"""The FEM one-period map (fem.period_map): consistent with a continuous exudyn run, smooth,
+pull-in as an outcome; its Newton-Krylov orbit and multipliers (fem.orbit). 2 elements, 600 steps
+per period (the map's cost does not depend on what is checked here)."""
+
+import numpy as np
+import pytest
+
+from gyroval.fem import RomState
+from gyroval.fem.orbit import _rom_state, periodic_orbit, rom_orbits_at
+from gyroval.fem.period_map import FemPeriodMap
+from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+
+F_STABLE = 34681.439     # issue 10: stable orbit next to the fold at 1 V (ROM multiplier 0.9962)
+TOL_MULT = 1e-4
+
+
+@pytest.fixture(scope="module")
+def fmap_and_start():
+    p = DeviceParams()
+    rom = GyroscopeROM(p)
+    x = rom_orbits_at(rom, F_STABLE, 1.0)["rom-lower"]
+    m = FemPeriodMap(p, F_STABLE, v_ac_v=1.0, n_elements=2)
+    return m, m.vector_from_state(_rom_state(rom, x))
+
+
+def test_iterated_map_equals_continuous_run(fmap_and_start):
+    """Three restarts of the map against one continuous 3-period run from the same state: the
+    carried integrator state (module docstring of fem.period_map) makes them agree to the
+    Newton tolerance (measured 1e-10 of the amplitude in the extrema); a restart that recomputes
+    the accelerations from (q, v), as fem.transient.simulate does from a FemState, differs by
+    3.8e-8 of the amplitude per restart (measured), ~400x more."""
+    m, z0 = fmap_and_start
+    cont = m.continuous(z0, 3)
+    it = [m(z0)]
+    for _ in range(2):
+        it.append(m(it[-1].state))
+    amp = cont[-1].extrema[2] - cont[-1].extrema[3]
+    for a, b in zip(cont, it):
+        assert a.outcome == b.outcome == "ok"
+        assert np.max(np.abs(a.extrema - b.extrema)) <= 2e-9 * amp
+        assert np.linalg.norm(a.state - b.state) <= 5e-9 * np.linalg.norm(a.state)
+    naive = m(m.vector_from_state(it[0].fem_state))
+    lost = np.max(np.abs(naive.extrema - it[1].extrema)) / amp
+    carried = np.max(np.abs(cont[1].extrema - it[1].extrema)) / amp
+    assert lost > 20 * carried, (lost, carried)
+
+
+def test_map_is_smooth_with_low_noise(fmap_and_start):
+    """Finite-difference slopes along a state direction agree from steps 1e-3 to 1e-5 of the
+    state norm (to 1e-5: the issue's observation, and the basis of the Newton-Krylov products);
+    a step of 1e-7 shows the noise floor: slope error x step <= 1e-8 relative of the state."""
+    m, z0 = fmap_and_start
+    p0 = m(z0).state
+    d = m(p0).state - p0
+    d /= np.linalg.norm(d)
+    s = np.linalg.norm(z0)
+    slope = {e: (m(z0 + e * s * d).state - p0) / (e * s) for e in (1e-3, 1e-4, 1e-5, 1e-7)}
+    ref = np.linalg.norm(slope[1e-4])
+    assert np.linalg.norm(slope[1e-3] - slope[1e-4]) <= 1e-4 * ref   # curvature: O(step)
+    assert np.linalg.norm(slope[1e-5] - slope[1e-4]) <= 1e-4 * ref
+    noise = np.linalg.norm(slope[1e-7] - slope[1e-4]) * 1e-7 * s
+    assert noise <= 1e-8 * np.linalg.norm(p0)
+
+
+def test_pull_in_is_an_outcome():
+    m = FemPeriodMap(DeviceParams(), F_STABLE, v_ac_v=1.0, n_elements=2)
+    v = m(m.vector_from_state(RomState(0.0, 0.95)))   # CoM beyond 0.9 g: pulled in at once
+    assert v.outcome == "pull-in" and v.state is None
+
+
+def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(fmap_and_start):
+    """Newton-Krylov from the ROM orbit: residual <= 1e-8; the Arnoldi multipliers against the
+    eigenvalues of the full (72 x 72) finite-difference monodromy at the orbit; the orbit against
+    the ROM's on the same branch."""
+    m, z0 = fmap_and_start
+    nk = newton_krylov_orbit(m, z0, tol=1e-9)
+    assert nk.outcome == "converged" and nk.residual <= 1e-9
+    rom = periodic_orbit(DeviceParams(), F_STABLE, 1.0, model="rom", start="rom-lower")
+    # 2-element FEM vs ROM: same branch, q amplitude within 3 % (2 elements: docs/fem-model.md)
+    assert nk.extrema[2] == pytest.approx(rom.q_max, rel=0.03)
+    assert nk.stable is True and rom.stable is True
+    zs = nk.state
+    h = 1e-4 * np.linalg.norm(zs)
+    cols = []
+    for i in range(m.dim):
+        e = np.zeros(m.dim)
+        e[i] = h
+        cols.append((m(zs + e).state - m(zs - e).state) / (2 * h))
+    mu = np.linalg.eigvals(np.array(cols).T)
+    mu = mu[np.argsort(-np.abs(mu))]
+    # the four first-mode multipliers, both by central differences (step 1e-4 of the state norm);
+    # tolerance: the Arnoldi values moved by 2e-5 between steps 1e-4 and 1e-5 (the real pair next
+    # to the fold is the sensitive one, docs/fem-model.md), x 5
+    for m_ar in nk.multipliers[:4]:
+        assert np.min(np.abs(mu[:6] - m_ar)) <= TOL_MULT

@@ -1,0 +1,125 @@
+"""Newton-Krylov shooting on black-box period maps (rom.continuation.newton_krylov), against the
+engine's own shooting (orbits and monodromy eigenvalues) on a forced Duffing oscillator and on
+the gyroscope ROM."""
+
+import numpy as np
+import pytest
+
+from gyroval.rom.continuation import Shooting, examples, periodic_orbit
+from gyroval.rom.continuation.newton_krylov import (MapValue, flow_period_map, floquet_multipliers_arnoldi,
+                                                    newton_krylov_orbit)
+from gyroval.rom.frc import gyroscope_problem
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+
+#: hardening Duffing, x'' + 0.1 x' + x + 0.2 x^3 = 0.3 cos(1.2 t): three orbits (bistable band)
+DUFFING_P = np.array([1.2, 0.3, 0.1, 1.0, 0.2, 0.0, 0.0])
+
+
+def _shooting_reference(problem, p, guess):
+    x = periodic_orbit(problem, p, x_guess=guess, tol=1e-13)
+    sh = Shooting()
+    mono = sh.evaluate(problem, sh.unknowns_from_orbit(problem, x, p), p, [0]).monodromy()
+    mu = np.linalg.eigvals(mono)
+    return x, mu[np.argsort(-np.abs(mu))]
+
+
+def _duffing_orbits():
+    """The three Duffing orbits at DUFFING_P by shooting, started from the one-harmonic balance
+    x = R cos(w t - phi): [(k - w^2 + 3/4 alpha R^2)^2 + (c w)^2] R^2 = F^2 (three roots R)."""
+    w, F, c, k, alpha = DUFFING_P[:5]
+    lin = [0.75 * alpha, k - w * w]                       # k - w^2 + 3/4 alpha u, u = R^2
+    cubic = np.polymul(np.polymul(lin, lin), [1.0, 0.0]) + [0.0, 0.0, (c * w) ** 2, -F * F]
+    u = np.roots(cubic)
+    pr = examples.duffing()
+    found = []
+    for r2 in sorted(u[np.abs(u.imag) < 1e-12].real):
+        R = np.sqrt(r2)
+        phi = np.arctan2(c * w, k - w * w + 0.75 * alpha * r2)
+        found.append(_shooting_reference(pr, DUFFING_P, [R * np.cos(phi), R * w * np.sin(phi)]))
+    return pr, found
+
+
+def test_duffing_orbits_and_multipliers_match_shooting():
+    pr, found = _duffing_orbits()
+    assert len(found) == 3, "the bistable band at omega = 1.2 has two stable and one unstable orbit"
+    fmap = flow_period_map(pr, DUFFING_P)
+    n_unstable = 0
+    for x_ref, mu_ref in found:
+        # start 2 % off the orbit: Newton must converge back to it
+        res = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11)
+        assert res.outcome == "converged", res
+        # the map is integrated to rtol 1e-12: the fixed point agrees with shooting's to ~1e-10
+        np.testing.assert_allclose(res.state, x_ref, atol=1e-9)
+        # multipliers: forward differences with step 1e-5 of the state norm err by O(1e-5 x curvature)
+        np.testing.assert_allclose(np.sort_complex(res.multipliers), np.sort_complex(mu_ref), atol=2e-5)
+        n_unstable += not res.stable
+    assert n_unstable == 1
+
+
+def test_not_converged_is_an_outcome_with_its_residual():
+    pr, found = _duffing_orbits()
+    res = newton_krylov_orbit(flow_period_map(pr, DUFFING_P), found[0][0] + 0.5, tol=1e-12, max_periods=3)
+    assert res.outcome == "not-converged"
+    assert np.isfinite(res.residual) and res.residual > 1e-12
+    assert res.newton_periods <= 3 + 4   # the budget, overrun by at most one backtracking line search
+
+
+def test_map_failure_is_passed_on():
+    calls = {"n": 0}
+
+    def fmap(x):
+        calls["n"] += 1
+        if calls["n"] > 3:
+            return MapValue(None, None, "pull-in")
+        return MapValue(0.5 * x + 1.0)
+
+    res = newton_krylov_orbit(fmap, np.zeros(3), tol=1e-12)
+    assert res.outcome == "pull-in"
+
+
+def test_linear_map_one_newton_step_and_exact_multipliers():
+    """P(x) = A x + b: the fixed point solves (I - A) x = b; the multipliers are eig(A)."""
+    rng = np.random.default_rng(0)
+    q, _ = np.linalg.qr(rng.standard_normal((8, 8)))
+    lam = np.array([0.95, -0.6, 0.3, 0.1, 0.05, 0.02, 0.01, 0.0])
+    A = q @ np.diag(lam) @ q.T
+    b = rng.standard_normal(8)
+    res = newton_krylov_orbit(lambda x: MapValue(A @ x + b), np.zeros(8), tol=1e-12, n_multipliers=4,
+                              n_arnoldi=8)
+    assert res.outcome == "converged"
+    np.testing.assert_allclose(res.state, np.linalg.solve(np.eye(8) - A, b), rtol=1e-9)
+    # forward differences of a linear map are exact to round-off / fd_step ~ 1e-11
+    np.testing.assert_allclose(np.sort(res.multipliers.real), np.sort(lam[:4]), atol=1e-8)
+
+
+@pytest.mark.parametrize("freq_hz", [34669.114, 34681.439])
+def test_rom_period_map_against_shooting(freq_hz):
+    """The gyroscope ROM at 1 V, the issue's two check points: the unstable middle orbit at
+    34 669.114 Hz (ROM multiplier 1.00464) and the stable orbit next to the fold at 34 681.439 Hz
+    (0.9962)."""
+    rom = GyroscopeROM(DeviceParams())
+    par = rom.par(freq_hz, 1.0)
+    pr = gyroscope_problem(rom)
+    from gyroval.fem.orbit import rom_orbits_at
+    orbits = rom_orbits_at(rom, freq_hz, 1.0)
+    key = "rom-unstable" if freq_hz < 34675 else "rom-lower"
+    x_ref, mu_ref = _shooting_reference(pr, par, orbits[key])
+    res = newton_krylov_orbit(flow_period_map(pr, par), x_ref * 1.01, tol=1e-11, n_multipliers=4)
+    assert res.outcome == "converged"
+    np.testing.assert_allclose(res.state, x_ref, atol=1e-9)
+    # a 4-dimensional map: the 4-step Arnoldi run is the full FD monodromy, error O(fd_step)
+    np.testing.assert_allclose(np.sort_complex(res.multipliers), np.sort_complex(mu_ref), atol=1e-5)
+    assert res.stable == (freq_hz > 34675)
+
+
+def test_arnoldi_multipliers_of_a_known_matrix():
+    """Ritz values of a 40-dim linear map with 4 dominant eigenvalues from a 12-step Arnoldi run."""
+    rng = np.random.default_rng(3)
+    n = 40
+    lam = np.r_[0.99, 0.97, -0.9, 0.8, 0.05 * rng.random(n - 4)]
+    q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    A = q @ np.diag(lam) @ q.T
+    mu, evals = floquet_multipliers_arnoldi(lambda x: MapValue(A @ x), np.ones(n), n_arnoldi=12, n_multipliers=4)
+    np.testing.assert_allclose(np.sort(np.abs(mu))[::-1], [0.99, 0.97, 0.9, 0.8], atol=1e-6)
+    assert evals == 2 * 12 + 1   # central differences, plus P(x)
