@@ -11,12 +11,16 @@ The public API is flat (``from gyroval.fem import simulate, FemState``); modules
 * ``observe``   - base-frame monitor and per-period extrema;
 * ``transient`` - forced transients and steady-state detection;
 * ``ringdown``  - free decay and the matrix-pencil fit;
+* ``period_map`` - the one-drive-period map (integrator state carried across periods);
+* ``orbit``     - periodic orbits (FEM or ROM) by Newton-Krylov shooting, Floquet multipliers;
 * ``convergence`` - the beam-element convergence study (import it as ``gyroval.fem.convergence``).
 """
 
 from .eigen import ModalResult, modes
 from .model import FemModel, FemModelError, FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
+from .orbit import OrbitSummary, periodic_orbit, rom_orbits_at
+from .period_map import FemPeriodMap, PeriodMapValue
 from .ringdown import RingdownResult, fit_damped_modes, ringdown
 from .settings import (DYNAMIC_PULLIN_FRACTION, JACOBIAN_REFRESH_EXCESS, SPECTRAL_RADIUS, STEPS_PER_PERIOD,
                        JacobianRefresh, Quiet, dynamic_settings, install_jacobian_refresh,
@@ -26,7 +30,8 @@ from .statics import PullinResult, StaticResult, linearized_system, static_equil
 from .transient import TransientResult, remaining_estimate, simulate, slowest_decay_per_period
 
 __all__ = [
-    "BaseFrameMonitor", "DYNAMIC_PULLIN_FRACTION", "FemModel", "FemModelError", "FemOptions", "FemState",
+    "BaseFrameMonitor", "DYNAMIC_PULLIN_FRACTION", "FemModel", "FemModelError", "FemOptions", "FemPeriodMap",
+    "FemState", "OrbitSummary", "PeriodMapValue", "periodic_orbit", "rom_orbits_at",
     "JACOBIAN_REFRESH_EXCESS", "JacobianRefresh", "ModalResult", "PeriodExtrema", "PullinResult", "Quiet",
     "RingdownResult", "RomState", "SPECTRAL_RADIUS", "STEPS_PER_PERIOD", "StaticResult", "TransientResult",
     "build_model", "dynamic_settings", "fit_damped_modes", "install_jacobian_refresh",

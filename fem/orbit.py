@@ -32,6 +32,9 @@ STARTS = ("rom-upper", "rom-lower", "rom-unstable", "rest")
 #: Newton-Krylov settings of the orbit (issue 10 target: residual <= 1e-8 in <= 30 periods).
 ORBIT_TOL = 1e-8
 ORBIT_MAX_PERIODS = 60
+#: change of the per-period extrema between the last two Newton iterates, / their spread: the
+#: transient's steady_rtol (fem.transient.simulate), the same measure of "the extrema settled"
+EXTREMA_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -136,7 +139,8 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
     else:
         fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
         z0 = fmap.vector_from_state(_rom_state(rom, x_rom))
-        res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6)
+        res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
+                                  extrema_tol=EXTREMA_TOL)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         extrema = tuple(float(v) for v in e[:4])
         fem_state, n_el = None, n_elements

@@ -62,6 +62,7 @@ class OrbitResult:
     residuals: tuple = ()
     message: str = ""
     newton_periods: int = 0    # map evaluations of the Newton iteration (the rest: multipliers)
+    periods_at_step: tuple = ()   # map evaluations done when each entry of ``residuals`` was reached
 
     @property
     def stable(self) -> bool | None:
@@ -221,6 +222,7 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     P = _Counter(fmap)
     x = np.array(x0, dtype=float)
     res_hist: list[float] = []
+    count_hist: list[int] = []
     try:
         val = P(x)
     except _MapFailed as exc:
@@ -258,10 +260,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                 break
             ext_prev, x, px, ext, res = ext, xt, vt.state, vt.extrema, rt
             res_hist.append(res)
+            count_hist.append(P.count)
     except _MapFailed as exc:
         return OrbitResult(x, res, P.count, exc.outcome, newton_steps=steps, residuals=tuple(res_hist),
                            extrema=ext, message="the map failed during the Newton iteration",
-                           newton_periods=P.count)
+                           newton_periods=P.count, periods_at_step=tuple(count_hist))
     newton_periods = P.count
     mu = np.zeros(0, complex)
     if multipliers:
@@ -270,7 +273,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                                                 start=dx if dx is not None and np.any(dx) else None, px=px)
         except _MapFailed as exc:
             message = (message + "; " if message else "") + f"multipliers not computed: map {exc.outcome}"
-    return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(res_hist), message, newton_periods)
+    return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(res_hist), message, newton_periods,
+                       tuple(count_hist))
 
 
 def flow_period_map(problem, p, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853"):
