@@ -12,11 +12,13 @@ The public API is flat (``from gyroval.fem import simulate, FemState``); modules
 * ``transient`` - forced transients and steady-state detection;
 * ``ringdown``  - free decay and the matrix-pencil fit;
 * ``period_map`` - the one-drive-period map (integrator state carried across periods);
+* ``harmonic``  - linear harmonic response about the static state (Omega = 0);
 * ``orbit``     - periodic orbits (FEM or ROM) by Newton-Krylov shooting, Floquet multipliers;
 * ``convergence`` - the beam-element convergence study (import it as ``gyroval.fem.convergence``).
 """
 
 from .eigen import ModalResult, modes
+from .harmonic import drive_amplitude_linear
 from .model import FemModel, FemModelError, FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
 from .orbit import OrbitSummary, periodic_orbit, rom_orbits_at
@@ -34,7 +36,7 @@ __all__ = [
     "FemState", "OrbitSummary", "PeriodMapValue", "periodic_orbit", "rom_orbits_at",
     "JACOBIAN_REFRESH_EXCESS", "JacobianRefresh", "ModalResult", "PeriodExtrema", "PullinResult", "Quiet",
     "RingdownResult", "RomState", "SPECTRAL_RADIUS", "STEPS_PER_PERIOD", "StaticResult", "TransientResult",
-    "build_model", "dynamic_settings", "fit_damped_modes", "install_jacobian_refresh",
+    "build_model", "drive_amplitude_linear", "dynamic_settings", "fit_damped_modes", "install_jacobian_refresh",
     "integrator_frequency_ratio", "linearized_system", "modes", "newton_abs_tol", "remaining_estimate",
     "ringdown", "rotated_about_spin_axis", "set_initial_from_fem", "set_initial_from_rom", "simulate",
     "slowest_decay_per_period", "static_equilibrium", "static_pullin", "static_settings",

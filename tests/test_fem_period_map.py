@@ -95,3 +95,24 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(fmap_and_st
     # to the fold is the sensitive one, docs/fem-model.md), x 5
     for m_ar in nk.multipliers[:4]:
         assert np.min(np.abs(mu[:6] - m_ar)) <= TOL_MULT
+
+
+@pytest.mark.parametrize("frac", [0.98, 0.995])
+def test_linear_limit_against_linearised_harmonic_response(frac):
+    """v_ac = 1e-4 V, Omega = 0: the orbit's drive amplitude (q_max - q_min) / 2 against
+    |(K - w^2 M + i w D)^-1 F| from exudyn's linearisation (fem.harmonic), to 1e-6 (issue 10).
+    Measured 1e-8 and 3e-8: the remainder is the integrator (period error corrected to
+    O(detuning x 9e-6), algorithmic damping) and the v_ac / (4 V_DC) = 2.5e-6 static and second
+    harmonic parts, which move the extrema by less off resonance."""
+    from gyroval.fem.harmonic import drive_amplitude_linear
+    from gyroval.rom.frequencies import linear_frequencies
+
+    p = DeviceParams(omega_rad_s=0.0)
+    f = frac * linear_frequencies(p)["drive_hz"]
+    rom = GyroscopeROM(p)
+    m = FemPeriodMap(p, f, v_ac_v=1e-4, n_elements=2)
+    z0 = m.vector_from_state(_rom_state(rom, rom_orbits_at(rom, f, 1e-4)["rom-upper"]))
+    res = newton_krylov_orbit(m, z0, tol=1e-9, multipliers=False)
+    assert res.outcome == "converged"
+    amp = 0.5 * (res.extrema[2] - res.extrema[3])
+    assert amp == pytest.approx(drive_amplitude_linear(p, f, 1e-4, n_elements=2), rel=1e-6)
