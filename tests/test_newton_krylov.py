@@ -123,3 +123,29 @@ def test_arnoldi_multipliers_of_a_known_matrix():
     mu, evals = floquet_multipliers_arnoldi(lambda x: MapValue(A @ x), np.ones(n), n_arnoldi=12, n_multipliers=4)
     np.testing.assert_allclose(np.sort(np.abs(mu))[::-1], [0.99, 0.97, 0.9, 0.8], atol=1e-6)
     assert evals == 2 * 12 + 1   # central differences, plus P(x)
+
+
+# --- matrix-free bordered solver (rom.continuation.linalg) -----------------------------------
+def test_bordered_solver_matrix_free_matches_dense():
+    """GMRES on [[Ju, B], [C, D]] with Ju a LinearOperator against the dense LU, including a
+    singular Ju (rank N - 1, as at a fold) made regular by the borders."""
+    from scipy.sparse.linalg import aslinearoperator
+
+    from gyroval.rom.continuation.linalg import BorderedSolver
+
+    rng = np.random.default_rng(7)
+    n = 30
+    for singular in (False, True):
+        Ju = np.eye(n) - 0.5 * rng.standard_normal((n, n)) / np.sqrt(n)
+        if singular:
+            u, s, vt = np.linalg.svd(Ju)
+            s[-1] = 0.0
+            Ju = (u * s) @ vt
+        B, C, D = rng.standard_normal((n, 1)), rng.standard_normal((1, n)), np.array([[0.3]])
+        r = rng.standard_normal((n + 1, 2))
+        dense = BorderedSolver(Ju, B, C, D).solve(r)
+        free = BorderedSolver(aslinearoperator(Ju), B, C, D, rtol=1e-12).solve(r)
+        # GMRES to relative residual 1e-12; the bordered matrix's condition number is < 1e3 here
+        np.testing.assert_allclose(free, dense, rtol=0, atol=1e-8 * np.max(np.abs(dense)))
+    with pytest.raises(NotImplementedError):
+        BorderedSolver(aslinearoperator(Ju), B, C, D).solve(r[:, 0], trans=True)

@@ -1,11 +1,15 @@
-"""Bordered linear systems [[Ju, B], [C, D]] z = r for dense or sparse Ju (Keller 1977)."""
+"""Bordered linear systems [[Ju, B], [C, D]] z = r for dense, sparse or matrix-free Ju (Keller 1977).
+
+Matrix-free Ju (a ``scipy.sparse.linalg.LinearOperator``, e.g. I - M with finite-difference
+monodromy products of a black-box period map): the bordered operator is solved by scipy's
+GMRES, to relative residual ``rtol``."""
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
-from scipy.sparse.linalg import splu
+from scipy.sparse.linalg import LinearOperator, gmres, splu
 
 __all__ = ["BorderedSolver", "bordered_csr_arrays"]
 
@@ -46,18 +50,33 @@ def bordered_csr_arrays(Ju: sp.csr_matrix, B: np.ndarray, C: np.ndarray, D: np.n
 
 
 class BorderedSolver:
-    """Factorises [[Ju, B], [C, D]]; Ju (N, N) dense or sparse, B (N, k), C (k, N), D (k, k).
+    """Factorises [[Ju, B], [C, D]]; Ju (N, N) dense, sparse or a LinearOperator, B (N, k),
+    C (k, N), D (k, k).
 
     ``solve(r, trans=False)`` with r (N+k,) or (N+k, q).  Sparse Ju: SuperLU of the
     transpose (the CSR arrays of A read as CSC are A^T, so no conversion is needed).
+    LinearOperator Ju: nothing is factorised; each solve runs GMRES on the bordered operator
+    to relative residual ``rtol`` (a LinAlgError if it does not get there in ``maxiter``,
+    default N + k, iterations); ``trans=True`` is not available (no Ju^T).
     """
 
-    def __init__(self, Ju, B, C, D):
+    def __init__(self, Ju, B, C, D, rtol: float = 1e-10, maxiter: int | None = None):
         B = np.asarray(B, dtype=float).reshape(Ju.shape[0], -1)
         k = B.shape[1]
         C = np.asarray(C, dtype=float).reshape(k, Ju.shape[0])
         D = np.asarray(D, dtype=float).reshape(k, k)
-        if sp.issparse(Ju):
+        self._sparse = False
+        self._op = None
+        if isinstance(Ju, LinearOperator):
+            n = Ju.shape[0]
+
+            def mv(z):
+                z = np.ravel(z)
+                return np.concatenate([Ju.matvec(z[:n]) + B @ z[n:], C @ z[:n] + D @ z[n:]])
+
+            self._op = LinearOperator((n + k, n + k), matvec=mv, dtype=float)
+            self._rtol, self._maxiter = float(rtol), maxiter or (n + k)
+        elif sp.issparse(Ju):
             Ju = Ju.tocsr()
             data, indices, indptr = bordered_csr_arrays(Ju, B, C, D)
             n1 = Ju.shape[0] + k
@@ -67,10 +86,25 @@ class BorderedSolver:
         else:
             A = np.block([[np.asarray(Ju), B], [C, D]])
             self._lu = lu_factor(A, check_finite=True)
-            self._sparse = False
+
+    def _solve_matrix_free(self, r: np.ndarray, trans: bool) -> np.ndarray:
+        if trans:
+            raise NotImplementedError("transposed solve needs Ju^T: not available for a matrix-free Ju")
+        cols = r.reshape(r.shape[0], -1)
+        out = np.empty_like(cols)
+        for j in range(cols.shape[1]):
+            z, info = gmres(self._op, cols[:, j], rtol=self._rtol, atol=0.0, restart=min(self._maxiter, 200),
+                            maxiter=self._maxiter)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"GMRES on the bordered system did not reach rtol {self._rtol:g} "
+                                            f"(info {info})")
+            out[:, j] = z
+        return out.reshape(r.shape)
 
     def solve(self, r, trans: bool = False):
         r = np.asarray(r, dtype=float)
+        if self._op is not None:
+            return self._solve_matrix_free(r, trans)
         if self._sparse:  # factor is of A^T
             z = self._lu.solve(r, trans="N" if trans else "T")
         else:
