@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from gyroval.fem import FemPeriodMap, simulate
-from gyroval.fem.orbit import EXTREMA_TOL, _rom_state, rom_orbits_at
+from gyroval.fem.orbit import EXTREMA_TOL, rom_orbits_at, rom_state_of
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
@@ -63,7 +63,7 @@ def main() -> None:
     for f, start in POINTS:
         x = rom_orbits_at(rom, f, 1.0)[start]
         m = FemPeriodMap(p, f, v_ac_v=1.0, n_elements=a.elements)
-        z0 = m.vector_from_state(_rom_state(rom, x))
+        z0 = m.vector_from_state(rom_state_of(rom, x))
         t0 = time.perf_counter()
         res = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL)
         wall = time.perf_counter() - t0
@@ -81,7 +81,7 @@ def main() -> None:
         if a.skip_transient:
             continue
         t0 = time.perf_counter()
-        tr = simulate(p, f, v_ac_v=1.0, n_elements=a.elements, initial=_rom_state(rom, x),
+        tr = simulate(p, f, v_ac_v=1.0, n_elements=a.elements, initial=rom_state_of(rom, x),
                       max_periods=a.max_periods, steady_estimate="aitken")
         wt = time.perf_counter() - t0
         print(f"  transient: {tr.outcome} after {tr.periods} periods, {wt:.1f} s; q in [{tr.q_min:.9f}, "

@@ -96,7 +96,7 @@ def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str,
     return out
 
 
-def _rom_state(rom: GyroscopeROM, x: np.ndarray) -> RomState:
+def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
     """ROM state (nondimensional time kappa) -> RomState (rates in 1/s)."""
     return RomState(float(x[0]), float(x[1]), float(x[2]) / rom.kappa_s, float(x[3]) / rom.kappa_s)
 
@@ -138,7 +138,7 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
         fem_state, n_el = None, 0
     else:
         fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
-        z0 = fmap.vector_from_state(_rom_state(rom, x_rom))
+        z0 = fmap.vector_from_state(rom_state_of(rom, x_rom))
         res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)

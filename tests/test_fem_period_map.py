@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gyroval.fem import RomState
-from gyroval.fem.orbit import _rom_state, periodic_orbit, rom_orbits_at
+from gyroval.fem.orbit import periodic_orbit, rom_orbits_at, rom_state_of
 from gyroval.fem.period_map import FemPeriodMap
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
@@ -22,7 +22,7 @@ def fmap_and_start():
     rom = GyroscopeROM(p)
     x = rom_orbits_at(rom, F_STABLE, 1.0)["rom-lower"]
     m = FemPeriodMap(p, F_STABLE, v_ac_v=1.0, n_elements=2)
-    return m, m.vector_from_state(_rom_state(rom, x))
+    return m, m.vector_from_state(rom_state_of(rom, x))
 
 
 def test_iterated_map_equals_continuous_run(fmap_and_start):
@@ -111,7 +111,7 @@ def test_linear_limit_against_linearised_harmonic_response(frac):
     f = frac * linear_frequencies(p)["drive_hz"]
     rom = GyroscopeROM(p)
     m = FemPeriodMap(p, f, v_ac_v=1e-4, n_elements=2)
-    z0 = m.vector_from_state(_rom_state(rom, rom_orbits_at(rom, f, 1e-4)["rom-upper"]))
+    z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, f, 1e-4)["rom-upper"]))
     res = newton_krylov_orbit(m, z0, tol=1e-9, multipliers=False)
     assert res.outcome == "converged"
     amp = 0.5 * (res.extrema[2] - res.extrema[3])
