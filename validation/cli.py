@@ -105,7 +105,7 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
     if params.omega_rad_s == 0.0:
         try:
             res = modes(params, n_elements=n)
-        except ValueError as exc:  # fem.analyses.modes: V_DC between the FEM's and the ROM's pull-in
+        except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
             if not str(exc).startswith("no static equilibrium"):
                 raise
             raise CliError(f"--vdc = {params.v_dc_v:g}: {exc}; FEM modes need V_DC below it") from None

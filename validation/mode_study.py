@@ -53,7 +53,7 @@ def exact_com_deflection_m(params: DeviceParams, v_dc_v: float) -> float:
 
 
 def _fem_values(params: DeviceParams, s: ModeStudySettings) -> dict:
-    from gyroval.fem.analyses import modes, static_equilibrium as fem_static, static_pullin
+    from gyroval.fem import modes, static_equilibrium as fem_static, static_pullin
 
     n = s.elements
     out = {"pullin_voltage_v": static_pullin(params, n_elements=n).pullin_voltage_v}
