@@ -19,6 +19,7 @@ import numpy as np
 from gyroval.rom.continuation import Shooting
 from gyroval.rom.continuation import periodic_orbit as rom_shooting_orbit
 from gyroval.rom.continuation.newton_krylov import flow_period_map, newton_krylov_orbit
+from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import frequency_response, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
@@ -103,12 +104,12 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
 
 def _start_state(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray:
     if start not in STARTS:
-        raise ValueError(f"start = {start!r}: must be one of {', '.join(STARTS)}")
+        raise UsageError(f"--start = {start!r}: must be one of {', '.join(STARTS)}")
     if start == "rest":
         return np.zeros(4)
     orbits = rom_orbits_at(rom, freq_hz, v_ac_v)
     if start not in orbits:
-        raise ValueError(f"start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
+        raise UsageError(f"--start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
                          f"(available: {', '.join(sorted(orbits)) or 'none'})")
     return orbits[start]
 
@@ -118,9 +119,9 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS) -> OrbitSummary:
     """The periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the device's) of the FEM
     (``n_elements``, ``steps_per_period``) or the ROM, started from ``start`` (see STARTS).
-    Bad input raises ValueError naming the field; outcomes are returned."""
+    Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     if model not in ("fem", "rom"):
-        raise ValueError(f"model = {model!r}: must be 'fem' or 'rom'")
+        raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
     rom = GyroscopeROM(params)
     x_rom = _start_state(rom, freq_hz, v_ac, start)

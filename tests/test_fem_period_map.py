@@ -14,6 +14,7 @@ from gyroval.rom.params import DeviceParams
 
 F_STABLE = 34681.439     # issue 10: stable orbit next to the fold at 1 V (ROM multiplier 0.9962)
 TOL_MULT = 1e-4
+NOISE_REL = 1e-8         # issue 10: the period map's noise must be <= 1e-8 relative
 
 
 @pytest.fixture(scope="module")
@@ -59,9 +60,12 @@ def test_map_is_smooth_with_low_noise(fmap_and_start):
     slope = {e: (m(z0 + e * s * d).state - p0) / (e * s) for e in (1e-3, 1e-4, 1e-5, 1e-7)}
     ref = np.linalg.norm(slope[1e-4])
     assert np.linalg.norm(slope[1e-3] - slope[1e-4]) <= 1e-4 * ref   # curvature: O(step)
-    assert np.linalg.norm(slope[1e-5] - slope[1e-4]) <= 1e-4 * ref
+    # at 1e-5 the map's noise enters: a noise of NOISE_REL x |P| (the target, 1e-8) moves the slope by
+    # up to 2 NOISE_REL |P| / (1e-5 s); a bound of 1e-4 ref alone sat at the measured noise (1.1e-4 ref
+    # after a 1e-13 change of the start orbit) and failed by chance
+    assert np.linalg.norm(slope[1e-5] - slope[1e-4]) <= 1e-4 * ref + 2 * NOISE_REL * np.linalg.norm(p0) / (1e-5 * s)
     noise = np.linalg.norm(slope[1e-7] - slope[1e-4]) * 1e-7 * s
-    assert noise <= 1e-8 * np.linalg.norm(p0)
+    assert noise <= NOISE_REL * np.linalg.norm(p0)
 
 
 def test_pull_in_is_an_outcome():

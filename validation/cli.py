@@ -337,8 +337,7 @@ def cmd_orbit(args: argparse.Namespace) -> None:
     from gyroval.fem.orbit import periodic_orbit
 
     params = _device(args)
-    if args.freq_hz is None or not np.isfinite(args.freq_hz) or args.freq_hz <= 0:
-        raise CliError(f"--freq-hz = {args.freq_hz}: must be a positive excitation frequency in Hz")
+    checks.check_frequency(args.freq_hz, "--freq-hz", params)
     n = _check_elements(args) if args.model == "fem" else 0
     res = periodic_orbit(params, args.freq_hz, model=args.model, n_elements=max(n, 1), start=args.start)
     mults = [[float(m.real), float(m.imag)] for m in res.multipliers]
