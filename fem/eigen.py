@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 
-from gyroval.rom.errors import NumericalFailure
+from gyroval.rom.errors import NumericalFailure, UsageError
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
@@ -37,7 +37,7 @@ def modes(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None
     model = static_model(params, n_elements)
     st = static_equilibrium(params, n_elements, v) if v != 0.0 else static_result(model, 0.0, True)
     if not st.has_equilibrium:
-        raise ValueError(st.reason)
+        raise UsageError(st.reason)
     if v != 0.0:
         reached, _ = march_voltage(model, 0.0, abs(v))
         if not reached:

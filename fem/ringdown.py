@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 
+from gyroval.rom.errors import NumericalFailure
 from gyroval.rom import modes as rom_modes
 from gyroval.rom.params import DeviceParams
 
@@ -33,6 +34,8 @@ class RingdownResult:
     n_elements: int
     steps_per_period: int
     wall_s: float
+    fit_quality: str = "ok"        # "ok", "too-damped", "too-short": see fit_quality()
+    fit_message: str = ""
 
     @property
     def quality_factors(self) -> np.ndarray:
@@ -52,7 +55,8 @@ def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | Non
              kick: RomState = RomState(0.0, 0.0, 1.0, 1.0), samples_per_period: int = 12,
              damping: bool = True) -> RingdownResult:
     """Free decay from the straight beam with initial velocities ``kick`` (dp/dt, dq/dt in 1/s,
-    scaled to ~1e-3 g amplitude) under V_DC; fits 2 damped sinusoids + offsets to p(t), q(t)."""
+    scaled to ~1e-3 g amplitude) under V_DC; fits 2 damped sinusoids + offsets to p(t), q(t).
+    ``fit_quality`` says whether the record was long and undamped enough (:func:`fit_quality`)."""
     om = params.omega_rad_s if omega_rad_s is None else float(omega_rad_s)
     v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
     f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
@@ -87,7 +91,38 @@ def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | Non
     freqs = poles.imag / (2 * math.pi)
     zeta = -poles.real / np.abs(poles)
     order = np.argsort(freqs)
-    return RingdownResult(freqs[order], zeta[order], om, v, rms, n_elements, steps_per_period, wall)
+    quality, message = fit_quality(freqs[order], zeta[order], periods / f_ref)
+    return RingdownResult(freqs[order], zeta[order], om, v, rms, n_elements, steps_per_period, wall,
+                          quality, message)
+
+
+#: Amplitude ratio (signal / kick) below which a decaying record carries no information for
+#: the fit: the kick is ~1e-3 g, Newton leaves ~1e-10 g (settings.newton_abs_tol), so below
+#: 1e-6 of the kick the samples are round-off and solver noise.
+RECORD_FLOOR = 1e-6
+#: Oscillation cycles of usable record a mode needs for a trustworthy matrix-pencil fit.
+MIN_FIT_CYCLES = 10
+
+
+def fit_quality(freqs_hz: np.ndarray, zetas: np.ndarray, record_s: float) -> tuple[str, str]:
+    """("ok" | "too-damped" | "too-short", message): the usable cycles of each fitted mode are
+    those within the record (f T) and before its envelope exp(-zeta w t) falls below
+    RECORD_FLOOR (ln(1/RECORD_FLOOR) sqrt(1 - zeta^2) / (2 pi zeta) cycles: 3.8 at Q = 1,
+    zeta = 0.5). Fewer than MIN_FIT_CYCLES: the fitted frequencies and damping are not to be
+    trusted (at Q = 1 the FEM's differed from the ROM's by 0.7 %)."""
+    z = np.clip(np.asarray(zetas, dtype=float), 1e-300, 1.0 - 1e-12)
+    decay_cycles = np.log(1.0 / RECORD_FLOOR) * np.sqrt(1.0 - z**2) / (2.0 * np.pi * z)
+    record_cycles = np.asarray(freqs_hz, dtype=float) * record_s
+    worst = int(np.argmin(np.minimum(decay_cycles, record_cycles)))
+    usable = float(min(decay_cycles[worst], record_cycles[worst]))
+    if usable >= MIN_FIT_CYCLES:
+        return "ok", ""
+    if decay_cycles[worst] < record_cycles[worst]:
+        return "too-damped", (f"mode at {freqs_hz[worst]:.6g} Hz (zeta = {zetas[worst]:.3g}) decays to "
+                              f"{RECORD_FLOOR:g} of the kick in {usable:.3g} cycles (< {MIN_FIT_CYCLES}): "
+                              f"fit not reliable; use the eigen solve (fem.eigen)")
+    return "too-short", (f"record holds {usable:.3g} cycles of the mode at {freqs_hz[worst]:.6g} Hz "
+                         f"(< {MIN_FIT_CYCLES}): fit not reliable; run more periods")
 
 
 def fit_damped_modes(y: np.ndarray, dt: float, n_modes: int, offset: bool = True) -> tuple[np.ndarray, float]:
@@ -109,7 +144,7 @@ def fit_damped_modes(y: np.ndarray, dt: float, n_modes: int, offset: bool = True
     osc = s[s.imag > 1e-9 * np.abs(s)]
     osc = osc[np.argsort(-np.abs(np.exp(osc * dt)))][:n_modes]  # least damped first
     if len(osc) < n_modes:
-        raise RuntimeError(f"fit_damped_modes: found {len(osc)} oscillatory poles, expected {n_modes}")
+        raise NumericalFailure(f"fit_damped_modes: found {len(osc)} oscillatory poles, expected {n_modes}")
     t = np.arange(n) * dt
     cols = [np.exp(np.outer(t, [sk, np.conj(sk)])) for sk in osc]
     basis = np.hstack(cols + ([np.ones((n, 1))] if offset else []))

@@ -16,6 +16,8 @@ import math
 import numpy as np
 import exudyn as exu
 
+from gyroval.rom.errors import UsageError
+
 from .model import FemModel
 
 #: Drive-period subdivision; period error 9.25e-6 at 600 steps per period (integrator_frequency_ratio).
@@ -33,6 +35,25 @@ def newton_abs_tol(n_elements: int) -> float:
 
 #: CoM deflection / gap beyond which a transient is declared dynamically pulled in.
 DYNAMIC_PULLIN_FRACTION = 0.9
+#: CoM deflection / gap below which a solver failure is never read as pull-in: 1/3 is the
+#: parallel-plate static pull-in deflection, no state below it is on the way to the electrode
+#: by electrostatics alone (docs/fem-model.md, "Outcomes").
+PULLIN_REGION_FRACTION = 1.0 / 3.0
+#: Time steps per period of the stiffer first mechanical mode at least. At a low drive
+#: frequency 600 steps per drive period leave the first modes under-resolved (100 Hz: 1.7
+#: steps per 35 kHz period, w h = 3.7) and Newton jumped from 0.0097 g to 0.91 g in one
+#: step from a converged start (measured, 8 elements): a "pull-in after 0 periods".
+STEPS_PER_MODE_PERIOD = 20
+#: Cap on the time steps of one transient (about 5 to 10 minutes at 8 elements); a run that
+#: reaches it ends 'max-periods' with a message naming the cap.
+MAX_TRANSIENT_STEPS = 2_000_000
+
+
+def resolving_steps_per_period(first_mode_hz: float, freq_hz: float, steps_per_period: int) -> int:
+    """``steps_per_period``, raised so that a step is at most 1/STEPS_PER_MODE_PERIOD of the
+    first mode's period (``first_mode_hz``, the stiffer plane's): the count a transient at
+    drive frequency ``freq_hz`` uses."""
+    return max(int(steps_per_period), math.ceil(STEPS_PER_MODE_PERIOD * first_mode_hz / freq_hz))
 
 
 # --- settings ------------------------------------------------------------------------
@@ -149,7 +170,7 @@ def integrator_frequency_ratio(steps_per_period: float, spectral_radius: float =
     (1 - alpha_m) a1 + alpha_m a0 = (1 - alpha_f) x''1 + alpha_f x''0.
     """
     if steps_per_period <= 2:
-        raise ValueError(f"steps_per_period = {steps_per_period!r}: must be > 2")
+        raise UsageError(f"steps_per_period = {steps_per_period!r}: must be > 2")
     rho = float(spectral_radius)
     am, af = (2 * rho - 1) / (rho + 1), rho / (rho + 1)
     gam = 0.5 + af - am

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import exudyn as exu
 
+from gyroval.rom.errors import UsageError
 from gyroval.rom import modes as rom_modes
 
 from . import units as U
@@ -82,7 +83,7 @@ def set_initial_from_fem(model: FemModel, state: FemState) -> None:
     mbs = model.mbs
     n = len(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial))
     if state.n_elements != model.n_elements or len(state.q) != n or len(state.q_t) != n:
-        raise ValueError(f"FemState of {state.n_elements} elements ({len(state.q)} coordinates) does not fit "
+        raise UsageError(f"FemState of {state.n_elements} elements ({len(state.q)} coordinates) does not fit "
                          f"a model of {model.n_elements} elements ({n} coordinates)")
     mbs.systemData.SetODE2Coordinates(list(state.q), exu.ConfigurationType.Initial)
     mbs.systemData.SetODE2Coordinates_t(list(state.q_t), exu.ConfigurationType.Initial)

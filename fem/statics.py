@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import exudyn as exu
 
+from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
 
 from .model import FemModel, FemOptions, build_model
@@ -122,30 +123,42 @@ def static_equilibrium(params: DeviceParams, n_elements: int = 8, v_dc_v: float 
 class PullinResult:
     """Static pull-in (Omega = 0): V_DC on both electrodes at which the stable branch ends."""
 
-    pullin_voltage_v: float          # midpoint of the final bracket
-    bracket_v: tuple[float, float]   # (last stable, first without stable equilibrium)
+    pullin_voltage_v: float          # midpoint of the final bracket; NaN without pull-in
+    bracket_v: tuple[float, float]   # (last stable, first without stable equilibrium); (last, inf)
     sense_deflection_m: float        # CoM deflection at the last stable state
     drive_deflection_m: float
     n_elements: int
     static_solves: int
+    has_pullin: bool = True          # False: stable up to search_bound_v (an outcome, not an error)
+    search_bound_v: float = math.inf
+
+    @property
+    def message(self) -> str:
+        return "" if self.has_pullin else f"no pull-in below {self.search_bound_v:g} V"
 
 
 def static_pullin(params: DeviceParams, n_elements: int = 8, rtol: float = 1e-5,
-                  v_start_v: float = 5.0) -> PullinResult:
-    """Bisection on V_DC for the end of the stable static branch (relative width ``rtol``)."""
+                  v_start_v: float = 5.0, max_v: float = 1e6) -> PullinResult:
+    """Bisection on V_DC for the end of the stable static branch (relative width ``rtol``).
+    A branch still stable at ``max_v`` (the bracketing's bound) is the outcome
+    ``has_pullin = False`` ("no pull-in below max_v V"), with the state there."""
+    if not (math.isfinite(max_v) and 0 < v_start_v <= max_v):
+        raise UsageError(f"v_start_v = {v_start_v!r}, max_v = {max_v!r}: need 0 < v_start_v <= max_v < inf")
     model = static_model(params, n_elements)
     solves = 0
     v_lo, v_hi = 0.0, None
     v = v_start_v
-    while v_hi is None:  # bracket by doubling
+    while v_hi is None:  # bracket by doubling, the last try at max_v
         reached, v_last = march_voltage(model, v_lo, v)
         solves += 1
+        if reached and v >= max_v:
+            res = static_result(model, v, True)
+            return PullinResult(math.nan, (v, math.inf), res.sense_deflection_m, res.drive_deflection_m,
+                                n_elements, solves, has_pullin=False, search_bound_v=max_v)
         if reached:
-            v_lo, v = v, 2.0 * v
+            v_lo, v = v, min(2.0 * v, max_v)
         else:
             v_lo, v_hi = v_last, v
-        if v > 1e6:
-            raise RuntimeError("static pull-in: no loss of equilibrium below 1e6 V")
     state_lo = model.mbs.systemData.GetSystemState(exu.ConfigurationType.Initial)
     while (v_hi - v_lo) > rtol * v_hi:
         v_mid = 0.5 * (v_lo + v_hi)

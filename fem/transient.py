@@ -20,8 +20,11 @@ from gyroval.rom.simulate import free_decay_per_period
 from . import units as U
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
-from .settings import (DYNAMIC_PULLIN_FRACTION, STEPS_PER_PERIOD, JacobianRefresh, Quiet, dynamic_settings,
-                       integrator_frequency_ratio)
+from gyroval.rom.errors import UsageError
+
+from .settings import (DYNAMIC_PULLIN_FRACTION, MAX_TRANSIENT_STEPS, PULLIN_REGION_FRACTION, STEPS_PER_PERIOD,
+                       JacobianRefresh, Quiet, dynamic_settings, integrator_frequency_ratio,
+                       resolving_steps_per_period)
 from .states import FemState, RomState, rotated_about_spin_axis, set_initial_from_fem, set_initial_from_rom
 
 
@@ -92,11 +95,23 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     (docs/fem-model.md): FEM - ROM extrema 3.1e-4 -> 0.9e-4 of the amplitude at 1 V,
     34.70 kHz, and 2.9e-4 -> 0.75e-4 at 0.1 V at resonance. False reproduces the
     uncorrected runs. ``TransientResult.excitation_hz`` is the frequency actually applied.
+
+    Work bound: ``steps_per_period`` is raised to resolve the stiffer first mode with
+    STEPS_PER_MODE_PERIOD steps (:func:`first_mode_hz`; it matters below ~1.2 kHz on the
+    default device) and the run stops at MAX_TRANSIENT_STEPS steps ('max-periods', the
+    message names the cap). ``TransientResult.steps_per_period`` is the count used.
+    Outcome 'pull-in': the CoM reached DYNAMIC_PULLIN_FRACTION of the gap, or the solver
+    failed with the last accepted CoM deflection beyond PULLIN_REGION_FRACTION; any other
+    solver failure is 'solver-failure' (docs/fem-model.md, "Outcomes").
     """
-    if freq_hz <= 0:
-        raise ValueError(f"freq_hz = {freq_hz!r}: must be > 0")
+    if not math.isfinite(freq_hz) or freq_hz <= 0:
+        raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite frequency > 0 Hz")
     if steady_estimate not in ("change", "aitken"):
-        raise ValueError(f"steady_estimate = {steady_estimate!r}: must be 'change' or 'aitken'")
+        raise UsageError(f"steady_estimate = {steady_estimate!r}: must be 'change' or 'aitken'")
+    steps_per_period = resolving_steps_per_period(first_mode_hz(params), freq_hz, steps_per_period)
+    periods_cap = max(1, MAX_TRANSIENT_STEPS // steps_per_period)
+    capped = max_periods > periods_cap
+    run_periods = min(max_periods, periods_cap)
     f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
     model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=f_exc,
                                            omega_rad_s=omega_rad_s))
@@ -109,7 +124,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     mon = BaseFrameMonitor(model)
     refresh = JacobianRefresh()
     hist: list[list[float]] = []
-    state = {"step": 0, "calls": 0, "t": 0.0}
+    state = {"step": 0, "calls": 0, "t": 0.0, "com": 0.0}
     if steady_estimate == "change":
         steady = _is_steady
     else:
@@ -136,6 +151,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
             if on_grid:
                 state["step"] = k
         vals = mon.observe(t)
+        state["com"] = max(vals[2], vals[3])
         ext.add(vals)
         if max(vals[2], vals[3]) >= DYNAMIC_PULLIN_FRACTION:
             mon.stop_reason = "pull-in"
@@ -148,7 +164,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
         return True
 
     model.mbs.SetPostStepUserFunction(post_step)
-    ss = dynamic_settings(n_elements, h, max_periods * steps_per_period)
+    ss = dynamic_settings(n_elements, h, run_periods * steps_per_period)
     t0 = time.perf_counter()
     message = ""
     try:
@@ -157,10 +173,16 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     except exu.ExudynError as exc:
         if not mon.stop_reason:
             message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            last = max(ext.cur[4], ext.cur[6]) if ext.cur[4] > -math.inf else 0.0
-            mon.stop_reason = "pull-in" if last > 1.0 / 3.0 else "solver-failure"
+            # the last accepted step, not the period's maximum: a failure is a pull-in only
+            # where the CoM already is in the electrode region
+            mon.stop_reason = "pull-in" if state["com"] > PULLIN_REGION_FRACTION else "solver-failure"
+            if mon.stop_reason == "pull-in":
+                message = f"solver stopped with the CoM at {state['com']:.3g} g: {message}"
     wall = time.perf_counter() - t0
     outcome = mon.stop_reason or "max-periods"
+    if outcome == "max-periods" and capped:
+        message = (f"stopped at the cap of {MAX_TRANSIENT_STEPS} time steps ({run_periods} periods of "
+                   f"{steps_per_period} steps; max_periods = {max_periods} asked)")
     arr = np.array(hist) if hist else np.full((0, 8), np.nan)
     last = arr[-1] if len(arr) else np.full(8, np.nan)
     final = None
@@ -171,6 +193,14 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
         final = FemState(n_elements, tuple(float(x) for x in qf), tuple(float(x) for x in vf))
     return TransientResult(outcome, len(hist), *[float(x) for x in last], arr, wall, state["calls"],
                            n_elements, steps_per_period, message, f_exc, refresh.refreshes, final)
+
+
+def first_mode_hz(params: DeviceParams) -> float:
+    """The stiffer plane's first mechanical frequency (Omega = 0, V = 0) of the ROM, Hz: the
+    first modes a time step must resolve (the FEM's agree to < 1e-3, docs/fem-model.md)."""
+    rom = GyroscopeROM(params)
+    c = rom.coeffs
+    return float(rom.hz_from_om(max(math.sqrt(c.k_p / c.m_p), math.sqrt(c.k_q / c.m_q))))
 
 
 def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:

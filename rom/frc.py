@@ -7,15 +7,29 @@ converted to SI here: frequencies in Hz, voltages in V; p, q stay in gap units.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import UsageError
 from .continuation import (Collocation, ContinuationOptions, PeriodicForcedProblem, Shooting,
                            amplitude_homotopy, continuation, fold_continuation, periodic_orbit)
 from .frequencies import linear_frequencies
 from .model import PAR_NAMES, GyroscopeROM
-from .simulate import linear_response_state
+from .simulate import start_state
+
+class NoFoldError(UsageError):
+    """The FRC at the fold map's start value has no fold to continue (``reason``: why)."""
+
+    def __init__(self, second: str, start_v: float, reason: str = ""):
+        self.second, self.start_v, self.reason = second, start_v, reason
+        super().__init__(f"no fold on the FRC at {second} = {start_v} V" + (f" ({reason})" if reason else ""))
+
+
+#: Failures of the start solvers (Newton: RuntimeError/NumericalFailure; the variational
+#: integration: FloatingPointError; a singular Jacobian: LinAlgError).
+START_FAILURES = (RuntimeError, ArithmeticError, np.linalg.LinAlgError)
 
 #: An orbit whose CoM comes closer to an electrode than this fraction of g ends the branch.
 DEFAULT_GAP_LIMIT = 0.9
@@ -47,17 +61,17 @@ class FrcOptions:
 
     def __post_init__(self) -> None:
         if self.discretisation not in ("collocation", "shooting"):
-            raise ValueError(f"discretisation = {self.discretisation!r}: must be 'collocation' or 'shooting'")
+            raise UsageError(f"discretisation = {self.discretisation!r}: must be 'collocation' or 'shooting'")
         if not 0 < self.span < 0.5:
-            raise ValueError(f"span = {self.span!r}: must be in (0, 0.5)")
+            raise UsageError(f"span = {self.span!r}: must be in (0, 0.5)")
         if not 0 < self.gap_limit <= 1:
-            raise ValueError(f"gap_limit = {self.gap_limit!r}: must be in (0, 1]")
+            raise UsageError(f"gap_limit = {self.gap_limit!r}: must be in (0, 1]")
         for name in ("freq_min_hz", "freq_max_hz", "max_step_hz"):
             v = getattr(self, name)
             if v is not None and not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} = {v!r}: must be a positive frequency in Hz")
+                raise UsageError(f"{name} = {v!r}: must be a positive frequency in Hz")
         if self.freq_min_hz is not None and self.freq_max_hz is not None and self.freq_min_hz >= self.freq_max_hz:
-            raise ValueError(f"freq_min_hz = {self.freq_min_hz} must be below freq_max_hz = {self.freq_max_hz}")
+            raise UsageError(f"freq_min_hz = {self.freq_min_hz} must be below freq_max_hz = {self.freq_max_hz}")
 
     def discretise(self):
         if self.discretisation == "collocation":
@@ -89,7 +103,7 @@ class FrcCurve:
     stop_reason: str
     discretisation: str
     elapsed_s: float
-    branch: object = field(repr=False, default=None)  # the engine's Branch (nondimensional)
+    branch: object = field(repr=False, default=None)  # the engine's Branch (nondimensional); None: no start
 
     def to_dict(self) -> dict:
         return {"vac_v": self.vac_v, "points": [p.to_dict() for p in self.points],
@@ -140,9 +154,10 @@ def start_orbit(rom: GyroscopeROM, par: np.ndarray, disc, problem: PeriodicForce
     # needs no more than fixed-step RK8 (120 N steps per period), the corrector refines it
     shooting = None if rom.n_modes == 1 else Shooting(nseg=10, method="rk8", nsteps=12 * rom.n_modes)
     try:
-        x0 = periodic_orbit(problem, par, x_guess=linear_response_state(rom, par), shooting=shooting)
+        # the linear response, or rest where that orbit nears the gap (simulate.start_state)
+        x0 = periodic_orbit(problem, par, x_guess=start_state(rom, par).x, shooting=shooting)
         return disc.unknowns_from_orbit(problem, x0, par)
-    except RuntimeError:
+    except START_FAILURES:
         u, _ = amplitude_homotopy(problem, par, "v_ac", disc,
                                   options=ContinuationOptions(ds=0.05, ds_max=0.2))
         return u
@@ -153,16 +168,23 @@ def frequency_response(rom: GyroscopeROM, v_ac_v: float | None = None,
     """FRC of p and q in the excitation frequency at fixed v_ac (default: the device's)."""
     v_ac = rom.params.v_ac_v if v_ac_v is None else float(v_ac_v)
     if not np.isfinite(v_ac):
-        raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
+        raise UsageError(f"v_ac_v = {v_ac!r}: must be finite")
     lo_def, hi_def = default_range_hz(rom, options.span)
     f_lo = options.freq_min_hz or lo_def
     f_hi = options.freq_max_hz or hi_def
     if f_lo >= f_hi:
-        raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
+        raise UsageError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
     problem = gyroscope_problem(rom)
     disc = options.discretise()
     par0 = rom.par(f_lo, v_ac)
-    u0 = start_orbit(rom, par0, disc, problem)
+    t_start = time.perf_counter()
+    try:
+        u0 = start_orbit(rom, par0, disc, problem)
+    except START_FAILURES as exc:
+        # neither Newton from the linear response nor the homotopy from v_ac = 0 reaches an
+        # orbit: an outcome (near static or dynamic pull-in), the curve has no points
+        return FrcCurve(v_ac, [], [], f"no orbit reachable at {f_lo:.6f} Hz (start failed: {exc})", disc.name,
+                        time.perf_counter() - t_start, None)
     om_lo, om_hi = float(rom.om_from_hz(f_lo)), float(rom.om_from_hz(f_hi))
     max_step = float(rom.om_from_hz(options.max_step_hz or (f_hi - f_lo) / 150))
     # ds is measured in the weighted (orbit, parameter) norm, where the orbit dominates near
@@ -172,11 +194,31 @@ def frequency_response(rom: GyroscopeROM, v_ac_v: float | None = None,
                                max_steps=options.max_points, stop=_gap_stop(rom, options.gap_limit))
     br = continuation(problem, u0, par0, "om_e", disc, opts)
     hz = rom.hz_from_om
+    n_inside, stop_reason = _inside_gap(rom, br, options.gap_limit)
     points = [FrcPoint(float(hz(br.par[k])), float(br.xmax[k, 0]), float(br.xmin[k, 0]),
                        float(br.xmax[k, 1]), float(br.xmin[k, 1]), bool(br.stable[k]),
-                       _mults(br.multipliers[k])) for k in range(len(br))]
+                       _mults(br.multipliers[k])) for k in range(n_inside)]
     specials = [_special(rom, sp) for sp in br.special_points]
-    return FrcCurve(v_ac, points, specials, br.stop_reason, disc.name, br.elapsed_s, br)
+    return FrcCurve(v_ac, points, specials, stop_reason, disc.name, br.elapsed_s, br)
+
+
+def _inside_gap(rom: GyroscopeROM, br, limit: float) -> tuple[int, str]:
+    """(number of leading branch points whose orbit's CoM stays below ``limit`` g, stop
+    reason). The engine stores the point its stop predicate (_gap_stop) rejects: that point
+    and any after it are no result; the branch ends there with a "pull-in" stop reason (at
+    the start orbit: no orbit within the gap)."""
+    nd = rom.n_dof
+    for k in range(len(br)):
+        u = max(rom.com_max_bound(br.xmax[k, :nd], br.xmin[k, :nd]))
+        if not np.isfinite(u) or u >= limit:
+            f = float(rom.hz_from_om(br.par[k]))
+            if k == 0:
+                return 0, (f"pull-in: no orbit within the gap at the start ({f:.6f} Hz): the orbit found "
+                           f"reaches {u:.3f} g (limit {limit:g} g)")
+            reason = br.stop_reason if br.stop_reason.startswith("pull-in") else (
+                f"pull-in: the orbit's CoM deflection reached {u:.3f} g (limit {limit:g} g) at {f:.6f} Hz")
+            return k, reason
+    return len(br), br.stop_reason
 
 
 @dataclass
@@ -203,13 +245,11 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
     ``bounds_v[1]`` (volts). For ``second = "v_dc"`` the drive level is ``fixed_vac_v``
     (default: the device's v_ac).
     """
-    import time
-
     if second not in ("v_ac", "v_dc"):
-        raise ValueError(f"second = {second!r}: must be 'v_ac' or 'v_dc'")
+        raise UsageError(f"second = {second!r}: must be 'v_ac' or 'v_dc'")
     lo_v, hi_v = bounds_v
     if not lo_v <= start_v <= hi_v:
-        raise ValueError(f"start_v = {start_v}: must lie in [{lo_v}, {hi_v}] V")
+        raise UsageError(f"start_v = {start_v}: must lie in [{lo_v}, {hi_v}] V")
     t0 = time.perf_counter()
     problem = gyroscope_problem(rom)
     if second == "v_ac":
@@ -219,9 +259,11 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
         vac = rom.params.v_ac_v if fixed_vac_v is None else fixed_vac_v
         curve = frequency_response(rom.at_operating_point(v_dc_v=start_v), vac, options)
         fixed = {"v_ac_v": vac}
+    if curve.branch is None:
+        raise NoFoldError(second, start_v, curve.stop_reason)
     folds = [sp for sp in curve.branch.special_points if sp.type == "fold"]
     if not folds:
-        raise ValueError(f"no fold on the FRC at {second} = {start_v} V: choose a larger start_v")
+        raise NoFoldError(second, start_v, f"the branch ends: {curve.stop_reason}")
     om_lo, om_hi = curve.branch.par.min(), curve.branch.par.max()
     bounds = {"om_e": (om_lo, om_hi), second: (lo_v, hi_v)}
     disc = options.discretise()

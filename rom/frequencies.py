@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import eigh
 
+from .errors import UsageError
 from .modal_matrices import plane_indices
 from .model import GyroscopeROM
 from .params import DeviceParams
@@ -26,7 +27,7 @@ def gyroscopic_frequencies_om(rom: GyroscopeROM, k_t: np.ndarray) -> np.ndarray:
     ev = np.linalg.eigvals(a)
     w = np.sort(ev.imag[ev.imag > 0])
     if len(w) != n or np.max(np.abs(ev.real)) > 1e-9 * np.max(np.abs(ev)):
-        raise ValueError("linearised ROM is not a stable undamped gyroscopic system: "
+        raise UsageError("linearised ROM is not a stable undamped gyroscopic system: "
                          "no stable static equilibrium")
     return w
 
@@ -38,7 +39,7 @@ def plane_frequencies_om(rom: GyroscopeROM, k_t: np.ndarray) -> tuple[np.ndarray
         k, m = k_t[np.ix_(idx, idx)], rom.system.mass[np.ix_(idx, idx)]
         lam = eigh(k, m, eigvals_only=True)
         if lam[0] <= 0:
-            raise ValueError(f"tangent stiffness not positive ({lam[0]:.3g}): no stable static equilibrium")
+            raise UsageError(f"tangent stiffness not positive ({lam[0]:.3g}): no stable static equilibrium")
         out.append(np.sqrt(lam))
     return out[0], out[1]
 
@@ -56,7 +57,7 @@ def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None) ->
     rom = GyroscopeROM(params) if rom is None else rom
     st = static_equilibrium(rom)
     if not st.has_equilibrium:
-        raise ValueError("; ".join(r for r in (st.sense.reason, st.drive.reason) if r))
+        raise UsageError("; ".join(r for r in (st.sense.reason, st.drive.reason) if r))
     c = rom.coeffs
     if rom.n_modes == 1:
         kp, kq = rom.linear_stiffness(st.sense.coordinate, st.drive.coordinate, params.v_dc_v)

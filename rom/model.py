@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from .errors import UsageError
 from .modal_matrices import ModalMatrices, SystemMatrices, modal_matrices, plane_indices, system_matrices
 from .modes import ModeShape, drive_plane, sense_plane
 from .params import DeviceParams
@@ -93,7 +94,7 @@ class GyroscopeROM:
 
     def __init__(self, params: DeviceParams, n_modes: int = 1):
         if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or not 1 <= n_modes <= MAX_MODES:
-            raise ValueError(f"n_modes = {n_modes!r}: must be an integer in [1, {MAX_MODES}]")
+            raise UsageError(f"n_modes = {n_modes!r}: must be an integer in [1, {MAX_MODES}]")
         self.params = params
         self.n_modes = int(n_modes)
         self.sense_modes: list[ModeShape] = sense_plane(params).modes(self.n_modes)
@@ -135,7 +136,7 @@ class GyroscopeROM:
         ``v_ac_v``); only Om = kappa Omega depends on it, the modes do not."""
         bad = set(changes) - {"omega_rad_s", "v_dc_v", "v_ac_v"}
         if bad:
-            raise ValueError(f"at_operating_point: {sorted(bad)} are not operating-point fields")
+            raise UsageError(f"at_operating_point: {sorted(bad)} are not operating-point fields")
         other = copy.copy(self)
         other.params = self.params.replace(**changes)
         other.coeffs = replace(self.coeffs, omega=self.coeffs.kappa_s * other.params.omega_rad_s)
@@ -263,7 +264,7 @@ class GyroscopeROM:
         """
         c = self.coeffs
         if kp <= 0 or kq <= 0:
-            raise ValueError(f"tangent stiffness not positive (k_p = {kp:.3g}, k_q = {kq:.3g}):"
+            raise UsageError(f"tangent stiffness not positive (k_p = {kp:.3g}, k_q = {kq:.3g}):"
                              " no stable static equilibrium")
         g2 = (c.gyro * c.omega) ** 2
         a, b, cc = c.m_p * c.m_q, kp * c.m_q + kq * c.m_p + g2, kp * kq

@@ -23,6 +23,7 @@ from functools import cached_property
 import numpy as np
 from scipy.optimize import brentq
 
+from .errors import NumericalFailure
 from .params import DeviceParams
 
 #: Gauss-Legendre order for modal integrals; with 96 nodes the integrals of the
@@ -102,7 +103,7 @@ class PlaneBeam:
                 roots.append(brentq(self.characteristic, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200))
             lo, f_lo = hi, f_hi
             if lo > 1e3:
-                raise RuntimeError("frequency equation: roots not found below lam = 1000")
+                raise NumericalFailure("frequency equation: roots not found below lam = 1000")
         return np.array(roots[:n_modes])
 
     def mode(self, lam: float) -> "ModeShape":

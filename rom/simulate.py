@@ -17,11 +17,19 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from .errors import UsageError
 from .model import GyroscopeROM
 from .statics import static_equilibrium
 
 #: Remaining CoM gap (fraction of g) at which a transient is declared pulled in.
 PULLIN_GAP = 0.01
+#: Largest CoM deflection toward an electrode (fraction of g) a linear start orbit may reach:
+#: 1/3 is the parallel-plate static pull-in deflection; beyond it the linearised
+#: electrostatic force 1 + 2u is more than 25 % below 1/(1-u)^2 and the orbit is no estimate
+#: of the response (at high Q it lies beyond the gap: 1.9 g at Q = 2e4 at resonance, and a
+#: transient started there pulls in while one from rest stays bounded). Such a start is
+#: replaced by rest (docs/validation.md, "Outcomes").
+START_GAP_FRACTION = 1.0 / 3.0
 
 
 @dataclass(frozen=True)
@@ -42,13 +50,13 @@ class SimulationOptions:
 
     def __post_init__(self) -> None:
         if self.start not in ("linear", "rest"):
-            raise ValueError(f"start = {self.start!r}: must be 'linear' or 'rest'")
+            raise UsageError(f"start = {self.start!r}: must be 'linear' or 'rest'")
         if self.min_ratio is not None and not (0.0 <= self.min_ratio < 1.0):
-            raise ValueError(f"min_ratio = {self.min_ratio!r}: must be in [0, 1)")
+            raise UsageError(f"min_ratio = {self.min_ratio!r}: must be in [0, 1)")
         if not (0 < self.tol < 1):
-            raise ValueError(f"tol = {self.tol!r}: must be in (0, 1)")
+            raise UsageError(f"tol = {self.tol!r}: must be in (0, 1)")
         if self.max_periods < self.min_periods or self.min_periods < 2:
-            raise ValueError(f"min_periods = {self.min_periods}, max_periods = {self.max_periods}:"
+            raise UsageError(f"min_periods = {self.min_periods}, max_periods = {self.max_periods}:"
                              " need 2 <= min_periods <= max_periods")
 
 
@@ -66,11 +74,40 @@ class SteadyState:
     state: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # x (4N,) at the period start
     history: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))   # per-period extrema
     message: str = ""
+    start_replaced: str = ""      # "" or what replaced the requested start ("rest"), see StartState
 
     def to_dict(self) -> dict:
         return {"outcome": self.outcome, "freq_hz": self.freq_hz, "periods": self.periods,
                 "p_max": self.p_max, "p_min": self.p_min, "q_max": self.q_max, "q_min": self.q_min,
-                "message": self.message}
+                "message": self.message, "start_replaced": self.start_replaced}
+
+
+@dataclass(frozen=True)
+class StartState:
+    """A transient's start: the state x (4N,), what replaced the requested start ("" if
+    nothing did, else "rest") and why."""
+
+    x: np.ndarray
+    replaced: str = ""
+    message: str = ""
+
+
+def start_state(rom: GyroscopeROM, par: np.ndarray, start: str = "linear") -> StartState:
+    """The start state ``start`` ("linear" or "rest") at ``par``; a linear orbit whose CoM
+    comes nearer an electrode than START_GAP_FRACTION of g (bound from the orbit's
+    per-coordinate extrema z0 +- |Z|, rom.com_max_bound) is replaced by rest, and said so."""
+    if start == "rest":
+        return StartState(_rest_state(rom, par))
+    lin = _linear_orbit(rom, par)
+    if lin is None:
+        return StartState(np.zeros(rom.state_size))
+    z0, amp, w = lin
+    reach = max(rom.com_max_bound(z0 + np.abs(amp), z0 - np.abs(amp)))
+    if not np.isfinite(reach) or reach >= START_GAP_FRACTION:
+        return StartState(_rest_state(rom, par), "rest",
+                          f"linear start replaced by rest: its orbit reaches {reach:.3g} g toward an electrode "
+                          f"(limit {START_GAP_FRACTION:.3g} g)")
+    return StartState(np.concatenate([z0 + amp.real, (1j * w * amp).real]))
 
 
 def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
@@ -79,12 +116,23 @@ def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     The drive force's first harmonic 2 nu V_DC v_ac cos(om_e t) e_d/(1-u_q)^2 is applied to
     the linearised equations of (R5): complex amplitudes Z from
     (K_t - w^2 M + i w (C - Om Gy)) Z = F (a 2x2 solve for N = 1).
+    Zeros when there is no static equilibrium. :func:`start_state` checks it against the gap.
     """
+    lin = _linear_orbit(rom, par)
+    if lin is None:
+        return np.zeros(2 * rom.n_dof)
+    z0, amp, w = lin
+    return np.concatenate([z0 + amp.real, (1j * w * amp).real])
+
+
+def _linear_orbit(rom: GyroscopeROM, par: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(z0, Z, w) of the linear response z0 + Re(Z e^{i w t}) (see linear_response_state);
+    None without a static equilibrium."""
     om_e, v_ac, v_dc = par
     st = static_equilibrium(rom, v_dc)
     n = rom.n_dof
     if not st.has_equilibrium:
-        return np.zeros(2 * n)
+        return None
     w = om_e
     if rom.n_modes == 1:
         c = rom.coeffs
@@ -103,7 +151,7 @@ def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
                + 1j * w * (s.damping - rom.coeffs.omega * s.gyro))
         force = 2 * rom.coeffs.nu * v_dc * v_ac / (1 - u_d) ** 2 * s.e_d
     amp = np.linalg.solve(dyn, force)
-    return np.concatenate([z0 + amp.real, (1j * w * amp).real])
+    return np.asarray(z0, dtype=float), amp, w
 
 
 def _extrema(sol, t0: float, t1: float, k: int, n_dof: int = 2) -> tuple[float, float]:
@@ -122,13 +170,41 @@ def _extrema(sol, t0: float, t1: float, k: int, n_dof: int = 2) -> tuple[float, 
 def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = None,
                     v_dc_v: float | None = None, x0: np.ndarray | None = None,
                     options: SimulationOptions = SimulationOptions()) -> SteadyState:
-    """Integrate the forced ROM at ``freq_hz`` until steady state (or pull-in)."""
+    """Integrate the forced ROM at ``freq_hz`` until steady state (or pull-in), from ``x0``
+    or else from ``options.start`` (:func:`start_state`: a linear start too near the gap is
+    replaced by rest; ``start_replaced`` and the message say so)."""
     if not np.isfinite(freq_hz) or freq_hz <= 0:
-        raise ValueError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
+        raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
     par = rom.par(freq_hz, v_ac_v, v_dc_v)
+    if x0 is None and par[1] == 0.0:
+        return _static_result(rom, freq_hz, par)
+    replaced = ""
     if x0 is None:
-        x0 = linear_response_state(rom, par) if options.start == "linear" else _rest_state(rom, par)
-    x = np.asarray(x0, dtype=float)
+        start = start_state(rom, par, options.start)
+        x0, replaced = start.x, start.replaced
+    res = _integrate(rom, freq_hz, par, np.asarray(x0, dtype=float), options)
+    if replaced:
+        res.start_replaced = replaced
+        res.message = "; ".join(m for m in (start.message, res.message) if m)
+    return res
+
+
+def _static_result(rom: GyroscopeROM, freq_hz: float, par: np.ndarray) -> SteadyState:
+    """v_ac = 0 from the static state: the system is autonomous and the static equilibrium
+    under V_DC (rom.statics) is its steady state, exactly; without one, static pull-in."""
+    st = static_equilibrium(rom, par[2])
+    if not st.has_equilibrium:
+        reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
+        return SteadyState("pull-in", freq_hz, 0, message=f"v_ac = 0 and no static equilibrium: {reason}")
+    z = np.asarray(st.coordinates(), dtype=float)
+    x = np.concatenate([z, np.zeros(rom.n_dof)])
+    return SteadyState("steady", freq_hz, 0, z[0], z[0], z[1], z[1], state=x, history=np.zeros((0, 4)),
+                       message="v_ac = 0: the static equilibrium under V_DC (no forcing, no transient)")
+
+
+def _integrate(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x: np.ndarray,
+               options: SimulationOptions) -> SteadyState:
+    """Periods of the forced ROM from x until steady state, pull-in, failure or max_periods."""
     period = 2 * np.pi / par[0]
     nd = rom.n_dof
     r_min = free_decay_per_period(rom, freq_hz) if options.min_ratio is None else options.min_ratio

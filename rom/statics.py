@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from .errors import UsageError
 from .model import GyroscopeROM
 from .params import DeviceParams
 
@@ -55,7 +56,7 @@ class StaticResult:
     def coordinates(self) -> np.ndarray:
         """The static state in the ROM's coordinates z = (p, q, a_2..a_N, b_2..b_N), shape (2N,)."""
         if not self.has_equilibrium:
-            raise ValueError("no static equilibrium: " + "; ".join(r for r in (self.sense.reason, self.drive.reason) if r))
+            raise UsageError("no static equilibrium: " + "; ".join(r for r in (self.sense.reason, self.drive.reason) if r))
         a, b = np.array(self.sense.modal), np.array(self.drive.modal)
         return np.concatenate([[self.sense.coordinate, self.drive.coordinate], a[1:], b[1:]])
 
@@ -120,7 +121,7 @@ def beam_pullin_voltage_v(params: DeviceParams, axis: str = "sense") -> float:
     from .modes import drive_plane, sense_plane, static_flexibility
 
     if axis not in ("sense", "drive"):
-        raise ValueError(f"axis = {axis!r}: must be 'sense' or 'drive'")
+        raise UsageError(f"axis = {axis!r}: must be 'sense' or 'drive'")
     plane, second_moment = ((sense_plane(params), params.second_moment_z_m4) if axis == "sense"
                             else (drive_plane(params), params.second_moment_y_m4))
     k = params.youngs_modulus_pa * second_moment / (params.beam_length_m**3 * static_flexibility(plane))

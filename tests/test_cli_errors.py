@@ -41,13 +41,35 @@ def test_numerical_failure_is_exit_1_one_line(monkeypatch, capsys):
     assert one_line(err) and "numerical failure in" in err and "LinAlgError: Singular matrix" in err
 
 
-def test_integrator_failure_is_exit_1_with_the_result_on_stdout():
-    # v_ac = 30 V at resonance: the step size collapses as the gap closes (solve_ivp fails); the
-    # result (outcome "failed") is still printed, the exit code says it is a failure
-    r = run("simulate", "--freq-hz", "34700", "--vac", "30", "--json")
+def test_integrator_failure_is_exit_1_with_the_result_on_stdout(monkeypatch, capsys):
+    # solve_ivp fails (step size collapses): the result (outcome "failed") is still printed,
+    # the exit code says it is a failure. (This ran v_ac = 30 V at resonance, which failed only
+    # because the linear start lay beyond the gap, 6.2 g; that start is now replaced by rest and
+    # the run pulls in: tests/test_outcomes.py. The failure is injected here instead.)
+    import types
+
+    import gyroval.rom.simulate as sim
+
+    def failing(*a, **k):
+        return types.SimpleNamespace(status=-1, message="Required step size is less than spacing between numbers.",
+                                     y=np.full((4, 1), np.nan))
+
+    monkeypatch.setattr(sim, "solve_ivp", failing)
+    returncode = main(["simulate", "--freq-hz", "34700", "--json"])
+    r = types.SimpleNamespace(returncode=returncode, **dict(zip(("stdout", "stderr"), capsys.readouterr())))
     assert r.returncode == 1
     assert json.loads(r.stdout)["outcome"] == "failed"
     assert "numerical failure" in r.stderr and "solve_ivp" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_vac_30_at_resonance_is_pullin_not_a_failure():
+    # the former failure case: the linear start (6.2 g) is replaced by rest, the 30 V drive
+    # pulls the CoM to the electrode within a few periods (a result, exit 0), and it is said
+    r = run("simulate", "--freq-hz", "34700", "--vac", "30", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["outcome"] == "pull-in" and d["start_replaced"] == "rest"
+    assert "replaced by rest" in d["message"]
 
 
 def test_pullin_is_a_result_exit_0():
@@ -194,8 +216,8 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
 
 
 def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):
-    # the models' solvers raise RuntimeError for "did not converge" (numerical failure, exit 1);
-    # the same type raised by the validation layer itself is a bug and keeps its traceback
+    # the models' solvers raise NumericalFailure for "did not converge" (exit 1); a plain
+    # RuntimeError is a bug and keeps its traceback
     from gyroval.validation import cli
 
     def bug(*a, **k):
@@ -207,11 +229,13 @@ def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):
 
 
 def test_a_model_solver_failure_is_exit_1(monkeypatch, capsys):
-    # rom.modes raises RuntimeError when its frequency equation has no root: a numerical failure
+    # rom.modes raises NumericalFailure when its frequency equation has no root: exit 1 (the
+    # type says so; a plain RuntimeError is a bug, test_a_runtime_error_outside_the_models_is_a_bug)
     import gyroval.rom.modes as modes
+    from gyroval.rom.errors import NumericalFailure
 
     def no_root(*a, **k):
-        raise RuntimeError("frequency equation: roots not found below lam = 1000")
+        raise NumericalFailure("frequency equation: roots not found below lam = 1000")
 
     no_root.__code__ = no_root.__code__.replace(co_filename=modes.__file__)  # raised "in" rom/modes.py
     monkeypatch.setattr(modes.PlaneBeam, "eigenvalues", no_root)

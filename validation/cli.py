@@ -117,10 +117,11 @@ def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
         sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
         data = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
                 "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,
-                "wall_s": rd.wall_s}
+                "wall_s": rd.wall_s, "fit_quality": rd.fit_quality, "fit_message": rd.fit_message}
     data |= {"model": "fem", "elements": n, "omega_rad_s": params.omega_rad_s, "v_dc_v": params.v_dc_v}
     _emit(args, data, f"sense  {data['sense_hz']:.6f} Hz\ndrive  {data['drive_hz']:.6f} Hz"
-                      f"   (exudyn, {n} elements, {data['method']})")
+                      f"   (exudyn, {n} elements, {data['method']})"
+                      + (f"\n{data['fit_quality']}: {data['fit_message']}" if data.get("fit_message") else ""))
 
 
 def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
@@ -133,10 +134,12 @@ def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
             "v_dc_v": params.v_dc_v, "has_equilibrium": st.has_equilibrium,
             "sense_deflection_m": st.sense_deflection_m if st.has_equilibrium else None,
             "drive_deflection_m": st.drive_deflection_m if st.has_equilibrium else None,
-            "message": st.reason, "model": "fem", "elements": n}
+            "message": st.reason, "model": "fem", "elements": n, "has_pullin": pi.has_pullin,
+            "pullin_message": pi.message}
     state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
              f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.reason)
-    _emit(args, data, f"static pull-in voltage {pi.pullin_voltage_v:.6f} V (exudyn, {n} elements)\n{state}")
+    head = f"static pull-in voltage {pi.pullin_voltage_v:.6f} V" if pi.has_pullin else pi.message
+    _emit(args, data, f"{head} (exudyn, {n} elements)\n{state}")
 
 
 def cmd_static(args: argparse.Namespace) -> None:
@@ -218,7 +221,8 @@ def cmd_frc(args: argparse.Namespace) -> None:
     for vac in vacs:
         curve = frequency_response(rom, vac, opts)
         curves.append(curve.to_dict())
-        curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
+        if curve.branch is not None:  # None: no orbit reachable (stop_reason)
+            curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
@@ -242,15 +246,15 @@ FOLDS_VAC_V = 1.0
 
 
 def _fold_map(fold_map, what: str, *a, **kw):
-    """rom.frc.fold_map; its "no fold on the FRC at start_v" (a ValueError naming its internal
-    argument) is a usage error naming the CLI options; any other ValueError stays a bug."""
+    """rom.frc.fold_map; its NoFoldError (naming its internal argument) is a usage error
+    naming the CLI options."""
+    from gyroval.rom.frc import NoFoldError
+
     try:
         return fold_map(*a, **kw)
-    except ValueError as exc:
-        if not str(exc).startswith("no fold on the FRC"):
-            raise
-        raise CliError(f"{what} has no fold to start the fold curve from: raise it (the default device "
-                       f"folds above v_ac ~ 0.91 V at V_DC = 10 V)") from None
+    except NoFoldError as exc:
+        raise CliError(f"{what} has no fold to start the fold curve from ({exc.reason}): raise it (the default "
+                       f"device folds above v_ac ~ 0.91 V at V_DC = 10 V)") from None
 
 
 def cmd_folds(args: argparse.Namespace) -> None:
@@ -302,25 +306,28 @@ def cmd_folds(args: argparse.Namespace) -> None:
 def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
     """FEM transient; ``--start linear`` maps the ROM's linear response onto the beam."""
     from gyroval.fem import RomState, simulate
-    from gyroval.rom.simulate import linear_response_state
+    from gyroval.rom.simulate import start_state
 
     n = _check_elements(args)
     _progress_note(args, f"exudyn transient ({n} elements) at {args.freq_hz:g} Hz, up to {args.max_periods} periods")
     initial = None
+    start = None
     if args.start == "linear":
-        x = linear_response_state(rom, rom.par(args.freq_hz))
-        n = rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
-        initial = RomState(x[0], x[1], x[n] / rom.kappa_s, x[n + 1] / rom.kappa_s)
+        start = start_state(rom, rom.par(args.freq_hz), "linear")  # rest if the orbit nears the gap
+        x, nd = start.x, rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
+        initial = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
     res = simulate(params, args.freq_hz, n_elements=n, initial=initial, max_periods=args.max_periods)
+    replaced = start.replaced if start is not None else ""
+    message = "; ".join(m for m in ((start.message if start is not None else ""), res.message) if m)
     data = {"outcome": _FEM_OUTCOME.get(res.outcome, res.outcome), "freq_hz": args.freq_hz,
             "periods": res.periods, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max,
             "q_min": res.q_min, "wall_s": res.wall_s, "steps": res.steps, "steps_per_s": res.steps_per_s,
-            "steps_per_period": res.steps_per_period, "message": res.message, "v_ac_v": params.v_ac_v,
-            "model": "fem", "elements": n}
+            "steps_per_period": res.steps_per_period, "message": message, "v_ac_v": params.v_ac_v,
+            "model": "fem", "elements": n, "start_replaced": replaced}
     _emit(args, data, f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, {n} "
                       f"elements, {res.steps} steps in {res.wall_s:.1f} s)\n"
                       f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
-                      + (f"\n{res.message}" if res.message else ""))
+                      + (f"\n{message}" if message else ""))
     _raise_if_failed(data, f"exudyn transient ({n} elements)")
 
 

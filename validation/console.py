@@ -21,34 +21,10 @@ import numpy as np
 
 from gyroval.rom.errors import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_USAGE, NumericalFailure, UsageError
 
-#: exceptions that are a computation failing, not a bug: numpy's singular matrices, an integrator
-#: or a nonlinear solve failing (FloatingPointError; a plain RuntimeError only when rom/ or fem/
-#: raised it: their solvers report "did not converge" that way, see _raised_by_models)
-NUMERICAL = (NumericalFailure, np.linalg.LinAlgError, FloatingPointError, RuntimeError)
-#: RuntimeError subclasses that are programming errors
-_BUGS = (RecursionError, NotImplementedError)
-
-
-def _is_model_file(filename: str) -> bool:
-    path = filename.replace(os.sep, "/")
-    return any(part in path for part in ("/gyroval/rom/", "/gyroval/fem/", "/rom/", "/fem/"))
-
-
-def _raised_by_models(exc: BaseException) -> bool:
-    """The innermost frame of the traceback lies in rom/ or fem/ (or a library they called)."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    ours = [i for i, f in enumerate(frames) if _is_model_file(f.filename)]
-    # raised in a model file, or in a library called from one (exudyn, scipy) rather than from
-    # the validation layer
-    return bool(ours) and all(not ("/validation/" in f.filename.replace(os.sep, "/")) for f in frames[ours[-1]:])
-
-
-def _numerical(exc: BaseException) -> bool:
-    if isinstance(exc, _BUGS):
-        return False
-    if isinstance(exc, (NumericalFailure, np.linalg.LinAlgError, FloatingPointError)):
-        return True
-    return _raised_by_models(exc)  # a plain RuntimeError
+#: exceptions that are a computation failing, not a bug: gyroval's NumericalFailure (rom/ and
+#: fem/ raise it for solver failures), numpy's singular matrices, an integrator failing
+#: (FloatingPointError). A plain RuntimeError is a bug and keeps its traceback.
+NUMERICAL = (NumericalFailure, np.linalg.LinAlgError, FloatingPointError)
 
 
 @contextlib.contextmanager
@@ -96,11 +72,9 @@ def run(command: str, func: Callable[[], None], outputs: list[str]) -> int:
         print(f"gyroval {command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except NUMERICAL as exc:
-        if not _numerical(exc):
-            raise
         msg = " ".join(str(exc).split()) or type(exc).__name__
-        # a NumericalFailure's message says where; other exceptions get their innermost gyroval frame
-        loc = "" if isinstance(exc, NumericalFailure) else f" in {where(exc)}: {type(exc).__name__}"
+        # the innermost gyroval frame, and the type where it is not gyroval's own
+        loc = f" in {where(exc)}" + ("" if isinstance(exc, NumericalFailure) else f": {type(exc).__name__}")
         print(f"gyroval {command}: numerical failure{loc}: {msg}", file=sys.stderr)
         code = EXIT_FAILURE
     except SystemExit as exc:  # a command's own exit status (regress: 1 when worse)

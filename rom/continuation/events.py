@@ -29,13 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ..errors import NumericalFailure
 from .branch import SpecialPoint
 
 __all__ = ["test_functions", "classify_step", "EventLocator", "LocatedEvent", "StepEvents",
            "multipliers", "NewtonFailure"]
 
 
-class NewtonFailure(RuntimeError):
+class NewtonFailure(NumericalFailure):
     """The corrector did not converge (message says why)."""
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..errors import NumericalFailure
 from .options import ContinuationOptions
 from .palc import continuation
 from .shooting import Shooting
@@ -33,7 +34,7 @@ def periodic_orbit(problem, p, x_guess=None, n_transient: int = 0, tol: float = 
         sol = solve_ivp(lambda s, y: problem.g(s, y, p), (0.0, float(n_transient)), x,
                         method="DOP853", rtol=1e-10, atol=1e-12)
         if not sol.success:
-            raise RuntimeError(f"transient integration failed: {sol.message}")
+            raise NumericalFailure(f"transient integration failed: {sol.message}")
         x = sol.y[:, -1]
     u = sh.unknowns_from_orbit(problem, x, p)
     for _ in range(maxit):
@@ -42,7 +43,7 @@ def periodic_orbit(problem, p, x_guess=None, n_transient: int = 0, tol: float = 
         u = u + du
         if np.max(np.abs(du)) <= tol * (1.0 + np.max(np.abs(u))):
             return u[:problem.n].copy()
-    raise RuntimeError("shooting Newton did not converge for the starting orbit")
+    raise NumericalFailure("shooting Newton did not converge for the starting orbit")
 
 
 def amplitude_homotopy(problem, p, amp_name: str, discretisation, x_guess=None,
@@ -67,5 +68,5 @@ def amplitude_homotopy(problem, p, amp_name: str, discretisation, x_guess=None,
     br = continuation(problem, x_eq, p_zero, amp_name, discretisation, opts)
     if br.stop_reason != "parameter bound reached" or not np.isclose(br.par[-1], target, rtol=0,
                                                                      atol=1e-12 * (1 + abs(target))):
-        raise RuntimeError(f"amplitude homotopy did not reach {amp_name}={target}: {br.stop_reason}")
+        raise NumericalFailure(f"amplitude homotopy did not reach {amp_name}={target}: {br.stop_reason}")
     return br.u[-1], br

@@ -1,0 +1,126 @@
+"""Issue 11, class 3: an orbit or start state beyond the gap is never a result; a start that
+cannot be used is replaced and said so; a static state is returned as such."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gyroval.fem import RomState, simulate
+from gyroval.fem.settings import STEPS_PER_MODE_PERIOD
+from gyroval.fem.transient import first_mode_hz
+from gyroval.rom.frc import FrcOptions, frequency_response
+from gyroval.rom.frequencies import linear_frequencies
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import (START_GAP_FRACTION, SimulationOptions, linear_response_state, orbit_extrema,
+                                  simulate_steady,
+                                  start_state)
+from gyroval.rom.statics import static_equilibrium
+
+P = DeviceParams()
+
+
+def test_fem_low_drive_frequency_resolves_the_first_mode_and_stays_steady():
+    # 100 Hz from the ROM's linear start at 8 elements: with 600 steps per drive period
+    # (1.7 per first-mode period) Newton jumped to 0.91 g in step 7, "pull-in after 0 periods".
+    # Physics: 100 Hz is 350x below the first mode, the response is quasi-static.
+    rom = GyroscopeROM(P)
+    x = linear_response_state(rom, rom.par(100.0))
+    nd = rom.n_dof
+    ini = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
+    r = simulate(P, 100.0, n_elements=8, initial=ini, max_periods=2, min_periods=2)
+    assert r.outcome == "max-periods" and r.periods == 2
+    assert r.steps_per_period >= STEPS_PER_MODE_PERIOD * first_mode_hz(P) / 100.0
+    # quasi-static: the ROM's orbit over one period from its linear start (the drive's 0.1 V
+    # swings q by 2 %); FEM (8 elements) and single-mode ROM statics differ by 4.4e-4
+    # relative (measured), 2e-3 bounds that with room
+    rom_ext = orbit_extrema(rom, x, rom.par(100.0))
+    assert r.p_max == pytest.approx(rom_ext["p_max"], rel=2e-3)
+    assert r.q_max == pytest.approx(rom_ext["q_max"], rel=2e-3)
+    assert r.q_min == pytest.approx(rom_ext["q_min"], rel=2e-3)
+    assert r.com_y_max < 1.0 / 3.0
+
+
+def test_rom_linear_start_beyond_the_gap_is_replaced_by_rest():
+    # Q = 2e4 at the sense resonance: the linear orbit reaches 1.9 g (beyond the electrode)
+    p = dataclasses.replace(P, quality_factor=2.0e4)
+    rom = GyroscopeROM(p)
+    f = linear_frequencies(p)["sense_hz"]
+    s = start_state(rom, rom.par(f), "linear")
+    assert s.replaced == "rest" and "replaced by rest" in s.message
+    rest = start_state(rom, rom.par(f), "rest")
+    np.testing.assert_array_equal(s.x, rest.x)
+    r = simulate_steady(rom, f, options=SimulationOptions(max_periods=40))
+    assert r.start_replaced == "rest" and r.to_dict()["start_replaced"] == "rest"
+    assert r.outcome != "pull-in"
+    # bounded, from rest: far inside the gap after 40 periods (0.07 g measured)
+    assert max(r.p_max, r.q_max) < START_GAP_FRACTION
+
+
+def test_rom_linear_start_inside_the_gap_is_kept():
+    rom = GyroscopeROM(P)
+    f = linear_frequencies(P)["sense_hz"]
+    s = start_state(rom, rom.par(f), "linear")
+    assert s.replaced == "" and s.message == ""
+    np.testing.assert_array_equal(s.x, linear_response_state(rom, rom.par(f)))
+
+
+def test_rom_vac_zero_is_the_static_equilibrium():
+    rom = GyroscopeROM(P)
+    r = simulate_steady(rom, 34000.0, v_ac_v=0.0)
+    st = static_equilibrium(rom)
+    assert r.outcome == "steady" and r.periods == 0
+    # exactly the static solve: the autonomous system rests there
+    assert r.p_max == r.p_min == st.sense.coordinate
+    assert r.q_max == r.q_min == st.drive.coordinate
+
+
+def test_frc_point_beyond_the_gap_limit_is_not_stored():
+    # 1.1 V with a gap limit of 0.6 g: the engine stores the point its stop predicate rejects
+    # (0.604 g); the FRC ends the branch before it, every stored point stays inside
+    rom = GyroscopeROM(P)
+    c = frequency_response(rom, 1.1, FrcOptions(freq_min_hz=33_500.0, gap_limit=0.6))
+    assert c.stop_reason.startswith("pull-in") and "0.6 g" in c.stop_reason
+    assert len(c.points) == len(c.branch) - 1
+    reach = [max(rom.com_max_bound(c.branch.xmax[k, :2], c.branch.xmin[k, :2])) for k in range(len(c.branch))]
+    assert max(reach[:-1]) < 0.6 <= reach[-1]
+
+
+def test_frc_without_an_orbit_inside_the_gap_has_no_points():
+    # v_ac = 100 V (~9 s): Newton from the linear guess (an orbit at 2.7 g, past the electrode)
+    # stored that orbit as a stable point; now the guess is rest (start_state) and neither Newton
+    # nor the homotopy from v_ac = 0 reaches an orbit: no points, the reason says so
+    c = frequency_response(GyroscopeROM(P), 100.0)
+    assert c.points == [] and c.branch is None
+    assert c.stop_reason.startswith("no orbit reachable")
+
+
+def test_fem_no_pullin_below_the_search_bound_is_a_result():
+    # the default device pulls in at 39.5 V (ROM; FEM within 1e-5): searched only up to 20 V
+    # it has none there, an outcome with the state at 20 V, not a RuntimeError
+    from gyroval.fem import static_equilibrium as fem_static, static_pullin
+
+    r = static_pullin(P, n_elements=2, max_v=20.0)
+    assert not r.has_pullin and np.isnan(r.pullin_voltage_v)
+    assert r.bracket_v == (20.0, np.inf) and r.message == "no pull-in below 20 V"
+    # the state reported is the static equilibrium at 20 V (same solver, same march: 1e-9)
+    st = fem_static(P, n_elements=2, v_dc_v=20.0)
+    assert r.sense_deflection_m == pytest.approx(st.sense_deflection_m, rel=1e-6)
+    full = static_pullin(P, n_elements=2)
+    assert full.has_pullin and full.pullin_voltage_v == pytest.approx(39.55, rel=2e-3)
+
+
+def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
+    # Q = 1 (zeta = 0.5): the envelope falls to 1e-6 of the kick in 3.8 cycles, the fit's
+    # frequencies are not to be trusted (0.7 % off the ROM's); Q = 200: 880 cycles, the record
+    # (30 periods) limits, 30 >= 10 cycles: ok
+    from gyroval.fem import ringdown
+
+    low = ringdown(dataclasses.replace(P, quality_factor=1.0), 2, periods=30, steps_per_period=300)
+    assert low.fit_quality == "too-damped" and "not reliable" in low.fit_message
+    assert low.damping_ratios == pytest.approx([0.5, 0.5], rel=0.1)  # the damping it found (zeta = 1/2Q)
+    ok = ringdown(P, 2, periods=30, steps_per_period=300)
+    assert ok.fit_quality == "ok" and ok.fit_message == ""
+    short = ringdown(P, 2, periods=5, steps_per_period=300)
+    assert short.fit_quality == "too-short"
