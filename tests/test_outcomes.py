@@ -97,8 +97,8 @@ def test_frc_without_an_orbit_inside_the_gap_has_no_points():
 
 
 def test_fem_no_pullin_below_the_search_bound_is_a_result():
-    # the default device pulls in at 39.5 V (ROM; FEM within 1e-5): searched only up to 20 V
-    # it has none there, an outcome with the state at 20 V, not a RuntimeError
+    # the default device pulls in at 39.50 V: searched only up to 20 V it has none there, an
+    # outcome with the state at 20 V, not a RuntimeError
     from gyroval.fem import static_equilibrium as fem_static, static_pullin
 
     r = static_pullin(P, n_elements=2, max_v=20.0)
@@ -108,7 +108,8 @@ def test_fem_no_pullin_below_the_search_bound_is_a_result():
     st = fem_static(P, n_elements=2, v_dc_v=20.0)
     assert r.sense_deflection_m == pytest.approx(st.sense_deflection_m, rel=1e-6)
     full = static_pullin(P, n_elements=2)
-    assert full.has_pullin and full.pullin_voltage_v == pytest.approx(39.55, rel=2e-3)
+    # 8 elements: 39.50309 V (docs/fem-model.md); 2 elements 39.50344 V, mesh error 9e-6
+    assert full.has_pullin and full.pullin_voltage_v == pytest.approx(39.50309, rel=2e-5)
 
 
 def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
