@@ -125,3 +125,18 @@ def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
     assert ok.fit_quality == "ok" and ok.fit_message == ""
     short = ringdown(P, 2, periods=5, steps_per_period=300)
     assert short.fit_quality == "too-short"
+
+
+def test_cli_simulate_vac_zero_is_steady_at_once():
+    # was 'not-converged' after 5000 periods: the static equilibrium is the steady result
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "simulate", "--freq-hz", "34000", "--vac", "0",
+                        "--json"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    st = static_equilibrium(GyroscopeROM(P))
+    assert d["outcome"] == "steady" and d["periods"] == 0 and d["start_replaced"] == ""
+    assert d["p_max"] == d["p_min"] == pytest.approx(st.sense.coordinate, rel=1e-12)  # the same solve
