@@ -201,3 +201,14 @@ def test_changing_a_task_module_makes_a_resumed_run_recompute(tmp_path):
     mod.write_text(mod.read_text() + "\n# a changed steady-state rule would go here\n")
     v2 = run()
     assert v2 != v1 and _runs(marker) == 6  # every task recomputed
+
+
+def test_fem_pullin_result_without_pullin_is_an_outcome_not_a_nan():
+    """fem_pullin's ResultSpec: 'no-pullin' carries a null voltage; 'ok' needs a finite one."""
+    from gyroval.validation.tasks import result_problem
+    f = "gyroval.validation.fem_tasks:fem_pullin"
+    assert result_problem(f, {"outcome": "no-pullin", "pullin_voltage_v": None, "bracket_v": [1e6, None],
+                              "message": "no pull-in below 1e+06 V"}) is None
+    assert "null" in result_problem(f, {"outcome": "ok", "pullin_voltage_v": None, "bracket_v": [1.0, 2.0]})
+    assert "not finite" in result_problem(f, {"outcome": "ok", "pullin_voltage_v": float("nan"),
+                                              "bracket_v": [1.0, 2.0]})

@@ -81,11 +81,16 @@ def fem_static(device: dict, n_elements: int) -> dict:
             "drive_deflection_m": _finite(st.drive_deflection_m), "reason": st.reason}
 
 
-@task_result()
+@task_result(nullable=("pullin_voltage_v", "bracket_v.1"), required={"ok": ("pullin_voltage_v",)})
 def fem_pullin(device: dict, n_elements: int) -> dict:
+    """Static pull-in; a device stable up to the search bound is the outcome ``no-pullin``
+    (voltage and upper bracket null, the message says the bound), never a NaN voltage."""
     from gyroval.fem import static_pullin
 
     r = static_pullin(DeviceParams.from_dict(device), n_elements=n_elements)
+    if not r.has_pullin:
+        return {"outcome": "no-pullin", "pullin_voltage_v": None, "bracket_v": [r.bracket_v[0], None],
+                "message": r.message}
     return {"outcome": "ok", "pullin_voltage_v": r.pullin_voltage_v, "bracket_v": list(r.bracket_v)}
 
 
