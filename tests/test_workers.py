@@ -107,4 +107,4 @@ def test_report_with_unreachable_scheduler_fails_in_one_line(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and time.perf_counter() - t0 < 30
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--scheduler tcp://127.0.0.1:1" in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].count("--scheduler tcp://127.0.0.1:1") == 1, r.stderr  # named once

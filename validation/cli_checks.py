@@ -212,6 +212,8 @@ def scheduler_executor(address: str, dask_executor):
     error (one line), not a numerical failure or a traceback."""
     try:
         return dask_executor(address)
+    except UsageError:  # already one line naming --scheduler (gyroval.validation.tasks.dask_executor)
+        raise
     except (RuntimeError, OSError, ValueError, TypeError) as exc:  # dask: OSError / TimeoutError on connect
         raise CliError(f"--scheduler {address}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
 
