@@ -95,3 +95,54 @@ def fem_convergence(device: dict, elements: list[int], formulations: list[str]) 
 
     rows = run_study(DeviceParams.from_dict(device), elements=tuple(elements), formulations=tuple(formulations))
     return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": jsonable(rates(rows))}
+
+
+#: fem_orbit restarts Newton-Krylov once from its last iterate when it stopped this close (relative
+#: residual) to the tolerance: a stall at the map's noise, not a missing orbit
+RESTART_BELOW = 1e-6
+
+
+@task_result(nullable=(*EXTREMA, "residual", "mu_max"),
+             required={"converged": (*EXTREMA, "residual")})
+def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list[float],
+              steps_per_period: int, tol: float, max_periods: int) -> dict:
+    """The FEM periodic orbit at ``freq_hz`` by Newton-Krylov shooting on the one-period map
+    (gyroval.fem.period_map, rom.continuation.newton_krylov; docs/fem-model.md), started from
+    ``initial`` = a ROM orbit (p, q, dp/dt, dq/dt in 1/s) mapped onto the beam, with its 6
+    dominant Floquet multipliers (Arnoldi, central differences). Outcomes: "converged",
+    "not-converged" (residual given), "pull-in", "failed" (error given). Extrema / g."""
+    import time
+
+    import numpy as np
+
+    from gyroval.fem import RomState
+    from gyroval.fem.orbit import EXTREMA_TOL
+    from gyroval.fem.period_map import FemPeriodMap
+    from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+
+    t0 = time.perf_counter()
+    fmap = FemPeriodMap(DeviceParams.from_dict(device), freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
+                        steps_per_period=steps_per_period)
+    z0 = fmap.vector_from_state(RomState(*initial))
+    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
+                              extrema_tol=EXTREMA_TOL)
+    periods, restarted = res.periods_integrated, False
+    if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
+        # workaround (newton_krylov stops when one Newton step fails to decrease the residual; measured
+        # at 0.1 V off resonance: stalled at 1.2e-8 .. 2.3e-8): one fresh Newton-Krylov run from its last
+        # iterate, with a new Krylov space, within the same total budget
+        res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
+                                  extrema_tol=EXTREMA_TOL)
+        periods, restarted = periods + res.periods_integrated, True
+    outcome = {"solver-failure": "failed"}.get(res.outcome, res.outcome)
+    ext = res.extrema if res.extrema is not None else [math.nan] * 4
+    mu = [[float(m.real), float(m.imag)] for m in res.multipliers]
+    out = {"outcome": outcome, **{k: _finite(float(v)) for k, v in zip(EXTREMA, ext[:4])},
+           "residual": _finite(res.residual), "multipliers": mu,
+           "mu_max": float(np.max(np.abs(res.multipliers))) if mu else None,
+           "periods": int(periods), "newton_periods": int(res.newton_periods), "restarted": restarted,
+           "newton_steps": int(res.newton_steps), "message": res.message,
+           "wall_s": time.perf_counter() - t0}
+    if outcome == "failed":
+        out["error"] = res.message or "exudyn solver failed in the period map"
+    return out

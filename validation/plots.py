@@ -90,11 +90,12 @@ def plot_fold_map(fold_curves: Sequence[dict], path: str | Path, xlabel: str, yl
     return _save(fig, path, 130)
 
 
-BRANCH_COLOR = {"lower": "tab:green", "upper": "tab:red", "single": "tab:orange", "none": "0.5"}
+BRANCH_COLOR = {"lower": "tab:green", "upper": "tab:red", "single": "tab:orange", "unstable": "tab:purple",
+                "none": "0.5"}
 
 
 def plot_frc_overlay(curves: Sequence[dict], checks: Sequence[dict], path: str | Path) -> Path:
-    """ROM FRC (stable filled, unstable open) with the FEM transients' steady orbits on top."""
+    """ROM FRC (stable filled, unstable open) with the FEM periodic orbits on top."""
     n = len(curves)
     fig, axes = plt.subplots(n, 2, figsize=(11, 3.6 * n), squeeze=False)
     for i, curve in enumerate(curves):

@@ -34,9 +34,13 @@ class ReportSettings:
     elements: int = 8
     steps_per_period: int = 600
     steady_rtol: float = 1e-5
-    # cost cap per FEM transient: warm starts settle in 130-320 periods; near a fold or at 0.1 V
-    # resonance (sense/drive beating) they do not within 1500 either, and are scored from the last orbit
+    # cost cap per FEM transient (now only the independent check at TRANSIENT_ROLES points):
+    # warm starts settle in 130-320 periods
     max_periods: int = 600
+    # FEM periodic orbits (validation.fem_tasks.fem_orbit): relative residual ||P(z) - z|| / ||z||
+    # and the Newton budget in one-period integrations (measured: 24-41 suffice from the ROM start)
+    orbit_tol: float = 1e-8
+    orbit_max_periods: int = 60
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
     # departure ln(1000)/ln(mu) + 500 periods (1 V, mu = 1.00464: left 1100, settled ~1700)
@@ -76,6 +80,10 @@ class ReportSettings:
             raise bad("vacs", "each drive amplitude must be a finite voltage > 0")
         if self.steps_per_period < 20:
             raise bad("steps_per_period", "must be >= 20")
+        if not (math.isfinite(self.orbit_tol) and 0 < self.orbit_tol < 1e-3):
+            raise bad("orbit_tol", "must be in (0, 1e-3)")
+        if self.orbit_max_periods < 5:
+            raise bad("orbit_max_periods", "must be >= 5")
         if self.max_periods < 20:
             raise bad("max_periods", "must be >= 20 (the FEM's minimum run)")
         for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
@@ -94,8 +102,10 @@ class ReportSettings:
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
-        1.6e-6), 300 steps per period, coarse steady-state tolerance, no ring-down."""
-        base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300,
+        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down."""
+        # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps is above 1e-8 off resonance (a
+        # Newton-Krylov solve and its restart stalled at 1.9e-8 / 2.3e-8 at 35 900.7 Hz, measured)
+        base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
                     unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
                     sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,

@@ -46,6 +46,130 @@ def sweep_metrics(sweeps: dict) -> dict[str, dict]:
     return m
 
 
+_DONE = ("steady", "converged")
+#: a transient "ends on the orbit" within this relative distance (docs/validation.md)
+ON_ORBIT_REL = 1e-4   # a settled FEM result: transient (older baselines) or periodic orbit
+
+
+def _check_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
+    """The point-by-point metrics of one drive level (docs/validation.md, section 3)."""
+    m: dict[str, dict] = {}
+    for mode in ("abs_freq", "detuning"):
+        # every stable point whose FEM orbit converged counts; one without its error makes the max missing
+        errs = [(r.get(mode) or {}).get("max_rel") for r in rows if r["rom_stable"] and r["fem_outcome"] in _DONE]
+        m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = _metric(
+            compare.max_abs(errs), "1",
+            f"largest |FEM - ROM| / orbit scale over the stable checked points where the FEM periodic orbit "
+            f"converged, v_ac = {vac:g} V "
+            f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
+        unst = [(r.get(mode) or {}).get("max_rel") for r in rows if not r["rom_stable"] and r["fem_outcome"] in _DONE]
+        if unst:
+            m[f"frc.max_rel_err_unstable.{mode}.vac{vac:g}"] = _metric(
+                compare.max_abs(unst), "1", f"as frc.max_rel_err.{mode}, over the unstable checked points", "error")
+    stable_rows = [r for r in rows if r["rom_stable"]]
+    m[f"frc.stable_points_steady.vac{vac:g}"] = _metric(
+        sum(r["fem_outcome"] in _DONE for r in stable_rows), "count",
+        "stable ROM points where the FEM periodic orbit converged", "count")
+    m[f"frc.points_checked.vac{vac:g}"] = _metric(len(rows), "count", "ROM points checked by FEM periodic orbits",
+                                                  "count")
+    m[f"frc.fem_orbits_not_converged.vac{vac:g}"] = _metric(
+        sum(r["fem_outcome"] == "not-converged" for r in rows), "count",
+        "checked points whose FEM orbit solve did not converge (target 0; a point past the FEM's fold, where "
+        "the orbit does not exist, is 'beyond-fem-fold' instead)", "value")
+    m[f"frc.fem_orbits_beyond_fold.vac{vac:g}"] = _metric(
+        sum(r["fem_outcome"] == "beyond-fem-fold" for r in rows), "count",
+        "checked points past a FEM fold (the ROM's orbit there has no FEM counterpart)", "value")
+    m[f"frc.fem_orbits_converged.vac{vac:g}"] = _metric(
+        sum(r["fem_outcome"] in _DONE for r in rows), "count",
+        "checked points (stable and unstable) where the FEM periodic orbit converged", "count")
+    m[f"frc.rom_orbits_found.vac{vac:g}"] = _metric(
+        sum(all(math.isfinite(r[f"rom_{k}"]) for k in compare.EXTREMA) for r in rows), "count",
+        "checked points at which the ROM has its orbit (a regressed ROM may lose some)", "count")
+    orb = [r for r in rows if r.get("fem_multiplier") is not None and r["fem_outcome"] in _DONE]
+    if orb:
+        m[f"frc.stability_agreement.vac{vac:g}"] = _metric(
+            sum(bool(r.get("stability_agrees")) for r in orb), "count",
+            "checked points where the FEM orbit's stability (largest |mu| < 1) equals the ROM's", "count")
+        m[f"frc.max_multiplier_diff.vac{vac:g}"] = _metric(
+            compare.max_abs(r["fem_multiplier"] - r["rom_multiplier"] for r in orb), "1",
+            "largest |max|mu_FEM| - max|mu_ROM|| (largest Floquet multiplier modulus) over the converged "
+            "orbits (not recomputed by gyroval regress)", "error")
+        m[f"frc.max_orbit_residual.vac{vac:g}"] = _metric(
+            max(r["fem_residual"] for r in orb), "1", "largest relative residual ||P(z) - z|| / ||z|| of the "
+            "converged FEM orbits")
+        m[f"frc.fem_orbit_periods.vac{vac:g}"] = _metric(
+            sum(r.get("fem_periods") or 0 for r in rows), "count",
+            "one-period FEM integrations of all orbit solves (Newton + multipliers)", "cost")
+    m.update(_transient_metrics(vac, rows))
+    both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
+    m[f"frc.bistable_branches_reached.vac{vac:g}"] = _metric(
+        len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled",
+        "count")
+    return m
+
+
+def _transient_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
+    """The plain transients at a few check points against the FEM orbits."""
+    m: dict[str, dict] = {}
+    tr = [r for r in rows if r.get("transient") and r["rom_stable"]]
+    if tr:
+        m[f"frc.transient_vs_orbit_max_rel.vac{vac:g}"] = _metric(
+            compare.max_abs(((r["transient"].get("vs_orbit") or {}).get("max_rel")) for r in tr), "1",
+            "largest |transient - FEM orbit| / orbit scale of the extrema at the stable points with a plain "
+            "transient (its last period; not recomputed by gyroval regress)", "error")
+        m[f"frc.transients_on_orbit.vac{vac:g}"] = _metric(
+            sum(((r["transient"].get("vs_orbit") or {}).get("max_rel") or 1.0) <= ON_ORBIT_REL for r in tr), "count",
+            f"stable points whose plain transient ended within {ON_ORBIT_REL:g} of the orbit scale of the FEM orbit "
+            "(FEM-ROM differences are ~1e-4 .. 1e-3)", "count")
+    unst = [r for r in rows if not r["rom_stable"] and r.get("departure")]
+    if unst:
+        m[f"frc.unstable_starts_left.vac{vac:g}"] = _metric(
+            sum(r["departure"]["verdict"].startswith("left to") for r in unst), "count",
+            "FEM runs started on unstable ROM orbits that left them and settled on a stable branch", "count")
+    for r in unst:
+        if r["role"] == "unstable" and r["departure"]["growth_per_period"]:
+            m[f"frc.unstable_growth_rel_diff.vac{vac:g}"] = _metric(
+                (r["departure"]["growth_per_period"] - 1) / (r["rom_multiplier"] - 1) - 1, "1",
+                "FEM growth rate per period of the departure from the mid-branch unstable ROM orbit "
+                "relative to the ROM's (mu - 1), minus 1 (not recomputed by gyroval regress)")
+            m[f"frc.unstable_growth_vs_fem_multiplier_rel_diff.vac{vac:g}"] = _metric(
+                r["departure"].get("growth_vs_fem_rel_diff"), "1",
+                "the same growth rate relative to the FEM orbit's (mu_FEM - 1), minus 1 (not recomputed by "
+                "gyroval regress)")
+    return m
+
+
+def fold_metrics(folds: list[dict] | None) -> dict[str, dict]:
+    """FEM folds from orbits next to the ROM folds (docs/validation.md, "FEM folds"); numbered by
+    increasing ROM fold frequency, as frc.rom_fold<i>_hz. Not recomputed by gyroval regress."""
+    m: dict[str, dict] = {}
+    by_vac: dict[float, list[dict]] = {}
+    for fd in folds or []:
+        by_vac.setdefault(fd["vac_v"], []).append(fd)
+    for vac, fds in by_vac.items():
+        for i, fd in enumerate(sorted(fds, key=lambda d: d["rom_fold_hz"])):
+            tag = f"fold{i + 1}"
+            fem, rom = fd["fem"], fd["rom_fit"]
+            ratio = fd["freq_ratio_rom_over_fem"]
+            m[f"frc.fem_{tag}_hz.vac{vac:g}"] = _metric(
+                fem["freq_hz"], "Hz", "FEM fold frequency: where the FEM orbits' largest |mu| crosses 1, on the "
+                "parabola f(q_pp) through the orbits on both sides (compare.fold_from_orbits)")
+            m[f"frc.fem_{tag}_minus_rom_fold_hz.vac{vac:g}"] = _metric(
+                None if fem["freq_hz"] is None else fem["freq_hz"] * ratio - fd["rom_fold_hz"], "Hz",
+                "FEM fold at equal detuning (x f_lin,ROM / f_lin,FEM) minus the ROM fold")
+            m[f"frc.fem_{tag}_q_pp_rel_diff.vac{vac:g}"] = _metric(
+                None if fem["q_pp"] is None else fem["q_pp"] / fd["rom_fold_q_pp"] - 1, "1",
+                "FEM/ROM - 1 of the q peak-to-peak amplitude at the fold")
+            m[f"frc.{tag}_fit_method_error_hz.vac{vac:g}"] = _metric(
+                None if rom["freq_hz"] is None else rom["freq_hz"] - fd["rom_fold_hz"], "Hz",
+                "the same fold fit on ROM orbits at the same probes minus the ROM's continuation fold (the "
+                "method's own error)")
+            m[f"frc.fem_{tag}_orbits_converged.vac{vac:g}"] = _metric(
+                fd["orbits_converged"], "count", f"FEM orbits converged of the {fd['orbits']} probing the fold",
+                "value")
+    return m
+
+
 def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None) -> dict:
     """metrics.json: every number with unit and definition (docs/validation.md)."""
     m: dict[str, dict] = {}
@@ -76,39 +200,13 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
             m[f"frc.rom_fold{i + 1}_hz.vac{c['vac_v']:g}"] = _metric(sp["freq_hz"], "Hz", "ROM fold frequency")
     for vac in settings.vacs:
         rows = [r for r in frc["checks"] if r["vac_v"] == vac]
-        for mode in ("abs_freq", "detuning"):
-            # every stable point where FEM settled counts; one without its error makes the max missing
-            errs = [(r.get(mode) or {}).get("max_rel") for r in rows if r["rom_stable"] and r["fem_outcome"] == "steady"]
-            m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = _metric(
-                compare.max_abs(errs), "1",
-                f"largest |FEM - ROM| / orbit scale over the stable checked points where FEM reached "
-                f"steady state, v_ac = {vac:g} V "
-                f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
-        stable_rows = [r for r in rows if r["rom_stable"]]
-        m[f"frc.stable_points_steady.vac{vac:g}"] = _metric(
-            sum(r["fem_outcome"] == "steady" for r in stable_rows), "count", "stable ROM points where FEM settled", "count")
-        m[f"frc.points_checked.vac{vac:g}"] = _metric(len(rows), "count", "ROM points checked by FEM transients", "count")
-        m[f"frc.rom_orbits_found.vac{vac:g}"] = _metric(
-            sum(all(math.isfinite(r[f"rom_{k}"]) for k in compare.EXTREMA) for r in rows), "count",
-            "checked points at which the ROM has its orbit (a regressed ROM may lose some)", "count")
-        unst = [r for r in rows if not r["rom_stable"] and r.get("departure")]
-        m[f"frc.unstable_starts_left.vac{vac:g}"] = _metric(
-            sum(r["departure"]["verdict"].startswith("left to") for r in unst), "count",
-            "FEM runs started on unstable ROM orbits that left them and settled on a stable branch", "count")
-        for r in unst:
-            if r["role"] == "unstable" and r["departure"]["growth_per_period"]:
-                m[f"frc.unstable_growth_rel_diff.vac{vac:g}"] = _metric(
-                    (r["departure"]["growth_per_period"] - 1) / (r["rom_multiplier"] - 1) - 1, "1",
-                    "FEM growth rate per period of the departure from the mid-branch unstable ROM orbit "
-                    "relative to the ROM's (mu - 1), minus 1 (not recomputed by gyroval regress)")
-        both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
-        m[f"frc.bistable_branches_reached.vac{vac:g}"] = _metric(
-            len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled",
-            "count")
+        m.update(_check_metrics(vac, rows))
+    m.update(fold_metrics(frc.get("folds")))
     m.update(sweep_metrics(sweeps))
     for k, v in timings.items():
         m[f"cost.{k.lower().replace(' ', '_')}_s"] = _metric(v, "s", f"wall time: {k}", "cost")
     reference = {"linear": lin, "static": stat, "mesh": {k: v for k, v in mesh.items() if k != "rows"},
+                 "fem_folds": frc.get("folds") or [],
                  "frc_checks": frc["checks"], "fem_linear_drive_hz": frc["fem_linear_drive_hz"]}
     if sweeps:
         reference["sweeps"] = sweeps

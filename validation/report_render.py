@@ -95,25 +95,22 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
         folds = sorted(sp["freq_hz"] for sp in c["special_points"] if sp["type"] == "fold")
         L.append(f"* v_ac = {c['vac_v']:g} V: {len(c['points'])} ROM points, {len(folds)} folds"
                  + (f" at {', '.join(f'{f:.3f}' for f in folds)} Hz" if folds else ""))
-    L += ["", "| v_ac (V) | f (Hz) | role | ROM stable | FEM outcome | periods | FEM branch | max rel err (same f) | max rel err (same detuning) |",
-          "|---:|---:|---|---|---|---:|---|---:|---:|"]
+    L += ["", "Every point: the FEM periodic orbit (Newton-Krylov on the FEM one-period map from the ROM "
+              "orbit mapped onto the beam; residual ||P(z) - z|| / ||z||; periods = one-period integrations, "
+              "Newton + Arnoldi multipliers) and its largest Floquet multiplier modulus beside the ROM's.", "",
+          "| v_ac (V) | f (Hz) | role | FEM outcome | residual | periods | ROM max abs(mu) | FEM max abs(mu) | "
+          "stable ROM / FEM | FEM branch | max rel err (same f) | max rel err (same detuning) |",
+          "|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|---:|"]
+    yn = {True: "yes", False: "no", None: "-"}
     for r in frc["checks"]:
         a = r["abs_freq"]["max_rel"] if r.get("abs_freq") else None
         d = r["detuning"].get("max_rel") if isinstance(r.get("detuning"), dict) else None
-        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {'yes' if r['rom_stable'] else 'no'} | "
-                 f"{r['fem_outcome']} | {r['fem_periods']} | {r['fem_branch']} | {_fmt(a, '.2e')} | {_fmt(d, '.2e')} |")
-    unst = [r for r in frc["checks"] if r.get("departure")]
-    if unst:
-        L += ["", "FEM started on unstable ROM orbits (verdict, docs/validation.md): growth of the "
-                  "departure per period vs the ROM's unstable multiplier.", "",
-              "| v_ac (V) | f (Hz) | ROM multiplier | FEM growth | periods run / ROM departure estimate | "
-              "final deviation | verdict |", "|---:|---:|---:|---:|---:|---:|---|"]
-        for r in unst:
-            dep = r["departure"]
-            L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['rom_multiplier']:.5f} | "
-                     f"{_fmt(dep['growth_per_period'], '.5f')} | {r['fem_periods']} / "
-                     f"{_fmt(r['departure_periods_rom'], '.0f')} | {_fmt(dep['final_deviation'], '.2e')} | "
-                     f"{dep['verdict']} |")
+        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {r['fem_outcome']} | "
+                 f"{_fmt(r.get('fem_residual'), '.1e')} | {r['fem_periods']} | {_fmt(r['rom_multiplier'], '.6f')} | "
+                 f"{_fmt(r.get('fem_multiplier'), '.6f')} | {yn[r['rom_stable']]} / {yn[r.get('fem_stable')]} | "
+                 f"{r['fem_branch']} | {_fmt(a, '.2e')} | {_fmt(d, '.2e')} |")
+    L += _render_transients(frc["checks"])
+    L += _render_folds(frc.get("folds") or [])
     L += render_sweeps(sweeps, s, mesh)
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
@@ -125,6 +122,46 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
             L.append(f"| {k[5:-2]} | {_fmt(v['value'], '.1f')} |")
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     return "\n".join(L) + "\n"
+
+
+def _render_transients(checks: list[dict]) -> list[str]:
+    """The plain transients (the independent check of the orbits)."""
+    tr = [r for r in checks if r.get("transient")]
+    if not tr:
+        return []
+    L = ["", "Plain FEM transients from the ROM orbit (independent check): a stable one must settle on the FEM "
+             "orbit; from an unstable one the departure grows per period at the FEM multiplier.", "",
+         "| v_ac (V) | f (Hz) | role | outcome | periods (max) | branch | max rel diff to orbit | "
+         "growth / FEM mu / ROM mu | verdict |", "|---:|---:|---|---|---:|---|---:|---|---|"]
+    for r in tr:
+        t, dep = r["transient"], r.get("departure") or {}
+        vs = (t.get("vs_orbit") or {}).get("max_rel")
+        growth = (f"{_fmt(dep.get('growth_per_period'), '.5f')} / {_fmt(dep.get('fem_multiplier'), '.5f')} / "
+                  f"{_fmt(r['rom_multiplier'], '.5f')}") if dep else "-"
+        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {t['outcome']} | {t['periods']} "
+                 f"({t['max_periods']}) | {t['branch']} | {_fmt(vs, '.2e')} | {growth} | {dep.get('verdict', '-')} |")
+    return L
+
+
+def _render_folds(folds: list[dict]) -> list[str]:
+    """FEM folds from orbits next to the ROM folds."""
+    if not folds:
+        return []
+    L = ["", "FEM folds: FEM orbits on both sides of each ROM fold (at equal detuning, 2 frequencies x 2 "
+             "branches); the fold is where the largest multiplier crosses 1, on the parabola f(q_pp) through "
+             "them. The same fit on ROM orbits gives the method's error.", "",
+         "| v_ac (V) | ROM fold (Hz) | FEM fold (Hz) | FEM at equal detuning - ROM (Hz) | parabola vertex (Hz) | "
+         "q_pp ROM / FEM | fit on ROM - ROM fold (Hz) | orbits converged | max residual |",
+         "|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
+    for fd in sorted(folds, key=lambda d: (d["vac_v"], d["rom_fold_hz"])):
+        fem, rom = fd["fem"], fd["rom_fit"]
+        ff = fem["freq_hz"]
+        diff = None if ff is None else ff * fd["freq_ratio_rom_over_fem"] - fd["rom_fold_hz"]
+        err = None if rom["freq_hz"] is None else rom["freq_hz"] - fd["rom_fold_hz"]
+        L.append(f"| {fd['vac_v']:g} | {fd['rom_fold_hz']:.4f} | {_fmt(ff, '.4f')} | {_fmt(diff, '+.4f')} | "
+                 f"{_fmt(fem['vertex_freq_hz'], '.4f')} | {fd['rom_fold_q_pp']:.5f} / {_fmt(fem['q_pp'], '.5f')} | "
+                 f"{_fmt(err, '+.4f')} | {fd['orbits_converged']} / {fd['orbits']} | {_fmt(fd['max_residual'], '.1e')} |")
+    return L
 
 
 def _residuals_note(metrics: dict, lin: dict, mesh: dict) -> list[str]:

@@ -139,10 +139,12 @@ class ReportSections:
         return {"rows": rows, "rates": r["rates"], "residual_rel_error": residual, "elements": s.elements}
 
     def frc(self, linear: dict) -> dict:
-        """ROM FRCs, selected points checked by FEM transients started on the ROM orbit."""
+        """ROM FRCs; at selected points the FEM periodic orbit (Newton-Krylov on the FEM period map,
+        started from the ROM orbit mapped onto the beam) with its Floquet multipliers; plain FEM
+        transients at a few of them (the independent check); FEM folds from orbits next to the
+        ROM folds (docs/validation.md, section 3)."""
         s = self.settings
         rom = self.rom
-        opts = FrcOptions()
         problem = gyroscope_problem(rom)
         rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
         rom_lin = linear_frequencies(self.params)["drive_hz"]
@@ -151,47 +153,146 @@ class ReportSections:
             z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
             fem_lin = z[0]["fem_drive_hz"] * (rom_lin / z[0]["rom_drive_hz"]) if z else rom_lin
         ratio = rom_lin / fem_lin  # ROM frequency at the FEM's detuning = f * ratio
-        curves, checks, tasks = [], [], []
+        curves, checks, orbit_tasks, transients = [], [], [], {}
         t0 = time.perf_counter()
         for vac in s.vacs:
-            curve = frequency_response(rom, vac, opts)
+            curve = frequency_response(rom, vac, FrcOptions())
             curves.append(curve)
             self.rom_curves[vac] = curve
             for cp in compare.select_points(curve, s.points):
-                lo, hi = self.check_periods(cp)
-                tasks.append(Task("gyroval.validation.fem_tasks:fem_transient",
-                                  {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
-                                   "n_elements": s.elements, "initial": self._beam_initial(cp.x0),
-                                   "max_periods": hi, "steps_per_period": s.steps_per_period,
-                                   "steady_rtol": s.steady_rtol, "min_periods": lo},
-                                  f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"))
+                label = f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"
+                orbit_tasks.append(self._orbit_task(vac, cp.freq_hz, cp.x0, f"orbit {label}"))
+                if cp.role in TRANSIENT_ROLES:
+                    transients[len(checks)] = self._transient_task(vac, cp, f"transient {label}")
                 checks.append((vac, curve, cp))
+        fold_plan = self._fold_plan(problem, ratio)
         self.timings["ROM continuation"] = time.perf_counter() - t0
-        # longest runs first, so that the pool's last task is a short one
-        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].inputs["max_periods"])
-        done = self._run([tasks[i] for i in order], "FEM transients")
-        fem = [None] * len(tasks)
-        for i, r in zip(order, done):
-            fem[i] = r
+        fold_tasks = [self._orbit_task(pl["vac_v"], f / ratio, x, f"fold orbit f={f / ratio:.3f}")
+                      for pl in fold_plan for f, x in pl["probes"]]
+        # longest runs (the transients) first, so that the pool's last task is a short one
+        order = sorted(transients, key=lambda i: -transients[i].inputs["max_periods"])
+        done = self._run([transients[i] for i in order] + orbit_tasks + fold_tasks, "FEM orbits and transients")
+        tr = dict(zip(order, done[:len(order)]))
+        orbits = done[len(order):len(order) + len(orbit_tasks)]
+        fold_orbits = done[len(order) + len(orbit_tasks):]
+        folds = self._fem_folds(fold_plan, fold_orbits, ratio)
         rows = []
-        for (vac, curve, cp), task, r in zip(checks, tasks, fem):
-            row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
-                   "rom_x0": list(cp.x0),
-                   **{f"rom_{k}": v for k, v in cp.rom.items()},
-                   "fem_outcome": r.get("outcome"), "fem_periods": r.get("periods"), "fem_wall_s": r.get("wall_s"),
-                   **{f"fem_{k}": r.get(k) for k in compare.EXTREMA},
-                   "fem_branch": compare.settled_branch(curve, cp.freq_hz, r),
-                   "rom_multiplier": cp.multiplier, "fem_max_periods": task.inputs["max_periods"]}
-            if not cp.stable:
-                row["departure_periods_rom"] = compare.departure_periods(cp.multiplier)
-                row["departure"] = compare.unstable_departure(
-                    r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"], cp.multiplier,
-                    r.get("outcome"), row["fem_branch"], curve, cp.freq_hz)
-            if r.get("outcome") == "failed":
-                row["fem_error"] = r.get("error") or r.get("message")
+        for i, ((vac, curve, cp), o) in enumerate(zip(checks, orbits)):
+            row = self._check_row(vac, curve, cp, o)
+            beyond = compare.beyond_fem_fold(row["freq_hz"], vac, folds)
+            if row["fem_outcome"] == "not-converged" and beyond is not None:
+                row["fem_outcome"] = "beyond-fem-fold"
+                row["fem_beyond_fold_hz"] = beyond
+            if i in tr:
+                self._transient_check(row, curve, cp, tr[i], transients[i])
             rows.append(score_check(rom, problem, row, ratio))
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
-                "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin}
+                "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
+                "folds": folds}
+
+    def _orbit_task(self, vac: float, freq_hz: float, x0, label: str) -> Task:
+        s = self.settings
+        return Task("gyroval.validation.fem_tasks:fem_orbit",
+                    {"device": self._device_at(v_ac_v=vac), "freq_hz": float(freq_hz), "v_ac_v": vac,
+                     "n_elements": s.elements, "initial": self._beam_initial(x0),
+                     "steps_per_period": s.steps_per_period, "tol": s.orbit_tol,
+                     "max_periods": s.orbit_max_periods}, label)
+
+    def _transient_task(self, vac: float, cp, label: str) -> Task:
+        s = self.settings
+        lo, hi = self.check_periods(cp)
+        return Task("gyroval.validation.fem_tasks:fem_transient",
+                    {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
+                     "n_elements": s.elements, "initial": self._beam_initial(cp.x0), "max_periods": hi,
+                     "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol, "min_periods": lo},
+                    label)
+
+    def _check_row(self, vac: float, curve, cp, o: dict) -> dict:
+        """A check row from the ROM point ``cp`` and the FEM orbit result ``o`` (fem_tasks.fem_orbit)."""
+        mu_fem = o.get("mu_max")
+        fem_stable = (mu_fem < 1.0) if o.get("outcome") == "converged" and mu_fem is not None else None
+        row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
+               "rom_x0": list(cp.x0), **{f"rom_{k}": v for k, v in cp.rom.items()},
+               "rom_multiplier": cp.multiplier,
+               "rom_multipliers": [list(m) for m in curve.points[cp.index].multipliers],
+               "fem_outcome": o.get("outcome"), "fem_periods": o.get("periods"), "fem_wall_s": o.get("wall_s"),
+               **{f"fem_{k}": o.get(k) for k in compare.EXTREMA},
+               "fem_residual": o.get("residual"), "fem_multiplier": mu_fem,
+               "fem_multipliers": o.get("multipliers") or [], "fem_stable": fem_stable,
+               "stability_agrees": fem_stable is not None and fem_stable == cp.stable,
+               "fem_branch": ("unstable" if fem_stable is False
+                              else compare.settled_branch(curve, cp.freq_hz, o))}
+        if o.get("outcome") == "failed":
+            row["fem_error"] = o.get("error") or o.get("message")
+        return row
+
+    def _transient_check(self, row: dict, curve, cp, r: dict, task: Task) -> None:
+        """The plain transient at a check point against the orbit: a stable one must settle on it;
+        from an unstable one it leaves at the rate of the FEM multiplier (docs/validation.md)."""
+        t = {"outcome": r.get("outcome"), "periods": r.get("periods"), "wall_s": r.get("wall_s"),
+             "max_periods": task.inputs["max_periods"], **{k: r.get(k) for k in compare.EXTREMA}}
+        orbit = {k: row[f"fem_{k}"] for k in compare.EXTREMA}
+        t["branch"] = compare.settled_branch(curve, cp.freq_hz, r)
+        if cp.stable and row["fem_outcome"] == "converged" and all(v is not None for v in orbit.values()):
+            t["vs_orbit"] = compare.extrema_errors(r, orbit)
+        row["transient"] = t
+        if not cp.stable:
+            row["departure_periods_rom"] = compare.departure_periods(cp.multiplier)
+            dep = compare.unstable_departure(r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"],
+                                             cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz)
+            mu = row["fem_multiplier"]
+            dep["fem_multiplier"] = mu
+            dep["growth_vs_fem_rel_diff"] = ((dep["growth_per_period"] - 1) / (mu - 1) - 1
+                                             if dep["growth_per_period"] and mu and mu > 1 else None)
+            row["departure"] = dep
+
+    def _fold_plan(self, problem, ratio: float) -> list[dict]:
+        """Per ROM fold of each curve: probe frequencies next to it, the ROM orbits there on both
+        sides (shooting Newton from the curve) with their multipliers, and the ROM's own fold fit
+        (compare.fold_from_orbits; its error against the continuation fold is the method's)."""
+        from gyroval.rom.continuation.newton_krylov import flow_period_map, floquet_multipliers_arnoldi
+
+        plan = []
+        for vac, curve in self.rom_curves.items():
+            if len(curve.folds()) < 2:
+                continue
+            for fp in compare.fold_probes(curve):
+                probes, amp, mu, freq = [], [], [], []
+                for f, guesses in fp["probes"]:
+                    par = self.rom.par(f, vac)
+                    for g in guesses:
+                        try:
+                            x = periodic_orbit(problem, par, x_guess=np.asarray(g))
+                        except (RuntimeError, FloatingPointError):
+                            continue
+                        e = orbit_extrema(self.rom, x, par)
+                        m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, par), x, 4, 4)
+                        probes.append((f, x))
+                        amp.append(e["q_max"] - e["q_min"])
+                        mu.append(float(np.max(np.abs(m))))
+                        freq.append(f)
+                sp = fp["fold"]
+                side = float(np.sign(fp["probes"][0][0] - sp["freq_hz"])) if fp["probes"] else 0.0
+                plan.append({"vac_v": vac, "band_side": side, "rom_fold_hz": sp["freq_hz"], "rom_fold_q_pp": sp["q_max"] - sp["q_min"],
+                             "probes": probes, "rom_fit": compare.fold_from_orbits(amp, mu, freq)})
+        return plan
+
+    @staticmethod
+    def _fem_folds(plan: list[dict], orbits: list[dict], ratio: float) -> list[dict]:
+        """FEM folds from the FEM orbits at the probes (FEM frequencies f / ratio)."""
+        out, it = [], iter(orbits)
+        for pl in plan:
+            res = [next(it) for _ in pl["probes"]]
+            ok = [(r, f) for r, (f, _) in zip(res, pl["probes"]) if r.get("outcome") == "converged"]
+            fit = compare.fold_from_orbits([r["q_max"] - r["q_min"] for r, _ in ok], [r["mu_max"] for r, _ in ok],
+                                           [f / ratio for _, f in ok])
+            out.append({"vac_v": pl["vac_v"], "freq_ratio_rom_over_fem": ratio, "band_side": pl["band_side"], "rom_fold_hz": pl["rom_fold_hz"], "rom_fold_q_pp": pl["rom_fold_q_pp"],
+                        "rom_fit": pl["rom_fit"], "fem": fit, "orbits_converged": len(ok),
+                        "orbits": len(res), "max_residual": max((r["residual"] for r, _ in ok), default=None),
+                        "periods": sum(r.get("periods") or 0 for r in res),
+                        "probes_fem_hz": [f / ratio for f, _ in pl["probes"]],
+                        "fem_multipliers": [r.get("mu_max") for r in res]})
+        return out
 
     def sweeps(self, frc: dict) -> dict:
         """Stepwise FEM and ROM sweeps up and down through the ROM's bistable band (validation.sweep);
@@ -265,19 +366,24 @@ class ReportSections:
         return lo, (int(math.ceil(need)) if need <= s.unstable_max_periods else s.max_periods)
 
 
+#: check-point roles that also get a plain FEM transient (the independent check of the orbits):
+#: one stable point per branch of the bistable band and the middle of the unstable branch
+TRANSIENT_ROLES = ("bistable-lower", "bistable-upper", "unstable")
+
+
 def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     """Fill a check row's errors: at equal excitation frequency (ROM extrema of the row) and at
     equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit)."""
     fem = {k: row[f"fem_{k}"] for k in compare.EXTREMA} | {"outcome": row["fem_outcome"]}
     rom_ext = {k: row[f"rom_{k}"] for k in compare.EXTREMA}
-    steady = row["fem_outcome"] == "steady"
-    # a run that hit max_periods is still scored (its table row says so), but only steady runs
-    # enter the summary metrics: near a fold the slowest multiplier -> 1 and convergence crawls
+    steady = row["fem_outcome"] in ("steady", "converged")
+    # a run that hit max_periods (an orbit solve that did not converge) is still scored (its
+    # table row says so), but only converged ones enter the summary metrics
     scored = (steady or (row["fem_outcome"] == "not-converged" and fem.get("q_max") is not None)) and all(
         np.isfinite(v) for v in rom_ext.values())
     row["abs_freq"] = compare.extrema_errors(fem, rom_ext) if scored else None
     row["detuning"] = None
-    if scored and row["rom_stable"]:
+    if scored:
         par = rom.par(row["freq_hz"] * ratio, row["vac_v"])
         try:
             x = periodic_orbit(problem, par, x_guess=np.array(row["rom_x0"]))
