@@ -186,7 +186,7 @@ def test_a_missing_fem_number_at_a_check_point_makes_the_metric_missing():
 
     base = copy.deepcopy(BASE)
     row = next(r for r in base["reference"]["frc_checks"]
-               if r["vac_v"] == 1.0 and r["rom_stable"] and r["fem_outcome"] == "steady")
+               if r["vac_v"] == 1.0 and r["rom_stable"] and r["fem_outcome"] in ("steady", "converged"))
     row["fem_q_max"] = None
     run = rom_metrics_against_baseline(base)
     assert run["metrics"]["frc.max_rel_err.abs_freq.vac1"]["value"] is None
