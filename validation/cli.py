@@ -214,17 +214,31 @@ def cmd_frc(args: argparse.Namespace) -> None:
     opts = _frc_options(args, params)
     checks.make_out_dir(out)
     rom = _rom(args, params)
-    curves = []
+    if args.model == "fem" and not 1 <= args.elements <= 64:
+        raise CliError(f"--elements = {args.elements}: must be an integer in [1, 64]")
+    curves, rom_curves = [], []
     for vac in vacs:
-        curve = frequency_response(rom, vac, opts)
+        if args.model == "fem":   # FEM orbits continued by Newton-Picard; the ROM curve for the figure
+            from gyroval.fem.frc import fem_frequency_response
+            curve = fem_frequency_response(params, vac, n_elements=args.elements, freq_min_hz=opts.freq_min_hz,
+                                           freq_max_hz=opts.freq_max_hz)
+            rom_curves.append(frequency_response(rom, vac, opts).to_dict())
+        else:
+            curve = frequency_response(rom, vac, opts)
+            curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
         curves.append(curve.to_dict())
-        curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
-    data = {"device": params.to_dict(), "curves": curves, "modes": args.modes}
+    data = {"device": params.to_dict(), "curves": curves, "modes": args.modes, "model": args.model}
+    if args.model == "fem":
+        data.update(elements=args.elements, rom_curves=rom_curves)
     atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
-    plot_frc(curves, out / "frc.png")
+    if args.model == "fem":
+        from gyroval.validation.plots import plot_frc_models
+        plot_frc_models(curves, rom_curves, out / "frc.png")
+    else:
+        plot_frc(curves, out / "frc.png")
     lines = []
     for c in curves:
         folds = [sp for sp in c["special_points"] if sp["type"] == "fold"]
@@ -528,7 +542,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vac", dest="vac_list", type=float, action="append", metavar="V",
                    help="AC amplitude, V (repeat for several curves; default: the device's)")
     add_range(p)
-    add_modes(p)
+    add_model(p)
     p = add("folds", cmd_folds, "fold curves in (excitation frequency, v_ac): the bistable region")
     p.add_argument("--vac-max", type=float, default=2.0, metavar="V", help="largest v_ac, V (default 2)")
     add_range(p)

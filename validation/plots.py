@@ -70,6 +70,22 @@ def plot_frc(curves: Sequence[dict], path: str | Path) -> Path:
     return _save(fig, path, 130)
 
 
+def plot_frc_models(fem_curves: Sequence[dict], rom_curves: Sequence[dict], path: str | Path) -> Path:
+    """FEM FRC (stable filled, unstable open, special points) with the ROM curve at the same
+    v_ac overlaid as a line (``gyroval frc --model fem``)."""
+    n = len(fem_curves)
+    fig, axes = plt.subplots(n, 2, figsize=(10, 3.4 * n), squeeze=False)
+    for i, (curve, rom) in enumerate(zip(fem_curves, rom_curves)):
+        f_rom = np.array([p["freq_hz"] for p in rom["points"]]) / 1e3
+        for j, coord in enumerate(("p", "q")):
+            ax = axes[i, j]
+            for ext in ("max", "min"):
+                ax.plot(f_rom, [p[f"{coord}_{ext}"] for p in rom["points"]], "-", color="tab:orange", lw=1.0,
+                        zorder=0, label="ROM" if ext == "max" else None)
+            _panel(ax, curve, coord, f"{coord}, v_ac = {curve['vac_v']:g} V: FEM ({curve['discretisation']}) and ROM")
+    return _save(fig, path, 130)
+
+
 def plot_fold_map(fold_curves: Sequence[dict], path: str | Path, xlabel: str, ylabel: str,
                   title: str = "") -> Path:
     """Fold curves in a parameter plane: the bistable region lies between them."""

@@ -1,0 +1,130 @@
+"""FEM frequency-response curve: periodic orbits of the exudyn model continued in the drive
+frequency (issue 10, item 4; docs/fem-model.md, "FEM frequency continuation").
+
+The continuation is the engine's: rom.continuation.newton_picard.map_continuation (the one
+pseudo-arclength driver, Newton-Picard on the dominant Floquet directions). This module only
+supplies the black-box map P(x, lam): lam = freq_hz / f_ref, x = z / z_scale with z the
+FEM period map's vector (fem.period_map.FemPeriodMap, one exudyn system per frequency, the
+last few kept), started from the ROM orbit at the lower end mapped onto the beam and
+converged by Newton-Krylov (fem.orbit). The result is a rom.frc.FrcCurve (the ROM's schema).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import numpy as np
+
+from gyroval.rom.continuation import ContinuationOptions
+from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.continuation.newton_picard import map_continuation
+from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+
+from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, rom_orbits_at, rom_state_of
+from .period_map import FemPeriodMap, PeriodMapValue
+
+__all__ = ["fem_frequency_response", "FemMapInFrequency", "N_DOMINANT"]
+
+#: Dominant Floquet directions carried by Newton: the four first-mode multipliers near the
+#: unit circle and the pair at |mu| ~ 0.33 (docs/fem-model.md, "Multipliers"); the rest are
+#: ~0 (higher modes, algorithmic modes of generalized alpha), handled by Picard.
+N_DOMINANT = 6
+#: Monodromy products: central differences with step 1e-4 of the state norm (forward ones moved
+#: the multiplier next to the fold by 2e-3, docs/fem-model.md "Perturbations and constraints").
+FD_STEP = 1e-4
+#: Default resolution: at most (f_max - f_min) / MIN_POINTS per step (the ROM takes 150; a FEM
+#: point costs ~15-25 periods, so the FEM curve is coarser away from folds, where the
+#: arclength step control refines it anyway).
+MIN_POINTS = 30
+#: Corrector tolerance (relative step): the map's noise is 0.5-1.6e-9 of the state norm.
+NEWTON_TOL = 3e-8
+
+
+class FemMapInFrequency:
+    """P(x, lam) of the FEM for the engine: lam = freq_hz / f_ref_hz, x = z / z_scale (O(1)).
+
+    One FemPeriodMap per frequency (built on first use; the ``keep`` most recent are kept:
+    the corrector and the d/dlam difference alternate between two or three frequencies)."""
+
+    def __init__(self, params: DeviceParams, f_ref_hz: float, v_ac_v: float, n_elements: int,
+                 steps_per_period: int, z_scale: float = 1.0, keep: int = 4):
+        self.params, self.f_ref_hz, self.v_ac_v = params, float(f_ref_hz), float(v_ac_v)
+        self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
+        self.z_scale, self.keep = float(z_scale), int(keep)
+        self._maps: OrderedDict = OrderedDict()
+        self.evaluations = 0
+
+    def period_map(self, freq_hz: float) -> FemPeriodMap:
+        key = float(freq_hz)
+        m = self._maps.get(key)
+        if m is None:
+            m = FemPeriodMap(self.params, key, v_ac_v=self.v_ac_v, n_elements=self.n_elements,
+                             steps_per_period=self.steps_per_period)
+            self._maps[key] = m
+            while len(self._maps) > self.keep:
+                self._maps.popitem(last=False)
+        else:
+            self._maps.move_to_end(key)
+        return m
+
+    def __call__(self, x: np.ndarray, lam: float) -> PeriodMapValue:
+        self.evaluations += 1
+        v = self.period_map(lam * self.f_ref_hz)(np.asarray(x, dtype=float) * self.z_scale)
+        if v.state is None:
+            return v
+        return PeriodMapValue(v.state / self.z_scale, v.extrema, v.outcome, v.fem_state, v.message, v.wall_s)
+
+
+def _mults(mu) -> list:
+    return [[float(np.real(z)), float(np.imag(z))] for z in np.asarray(mu)]
+
+
+def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_elements: int = 4,
+                           steps_per_period: int = 300, freq_min_hz: float | None = None,
+                           freq_max_hz: float | None = None, max_step_hz: float | None = None,
+                           max_points: int = 2000, n_dominant: int = N_DOMINANT,
+                           fd_step: float = FD_STEP) -> FrcCurve:
+    """FEM FRC of p and q (beam end / g) at fixed v_ac (V; default the device's) from
+    freq_min_hz to freq_max_hz (default the ROM's +-3 % range), continued upwards from the ROM
+    orbit at freq_min_hz mapped onto the beam. Points: stability and the n_dominant dominant
+    multipliers; special points: folds etc. (SI, as rom.frc.frequency_response). A failed start
+    or step ends the curve with its stop_reason (never an exception)."""
+    v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    if not math.isfinite(v_ac):
+        raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
+    if int(n_elements) != n_elements or n_elements < 1:
+        raise ValueError(f"n_elements = {n_elements!r}: must be an integer >= 1")
+    rom = GyroscopeROM(params)
+    lo_def, hi_def = default_range_hz(rom)
+    f_lo, f_hi = freq_min_hz or lo_def, freq_max_hz or hi_def
+    if not (0 < f_lo < f_hi):
+        raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
+    orbits = rom_orbits_at(rom, f_lo, v_ac)
+    if "rom-lower" not in orbits:
+        raise ValueError(f"freq_min_hz = {f_lo}: the ROM has no periodic orbit there to start from")
+    fmap0 = FemPeriodMap(params, f_lo, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
+    z0 = fmap0.vector_from_state(rom_state_of(rom, orbits["rom-lower"]))
+    start = newton_krylov_orbit(fmap0, z0, tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS, multipliers=False)
+    if start.outcome != "converged":
+        return FrcCurve(v_ac, [], [], f"no FEM orbit at the start {f_lo} Hz: {start.outcome} "
+                        f"(residual {start.residual:.3g}) {start.message}", "newton-picard", 0.0)
+    z_scale = float(np.max(np.abs(start.state)))
+    pmap = FemMapInFrequency(params, f_lo, v_ac, n_elements, steps_per_period, z_scale)
+    step = (max_step_hz or (f_hi - f_lo) / MIN_POINTS) / f_lo
+    opts = ContinuationOptions(ds=step, ds_max=0.05, ds_min=1e-9, direction=1, par_min=1.0 - 1e-12,
+                               par_max=f_hi / f_lo, max_dpar=step, max_steps=max_points, newton_tol=NEWTON_TOL,
+                               event_newton_tol=NEWTON_TOL, event_tol=1e-6, newton_maxit=12,
+                               newton_fast=6, newton_slow=10)
+    br = map_continuation(pmap, start.state / z_scale, 1.0, opts, n_dominant=n_dominant, fd_step=fd_step,
+                          lam_step=1e-8, central=True)
+    points = [FrcPoint(float(lam * f_lo), *[float(v) for v in e[:4]], bool(s), _mults(mu))
+              for lam, e, s, mu in zip(br.lam, br.extrema, br.stable, br.multipliers)]
+    specials = [{"type": sp.type, "freq_hz": float(sp.par * f_lo), "vac_v": v_ac, "vdc_v": params.v_dc_v,
+                 "p_max": float(sp.xmax[0]), "p_min": float(sp.xmax[1]), "q_max": float(sp.xmax[2]),
+                 "q_min": float(sp.xmax[3]), "multipliers": _mults(sp.multipliers)} for sp in br.special_points]
+    return FrcCurve(v_ac, points, specials, br.stop_reason,
+                    f"fem newton-picard ({n_elements} elements, {steps_per_period} steps/period)",
+                    br.elapsed_s, br)
