@@ -203,10 +203,27 @@ def first_mode_hz(params: DeviceParams) -> float:
     return float(rom.hz_from_om(max(math.sqrt(c.k_p / c.m_p), math.sqrt(c.k_q / c.m_q))))
 
 
+#: Floor of the orbit scale, as a fraction of the static (mean) CoM-end deflection: without a
+#: drive (v_ac = 0) the orbit's amplitude is zero and "relative to the amplitude" has no meaning,
+#: so a static state never counted as steady (it ran to the step cap as not-converged). 1e-3 of
+#: the mean deflection is far below every forced amplitude the report checks (the 0.1 V curve's
+#: peak-to-peak drive amplitude is >= 0.66 of its mean at the ends of the +-3 % range, measured),
+#: so forced orbits keep their amplitude-relative test.
+STATIC_SCALE_FRACTION = 1e-3
+
+
+def orbit_scale(extrema: np.ndarray) -> np.ndarray:
+    """Per-period orbit scale (periods,) from extrema rows [p_max, p_min, q_max, q_min, ...]: the
+    larger peak-to-peak amplitude, floored at STATIC_SCALE_FRACTION of the larger mean deflection."""
+    a = np.atleast_2d(np.asarray(extrema, dtype=float))
+    pp = np.maximum(a[:, 0] - a[:, 1], a[:, 2] - a[:, 3])
+    mean = np.maximum(np.abs(a[:, 0] + a[:, 1]), np.abs(a[:, 2] + a[:, 3])) / 2
+    return np.maximum(np.maximum(pp, STATIC_SCALE_FRACTION * mean), 1e-300)
+
+
 def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:
     a = np.array(hist[-(n + 1):])
-    amp = max(a[-1, 0] - a[-1, 1], a[-1, 2] - a[-1, 3], 1e-300)
-    return bool(np.max(np.abs(np.diff(a, axis=0))) <= rtol * amp)
+    return bool(np.max(np.abs(np.diff(a, axis=0))) <= rtol * orbit_scale(a[-1])[0])
 
 
 def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
@@ -226,7 +243,7 @@ def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
     out = np.full(len(a), np.nan)
     if len(a) < 2:
         return out
-    amp = np.maximum(np.maximum(a[:, 0] - a[:, 1], a[:, 2] - a[:, 3]), 1e-300)
+    amp = orbit_scale(a)
     d = np.r_[np.nan, np.max(np.abs(np.diff(a, axis=0)), axis=1) / amp[1:]]
     for k in range(3, len(a)):
         d0, d1, d2 = d[k - 2], d[k - 1], d[k]

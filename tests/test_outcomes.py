@@ -76,6 +76,18 @@ def test_rom_vac_zero_is_the_static_equilibrium():
     assert r.q_max == r.q_min == st.drive.coordinate
 
 
+def test_fem_vac_zero_settles_as_a_static_state():
+    """Without a drive the orbit's amplitude is zero: the steady test's scale is floored at 1e-3 of
+    the mean deflection (fem.transient.orbit_scale), so the static state is steady (it ran to the
+    step cap as not-converged before) and sits at the ROM's static deflection to the single-mode
+    ROM's static error (2.3e-3 low at 10 V, docs/validation.md: allowed 3e-3)."""
+    r = simulate(P, 34700.0, v_ac_v=0.0, n_elements=2, max_periods=1500)  # the CLI's steady test
+    assert r.outcome == "steady", r.message
+    st = static_equilibrium(GyroscopeROM(P))
+    assert abs(r.q_max - r.q_min) <= 1e-6 * r.q_max          # a static state: no orbit left
+    assert r.q_max == pytest.approx(st.drive.coordinate, rel=3e-3)
+
+
 def test_frc_point_beyond_the_gap_limit_is_not_stored():
     # 1.1 V with a gap limit of 0.6 g: the engine stores the point its stop predicate rejects
     # (0.604 g); the FRC ends the branch before it, every stored point stays inside

@@ -108,3 +108,33 @@ def test_report_with_unreachable_scheduler_fails_in_one_line(tmp_path):
     assert r.returncode == 2 and time.perf_counter() - t0 < 30
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].count("--scheduler tcp://127.0.0.1:1") == 1, r.stderr  # named once
+
+
+def test_scheduler_address_of_a_non_dask_server_is_a_usage_error():
+    """A TCP server that answers with garbage (here: an HTTP reply) made Dask allocate from a
+    garbage length prefix (MemoryError, a traceback): it is a one-line usage error."""
+    pytest.importorskip("dask.distributed")
+    import socket
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(5)
+
+    def serve():
+        while True:
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                return
+            with c:
+                c.sendall(b"HTTP/1.1 200 OK\r\n\r\n" + b"\xff" * 64)
+                time.sleep(0.5)
+
+    threading.Thread(target=serve, daemon=True).start()
+    from gyroval.validation.tasks import dask_executor
+    try:
+        with pytest.raises(UsageError, match="not a Dask scheduler"):
+            dask_executor(f"tcp://127.0.0.1:{srv.getsockname()[1]}", timeout_s=3)
+    finally:
+        srv.close()

@@ -415,3 +415,6 @@ def dask_executor(scheduler: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Exe
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc) or type(exc).__name__
         raise UsageError(f"--scheduler {scheduler}: no Dask scheduler reachable there "
                          f"(tcp://host:port; {why})") from None
+    except MemoryError:  # Dask read a garbage length prefix from a server that is not a scheduler
+        raise UsageError(f"--scheduler {scheduler}: the server there does not speak the Dask protocol "
+                         "(not a Dask scheduler)") from None
