@@ -198,3 +198,17 @@ def test_quick_report_passes_the_shipped_quick_baseline(tmp_path):
     result = json.loads(r.stdout)
     assert r.returncode == 0 and result["worse"] == [] and result["missing"] == [], r.stdout
     assert len(result["checked"]) >= 20
+
+
+def test_report_near_static_pullin_is_a_result(tmp_path):
+    """Issue 11: at V_DC = 39.3 V (0.5 % below the FEM's static pull-in, 39.503 V) the 1 V FRC has
+    no orbit inside the gap: the report is still a result (exit 0), that curve is named as having
+    no orbit reachable and its error metrics are missing (null), never a traceback or a quiet 0."""
+    out = tmp_path / "r"
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--vdc", "39.3",
+                        "--out", str(out), "--json"], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads(r.stdout)["metrics"]
+    assert m["frc.max_rel_err.abs_freq.vac1"]["value"] is None
+    assert "* v_ac = 1 V: 0 ROM points" in (out / "report.md").read_text()
+    assert "no orbit reachable" in (out / "report.md").read_text()

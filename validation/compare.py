@@ -45,6 +45,8 @@ def select_points(curve, n_points: int = 10) -> list[CheckPoint]:
     if n_points < 2:
         raise ValueError(f"n_points = {n_points}: must be >= 2")
     pts = curve.points
+    if not pts:  # no orbit reachable (the curve's stop_reason says why): nothing to check
+        return []
     s = _arclength(curve)
     chosen: dict[int, str] = {}
     for target in np.linspace(0.0, s[-1], n_points):

@@ -35,7 +35,9 @@ def _finish(fig, ax, path: str | Path, xlabel: str, ylabel: str) -> Path:
 def _panel(ax, curve: dict, coord: str, title: str) -> None:
     pts = curve["points"]
     f = np.array([p["freq_hz"] for p in pts]) / 1e3
-    st = np.array([p["stable"] for p in pts])
+    st = np.array([p["stable"] for p in pts], dtype=bool)  # bool even for a curve without points
+    if not pts:
+        title = f"{title}: no orbit reachable"
     for ext, marker_size in (("max", 9), ("min", 9)):
         y = np.array([p[f"{coord}_{ext}"] for p in pts])
         ax.plot(f, y, "-", color="0.75", lw=0.6, zorder=1)

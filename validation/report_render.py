@@ -94,7 +94,8 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     for c in frc["curves"]:
         folds = sorted(sp["freq_hz"] for sp in c["special_points"] if sp["type"] == "fold")
         L.append(f"* v_ac = {c['vac_v']:g} V: {len(c['points'])} ROM points, {len(folds)} folds"
-                 + (f" at {', '.join(f'{f:.3f}' for f in folds)} Hz" if folds else ""))
+                 + (f" at {', '.join(f'{f:.3f}' for f in folds)} Hz" if folds else "")
+                 + ("" if c["points"] else f" (no orbit reachable: {c.get('stop_reason', '')}; not scored)"))
     L += ["", "Every point: the FEM periodic orbit (Newton-Krylov on the FEM one-period map from the ROM "
               "orbit mapped onto the beam; residual ||P(z) - z|| / ||z||; periods = one-period integrations, "
               "Newton + Arnoldi multipliers) and its largest Floquet multiplier modulus beside the ROM's.", "",
