@@ -7,19 +7,13 @@ after the other, N times; the ratio of the medians is printed (ours / AUTO, < 1:
 
 import argparse
 import statistics
-import time
 
 from gyroval.validation.adapters.auto07p import auto_available, frequency_response as auto_frc
 from gyroval.rom.frc import default_range_hz, frequency_response
 from gyroval.validation.adapters.gyroscope_auto import auto_system
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-
-
-def timed(fn):
-    w, c = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.perf_counter() - w, time.process_time() - c
+from timing import timed
 
 
 def main() -> None:

@@ -9,17 +9,11 @@ Run: python benchmarks/bench_nmode_frc.py [--repeat N]
 
 import argparse
 import statistics
-import time
 
 from gyroval.rom.frc import frequency_response
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-
-
-def timed(fn):
-    w, c = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.perf_counter() - w, time.process_time() - c
+from timing import timed
 
 
 def main() -> None:
