@@ -77,6 +77,8 @@ class FemOptions:
     n_elements: int = 8
     omega_rad_s: float | None = None      # base spin about x
     v_dc_v: float | None = None           # both electrodes
+    v_dc_sense_v: float | None = None     # sense electrode only (None: v_dc_v)
+    v_dc_drive_v: float | None = None     # drive electrode only (None: v_dc_v)
     v_ac_v: float | None = None           # drive electrode AC amplitude
     drive_freq_hz: float = 0.0            # Omega_e / (2 pi); 0 with v_ac: constant V_DC + v_ac
     electrostatics: bool = True
@@ -90,7 +92,7 @@ class FemOptions:
     def __post_init__(self) -> None:
         if not isinstance(self.n_elements, (int, np.integer)) or self.n_elements < 1:
             raise FemModelError(f"n_elements = {self.n_elements!r}: must be an integer >= 1")
-        for name in ("omega_rad_s", "v_dc_v", "v_ac_v", "drive_freq_hz"):
+        for name in ("omega_rad_s", "v_dc_v", "v_dc_sense_v", "v_dc_drive_v", "v_ac_v", "drive_freq_hz"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(v):
                 raise FemModelError(f"{name} = {v!r}: must be finite")
@@ -191,6 +193,8 @@ class FemModel:
         p, o = params, options
         self.omega_rad_s = p.omega_rad_s if o.omega_rad_s is None else float(o.omega_rad_s)
         self.v_dc_v = p.v_dc_v if o.v_dc_v is None else float(o.v_dc_v)
+        self.v_dc_sense_v = self.v_dc_v if o.v_dc_sense_v is None else float(o.v_dc_sense_v)
+        self.v_dc_drive_v = self.v_dc_v if o.v_dc_drive_v is None else float(o.v_dc_drive_v)
         self.v_ac_v = p.v_ac_v if o.v_ac_v is None else float(o.v_ac_v)
         self.rotary_inertia = p.rotary_inertia if o.rotary_inertia is None else bool(o.rotary_inertia)
         self.n_elements = int(o.n_elements)
@@ -283,7 +287,8 @@ class FemModel:
         self._sym = {
             "k": esym.Real("kElectro", 0.5 * eps * area), "g": esym.Real("gap", self.gap),
             "gmin": esym.Real("gapMin", MIN_GAP_FRACTION * self.gap), "om": esym.Real("omega", omega),
-            "vdc": esym.Real("vdc", self.v_dc_v), "vac": esym.Real("vac", self.v_ac_v),
+            "vdcs": esym.Real("vdcSense", self.v_dc_sense_v), "vdcd": esym.Real("vdcDrive", self.v_dc_drive_v),
+            "vac": esym.Real("vac", self.v_ac_v),
             "we": esym.Real("omegaE", U.to_model(2 * math.pi * self.options.drive_freq_hz, "rate")),
         }
         s = self._sym
@@ -293,8 +298,9 @@ class FemModel:
             dy = c * displacement[1] + sn * displacement[2]     # base-frame CoM deflection
             dz = -sn * displacement[1] + c * displacement[2]
             gy, gz = esym.max(s["g"] - dy, s["gmin"]), esym.max(s["g"] - dz, s["gmin"])
-            vd = s["vdc"] + s["vac"] * esym.cos(s["we"] * t)
-            fy = s["k"] * s["vdc"] * s["vdc"] / (gy * gy)
+            # sense electrode (y): its own bias; drive electrode (z): its bias + v_ac cos
+            vd = s["vdcd"] + s["vac"] * esym.cos(s["we"] * t)
+            fy = s["k"] * s["vdcs"] * s["vdcs"] / (gy * gy)
             fz = s["k"] * vd * vd / (gz * gz)
             # connector force acts as -f on marker 1 (the CoM)
             return [0.0 * dy, -(c * fy - sn * fz), -(sn * fy + c * fz)]
@@ -306,12 +312,16 @@ class FemModel:
             markerNumbers=[m0, self.com_marker], springForceUserFunction=uf))
 
     # --- parameters that change without rebuilding ----------------------------------
-    def set_voltages(self, v_dc_v: float, v_ac_v: float | None = None) -> None:
-        """Change V_DC (and v_ac) of the electrostatic forces in place."""
+    def set_voltages(self, v_dc_v: float, v_ac_v: float | None = None, *,
+                     v_dc_drive_v: float | None = None) -> None:
+        """Change V_DC (and v_ac) of the electrostatic forces in place: ``v_dc_v`` on the sense
+        electrode and, unless ``v_dc_drive_v`` gives its own, on the drive electrode."""
         if not self.options.electrostatics:
             raise FemModelError("model built without electrostatics")
-        self.v_dc_v = float(v_dc_v)
-        self._sym["vdc"].SetValue(self.v_dc_v)
+        self.v_dc_v = self.v_dc_sense_v = float(v_dc_v)
+        self.v_dc_drive_v = self.v_dc_v if v_dc_drive_v is None else float(v_dc_drive_v)
+        self._sym["vdcs"].SetValue(self.v_dc_sense_v)
+        self._sym["vdcd"].SetValue(self.v_dc_drive_v)
         if v_ac_v is not None:
             self.v_ac_v = float(v_ac_v)
             self._sym["vac"].SetValue(self.v_ac_v)

@@ -70,20 +70,25 @@ def static_model(params: DeviceParams, n_elements: int) -> FemModel:
                                           damping=False))
 
 
-def march_voltage(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12) -> tuple[bool, float]:
-    """Step V_DC from v_from (a stable initial state) to v_to; returns (reached, last stable V)."""
+def march_voltage(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12, *,
+                  scales: tuple[float, float] = (1.0, 1.0)) -> tuple[bool, float]:
+    """Step V_DC from v_from (a stable initial state) to v_to; returns (reached, last stable V).
+    The sense and drive electrodes get V times ``scales`` (equal biases: (1, 1))."""
     v_ok, dv = v_from, v_to - v_from
+
+    def set_v(v: float) -> None:
+        model.set_voltages(v * scales[0], v_dc_drive_v=v * scales[1])
     halvings = 0
     while v_ok < v_to:
         v_try = min(v_to, v_ok + dv)
         saved = model.mbs.systemData.GetSystemState(exu.ConfigurationType.Initial)
-        model.set_voltages(v_try)
+        set_v(v_try)
         if solve_static(model) and _inside_gap(model) and _is_stable(model):
             v_ok = v_try
             dv *= 1.5
         else:
             model.mbs.systemData.SetSystemState(saved, exu.ConfigurationType.Initial)
-            model.set_voltages(v_ok)
+            set_v(v_ok)
             dv *= 0.5
             halvings += 1
             if halvings > max_halvings:
@@ -108,11 +113,19 @@ def static_result(model: FemModel, v: float, ok: bool, reason: str = "") -> Stat
     return StaticResult(True, v, float(com[1]), float(com[2]), p, q, model.n_elements)
 
 
-def static_equilibrium(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None) -> StaticResult:
-    """Stable static equilibrium under V_DC on both electrodes (default: params.v_dc_v)."""
+def static_equilibrium(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None, *,
+                       v_dc_drive_v: float | None = None) -> StaticResult:
+    """Stable static equilibrium under V_DC (default: params.v_dc_v) on the sense electrode and,
+    unless ``v_dc_drive_v`` gives its own bias, on the drive electrode. Unequal biases are
+    marched together (both scaled by one load factor)."""
     v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
     model = static_model(params, n_elements)
-    reached, v_last = march_voltage(model, 0.0, abs(v))
+    if v_dc_drive_v is None or float(v_dc_drive_v) == v:
+        reached, v_last = march_voltage(model, 0.0, abs(v))
+    else:
+        top = max(abs(v), abs(float(v_dc_drive_v)))
+        reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(float(v_dc_drive_v)) / top))
+        v_last *= abs(v) / top  # the sense bias reached
     if not reached:
         return static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable branch ends "
                                         f"between {v_last:.6g} V and {v:g} V (static pull-in)")

@@ -58,6 +58,10 @@ class SystemMatrices:
     f_d: np.ndarray           # M^-1 e_d
     outer_s: np.ndarray       # f_s e_s^T (electrostatic stiffness direction, per unit dF/du)
     outer_d: np.ndarray       # f_d e_d^T
+    acc_stiff: np.ndarray     # -M^-1 K        (acc_disp = acc_stiff + Om^2 acc_cent)
+    acc_cent: np.ndarray      # M^-1 S         (centrifugal, ~Om^2)
+    acc_damp: np.ndarray      # -M^-1 C        (acc_vel = acc_damp + Om acc_gyro)
+    acc_gyro: np.ndarray      # M^-1 Gy        (gyroscopic, ~Om)
 
 
 def _pairs(fun, modes_a: list[ModeShape], modes_b: list[ModeShape]) -> np.ndarray:
@@ -127,6 +131,7 @@ def system_matrices(modal: ModalMatrices, omega: float) -> SystemMatrices:
         return t.T @ np.block([[a, zero], [zero, b]]) @ t
     mass = block(modal.mass_s, modal.mass_d)
     stiff = block(modal.stiff_s - omega**2 * modal.centrifugal_s, modal.stiff_d - omega**2 * modal.centrifugal_d)
+    elastic, centrifugal = block(modal.stiff_s, modal.stiff_d), block(modal.centrifugal_s, modal.centrifugal_d)
     damping = block(modal.damping_s, modal.damping_d)
     gyro = t.T @ np.block([[zero, modal.gyro], [-modal.gyro.T, zero]]) @ t
     e_s = t.T @ np.concatenate([modal.com_s, np.zeros(n)])
@@ -138,4 +143,5 @@ def system_matrices(modal: ModalMatrices, omega: float) -> SystemMatrices:
     return SystemMatrices(mass=mass, stiff=stiff, damping=damping, gyro=gyro, e_s=e_s, e_d=e_d,
                           acc_disp=-inv @ stiff, acc_vel=-inv @ (damping - omega * gyro),
                           f_s=inv @ e_s, f_d=inv @ e_d, outer_s=np.outer(inv @ e_s, e_s),
-                          outer_d=np.outer(inv @ e_d, e_d))
+                          outer_d=np.outer(inv @ e_d, e_d), acc_stiff=-inv @ elastic,
+                          acc_cent=inv @ centrifugal, acc_damp=-inv @ damping, acc_gyro=inv @ gyro)

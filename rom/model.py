@@ -12,11 +12,21 @@ and the state is x = (z, z') with ' = d/dt_hat (size 4N; for N = 1, x = (p, q, p
 
     M z'' + (C - Om Gy) z' + (K - Om^2 S) z = nu V_s^2 e_s / (1 - e_s.z)^2 + nu V_d(t)^2 e_d / (1 - e_d.z)^2   (R5)
 
-    V_s = V_DC,  V_d(t) = V_DC + v_ac cos(Om_e t_hat),  Om = kappa Omega,  Om_e = kappa Omega_e,
+    V_s = V_DC + dV_s,  V_d(t) = V_DC + dV_d + v_ac cos(Om_e t_hat),  Om = kappa Omega,  Om_e = kappa Omega_e,
 
 with e_s.z = sum_i phiY_i a_i the sense CoM deflection / g (and e_d.z the drive one). For
-N = 1 this is (R1-R2). Continuation parameters, in this order: ``PAR_NAMES`` = (om_e, v_ac,
-v_dc), with om_e the nondimensional excitation frequency and the voltages in volts.
+N = 1 this is (R1-R2). The parameter vector ``par``, in the order ``PAR_NAMES`` (indices in
+``PAR_INDEX``; docs/rom-derivation.md, section 11):
+
+    om_e      nondimensional excitation frequency kappa Omega_e (the period is 2 pi / om_e)
+    v_ac      drive-electrode AC amplitude, V
+    v_dc      common DC bias of both electrodes, V (continuing it moves both biases)
+    om        nondimensional base spin Om = kappa Omega (centrifugal ~Om^2, gyroscopic ~Om)
+    dv_sense  sense-electrode bias offset, V: V_s = v_dc + dv_sense
+    dv_drive  drive-electrode bias offset, V: V_d = v_dc + dv_drive (+ v_ac cos)
+
+Equal biases are dv_sense = dv_drive = 0 (``par`` builds them so). A legacy 3-entry vector
+(om_e, v_ac, v_dc) is still accepted: it means the device's Om and equal biases.
 """
 
 from __future__ import annotations
@@ -31,10 +41,13 @@ from .modal_matrices import ModalMatrices, SystemMatrices, modal_matrices, plane
 from .modes import ModeShape, drive_plane, sense_plane
 from .params import DeviceParams
 
-__all__ = ["PAR_NAMES", "MAX_MODES", "RomCoefficients", "GyroscopeROM", "ModalMatrices", "SystemMatrices",
+__all__ = ["PAR_NAMES", "PAR_INDEX", "MAX_MODES", "RomCoefficients", "GyroscopeROM", "ModalMatrices", "SystemMatrices",
            "plane_indices"]
 
-PAR_NAMES = ("om_e", "v_ac", "v_dc")
+PAR_NAMES = ("om_e", "v_ac", "v_dc", "om", "dv_sense", "dv_drive")
+
+#: index of each entry of ``par`` (see the module docstring)
+PAR_INDEX = {name: i for i, name in enumerate(PAR_NAMES)}
 
 #: Mode counts per bending plane the ROM accepts (8 modes: lam_8 ~ 25, f_8 ~ 600 f_1).
 MAX_MODES = 8
@@ -155,11 +168,37 @@ class GyroscopeROM:
     def hz_from_om(self, om: float | np.ndarray) -> float | np.ndarray:
         return np.asarray(om) / (2.0 * np.pi * self.kappa_s)
 
-    def par(self, freq_hz: float, v_ac_v: float | None = None, v_dc_v: float | None = None) -> np.ndarray:
-        """Parameter vector (om_e, v_ac, v_dc); voltages default to the device's."""
-        return np.array([self.om_from_hz(freq_hz),
-                         self.params.v_ac_v if v_ac_v is None else v_ac_v,
-                         self.params.v_dc_v if v_dc_v is None else v_dc_v], dtype=float)
+    def par(self, freq_hz: float, v_ac_v: float | None = None, v_dc_v: float | None = None, *,
+            omega_rad_s: float | None = None, v_dc_sense_v: float | None = None,
+            v_dc_drive_v: float | None = None) -> np.ndarray:
+        """Parameter vector (PAR_NAMES), shape (6,). ``v_dc_v`` is the common bias (default the
+        device's); ``v_dc_sense_v``/``v_dc_drive_v`` set one electrode's bias (default v_dc_v);
+        ``omega_rad_s`` the spin (default the one the ROM was built at)."""
+        v_dc = self.params.v_dc_v if v_dc_v is None else float(v_dc_v)
+        dv_s = 0.0 if v_dc_sense_v is None else float(v_dc_sense_v) - v_dc
+        dv_d = 0.0 if v_dc_drive_v is None else float(v_dc_drive_v) - v_dc
+        om = self.coeffs.omega if omega_rad_s is None else self.kappa_s * float(omega_rad_s)
+        return np.array([self.om_from_hz(freq_hz), self.params.v_ac_v if v_ac_v is None else v_ac_v,
+                         v_dc, om, dv_s, dv_d], dtype=float)
+
+    def unpack(self, par: np.ndarray) -> tuple:
+        """(om_e, v_ac, V_s, V_d0, Om) from ``par``: V_s the sense bias, V_d0 the drive bias
+        (without v_ac), Om = kappa Omega. A 3-entry par means the device's Om, equal biases."""
+        if len(par) == 3:
+            om_e, v_ac, v_dc = par
+            return om_e, v_ac, v_dc, v_dc, self.coeffs.omega
+        if len(par) != len(PAR_NAMES):
+            raise UsageError(f"par has {len(par)} entries: must be {len(PAR_NAMES)} {PAR_NAMES} (or 3)")
+        om_e, v_ac, v_dc, om, dv_s, dv_d = par
+        return om_e, v_ac, v_dc + dv_s, v_dc + dv_d, om
+
+    def _acc(self, om: float) -> tuple[np.ndarray, np.ndarray]:
+        """(-M^-1 (K - Om^2 S), -M^-1 (C - Om Gy)) at spin Om; the ROM's own Om reuses the
+        matrices precomputed by system_matrices (the same values, without the sums)."""
+        s = self.system
+        if om == self.coeffs.omega:
+            return s.acc_disp, s.acc_vel
+        return s.acc_stiff + om**2 * s.acc_cent, s.acc_damp + om * s.acc_gyro
 
     # --- right-hand side (R5) ------------------------------------------------------------
     def _forces(self, z: np.ndarray):
@@ -173,10 +212,11 @@ class GyroscopeROM:
         s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         z, dz = x[:n], x[n:]
-        om_e, v_ac, v_dc = par
-        vd = v_dc + v_ac * np.cos(om_e * t)
+        om_e, v_ac, v_s, v_d0, om = self.unpack(par)
+        acc_disp, acc_vel = self._acc(om)
+        vd = v_d0 + v_ac * np.cos(om_e * t)
         gs, gd, _, _ = self._forces(z)
-        ddz = (_matvec(s.acc_disp, z) + _matvec(s.acc_vel, dz) + _col(s.f_s, gs) * (nu * v_dc**2 * gs)
+        ddz = (_matvec(acc_disp, z) + _matvec(acc_vel, dz) + _col(s.f_s, gs) * (nu * v_s**2 * gs)
                + _col(s.f_d, gd) * (nu * vd**2 * gd))
         return np.concatenate([dz, ddz])
 
@@ -184,43 +224,50 @@ class GyroscopeROM:
         """df/dx, shape (4N, 4N), or (4N, 4N, k) for stacked x (4N, k) and t (k,)."""
         s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
-        om_e, v_ac, v_dc = par
-        vd = v_dc + v_ac * np.cos(om_e * np.asarray(t))
+        om_e, v_ac, v_s, v_d0, om = self.unpack(par)
+        acc_disp, acc_vel = self._acc(om)
+        vd = v_d0 + v_ac * np.cos(om_e * np.asarray(t))
         _, _, u_s, u_d = self._forces(x[:n])
-        ks = 2.0 * nu * v_dc**2 / (1.0 - u_s) ** 3   # d/du of nu V^2/(1-u)^2
+        ks = 2.0 * nu * v_s**2 / (1.0 - u_s) ** 3   # d/du of nu V^2/(1-u)^2
         kd = 2.0 * nu * vd**2 / (1.0 - u_d) ** 3
         extra = x.shape[1:]
         shape = (n, n) + (1,) * len(extra)
         out = np.zeros((2 * n, 2 * n) + extra)
         out[:n, n:] = np.eye(n).reshape(shape)
-        out[n:, :n] = (s.acc_disp.reshape(shape) + s.outer_s.reshape(shape) * ks
+        out[n:, :n] = (acc_disp.reshape(shape) + s.outer_s.reshape(shape) * ks
                        + s.outer_d.reshape(shape) * kd)
-        out[n:, n:] = s.acc_vel.reshape(shape)
+        out[n:, n:] = acc_vel.reshape(shape)
         return out
 
     def jac_par(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
-        """df/dpar at fixed t_hat, columns (om_e, v_ac, v_dc); shape (4N, 3) or (4N, 3, k)."""
+        """df/dpar at fixed t_hat, columns PAR_NAMES (om_e, v_ac, v_dc, om, dv_sense, dv_drive);
+        shape (4N, 6) or (4N, 6, k); for a legacy 3-entry par the first three columns."""
         s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         t = np.asarray(t)
-        om_e, v_ac, v_dc = par
+        om_e, v_ac, v_s, v_d0, om = self.unpack(par)
         cs, sn = np.cos(om_e * t), np.sin(om_e * t)
-        vd = v_dc + v_ac * cs
+        vd = v_d0 + v_ac * cs
         gs, gd, _, _ = self._forces(x[:n])
-        out = np.zeros((2 * n, 3) + x.shape[1:])
+        out = np.zeros((2 * n, len(PAR_NAMES)) + x.shape[1:])
+        dfs = _col(s.f_s, gs) * (nu * gs * 2.0 * v_s)  # d(acceleration)/d(V_s)
         dfd = _col(s.f_d, gd) * (nu * gd * 2.0 * vd)   # d(acceleration)/d(V_d)
         out[n:, 0] = dfd * (-v_ac * sn * t)
         out[n:, 1] = dfd * cs
-        out[n:, 2] = _col(s.f_s, gs) * (nu * gs * 2.0 * v_dc) + dfd
-        return out
+        out[n:, 2] = dfs + dfd
+        # d/dOm of -M^-1 (K - Om^2 S) z - M^-1 (C - Om Gy) z' (R5)
+        out[n:, 3] = _matvec(2.0 * om * s.acc_cent, x[:n]) + _matvec(s.acc_gyro, x[n:])
+        out[n:, 4] = dfs
+        out[n:, 5] = dfd
+        return out if len(par) == len(PAR_NAMES) else out[:, :3]
 
     def jac_t(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
         """df/dt_hat (explicit time dependence of the drive), shape (4N,) or (4N, k)."""
         s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         t = np.asarray(t)
-        om_e, v_ac, v_dc = par
-        vd = v_dc + v_ac * np.cos(om_e * t)
+        om_e, v_ac, _, v_d0, _ = self.unpack(par)
+        vd = v_d0 + v_ac * np.cos(om_e * t)
         _, gd, _, _ = self._forces(x[:n])
         out = np.zeros((2 * n,) + x.shape[1:])
         out[n:] = _col(s.f_d, gd) * (nu * gd * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t)))
@@ -239,21 +286,27 @@ class GyroscopeROM:
                 float(np.sum(np.where(s.e_d > 0, s.e_d * zmax, s.e_d * zmin))))
 
     # --- linear frequencies ---------------------------------------------------------------
-    def linear_stiffness(self, p_static: float, q_static: float, v_dc_v: float) -> tuple[float, float]:
+    def linear_stiffness(self, p_static: float, q_static: float, v_dc_v: float,
+                         v_dc_drive_v: float | None = None) -> tuple[float, float]:
         """First-mode tangent stiffnesses (k_p,eff, k_q,eff) about a static state (single-mode
         model), incl. centrifugal softening and the electrostatic negative stiffness
-        2 nu V^2 phiY^2/(1-u)^3."""
+        2 nu V^2 phiY^2/(1-u)^3; V = v_dc_v on the sense electrode and on the drive one
+        unless ``v_dc_drive_v`` is given."""
         c = self.coeffs
+        v_d = v_dc_v if v_dc_drive_v is None else v_dc_drive_v
         kp = c.k_p - c.omega**2 * c.s_p - 2 * c.nu * v_dc_v**2 * c.phi_com**2 / (1 - c.phi_com * p_static) ** 3
-        kq = c.k_q - c.omega**2 * c.s_q - 2 * c.nu * v_dc_v**2 * c.psi_com**2 / (1 - c.psi_com * q_static) ** 3
+        kq = c.k_q - c.omega**2 * c.s_q - 2 * c.nu * v_d**2 * c.psi_com**2 / (1 - c.psi_com * q_static) ** 3
         return kp, kq
 
-    def tangent_stiffness(self, z_static: np.ndarray, v_dc_v: float) -> np.ndarray:
-        """K - Om^2 S - sum 2 nu V^2 e e^T / (1-u)^3 about a static state z (2N,): (2N, 2N)."""
+    def tangent_stiffness(self, z_static: np.ndarray, v_dc_v: float,
+                          v_dc_drive_v: float | None = None) -> np.ndarray:
+        """K - Om^2 S - sum 2 nu V^2 e e^T / (1-u)^3 about a static state z (2N,): (2N, 2N);
+        V as in :meth:`linear_stiffness`."""
         s, nu = self.system, self.coeffs.nu
+        v_d = v_dc_v if v_dc_drive_v is None else v_dc_drive_v
         _, _, u_s, u_d = self._forces(np.asarray(z_static, dtype=float))
-        return (s.stiff - 2 * nu * v_dc_v**2 * (np.outer(s.e_s, s.e_s) / (1 - u_s) ** 3
-                                                 + np.outer(s.e_d, s.e_d) / (1 - u_d) ** 3))
+        return (s.stiff - 2 * nu * (v_dc_v**2 * np.outer(s.e_s, s.e_s) / (1 - u_s) ** 3
+                                    + v_d**2 * np.outer(s.e_d, s.e_d) / (1 - u_d) ** 3))
 
     def coupled_frequencies_om(self, kp: float, kq: float) -> tuple[float, float]:
         """Undamped gyroscopic frequencies of the single-mode model (sense-like, drive-like).

@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 
 from .errors import UsageError
 from .model import GyroscopeROM
-from .statics import static_equilibrium
+from .statics import static_equilibrium_at
 
 #: Remaining CoM gap (fraction of g) at which a transient is declared pulled in.
 PULLIN_GAP = 0.01
@@ -128,8 +128,8 @@ def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
 def _linear_orbit(rom: GyroscopeROM, par: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
     """(z0, Z, w) of the linear response z0 + Re(Z e^{i w t}) (see linear_response_state);
     None without a static equilibrium."""
-    om_e, v_ac, v_dc = par
-    st = static_equilibrium(rom, v_dc)
+    om_e, v_ac, v_s, v_d, _ = rom.unpack(par)
+    rom, st = static_equilibrium_at(rom, par)  # the ROM at par's spin
     n = rom.n_dof
     if not st.has_equilibrium:
         return None
@@ -137,19 +137,19 @@ def _linear_orbit(rom: GyroscopeROM, par: np.ndarray) -> tuple[np.ndarray, np.nd
     if rom.n_modes == 1:
         c = rom.coeffs
         p0, q0 = st.sense.coordinate, st.drive.coordinate
-        kp, kq = rom.linear_stiffness(p0, q0, v_dc)
+        kp, kq = rom.linear_stiffness(p0, q0, v_s, v_d)
         g = c.gyro * c.omega
         dyn = np.array([[kp - w * w * c.m_p + 1j * w * c.c_p, -1j * w * g],
                         [1j * w * g, kq - w * w * c.m_q + 1j * w * c.c_q]])
-        force = np.array([0.0, 2 * c.nu * c.psi_com * v_dc * v_ac / (1 - c.psi_com * q0) ** 2])
+        force = np.array([0.0, 2 * c.nu * c.psi_com * v_d * v_ac / (1 - c.psi_com * q0) ** 2])
         z0 = np.array([p0, q0])
     else:
         s = rom.system
         z0 = st.coordinates()
         u_d = rom.com_gap_fraction(np.concatenate([z0, np.zeros(n)]))[1]
-        dyn = (rom.tangent_stiffness(z0, v_dc) - w * w * s.mass
+        dyn = (rom.tangent_stiffness(z0, v_s, v_d) - w * w * s.mass
                + 1j * w * (s.damping - rom.coeffs.omega * s.gyro))
-        force = 2 * rom.coeffs.nu * v_dc * v_ac / (1 - u_d) ** 2 * s.e_d
+        force = 2 * rom.coeffs.nu * v_d * v_ac / (1 - u_d) ** 2 * s.e_d
     amp = np.linalg.solve(dyn, force)
     return np.asarray(z0, dtype=float), amp, w
 
@@ -192,7 +192,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
 def _static_result(rom: GyroscopeROM, freq_hz: float, par: np.ndarray) -> SteadyState:
     """v_ac = 0 from the static state: the system is autonomous and the static equilibrium
     under V_DC (rom.statics) is its steady state, exactly; without one, static pull-in."""
-    st = static_equilibrium(rom, par[2])
+    rom, st = static_equilibrium_at(rom, par)
     if not st.has_equilibrium:
         reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
         return SteadyState("pull-in", freq_hz, 0, message=f"v_ac = 0 and no static equilibrium: {reason}")
@@ -266,7 +266,7 @@ def _remaining(deltas: list[float], r_min: float = 0.0) -> float:
 
 def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     """At rest at the static equilibrium under V_DC (or undeflected if there is none)."""
-    st = static_equilibrium(rom, par[2])
+    rom, st = static_equilibrium_at(rom, par)
     if not st.has_equilibrium:
         return np.zeros(rom.state_size)
     return np.concatenate([st.coordinates(), np.zeros(rom.n_dof)])

@@ -96,10 +96,22 @@ def _axis(rom: GyroscopeROM, axis: str, v_dc_v: float) -> AxisStatics:
                        modal=tuple(float(a) for a in modal))
 
 
-def static_equilibrium(rom: GyroscopeROM, v_dc_v: float | None = None) -> StaticResult:
-    """Stable static state under V_DC on both electrodes (default: the device's V_DC)."""
+def static_equilibrium(rom: GyroscopeROM, v_dc_v: float | None = None, *,
+                       v_dc_drive_v: float | None = None) -> StaticResult:
+    """Stable static state under V_DC (default: the device's V_DC) on the sense electrode and,
+    unless ``v_dc_drive_v`` gives the drive electrode its own bias, on the drive one too."""
     v = rom.params.v_dc_v if v_dc_v is None else float(v_dc_v)
-    return StaticResult(sense=_axis(rom, "sense", v), drive=_axis(rom, "drive", v))
+    v_d = v if v_dc_drive_v is None else float(v_dc_drive_v)
+    return StaticResult(sense=_axis(rom, "sense", v), drive=_axis(rom, "drive", v_d))
+
+
+def static_equilibrium_at(rom: GyroscopeROM, par: np.ndarray) -> tuple[GyroscopeROM, StaticResult]:
+    """(the ROM at par's spin Om, its static state under par's two biases): the statics of
+    the operating point a parameter vector (rom.model.PAR_NAMES) describes."""
+    _, _, v_s, v_d, om = rom.unpack(par)
+    if om != rom.coeffs.omega:
+        rom = rom.at_operating_point(omega_rad_s=float(om) / rom.kappa_s)
+    return rom, static_equilibrium(rom, float(v_s), v_dc_drive_v=float(v_d))
 
 
 def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float, higher=()) -> np.ndarray:

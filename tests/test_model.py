@@ -26,7 +26,7 @@ def test_jacobians_against_central_differences(t):
     par = ROM.par(35_000.0, 0.8, 11.0)
     jx = _fd(lambda y: ROM.rhs(t, y, par), x, np.full(4, 1e-6))
     np.testing.assert_allclose(ROM.jac_x(t, x, par), jx, rtol=1e-7, atol=1e-10)  # O(h^2) FD error
-    jp = _fd(lambda pp: ROM.rhs(t, x, pp), par, np.array([1e-6, 1e-6, 1e-6]))
+    jp = _fd(lambda pp: ROM.rhs(t, x, pp), par, np.full(len(par), 1e-6))
     np.testing.assert_allclose(ROM.jac_par(t, x, par), jp, rtol=1e-7, atol=1e-10)
     jt = (ROM.rhs(t + 1e-6, x, par) - ROM.rhs(t - 1e-6, x, par)) / 2e-6
     np.testing.assert_allclose(ROM.jac_t(t, x, par), jt, rtol=1e-7, atol=1e-10)
@@ -135,7 +135,7 @@ def test_stacked_evaluation_equals_pointwise():
     t = rng.uniform(0, 10, 7)
     X = rng.uniform(-0.3, 0.3, (4, 7))
     par = ROM.par(34_900.0, 1.0, 10.0)
-    for fun, shape in ((ROM.rhs, (4,)), (ROM.jac_x, (4, 4)), (ROM.jac_par, (4, 3)), (ROM.jac_t, (4,))):
+    for fun, shape in ((ROM.rhs, (4,)), (ROM.jac_x, (4, 4)), (ROM.jac_par, (4, len(par))), (ROM.jac_t, (4,))):
         stacked = fun(t, X, par)
         assert stacked.shape == shape + (7,)
         for k in range(7):

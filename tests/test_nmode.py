@@ -76,7 +76,7 @@ def test_analytic_jacobians_against_central_differences():
     scale = np.max(np.abs(rom.jac_x(t, x, par)))
     fd = _central(lambda y: rom.rhs(t, y, par), x, np.full(12, 1e-6))
     np.testing.assert_allclose(rom.jac_x(t, x, par), fd, rtol=0, atol=1e-8 * scale)
-    fd_p = _central(lambda p: rom.rhs(t, x, p), par, 1e-6 * np.abs(par))
+    fd_p = _central(lambda p: rom.rhs(t, x, p), par, 1e-6 * np.maximum(np.abs(par), 1.0))
     np.testing.assert_allclose(rom.jac_par(t, x, par), fd_p, rtol=0, atol=1e-8 * np.max(np.abs(fd_p)))
     fd_t = (rom.rhs(t + 1e-6, x, par) - rom.rhs(t - 1e-6, x, par)) / 2e-6
     np.testing.assert_allclose(rom.jac_t(t, x, par), fd_t, rtol=0, atol=1e-8 * np.max(np.abs(fd_t)))
@@ -90,7 +90,7 @@ def test_stacked_evaluation_equals_pointwise_n2():
     t = rng.uniform(0, 10, 5)
     X = rng.uniform(-0.1, 0.1, (8, 5))
     par = rom.par(34_900.0, 1.0, 10.0)
-    for fun, shape in ((rom.rhs, (8,)), (rom.jac_x, (8, 8)), (rom.jac_par, (8, 3)), (rom.jac_t, (8,))):
+    for fun, shape in ((rom.rhs, (8,)), (rom.jac_x, (8, 8)), (rom.jac_par, (8, len(par))), (rom.jac_t, (8,))):
         stacked = fun(t, X, par)
         assert stacked.shape == shape + (5,)
         for k in range(5):

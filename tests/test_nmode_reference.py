@@ -34,6 +34,8 @@ def test_coefficients_and_operators_identical(name):
     for key in ("rhs", "jac_x", "jac_par", "jac_t"):
         want = np.array(ref[key])
         got = getattr(rom, key)(1.3, X, par)
+        if key == "jac_par":  # recorded with par = (om_e, v_ac, v_dc); Om and the bias offsets came later
+            got = got[:, :want.shape[1]]
         assert got.shape == want.shape
         np.testing.assert_allclose(got, want, rtol=0, atol=RTOL * np.max(np.abs(want)), err_msg=key)
 
