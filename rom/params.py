@@ -11,8 +11,6 @@ along z; tip body a box L_M x a_M x b_M with its CoM at x = L + e.
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -21,100 +19,57 @@ from typing import Any
 
 import tomli_w
 
-from .errors import UsageError
+from .device import (DEVICE_FIELDS, OPERATING_KEYS, Device, OperatingPoint, ParameterError, check_known,
+                     field_spec as _spec)
+
+__all__ = ["DeviceParams", "Device", "OperatingPoint", "ParameterError", "default_params", "load_params",
+           "load_device", "device_toml", "MIN_FILE_LENGTH_M", "GEOMETRY_FIELDS"]
 
 
-class ParameterError(UsageError):
-    """A device parameter is missing, unknown or out of its allowed range."""
-
-
-def _spec(doc: str, kind: str, lo: float | None = None, lo_open: bool = True,
-          hi: float | None = None) -> dict[str, Any]:
-    """Field metadata: description, kind ('length', 'positive', 'voltage', ...)."""
-    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi}
+#: DeviceParams' fields in their historical order (to_dict, TOML, JSON "device")
+_LEGACY_ORDER = ("beam_length_m", "beam_width_m", "beam_thickness_m", "tip_length_m", "tip_width_m",
+                 "tip_thickness_m", "electrode_height_m", "gap_m", "eccentricity_m", "youngs_modulus_pa",
+                 "density_kg_m3", "permittivity_f_m", "v_dc_v", "v_ac_v", "omega_rad_s", "quality_factor",
+                 "rotary_inertia")
 
 
 @dataclass(frozen=True)
-class DeviceParams:
-    """The gyroscope: geometry, material, electrodes and operating point (SI)."""
+class DeviceParams(Device):
+    """The gyroscope: geometry, material, electrodes and operating point (SI). The combined
+    legacy view of a :class:`Device` and an :class:`OperatingPoint` with one V_DC on both
+    electrodes (``.device``, ``.operating``, ``from_parts``); validated as a Device is."""
 
-    beam_length_m: float = field(default=300e-6, metadata=_spec("beam length L", "float", 0.0))
-    beam_width_m: float = field(default=5e-6, metadata=_spec("beam width a (along y, sense)", "float", 0.0))
-    beam_thickness_m: float = field(default=5e-6, metadata=_spec("beam thickness b (along z, drive)", "float", 0.0))
-    tip_length_m: float = field(default=50e-6, metadata=_spec("tip body length L_M (along x)", "float", 0.0))
-    tip_width_m: float = field(default=20e-6, metadata=_spec("tip body width a_M (along y)", "float", 0.0))
-    tip_thickness_m: float = field(default=5e-6, metadata=_spec("tip body thickness b_M (along z)", "float", 0.0))
-    electrode_height_m: float = field(default=5e-6, metadata=_spec("electrode height h (area = e*h)", "float", 0.0))
-    gap_m: float = field(default=2e-6, metadata=_spec("electrode gap g at the tip-body CoM", "float", 0.0))
-    eccentricity_m: float = field(default=25e-6, metadata=_spec("beam end to tip-body CoM distance e", "float", 0.0, lo_open=False))
-    youngs_modulus_pa: float = field(default=160e9, metadata=_spec("Young's modulus E", "float", 0.0))
-    density_kg_m3: float = field(default=2330.0, metadata=_spec("density rho", "float", 0.0))
-    permittivity_f_m: float = field(default=8.854e-12, metadata=_spec("permittivity eps0", "float", 0.0))
     v_dc_v: float = field(default=10.0, metadata=_spec("DC bias on both electrodes", "float"))
     v_ac_v: float = field(default=0.1, metadata=_spec("AC amplitude on the drive electrode", "float"))
     omega_rad_s: float = field(default=100.0, metadata=_spec("base spin rate Omega about x", "float"))
-    quality_factor: float = field(default=200.0, metadata=_spec("mechanical Q of each first mode", "float", 0.0))
-    rotary_inertia: bool = field(default=True, metadata=_spec("include beam rotary inertia (Rayleigh beam)", "bool"))
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            _check(f, value)
-            if f.metadata["kind"] == "float":
-                object.__setattr__(self, f.name, float(value))  # TOML integers -> float
-        if self.eccentricity_m > self.tip_length_m:
-            # the model joins the tip body rigidly to the beam end with its CoM at x = L + e; past
-            # one body length the "tip body" floats detached from the beam (no physical device)
-            raise ParameterError(f"eccentricity_m = {self.eccentricity_m!r}: out of range, allowed "
-                                 f"[0, tip_length_m = {self.tip_length_m!r}] (the tip body's CoM lies "
-                                 f"at most one body length beyond the beam end)")
-
-    # --- derived quantities (SI) -------------------------------------------------
+    # --- the two parts -----------------------------------------------------------------
     @property
-    def beam_area_m2(self) -> float:
-        """Cross-section area a*b."""
-        return self.beam_width_m * self.beam_thickness_m
+    def device(self) -> Device:
+        """What is built (every field but the operating point)."""
+        return Device(**{k: getattr(self, k) for k in DEVICE_FIELDS})
 
     @property
-    def beam_mass_per_length_kg_m(self) -> float:
-        return self.density_kg_m3 * self.beam_area_m2
+    def operating(self) -> OperatingPoint:
+        """How it is run: V_DC on both electrodes, v_ac, Omega."""
+        return OperatingPoint(self.v_dc_v, v_ac_v=self.v_ac_v, omega_rad_s=self.omega_rad_s)
 
-    @property
-    def second_moment_y_m4(self) -> float:
-        """I_y = a b^3 / 12: bending in z (drive, w)."""
-        return self.beam_width_m * self.beam_thickness_m**3 / 12.0
-
-    @property
-    def second_moment_z_m4(self) -> float:
-        """I_z = b a^3 / 12: bending in y (sense, v)."""
-        return self.beam_thickness_m * self.beam_width_m**3 / 12.0
-
-    @property
-    def tip_mass_kg(self) -> float:
-        """M = rho L_M a_M b_M."""
-        return self.density_kg_m3 * self.tip_length_m * self.tip_width_m * self.tip_thickness_m
-
-    @property
-    def tip_inertia_kg_m2(self) -> tuple[float, float, float]:
-        """(J11, J22, J33): box moments about its CoM, about x, y, z."""
-        m, lx, ly, lz = self.tip_mass_kg, self.tip_length_m, self.tip_width_m, self.tip_thickness_m
-        return (m * (ly**2 + lz**2) / 12.0, m * (lx**2 + lz**2) / 12.0, m * (lx**2 + ly**2) / 12.0)
-
-    @property
-    def electrode_area_m2(self) -> float:
-        """A = e*h, as in the seed's eq. (2)."""
-        return self.eccentricity_m * self.electrode_height_m
+    @classmethod
+    def from_parts(cls, device: Device, op: OperatingPoint) -> "DeviceParams":
+        """The combined view; the operating point must have one bias on both electrodes."""
+        if not op.equal_biases:
+            raise ParameterError(f"v_dc_sense_v = {op.v_dc_sense_v!r} != v_dc_drive_v = {op.v_dc_drive_v!r}: "
+                                 "DeviceParams holds one V_DC; use the Device and OperatingPoint")
+        return cls(**device.to_dict(), v_dc_v=op.v_dc_sense_v, v_ac_v=op.v_ac_v, omega_rad_s=op.omega_rad_s)
 
     # --- conversion ----------------------------------------------------------------
     def replace(self, **changes: Any) -> "DeviceParams":
         """A copy with some fields changed (validated)."""
-        unknown = [k for k in changes if k not in _FIELD_NAMES]
-        if unknown:
-            raise ParameterError(_unknown_message(unknown[0]))
+        check_known(changes, _FIELD_NAMES)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        return {name: getattr(self, name) for name in _LEGACY_ORDER}
 
     def to_toml(self) -> str:
         """TOML text in exactly the format :func:`load_params` reads."""
@@ -122,44 +77,11 @@ class DeviceParams:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "DeviceParams":
-        unknown = [k for k in data if k not in _FIELD_NAMES]
-        if unknown:
-            raise ParameterError(_unknown_message(unknown[0]))
+        check_known(data, _FIELD_NAMES)
         return cls(**data)
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(DeviceParams))
-
-
-def _unknown_message(name: str) -> str:
-    close = difflib.get_close_matches(name, _FIELD_NAMES, n=1, cutoff=0.4)
-    hint = f"; did you mean '{close[0]}'?" if close else ""
-    return f"unknown parameter '{name}'{hint} (valid: {', '.join(_FIELD_NAMES)})"
-
-
-def _check(f: dataclasses.Field, value: Any) -> None:
-    meta = f.metadata
-    if meta["kind"] == "bool":
-        if not isinstance(value, bool):
-            raise ParameterError(f"{f.name} = {value!r}: must be true or false")
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{f.name} = {value!r}: must be a real number")
-    if not math.isfinite(value):
-        raise ParameterError(f"{f.name} = {value!r}: must be finite ({_range_text(meta)})")
-    lo, hi = meta["lo"], meta["hi"]
-    if lo is not None and (value <= lo if meta["lo_open"] else value < lo):
-        raise ParameterError(f"{f.name} = {value!r}: out of range, allowed {_range_text(meta)}")
-    if hi is not None and value > hi:
-        raise ParameterError(f"{f.name} = {value!r}: out of range, allowed {_range_text(meta)}")
-
-
-def _range_text(meta: dict[str, Any]) -> str:
-    lo, hi = meta["lo"], meta["hi"]
-    if lo is None and hi is None:
-        return "any finite value"
-    left = "(" if meta["lo_open"] else "["
-    return f"{left}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'})"
 
 
 #: Smallest length a parameter file may give (m): below it the device is no MEMS device and the
@@ -173,7 +95,7 @@ GEOMETRY_FIELDS = ("beam_length_m", "beam_width_m", "beam_thickness_m", "tip_len
                    "tip_thickness_m", "electrode_height_m", "gap_m")
 
 
-def _check_file_lengths(device: DeviceParams, path: Any) -> None:
+def _check_file_lengths(device: Device, path: Any) -> None:
     for name in GEOMETRY_FIELDS:
         value = getattr(device, name)
         if value < MIN_FILE_LENGTH_M:
@@ -205,18 +127,56 @@ def default_params() -> DeviceParams:
 
 
 def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:
-    """Read a TOML file (table ``[device]``), apply overrides, validate."""
-    text = _read_text(path)
+    """Read a TOML file (``[device]`` and ``[operating]`` tables, or today's one ``[device]``
+    table holding the operating point too), apply overrides (None: keep), validate. The
+    combined view: the file must give one V_DC for both electrodes (else :func:`load_device`)."""
+    device, op = load_device(path, **overrides)
+    return DeviceParams.from_parts(device, op)
+
+
+def load_device(path: str | Path | Any, **overrides: Any) -> tuple[Device, OperatingPoint]:
+    """(Device, OperatingPoint) from a TOML file as :func:`load_params` reads it. Overrides may
+    be any Device field or operating key (``v_dc_v`` sets both electrode biases)."""
+    dev, op = _tables(path)
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        check_known([key], _FIELD_NAMES + OPERATING_KEYS[1:])
+        if key == "v_dc_v":
+            op = {k: v for k, v in op.items() if k not in ("v_dc_sense_v", "v_dc_drive_v")}
+        (op if key in OPERATING_KEYS else dev)[key] = value
+    device = Device.from_dict(dev)
+    _check_file_lengths(device, path)
+    return device, OperatingPoint.from_dict(op)
+
+
+def _tables(path: str | Path | Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The file's device fields and operating-point keys, as two dicts."""
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(_read_text(path))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"parameter file '{path}' is not valid TOML: {exc}") from None
-    extra = [k for k in data if k != "device"]
+    extra = [k for k in data if k not in ("device", "operating")]
     if extra or "device" not in data:
-        raise ParameterError(f"parameter file '{path}' must hold one table [device]"
+        raise ParameterError(f"parameter file '{path}' must hold one table [device] (and optionally one [operating])"
                              + (f"; found '{extra[0]}'" if extra else ""))
-    if not isinstance(data["device"], dict):
-        raise ParameterError(f"parameter file '{path}': 'device' must be a table [device]")
-    device = DeviceParams.from_dict(dict(data["device"]) | {k: v for k, v in overrides.items() if v is not None})
-    _check_file_lengths(device, path)
-    return device
+    for name in data:
+        if not isinstance(data[name], dict):
+            raise ParameterError(f"parameter file '{path}': '{name}' must be a table [{name}]")
+    dev = dict(data["device"])
+    if "operating" not in data:  # today's single table: the operating point inside [device]
+        check_known(dev, _FIELD_NAMES)
+        return {k: v for k, v in dev.items() if k in DEVICE_FIELDS}, {k: v for k, v in dev.items()
+                                                                    if k in OPERATING_KEYS}
+    op = dict(data["operating"])
+    for k in dev:
+        if k in OPERATING_KEYS:
+            where = "given in both [device] and [operating]" if k in op else "in [device]"
+            raise ParameterError(f"parameter file '{path}': operating-point key '{k}' {where}; with an "
+                                 f"[operating] table it belongs there only")
+    return dev, op
+
+
+def device_toml(device: Device, op: OperatingPoint) -> str:
+    """TOML text with the tables [device] and [operating], as :func:`load_device` reads it."""
+    return tomli_w.dumps({"device": device.to_dict(), "operating": op.to_dict()})

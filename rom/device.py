@@ -1,0 +1,242 @@
+"""What is built and how it is run: :class:`Device` and :class:`OperatingPoint` (SI, frozen,
+validated). A model is built from a Device and evaluated at an OperatingPoint
+(docs/layout.md, "The shared vocabulary"); ``rom.params.DeviceParams`` is their combined
+legacy view.
+
+Defaults: Table 1 of the seed paper; the operating point the seed leaves out is gyroval's
+V_DC = 10 V on both electrodes, v_ac = 0.1 V, Omega = 100 rad/s (Q = 200 is a device field).
+Conventions as in rom/params.py: y = sense, z = drive; widths along y, thicknesses along z.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from .errors import UsageError
+
+
+class ParameterError(UsageError):
+    """A device parameter is missing, unknown or out of its allowed range."""
+
+
+def field_spec(doc: str, kind: str, lo: float | None = None, lo_open: bool = True,
+               hi: float | None = None) -> dict[str, Any]:
+    """Field metadata: description, kind ('float' or 'bool'), allowed range (lo, hi)."""
+    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi}
+
+
+def range_text(meta: dict[str, Any]) -> str:
+    """The allowed range of a field as text, e.g. '(0.0, inf)'."""
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is None and hi is None:
+        return "any finite value"
+    left = "(" if meta["lo_open"] else "["
+    return f"{left}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'})"
+
+
+def check_field(f: dataclasses.Field, value: Any) -> None:
+    """Raise ParameterError naming the field, its value and the allowed range."""
+    meta = f.metadata
+    if meta["kind"] == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{f.name} = {value!r}: must be true or false")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{f.name} = {value!r}: must be a real number")
+    if not math.isfinite(value):
+        raise ParameterError(f"{f.name} = {value!r}: must be finite ({range_text(meta)})")
+    lo, hi = meta["lo"], meta["hi"]
+    if (lo is not None and (value <= lo if meta["lo_open"] else value < lo)) or (hi is not None and value > hi):
+        raise ParameterError(f"{f.name} = {value!r}: out of range, allowed {range_text(meta)}")
+
+
+def validate_fields(obj: Any) -> None:
+    """Check every field of a frozen dataclass and store floats as float (TOML integers)."""
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        check_field(f, value)
+        if f.metadata["kind"] == "float":
+            object.__setattr__(obj, f.name, float(value))
+
+
+def unknown_message(name: str, valid: tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.4)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return f"unknown parameter '{name}'{hint} (valid: {', '.join(valid)})"
+
+
+def check_known(names, valid: tuple[str, ...]) -> None:
+    """ParameterError for the first name not in ``valid`` (with a close match as hint)."""
+    for k in names:
+        if k not in valid:
+            raise ParameterError(unknown_message(k, valid))
+
+
+class DeviceGeometry:
+    """Derived quantities (SI) of a device's geometry and material fields."""
+
+    beam_length_m: float
+    beam_width_m: float
+    beam_thickness_m: float
+    tip_length_m: float
+    tip_width_m: float
+    tip_thickness_m: float
+    electrode_height_m: float
+    eccentricity_m: float
+    density_kg_m3: float
+
+    def check_eccentricity(self) -> None:
+        # the model joins the tip body rigidly to the beam end with its CoM at x = L + e; past
+        # one body length the "tip body" floats detached from the beam (no physical device)
+        if self.eccentricity_m > self.tip_length_m:
+            raise ParameterError(f"eccentricity_m = {self.eccentricity_m!r}: out of range, allowed "
+                                 f"[0, tip_length_m = {self.tip_length_m!r}] (the tip body's CoM lies "
+                                 f"at most one body length beyond the beam end)")
+
+    @property
+    def beam_area_m2(self) -> float:
+        """Cross-section area a*b."""
+        return self.beam_width_m * self.beam_thickness_m
+
+    @property
+    def beam_mass_per_length_kg_m(self) -> float:
+        return self.density_kg_m3 * self.beam_area_m2
+
+    @property
+    def second_moment_y_m4(self) -> float:
+        """I_y = a b^3 / 12: bending in z (drive, w)."""
+        return self.beam_width_m * self.beam_thickness_m**3 / 12.0
+
+    @property
+    def second_moment_z_m4(self) -> float:
+        """I_z = b a^3 / 12: bending in y (sense, v)."""
+        return self.beam_thickness_m * self.beam_width_m**3 / 12.0
+
+    @property
+    def tip_mass_kg(self) -> float:
+        """M = rho L_M a_M b_M."""
+        return self.density_kg_m3 * self.tip_length_m * self.tip_width_m * self.tip_thickness_m
+
+    @property
+    def tip_inertia_kg_m2(self) -> tuple[float, float, float]:
+        """(J11, J22, J33): box moments about its CoM, about x, y, z."""
+        m, lx, ly, lz = self.tip_mass_kg, self.tip_length_m, self.tip_width_m, self.tip_thickness_m
+        return (m * (ly**2 + lz**2) / 12.0, m * (lx**2 + lz**2) / 12.0, m * (lx**2 + ly**2) / 12.0)
+
+    @property
+    def electrode_area_m2(self) -> float:
+        """A = e*h, as in the seed's eq. (2)."""
+        return self.eccentricity_m * self.electrode_height_m
+
+
+_S = field_spec
+
+
+@dataclass(frozen=True)
+class Device(DeviceGeometry):
+    """What is built: geometry, material, Q and the rotary-inertia switch (SI)."""
+
+    beam_length_m: float = field(default=300e-6, metadata=_S("beam length L", "float", 0.0))
+    beam_width_m: float = field(default=5e-6, metadata=_S("beam width a (along y, sense)", "float", 0.0))
+    beam_thickness_m: float = field(default=5e-6, metadata=_S("beam thickness b (along z, drive)", "float", 0.0))
+    tip_length_m: float = field(default=50e-6, metadata=_S("tip body length L_M (along x)", "float", 0.0))
+    tip_width_m: float = field(default=20e-6, metadata=_S("tip body width a_M (along y)", "float", 0.0))
+    tip_thickness_m: float = field(default=5e-6, metadata=_S("tip body thickness b_M (along z)", "float", 0.0))
+    electrode_height_m: float = field(default=5e-6, metadata=_S("electrode height h (area = e*h)", "float", 0.0))
+    gap_m: float = field(default=2e-6, metadata=_S("electrode gap g at the tip-body CoM", "float", 0.0))
+    eccentricity_m: float = field(default=25e-6, metadata=_S("beam end to tip-body CoM distance e", "float", 0.0,
+                                                             lo_open=False))
+    youngs_modulus_pa: float = field(default=160e9, metadata=_S("Young's modulus E", "float", 0.0))
+    density_kg_m3: float = field(default=2330.0, metadata=_S("density rho", "float", 0.0))
+    permittivity_f_m: float = field(default=8.854e-12, metadata=_S("permittivity eps0", "float", 0.0))
+    quality_factor: float = field(default=200.0, metadata=_S("mechanical Q of each first mode", "float", 0.0))
+    rotary_inertia: bool = field(default=True, metadata=_S("include beam rotary inertia (Rayleigh beam)", "bool"))
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        self.check_eccentricity()
+
+    def replace(self, **changes: Any) -> "Device":
+        """A copy with some fields changed (validated)."""
+        check_known(changes, DEVICE_FIELDS)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "Device":
+        check_known(data, DEVICE_FIELDS)
+        return cls(**data)
+
+
+DEVICE_FIELDS = tuple(f.name for f in fields(Device))
+
+
+@dataclass(frozen=True, init=False)
+class OperatingPoint:
+    """How the device is run: DC bias per electrode, drive AC amplitude, base spin (SI).
+
+    ``OperatingPoint(v_dc_v=10.0)`` puts one bias on both electrodes;
+    ``OperatingPoint(v_dc_sense_v=12.0, v_dc_drive_v=8.0)`` gives each its own (both needed).
+    """
+
+    v_dc_sense_v: float = field(metadata=_S("DC bias on the sense electrode (y)", "float"))
+    v_dc_drive_v: float = field(metadata=_S("DC bias on the drive electrode (z)", "float"))
+    v_ac_v: float = field(metadata=_S("AC amplitude on the drive electrode", "float"))
+    omega_rad_s: float = field(metadata=_S("base spin rate Omega about x", "float"))
+
+    def __init__(self, v_dc_v: float | None = None, *, v_dc_sense_v: float | None = None,
+                 v_dc_drive_v: float | None = None, v_ac_v: float = 0.1, omega_rad_s: float = 100.0):
+        separate = (v_dc_sense_v, v_dc_drive_v)
+        if v_dc_v is not None and any(v is not None for v in separate):
+            raise ParameterError(f"v_dc_v = {v_dc_v!r} with v_dc_sense_v = {v_dc_sense_v!r}, v_dc_drive_v = "
+                                 f"{v_dc_drive_v!r}: give one bias for both electrodes or the two biases")
+        if (v_dc_sense_v is None) != (v_dc_drive_v is None):
+            raise ParameterError(f"v_dc_sense_v = {v_dc_sense_v!r}, v_dc_drive_v = {v_dc_drive_v!r}: "
+                                 "give both electrode biases (or one v_dc_v for both)")
+        if v_dc_sense_v is None:
+            v_dc_sense_v = v_dc_drive_v = 10.0 if v_dc_v is None else v_dc_v
+        for name, value in (("v_dc_sense_v", v_dc_sense_v), ("v_dc_drive_v", v_dc_drive_v),
+                            ("v_ac_v", v_ac_v), ("omega_rad_s", omega_rad_s)):
+            object.__setattr__(self, name, value)
+        validate_fields(self)
+
+    @property
+    def equal_biases(self) -> bool:
+        return self.v_dc_sense_v == self.v_dc_drive_v
+
+    @property
+    def v_dc_v(self) -> float:
+        """The one bias of both electrodes; ParameterError when they differ."""
+        if not self.equal_biases:
+            raise ParameterError(f"v_dc_sense_v = {self.v_dc_sense_v!r} != v_dc_drive_v = {self.v_dc_drive_v!r}:"
+                                 " this operating point has no single V_DC")
+        return self.v_dc_sense_v
+
+    def replace(self, **changes: Any) -> "OperatingPoint":
+        """A copy with some fields changed (validated); ``v_dc_v`` sets both biases."""
+        check_known(changes, OPERATING_KEYS)
+        data = {"v_ac_v": self.v_ac_v, "omega_rad_s": self.omega_rad_s}
+        if "v_dc_v" not in changes:
+            data |= {"v_dc_sense_v": self.v_dc_sense_v, "v_dc_drive_v": self.v_dc_drive_v}
+        return OperatingPoint(**(data | changes))
+
+    def to_dict(self) -> dict[str, float]:
+        """Table [operating]: one ``v_dc_v`` when the biases are equal, else the two."""
+        head = ({"v_dc_v": self.v_dc_sense_v} if self.equal_biases
+                else {"v_dc_sense_v": self.v_dc_sense_v, "v_dc_drive_v": self.v_dc_drive_v})
+        return head | {"v_ac_v": self.v_ac_v, "omega_rad_s": self.omega_rad_s}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "OperatingPoint":
+        check_known(data, OPERATING_KEYS)
+        return cls(**data)
+
+
+#: keys an [operating] table (or a legacy [device] table) may give for the operating point
+OPERATING_KEYS = ("v_dc_v", "v_dc_sense_v", "v_dc_drive_v", "v_ac_v", "omega_rad_s")
