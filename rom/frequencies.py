@@ -44,7 +44,8 @@ def plane_frequencies_om(rom: GyroscopeROM, k_t: np.ndarray) -> tuple[np.ndarray
     return out[0], out[1]
 
 
-def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None) -> dict[str, float]:
+def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None, *,
+                       v_dc_drive_v: float | None = None) -> dict[str, float]:
     """Coupled (gyroscopic) and uncoupled first frequencies at the device's Omega and V_DC.
 
     Keys: ``sense_hz``, ``drive_hz`` (coupled modes nearer to each axis's uncoupled
@@ -52,19 +53,22 @@ def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None) ->
     coupling removed, spin softening and electrostatics kept), ``sense_mechanical_hz``,
     ``drive_mechanical_hz`` (Omega = 0, V_DC = 0: the exact beam + tip-body values).
     For N = 1 the closed form (F1); for N > 1 the eigenvalues of (F2), first pair.
+    ``v_dc_drive_v`` gives the drive electrode its own bias (params.v_dc_v stays the sense one).
     Raises ValueError when there is no stable static equilibrium.
     """
     rom = GyroscopeROM(params) if rom is None else rom
-    st = static_equilibrium(rom)
+    v_s = params.v_dc_v
+    v_d = v_s if v_dc_drive_v is None else float(v_dc_drive_v)
+    st = static_equilibrium(rom, v_s, v_dc_drive_v=v_d)
     if not st.has_equilibrium:
         raise UsageError("; ".join(r for r in (st.sense.reason, st.drive.reason) if r))
     c = rom.coeffs
     if rom.n_modes == 1:
-        kp, kq = rom.linear_stiffness(st.sense.coordinate, st.drive.coordinate, params.v_dc_v)
+        kp, kq = rom.linear_stiffness(st.sense.coordinate, st.drive.coordinate, v_s, v_d)
         ws, wd = rom.coupled_frequencies_om(kp, kq)
         s_unc, d_unc = np.sqrt(kp / c.m_p), np.sqrt(kq / c.m_q)
     else:
-        k_t = rom.tangent_stiffness(st.coordinates(), params.v_dc_v)
+        k_t = rom.tangent_stiffness(st.coordinates(), v_s, v_d)
         s_all, d_all = plane_frequencies_om(rom, k_t)
         s_unc, d_unc = s_all[0], d_all[0]
         lo, hi = gyroscopic_frequencies_om(rom, k_t)[:2]
@@ -79,4 +83,4 @@ def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None) ->
         "drive_mechanical_hz": float(hz(np.sqrt(c.k_q / c.m_q))),
         "omega_rad_s": params.omega_rad_s,
         "v_dc_v": params.v_dc_v,
-    }
+    } | ({} if v_dc_drive_v is None else {"v_dc_drive_v": v_d})

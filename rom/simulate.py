@@ -175,7 +175,13 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
     replaced by rest; ``start_replaced`` and the message say so)."""
     if not np.isfinite(freq_hz) or freq_hz <= 0:
         raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
-    par = rom.par(freq_hz, v_ac_v, v_dc_v)
+    return simulate_par(rom, freq_hz, rom.par(freq_hz, v_ac_v, v_dc_v), x0, options)
+
+
+def simulate_par(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x0: np.ndarray | None = None,
+                 options: SimulationOptions = SimulationOptions()) -> SteadyState:
+    """:func:`simulate_steady` at the operating point of a parameter vector (rom.model.PAR_NAMES:
+    spin and both electrode biases); ``freq_hz`` is par's excitation frequency in Hz."""
     if x0 is None and par[1] == 0.0:
         return _static_result(rom, freq_hz, par)
     replaced = ""

@@ -8,17 +8,13 @@ from __future__ import annotations
 
 import math
 
+from gyroval.rom.interface import outcome_of  # the models' outcomes under the shared names
 from gyroval.rom.params import DeviceParams
 
 from .jsonutil import jsonable
 from .tasks import task_result
 
 EXTREMA = ("p_max", "p_min", "q_max", "q_min")
-
-#: FEM transient outcomes under the ROM's names
-FEM_OUTCOME = {"steady": "steady", "pull-in": "pull-in", "max-periods": "not-converged",
-               "solver-failure": "failed"}
-
 
 def _finite(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
@@ -44,7 +40,7 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
                    max_periods=max_periods, min_periods=min_periods, steps_per_period=steps_per_period,
                    steady_rtol=steady_rtol,
                    steady_estimate="aitken", period_correction=period_correction)
-    return {"outcome": FEM_OUTCOME.get(res.outcome, res.outcome), "periods": res.periods,
+    return {"outcome": outcome_of(res.outcome).value, "periods": res.periods,
             "p_max": _finite(res.p_max), "p_min": _finite(res.p_min),
             "q_max": _finite(res.q_max), "q_min": _finite(res.q_min),
             "wall_s": res.wall_s, "steps": res.steps, "message": res.message,
@@ -139,7 +135,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
         periods, restarted = periods + res.periods_integrated, True
-    outcome = {"solver-failure": "failed"}.get(res.outcome, res.outcome)
+    outcome = outcome_of(res.outcome).value
     ext = res.extrema if res.extrema is not None else [math.nan] * 4
     mu = [[float(m.real), float(m.imag)] for m in res.multipliers]
     out = {"outcome": outcome, **{k: _finite(float(v)) for k, v in zip(EXTREMA, ext[:4])},

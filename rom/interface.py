@@ -1,0 +1,230 @@
+"""One model protocol for the ROM and the FEM (docs/layout.md, "The shared vocabulary").
+
+A model is built from a :class:`~gyroval.rom.device.Device` and evaluated at an
+:class:`~gyroval.rom.device.OperatingPoint` (as pyMOR's ``Model.solve(mu)``):
+
+    statics(op) -> Statics                          static state, pull-in / no equilibrium
+    frequencies(op) -> Frequencies                  first linear sense and drive frequencies
+    transient(op, freq_hz, start) -> Transient      forced transient to steady state
+    periodic_orbit(op, freq_hz, start) -> Orbit     periodic orbit and its Floquet multipliers
+
+Results share one :class:`Outcome` vocabulary (its values are the CLI's JSON strings) and
+carry ``details``: the model's own keys, exactly today's CLI JSON of that analysis.
+:class:`RomModel` is the ROM's implementation; ``gyroval.fem.protocol_model`` the FEM's.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .device import DEVICE_FIELDS, Device, OperatingPoint
+from .errors import UsageError
+from .params import DeviceParams
+
+
+class Outcome(str, enum.Enum):
+    """How an analysis ended. CONVERGED (orbit) and STEADY (transient) are the same kind:
+    a result reached; the rest are physical limits or failures, all results, not errors."""
+
+    CONVERGED = "converged"
+    STEADY = "steady"
+    NOT_CONVERGED = "not-converged"
+    PULL_IN = "pull-in"
+    NO_EQUILIBRIUM = "no-equilibrium"
+    FAILED = "failed"
+
+    @property
+    def reached(self) -> bool:
+        return self in (Outcome.CONVERGED, Outcome.STEADY)
+
+
+#: the models' own outcome names that differ from the shared ones (the one map): the FEM
+#: transient's 'max-periods' and the solvers' 'solver-failure'
+NATIVE_OUTCOMES = {"max-periods": Outcome.NOT_CONVERGED, "solver-failure": Outcome.FAILED}
+
+
+def outcome_of(native: str | Outcome) -> Outcome:
+    """The shared Outcome of a model's outcome string (ValueError for an unknown one)."""
+    return NATIVE_OUTCOMES.get(native) or Outcome(native)
+
+
+@dataclass(frozen=True)
+class Statics:
+    """Static state at an operating point; p, q: beam end / g; deflections: CoM toward each
+    electrode, m (nan without equilibrium); pullin_voltage_v: common-bias static pull-in, V."""
+
+    outcome: Outcome             # CONVERGED or NO_EQUILIBRIUM
+    p: float
+    q: float
+    sense_deflection_m: float
+    drive_deflection_m: float
+    pullin_voltage_v: float
+    message: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def has_equilibrium(self) -> bool:
+        return self.outcome is Outcome.CONVERGED
+
+
+@dataclass(frozen=True)
+class Frequencies:
+    """First linear frequencies about the static state, Hz (sense-like and drive-like mode)."""
+
+    sense_hz: float
+    drive_hz: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Transient:
+    """Forced transient: outcome, periods run, extrema of p, q over the last period (gap units)."""
+
+    outcome: Outcome
+    freq_hz: float
+    periods: int
+    p_max: float
+    p_min: float
+    q_max: float
+    q_min: float
+    message: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Periodic orbit: extrema (gap units), stability (None if not converged), Floquet
+    multipliers (complex, largest first), residual ||P(x) - x|| / ||x||, cost."""
+
+    outcome: Outcome
+    freq_hz: float
+    p_max: float
+    p_min: float
+    q_max: float
+    q_min: float
+    stable: bool | None
+    multipliers: np.ndarray
+    residual: float
+    periods_integrated: int
+    wall_s: float
+    message: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Model(Protocol):
+    """A gyroscope model built from a Device; ``name`` is 'rom' or 'fem'."""
+
+    name: str
+    device: Device
+
+    def statics(self, op: OperatingPoint) -> Statics: ...
+
+    def frequencies(self, op: OperatingPoint) -> Frequencies: ...
+
+    def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
+                  max_periods: int = 5000) -> Transient: ...
+
+    def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit: ...
+
+
+def legacy_params(device: Device, op: OperatingPoint, what: str = "") -> DeviceParams:
+    """The combined DeviceParams of (device, op) for functions that take it. ``what`` given:
+    UsageError if the biases differ (that analysis needs one V_DC); else V_DC = the sense bias."""
+    if what and not op.equal_biases:
+        raise UsageError(f"v_dc_sense_v = {op.v_dc_sense_v!r} != v_dc_drive_v = {op.v_dc_drive_v!r}: {what} "
+                         "needs one V_DC on both electrodes")
+    return DeviceParams(**{k: getattr(device, k) for k in DEVICE_FIELDS}, v_dc_v=op.v_dc_sense_v,
+                        v_ac_v=op.v_ac_v, omega_rad_s=op.omega_rad_s)
+
+
+def pair_sense_drive(low_hz: float, high_hz: float, reference: Frequencies) -> tuple[float, float]:
+    """(sense, drive) of two measured frequencies, ordered as the reference model's pair."""
+    return (low_hz, high_hz) if reference.sense_hz <= reference.drive_hz else (high_hz, low_hz)
+
+
+def orbit_from_summary(res, details: dict[str, Any]) -> Orbit:
+    """An Orbit from gyroval.fem.orbit's OrbitSummary (both models' orbits are computed there)."""
+    return Orbit(outcome_of(res.outcome), res.freq_hz, res.p_max, res.p_min, res.q_max, res.q_min, res.stable,
+                 res.multipliers, res.residual, res.periods_integrated, res.wall_s, res.message, details)
+
+
+def orbit_details(res) -> dict[str, Any]:
+    """Today's `gyroval orbit --json` keys of an OrbitSummary (without 'elements')."""
+    return {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
+            "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
+            "stable": res.stable, "multipliers": [[float(m.real), float(m.imag)] for m in res.multipliers],
+            "residual": res.residual, "periods_integrated": res.periods_integrated,
+            "newton_steps": res.newton_steps, "wall_s": res.wall_s, "message": res.message}
+
+
+class RomModel:
+    """The ROM with ``n_modes`` modes per plane behind the model protocol. The modes depend on
+    the device only; each operating point reuses them (GyroscopeROM.at_operating_point)."""
+
+    name = "rom"
+
+    def __init__(self, device: Device, n_modes: int = 1):
+        from .model import GyroscopeROM
+
+        self.device, self.n_modes = device, n_modes
+        self._base = GyroscopeROM(legacy_params(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)), n_modes)
+
+    def rom(self, op: OperatingPoint):
+        """The GyroscopeROM at op's spin (its legacy defaults: op's sense bias, v_ac)."""
+        return self._base.at_operating_point(omega_rad_s=op.omega_rad_s, v_dc_v=op.v_dc_sense_v, v_ac_v=op.v_ac_v)
+
+    def par(self, op: OperatingPoint, freq_hz: float) -> np.ndarray:
+        """The ROM parameter vector (rom.model.PAR_NAMES) of op at excitation ``freq_hz``."""
+        return self.rom(op).par(freq_hz, op.v_ac_v, op.v_dc_sense_v, v_dc_sense_v=op.v_dc_sense_v,
+                                v_dc_drive_v=op.v_dc_drive_v)
+
+    def statics(self, op: OperatingPoint) -> Statics:
+        from .statics import static_equilibrium
+
+        st = static_equilibrium(self.rom(op), op.v_dc_sense_v, v_dc_drive_v=op.v_dc_drive_v)
+        message = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
+        details = {"pullin_voltage_v": st.pullin_voltage_v, "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
+                   "drive_pullin_voltage_v": st.drive.pullin_voltage_v,
+                   "pullin_deflection_m": st.sense.pullin_deflection_m, "v_dc_v": op.v_dc_sense_v,
+                   "has_equilibrium": st.has_equilibrium, "sense_deflection_m": st.sense.deflection_m,
+                   "drive_deflection_m": st.drive.deflection_m, "message": message}
+        if not op.equal_biases:
+            details["v_dc_drive_v"] = op.v_dc_drive_v
+        outcome = Outcome.CONVERGED if st.has_equilibrium else Outcome.NO_EQUILIBRIUM
+        return Statics(outcome, st.sense.coordinate, st.drive.coordinate, st.sense.deflection_m,
+                       st.drive.deflection_m, st.pullin_voltage_v, message, details)
+
+    def frequencies(self, op: OperatingPoint) -> Frequencies:
+        """Raises UsageError without a stable static equilibrium (rom.frequencies)."""
+        from .frequencies import linear_frequencies
+
+        res = linear_frequencies(legacy_params(self.device, op), self.rom(op),
+                                 v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
+        return Frequencies(res["sense_hz"], res["drive_hz"], res)
+
+    def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
+                  max_periods: int = 5000) -> Transient:
+        from .simulate import SimulationOptions, simulate_par
+
+        if not np.isfinite(freq_hz) or freq_hz <= 0:
+            raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
+        opts = SimulationOptions(max_periods=max_periods, start=start)
+        res = simulate_par(self.rom(op), freq_hz, self.par(op, freq_hz), options=opts)
+        details = res.to_dict() | {"v_ac_v": op.v_ac_v, "model": "rom"}
+        return Transient(outcome_of(res.outcome), res.freq_hz, res.periods, res.p_max, res.p_min, res.q_max,
+                         res.q_min, res.message, details)
+
+    def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
+        """The ROM's orbit by Newton-Krylov on its flow (single-mode: gyroval.fem.orbit)."""
+        from gyroval.fem.orbit import periodic_orbit  # the orbit solver of both models lives there
+
+        if self.n_modes != 1:
+            raise UsageError(f"n_modes = {self.n_modes}: the ROM periodic orbit is single-mode (n_modes = 1)")
+        res = periodic_orbit(legacy_params(self.device, op, "the ROM periodic orbit"), freq_hz, model="rom",
+                             start=start)
+        return orbit_from_summary(res, orbit_details(res))
