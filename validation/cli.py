@@ -59,11 +59,6 @@ def cmd_params(args: argparse.Namespace) -> None:
     args.outputs.append(_device(args).to_toml())
 
 
-#: FEM transient outcomes under the ROM's names (same JSON interface for both models)
-_FEM_OUTCOME = {"steady": "steady", "pull-in": "pull-in", "max-periods": "not-converged",
-                "solver-failure": "failed"}
-
-
 def _check_elements(args: argparse.Namespace) -> int:
     n = args.elements
     if n < 1 or n > 256:
@@ -81,115 +76,81 @@ def _rom(args: argparse.Namespace, params: DeviceParams):
     return GyroscopeROM(params, n_modes=n)
 
 
-def cmd_modes(args: argparse.Namespace) -> None:
-    from gyroval.rom.frequencies import linear_frequencies
+def _model(args: argparse.Namespace, params: DeviceParams):
+    """The ``--model`` behind the model protocol (gyroval.rom.interface): the ROM with
+    ``--modes`` modes, or the FEM with ``--elements`` elements (its linear start: that ROM)."""
+    from gyroval.rom.interface import RomModel
+    from gyroval.rom.model import MAX_MODES
 
+    if not 1 <= args.modes <= MAX_MODES:
+        raise CliError(f"--modes = {args.modes}: must be an integer in [1, {MAX_MODES}]")
+    if args.model == "fem":
+        from gyroval.fem.protocol_model import FemProtocolModel
+        return FemProtocolModel(params.device, elements=_check_elements(args), start_modes=args.modes)
+    return RomModel(params.device, n_modes=args.modes)
+
+
+def cmd_modes(args: argparse.Namespace) -> None:
     params = _device(args)
     checks.need_equilibrium(params, "modes")
-    if args.model == "fem":
-        return _fem_modes(args, params)
-    res = linear_frequencies(params, _rom(args, params)) | {"modes": args.modes}
-    text = (f"sense  {res['sense_hz']:.6f} Hz   (uncoupled {res['sense_uncoupled_hz']:.6f} Hz,"
-            f" mechanical {res['sense_mechanical_hz']:.6f} Hz)\n"
-            f"drive  {res['drive_hz']:.6f} Hz   (uncoupled {res['drive_uncoupled_hz']:.6f} Hz,"
-            f" mechanical {res['drive_mechanical_hz']:.6f} Hz)")
-    _emit(args, res, text)
-
-
-def _fem_modes(args: argparse.Namespace, params: DeviceParams) -> None:
-    """FEM frequencies: eigen solve at Omega = 0, ring-down fit of the two split modes otherwise."""
-    from gyroval.fem import modes, ringdown
-    from gyroval.rom.frequencies import linear_frequencies
-
-    n = _check_elements(args)
-    if params.omega_rad_s == 0.0:
-        try:
-            res = modes(params, n_elements=n)
-        except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
-            if not str(exc).startswith("no static equilibrium"):
-                raise
-            raise CliError(f"--vdc = {params.v_dc_v:g}: {exc}; FEM modes need V_DC below it") from None
-        data = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
-    else:
-        rd = ringdown(params, n_elements=n)
-        rom = linear_frequencies(params)
-        lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
-        sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
-        data = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
-                "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,
-                "wall_s": rd.wall_s, "fit_quality": rd.fit_quality, "fit_message": rd.fit_message}
-    data |= {"model": "fem", "elements": n, "omega_rad_s": params.omega_rad_s, "v_dc_v": params.v_dc_v}
-    _emit(args, data, f"sense  {data['sense_hz']:.6f} Hz\ndrive  {data['drive_hz']:.6f} Hz"
-                      f"   (exudyn, {n} elements, {data['method']})"
-                      + (f"\n{data['fit_quality']}: {data['fit_message']}" if data.get("fit_message") else ""))
-
-
-def _fem_static(args: argparse.Namespace, params: DeviceParams) -> None:
-    from gyroval.fem import static_equilibrium, static_pullin
-
-    n = _check_elements(args)
-    st = static_equilibrium(params, n_elements=n)
-    pi = static_pullin(params, n_elements=n)
-    data = {"pullin_voltage_v": pi.pullin_voltage_v, "pullin_bracket_v": pi.bracket_v,
-            "v_dc_v": params.v_dc_v, "has_equilibrium": st.has_equilibrium,
-            "sense_deflection_m": st.sense_deflection_m if st.has_equilibrium else None,
-            "drive_deflection_m": st.drive_deflection_m if st.has_equilibrium else None,
-            "message": st.reason, "model": "fem", "elements": n, "has_pullin": pi.has_pullin,
-            "pullin_message": pi.message}
-    state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
-             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.reason)
-    head = f"static pull-in voltage {pi.pullin_voltage_v:.6f} V" if pi.has_pullin else pi.message
-    _emit(args, data, f"{head} (exudyn, {n} elements)\n{state}")
+    model = _model(args, params)
+    res = model.frequencies(params.operating)
+    if model.name == "fem":
+        d = res.details
+        text = (f"sense  {d['sense_hz']:.6f} Hz\ndrive  {d['drive_hz']:.6f} Hz"
+                f"   (exudyn, {d['elements']} elements, {d['method']})"
+                + (f"\n{d['fit_quality']}: {d['fit_message']}" if d.get("fit_message") else ""))
+        return _emit(args, d, text)
+    d = res.details | {"modes": args.modes}
+    text = (f"sense  {d['sense_hz']:.6f} Hz   (uncoupled {d['sense_uncoupled_hz']:.6f} Hz,"
+            f" mechanical {d['sense_mechanical_hz']:.6f} Hz)\n"
+            f"drive  {d['drive_hz']:.6f} Hz   (uncoupled {d['drive_uncoupled_hz']:.6f} Hz,"
+            f" mechanical {d['drive_mechanical_hz']:.6f} Hz)")
+    _emit(args, d, text)
 
 
 def cmd_static(args: argparse.Namespace) -> None:
-    from gyroval.rom.statics import static_equilibrium
-
     params = _device(args)
-    if args.model == "fem":
-        return _fem_static(args, params)
-    st = static_equilibrium(_rom(args, params))
-    data = {
-        "pullin_voltage_v": st.pullin_voltage_v,
-        "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
-        "drive_pullin_voltage_v": st.drive.pullin_voltage_v,
-        "pullin_deflection_m": st.sense.pullin_deflection_m,
-        "v_dc_v": params.v_dc_v,
-        "has_equilibrium": st.has_equilibrium,
-        "sense_deflection_m": st.sense.deflection_m,
-        "drive_deflection_m": st.drive.deflection_m,
-        "message": "; ".join(r for r in (st.sense.reason, st.drive.reason) if r),
-        "modes": args.modes,
-    }
-    if st.has_equilibrium:
-        state = (f"sense CoM deflection {st.sense.deflection_m:.6e} m, "
-                 f"drive CoM deflection {st.drive.deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V")
+    model = _model(args, params)
+    st = model.statics(params.operating)
+    fem = model.name == "fem"
+    data = st.details if fem else st.details | {"modes": args.modes}
+    state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
+             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.message)
+    if fem:
+        head = (f"static pull-in voltage {st.pullin_voltage_v:.6f} V" if data["has_pullin"]
+                else data["pullin_message"]) + f" (exudyn, {data['elements']} elements)"
     else:
-        state = data["message"]
-    _emit(args, data, f"static pull-in voltage {st.pullin_voltage_v:.6f} V\n{state}")
+        head = f"static pull-in voltage {st.pullin_voltage_v:.6f} V"
+    _emit(args, data, f"{head}\n{state}")
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    from gyroval.rom.simulate import SimulationOptions, simulate_steady
+    from gyroval.rom.simulate import SimulationOptions
 
     params = _device(args)
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     min_periods = 1 if args.model == "fem" else SimulationOptions.min_periods
     checks.check_count(args.max_periods, "--max-periods", min_periods, checks.MAX_PERIODS_LIMIT)
-    rom = _rom(args, params)
-    if args.model == "fem":
-        return _fem_simulate(args, params, rom)
-    opts = SimulationOptions(max_periods=args.max_periods, start=args.start)
-    _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
-                   args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
-    res = simulate_steady(rom, args.freq_hz, options=opts)
-    data = res.to_dict() | {"v_ac_v": params.v_ac_v, "model": "rom", "modes": args.modes}
-    text = (f"{res.outcome} after {res.periods} periods at {res.freq_hz:.6f} Hz"
-            f" (v_ac = {params.v_ac_v:g} V)\n"
-            f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
-            + (f"\n{res.message}" if res.message else ""))
-    _emit(args, data, text)
-    _raise_if_failed(data, "ROM transient (scipy solve_ivp)")
+    model = _model(args, params)
+    if model.name == "fem":
+        where = f"exudyn transient ({model.elements} elements)"
+        _progress_note(args, f"{where} at {args.freq_hz:g} Hz, up to {args.max_periods} periods")
+    else:
+        where = "ROM transient (scipy solve_ivp)"
+        _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
+                       args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
+    res = model.transient(params.operating, args.freq_hz, start=args.start, max_periods=args.max_periods)
+    data = res.details if model.name == "fem" else res.details | {"modes": args.modes}
+    if model.name == "fem":
+        head = (f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, "
+                f"{model.elements} elements, {data['steps']} steps in {data['wall_s']:.1f} s)")
+    else:
+        head = (f"{data['outcome']} after {res.periods} periods at {res.freq_hz:.6f} Hz"
+                f" (v_ac = {params.v_ac_v:g} V)")
+    _emit(args, data, f"{head}\np in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
+                      + (f"\n{res.message}" if res.message else ""))
+    _raise_if_failed(data, where)
 
 
 def _progress_note(args: argparse.Namespace, text: str, long: bool = True) -> None:
@@ -317,34 +278,6 @@ def cmd_folds(args: argparse.Namespace) -> None:
     _emit(args, data, text)
 
 
-def _fem_simulate(args: argparse.Namespace, params: DeviceParams, rom) -> None:
-    """FEM transient; ``--start linear`` maps the ROM's linear response onto the beam."""
-    from gyroval.fem import RomState, simulate
-    from gyroval.rom.simulate import start_state
-
-    n = _check_elements(args)
-    _progress_note(args, f"exudyn transient ({n} elements) at {args.freq_hz:g} Hz, up to {args.max_periods} periods")
-    initial = None
-    start = None
-    if args.start == "linear":
-        start = start_state(rom, rom.par(args.freq_hz), "linear")  # rest if the orbit nears the gap
-        x, nd = start.x, rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
-        initial = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
-    res = simulate(params, args.freq_hz, n_elements=n, initial=initial, max_periods=args.max_periods)
-    replaced = start.replaced if start is not None else ""
-    message = "; ".join(m for m in ((start.message if start is not None else ""), res.message) if m)
-    data = {"outcome": _FEM_OUTCOME.get(res.outcome, res.outcome), "freq_hz": args.freq_hz,
-            "periods": res.periods, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max,
-            "q_min": res.q_min, "wall_s": res.wall_s, "steps": res.steps, "steps_per_s": res.steps_per_s,
-            "steps_per_period": res.steps_per_period, "message": message, "v_ac_v": params.v_ac_v,
-            "model": "fem", "elements": n, "start_replaced": replaced}
-    _emit(args, data, f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, {n} "
-                      f"elements, {res.steps} steps in {res.wall_s:.1f} s)\n"
-                      f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
-                      + (f"\n{message}" if message else ""))
-    _raise_if_failed(data, f"exudyn transient ({n} elements)")
-
-
 def _raise_if_failed(data: dict[str, Any], where: str) -> None:
     """An integrator failure is a numerical failure (exit 1), not an outcome; the result stays
     on stdout (its ``outcome`` is "failed")."""
@@ -354,25 +287,18 @@ def _raise_if_failed(data: dict[str, Any], where: str) -> None:
 
 
 def cmd_orbit(args: argparse.Namespace) -> None:
-    """Periodic orbit at one frequency by Newton-Krylov shooting (gyroval.fem.orbit)."""
-    from gyroval.fem.orbit import periodic_orbit
-
+    """Periodic orbit at one frequency by Newton-Krylov shooting (the model's periodic_orbit)."""
     params = _device(args)
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
-    n = _check_elements(args) if args.model == "fem" else 0
-    res = periodic_orbit(params, args.freq_hz, model=args.model, n_elements=max(n, 1), start=args.start)
-    mults = [[float(m.real), float(m.imag)] for m in res.multipliers]
-    data = {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
-            "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
-            "stable": res.stable, "multipliers": mults, "residual": res.residual,
-            "periods_integrated": res.periods_integrated, "newton_steps": res.newton_steps, "wall_s": res.wall_s,
-            "message": res.message, **({"elements": n} if args.model == "fem" else {})}
+    model = _model(args, params)
+    res = model.periodic_orbit(params.operating, args.freq_hz, start=args.start)
+    d = res.details
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
-    _emit(args, data, f"{res.outcome}: {res.model} orbit at {res.freq_hz:.6f} Hz (v_ac = {res.v_ac_v:g} V, start "
-                      f"{res.start}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
-                      f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]\n"
-                      f"|multipliers| {mu}: {'stable' if res.stable else 'unstable' if res.stable is False else '?'}"
-                      + (f"\n{res.message}" if res.message else ""))
+    _emit(args, d, f"{d['outcome']}: {d['model']} orbit at {res.freq_hz:.6f} Hz (v_ac = {d['v_ac_v']:g} V, start "
+                   f"{d['start']}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
+                   f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]\n"
+                   f"|multipliers| {mu}: {'stable' if res.stable else 'unstable' if res.stable is False else '?'}"
+                   + (f"\n{res.message}" if res.message else ""))
 
 
 def cmd_converge(args: argparse.Namespace) -> None:
