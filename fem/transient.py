@@ -16,6 +16,7 @@ import exudyn as exu
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import free_decay_per_period
+from gyroval.rom.steady import orbit_scale, remaining_estimate  # the one steady-state rule
 
 from . import units as U
 from .model import FemOptions, build_model
@@ -203,56 +204,9 @@ def first_mode_hz(params: DeviceParams) -> float:
     return float(rom.hz_from_om(max(math.sqrt(c.k_p / c.m_p), math.sqrt(c.k_q / c.m_q))))
 
 
-#: Floor of the orbit scale, as a fraction of the static (mean) CoM-end deflection: without a
-#: drive (v_ac = 0) the orbit's amplitude is zero and "relative to the amplitude" has no meaning,
-#: so a static state never counted as steady (it ran to the step cap as not-converged). 1e-3 of
-#: the mean deflection is far below every forced amplitude the report checks (the 0.1 V curve's
-#: peak-to-peak drive amplitude is >= 0.66 of its mean at the ends of the +-3 % range, measured),
-#: so forced orbits keep their amplitude-relative test.
-STATIC_SCALE_FRACTION = 1e-3
-
-
-def orbit_scale(extrema: np.ndarray) -> np.ndarray:
-    """Per-period orbit scale (periods,) from extrema rows [p_max, p_min, q_max, q_min, ...]: the
-    larger peak-to-peak amplitude, floored at STATIC_SCALE_FRACTION of the larger mean deflection."""
-    a = np.atleast_2d(np.asarray(extrema, dtype=float))
-    pp = np.maximum(a[:, 0] - a[:, 1], a[:, 2] - a[:, 3])
-    mean = np.maximum(np.abs(a[:, 0] + a[:, 1]), np.abs(a[:, 2] + a[:, 3])) / 2
-    return np.maximum(np.maximum(pp, STATIC_SCALE_FRACTION * mean), 1e-300)
-
-
 def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:
     a = np.array(hist[-(n + 1):])
     return bool(np.max(np.abs(np.diff(a, axis=0))) <= rtol * orbit_scale(a[-1])[0])
-
-
-def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
-    """Aitken estimate, after each period k >= 3, of the distance of the per-period extrema
-    from their limit, relative to the amplitude: D_k r/(1-r) with r = max(D_{k-1}/D_{k-2},
-    D_k/D_{k-1}, r_min) (inf while r >= 1); ``history`` as TransientResult.history.
-    Shape (periods,), NaN for the first three periods.
-
-    ``r_min``: the slowest contraction per period the system can have (simulate: the first
-    modes' free decay over one drive period). Without it, fast-decaying components at the
-    start of a run (higher modes, the mapping error of a warm start) make the ratios small
-    and the estimate far too optimistic: measured on a warm start at 0.1 V at resonance, the
-    estimate fell below 1e-5 after 9 periods while the extrema were still 2.9e-4 from their
-    limit.
-    """
-    a = np.asarray(history, dtype=float)
-    out = np.full(len(a), np.nan)
-    if len(a) < 2:
-        return out
-    amp = orbit_scale(a)
-    d = np.r_[np.nan, np.max(np.abs(np.diff(a, axis=0)), axis=1) / amp[1:]]
-    for k in range(3, len(a)):
-        d0, d1, d2 = d[k - 2], d[k - 1], d[k]
-        if d2 == 0.0:
-            out[k] = 0.0
-            continue
-        r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
-        out[k] = math.inf if r >= 1.0 else d2 * r / (1.0 - r)
-    return out
 
 
 def slowest_decay_per_period(params: DeviceParams, freq_hz: float) -> float:

@@ -5,7 +5,8 @@ The forced ROM (R1-R2) is integrated one forcing period at a time (scipy
 the max/min of p and q are found from the dense output (roots of p' and q').
 Steady state: the extrema converge geometrically, d_n ~ r^n, so the distance of
 the current extrema from their limit is estimated as d_n r / (1 - r) (Aitken);
-the run is steady when that estimate is below ``tol`` (relative to the amplitude).
+the run is steady when that estimate is below ``tol`` (relative to the amplitude; the one
+rule of rom.steady, shared with the FEM transient).
 Dynamic pull-in: a terminal event when the CoM gap closes to ``PULLIN_GAP`` of g.
 """
 
@@ -20,6 +21,7 @@ from scipy.optimize import brentq
 from .errors import UsageError
 from .model import GyroscopeROM
 from .statics import static_equilibrium_at
+from .steady import aitken_remaining, period_change
 
 #: Remaining CoM gap (fraction of g) at which a transient is declared pulled in.
 PULLIN_GAP = 0.01
@@ -238,10 +240,10 @@ def _integrate(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x: np.ndarray
         ext = (*_extrema(sol, t0, t0 + period, 0, nd), *_extrema(sol, t0, t0 + period, 1, nd))
         x = sol.y[:, -1]
         if hist:
-            scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
-            deltas.append(np.max(np.abs(np.subtract(ext, hist[-1]))) / scale)
+            deltas.append(period_change(hist[-1], ext))
         hist.append(ext)
-        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas, r_min) < options.tol:
+        if (n + 1 >= options.min_periods and len(deltas) >= 3
+                and aitken_remaining(*deltas[-3:], r_min) < options.tol):  # rom.steady: the one rule
             return SteadyState("steady", freq_hz, n + 1, *ext, state=x.copy(), history=np.array(hist))
     ext = hist[-1]
     return SteadyState("not-converged", freq_hz, options.max_periods, *ext, state=x.copy(),
@@ -256,18 +258,6 @@ def free_decay_per_period(rom: GyroscopeROM, freq_hz: float) -> float:
     c = rom.coeffs
     w = min(np.sqrt(c.k_p / c.m_p), np.sqrt(c.k_q / c.m_q)) / rom.kappa_s
     return float(np.exp(-w / (2 * rom.params.quality_factor) / freq_hz))
-
-
-def _remaining(deltas: list[float], r_min: float = 0.0) -> float:
-    """Aitken estimate of the distance to the limit from the last per-period changes; the
-    ratio is at least ``r_min``."""
-    d0, d1, d2 = deltas[-3:]
-    if d2 == 0.0:
-        return 0.0
-    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
-    if r >= 1.0:
-        return np.inf
-    return d2 * r / (1.0 - r)
 
 
 def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from numpy.polynomial.legendre import leggauss
 
 from .extrema import orbit_extrema
 from .discretisation import Linearisation
-from .linalg import chain_product
+from .linalg import BorderedPattern, chain_product
 
 __all__ = ["Collocation"]
 
@@ -123,6 +123,7 @@ class Collocation:
         self.s_nodes = np.append((mesh[:-1, None] + self.h[:, None] * self.tau[None, :-1]).ravel(), 1.0)
         self.s_coll = (mesh[:-1, None] + self.h[:, None] * self.zg[None, :]).ravel()
         self._patterns: dict = {}
+        self.bordered = BorderedPattern()  # index arrays of the bordered Newton systems (palc, folds)
 
     # -- sparse pattern -----------------------------------------------------------------------
     def _pattern(self, n) -> "_CsrPattern":
@@ -189,7 +190,7 @@ class Collocation:
             B = blocks.transpose(0, 1, 3, 2, 4).reshape(N, m * n, (m + 1) * n)
             return chain_product(-np.linalg.solve(B[:, :, n:], B[:, :, :n])[:, -n:, :])
 
-        return Linearisation(F, Ju, Jp, mono)
+        return Linearisation(F, Ju, Jp, mono, self.bordered)
 
     def weights(self, problem, u) -> np.ndarray:
         """Trapezoidal weights on the nodes (sum 1 per component): <u,u> ~ int |x|^2 ds."""

@@ -17,29 +17,34 @@ A discretisation (``Shooting``, ``Collocation``) turns periodic orbits of a
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
 __all__ = ["Linearisation"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Linearisation:
-    """Residual and Jacobian of a discretisation at (u, p).
+    """Residual and Jacobian of a discretisation at (u, p), immutable.
 
     F (N,), Ju (N, N) dense or sparse, Jp (N, k) for the k requested parameters;
-    ``monodromy()`` -> (n, n) monodromy matrix of the orbit (computed lazily, cached).
+    ``monodromy()`` -> (n, n) monodromy matrix of the orbit, computed on first use from the
+    discretisation's ``mono`` (a pure function of this point: the same on every call);
+    ``bordered``: the discretisation's linalg.BorderedPattern for a sparse Ju (or None).
     """
 
     F: np.ndarray
     Ju: object = None
     Jp: np.ndarray | None = None
-    _mono: Callable | None = field(default=None, repr=False)
-    _M: np.ndarray | None = field(default=None, repr=False)
+    mono: Callable | None = field(default=None, repr=False)
+    bordered: Any = field(default=None, repr=False)
 
     def monodromy(self) -> np.ndarray:
-        if self._M is None:
-            self._M = self._mono()
-        return self._M
+        return self._monodromy
+
+    @functools.cached_property
+    def _monodromy(self) -> np.ndarray:
+        return self.mono()

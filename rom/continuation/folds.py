@@ -128,9 +128,9 @@ class FoldCurveProblem:
     def _Ju(self, u, p):
         return self.disc.evaluate(self.problem, u, p, [self.ia]).Ju
 
-    def _gvw(self, Ju):
+    def _gvw(self, Ju, pattern=None):
         """g, right vector v (N,), left vector w (N,) from the bordered systems."""
-        bs = BorderedSolver(Ju, self.B, self.C[None, :], [[0.0]])
+        bs = BorderedSolver(Ju, self.B, self.C[None, :], [[0.0]], pattern=pattern)
         e = np.zeros(Ju.shape[0] + 1)
         e[-1] = 1.0
         vv = bs.solve(e)
@@ -140,7 +140,7 @@ class FoldCurveProblem:
     def linearise(self, Y) -> FoldLinearisation:
         u, p = Y[:-2], self.params(Y)
         lin = self.disc.evaluate(self.problem, u, p, [self.ia, self.ib])
-        g, v, w = self._gvw(lin.Ju)
+        g, v, w = self._gvw(lin.Ju, lin.bordered)
         hu = self.eps * (1.0 + np.max(np.abs(u))) / max(np.max(np.abs(v)), 1e-300)
         dJ = (self._Ju(u + hu * v, p) - self._Ju(u - hu * v, p)) / (2.0 * hu)
         gu = -(dJ.T @ w)
@@ -162,7 +162,7 @@ class FoldCurveProblem:
         """Factorised [[Ju, Jp_ab], [gu, gl], [c_u, c_ab]]."""
         Cb = np.vstack([lin.gu, c[:-2]])
         Db = np.vstack([lin.gl, c[-2:]])
-        return BorderedSolver(lin.disc.Ju, lin.disc.Jp, Cb, Db)
+        return BorderedSolver(lin.disc.Ju, lin.disc.Jp, Cb, Db, pattern=lin.disc.bordered)
 
     def accept(self, lin: FoldLinearisation) -> None:
         """Borders for the next step: the left and right null vectors at the accepted point."""

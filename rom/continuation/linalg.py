@@ -11,42 +11,53 @@ import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
 from scipy.sparse.linalg import LinearOperator, gmres, splu
 
-__all__ = ["BorderedSolver", "bordered_csr_arrays"]
-
-_cache: dict = {}
+__all__ = ["BorderedSolver", "BorderedPattern", "bordered_csr_arrays"]
 
 
-def bordered_csr_arrays(Ju: sp.csr_matrix, B: np.ndarray, C: np.ndarray, D: np.ndarray):
-    """CSR arrays (data, indices, indptr) of [[Ju, B], [C, D]] with dense borders.
+class BorderedPattern:
+    """The CSR index arrays of [[Ju, B], [C, D]] (dense borders), per border width k, for one
+    sparsity pattern of Ju. Owned by a discretisation whose Ju pattern is fixed (Collocation:
+    ``Linearisation.bordered``), so that each Newton step rebuilds only the data vector. A
+    memo: it returns what a fresh computation would (a changed pattern is recomputed)."""
 
-    The index arrays depend only on Ju's pattern and k, so they are cached (the
-    collocation pattern is fixed); only the data vector is rebuilt.
-    """
-    N = Ju.shape[0]
-    k = B.shape[1]
-    nnz = Ju.nnz
-    key = (N, nnz, k)
-    ent = _cache.get(key)
-    if ent is None or not (np.array_equal(ent[0], Ju.indptr) and np.array_equal(ent[1], Ju.indices)):
-        rows = np.repeat(np.arange(N), np.diff(Ju.indptr))
-        pos_orig = np.arange(nnz) + k * rows
-        pos_B = (Ju.indptr[1:, None] + k * np.arange(N)[:, None] + np.arange(k)[None, :])
-        tot = nnz + k * N + k * (N + k)
-        indices = np.empty(tot, dtype=np.int32)
-        indices[pos_orig] = Ju.indices
-        indices[pos_B] = N + np.arange(k)[None, :]
-        indices[nnz + k * N:] = np.tile(np.arange(N + k), k)
-        indptr = np.concatenate([Ju.indptr + k * np.arange(N + 1),
-                                 nnz + k * N + (N + k) * np.arange(1, k + 1)]).astype(np.int32)
-        ent = (Ju.indptr.copy(), Ju.indices.copy(), pos_orig, pos_B, indices, indptr, tot)
-        _cache.clear()
-        _cache[key] = ent
-    _, _, pos_orig, pos_B, indices, indptr, tot = ent
-    data = np.empty(tot)
-    data[pos_orig] = Ju.data
-    data[pos_B] = B
-    data[nnz + k * N:] = np.concatenate([C, D], axis=1).ravel()
-    return data, indices, indptr
+    def __init__(self) -> None:
+        self._entries: dict = {}
+
+    def arrays(self, Ju: sp.csr_matrix, B: np.ndarray, C: np.ndarray, D: np.ndarray):
+        """CSR arrays (data, indices, indptr) of [[Ju, B], [C, D]]."""
+        N, k, nnz = Ju.shape[0], B.shape[1], Ju.nnz
+        ent = self._entries.get(k)
+        if ent is None or not (np.array_equal(ent[0], Ju.indptr) and np.array_equal(ent[1], Ju.indices)):
+            ent = self._entries[k] = _index_arrays(Ju, k)
+        _, _, pos_orig, pos_B, indices, indptr, tot = ent
+        data = np.empty(tot)
+        data[pos_orig] = Ju.data
+        data[pos_B] = B
+        data[nnz + k * N:] = np.concatenate([C, D], axis=1).ravel()
+        return data, indices, indptr
+
+
+def _index_arrays(Ju: sp.csr_matrix, k: int) -> tuple:
+    """(Ju.indptr, Ju.indices, positions of Ju's and B's entries, indices, indptr, nnz total)."""
+    N, nnz = Ju.shape[0], Ju.nnz
+    rows = np.repeat(np.arange(N), np.diff(Ju.indptr))
+    pos_orig = np.arange(nnz) + k * rows
+    pos_B = (Ju.indptr[1:, None] + k * np.arange(N)[:, None] + np.arange(k)[None, :])
+    tot = nnz + k * N + k * (N + k)
+    indices = np.empty(tot, dtype=np.int32)
+    indices[pos_orig] = Ju.indices
+    indices[pos_B] = N + np.arange(k)[None, :]
+    indices[nnz + k * N:] = np.tile(np.arange(N + k), k)
+    indptr = np.concatenate([Ju.indptr + k * np.arange(N + 1),
+                             nnz + k * N + (N + k) * np.arange(1, k + 1)]).astype(np.int32)
+    return Ju.indptr.copy(), Ju.indices.copy(), pos_orig, pos_B, indices, indptr, tot
+
+
+def bordered_csr_arrays(Ju: sp.csr_matrix, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                        pattern: BorderedPattern | None = None):
+    """CSR arrays (data, indices, indptr) of [[Ju, B], [C, D]] with dense borders; the index
+    arrays from ``pattern`` (reused across calls) or computed afresh."""
+    return (BorderedPattern() if pattern is None else pattern).arrays(Ju, B, C, D)
 
 
 class BorderedSolver:
@@ -57,10 +68,12 @@ class BorderedSolver:
     transpose (the CSR arrays of A read as CSC are A^T, so no conversion is needed).
     LinearOperator Ju: nothing is factorised; each solve runs GMRES on the bordered operator
     to relative residual ``rtol`` (a LinAlgError if it does not get there in ``maxiter``,
-    default N + k, iterations); ``trans=True`` is not available (no Ju^T).
+    default N + k, iterations); ``trans=True`` is not available (no Ju^T). ``pattern``: the
+    discretisation's BorderedPattern for a sparse Ju (``Linearisation.bordered``).
     """
 
-    def __init__(self, Ju, B, C, D, rtol: float = 1e-10, maxiter: int | None = None):
+    def __init__(self, Ju, B, C, D, rtol: float = 1e-10, maxiter: int | None = None,
+                 pattern: BorderedPattern | None = None):
         B = np.asarray(B, dtype=float).reshape(Ju.shape[0], -1)
         k = B.shape[1]
         C = np.asarray(C, dtype=float).reshape(k, Ju.shape[0])
@@ -78,7 +91,7 @@ class BorderedSolver:
             self._rtol, self._maxiter = float(rtol), maxiter or (n + k)
         elif sp.issparse(Ju):
             Ju = Ju.tocsr()
-            data, indices, indptr = bordered_csr_arrays(Ju, B, C, D)
+            data, indices, indptr = bordered_csr_arrays(Ju, B, C, D, pattern)
             n1 = Ju.shape[0] + k
             At = sp.csc_matrix((data, indices, indptr), shape=(n1, n1))
             self._lu = splu(At, permc_spec="NATURAL")

@@ -67,7 +67,7 @@ class OrbitProblem:
 
     def solver(self, lin, c):
         """Factorised [[Ju, Jp], [c_u^T, c_lam]]."""
-        return BorderedSolver(lin.Ju, lin.Jp, c[None, :-1], [[c[-1]]])
+        return BorderedSolver(lin.Ju, lin.Jp, c[None, :-1], [[c[-1]]], pattern=lin.bordered)
 
     def accept(self, lin) -> None:
         """Nothing to refresh after an accepted step."""
