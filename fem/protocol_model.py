@@ -1,8 +1,8 @@
 """The exudyn FEM behind the model protocol (gyroval.rom.interface): a thin wrapper of
 gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions.
 
-Operating points with two different electrode biases reach the statics only; the other
-analyses need one V_DC (UsageError naming both biases otherwise).
+Operating points with two different electrode biases reach the statics and the transient;
+the frequencies and the periodic orbit need one V_DC (UsageError naming both biases otherwise).
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ class FemProtocolModel:
                   max_periods: int = 2000) -> Transient:
         """From rest, or (``start = 'linear'``) from the ROM's linear response mapped onto the
         beam (rest if that orbit nears the gap: rom.simulate.start_state)."""
-        params = legacy_params(self.device, op, "the FEM transient")
+        params = legacy_params(self.device, op)  # V_DC = the sense bias; the drive one below
         initial, begin = None, None
         if start == "linear":
             rom_model = RomModel(self.device, self.start_modes)
@@ -91,7 +91,8 @@ class FemProtocolModel:
         elif start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
         res = simulate(params, freq_hz, n_elements=self.elements, initial=initial, max_periods=max_periods,
-                       steps_per_period=self.steps_per_period)
+                       steps_per_period=self.steps_per_period,
+                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
         outcome = outcome_of(res.outcome)
         details = {"outcome": outcome.value, "freq_hz": freq_hz, "periods": res.periods, "p_max": res.p_max,

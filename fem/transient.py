@@ -62,7 +62,8 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
              initial: RomState | FemState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
              steady_periods: int = 5, omega_rad_s: float | None = None,
-             steady_estimate: str = "change", period_correction: bool = True) -> TransientResult:
+             steady_estimate: str = "change", period_correction: bool = True,
+             v_dc_drive_v: float | None = None) -> TransientResult:
     """Forced transient at drive frequency ``freq_hz`` from rest (straight, co-rotating beam,
     voltages switched on at t = 0), from a ROM state mapped onto the beam (RomState), or from
     the final state of an earlier run (FemState, e.g. the previous step of a sweep); stops at
@@ -96,6 +97,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     (docs/fem-model.md): FEM - ROM extrema 3.1e-4 -> 0.9e-4 of the amplitude at 1 V,
     34.70 kHz, and 2.9e-4 -> 0.75e-4 at 0.1 V at resonance. False reproduces the
     uncorrected runs. ``TransientResult.excitation_hz`` is the frequency actually applied.
+    ``v_dc_drive_v``: the drive electrode's own bias (params.v_dc_v stays the sense one).
 
     Work bound: ``steps_per_period`` is raised to resolve the stiffer first mode with
     STEPS_PER_MODE_PERIOD steps (:func:`first_mode_hz`; it matters below ~1.2 kHz on the
@@ -115,7 +117,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     run_periods = min(max_periods, periods_cap)
     f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
     model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=f_exc,
-                                           omega_rad_s=omega_rad_s))
+                                           omega_rad_s=omega_rad_s, v_dc_drive_v=v_dc_drive_v))
     if isinstance(initial, FemState):
         set_initial_from_fem(model, initial)
     elif initial is not None:

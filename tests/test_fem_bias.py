@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
+from gyroval.fem.protocol_model import FemProtocolModel
 from gyroval.fem.statics import static_equilibrium as fem_static
+from gyroval.fem.transient import simulate as fem_transient
+from gyroval.rom.device import OperatingPoint
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.statics import static_equilibrium as rom_static
@@ -38,3 +41,18 @@ def test_rom_statics_with_two_biases_solve_the_static_equations():
     scale = np.max(np.abs(rom.system.acc_disp @ st.coordinates()))
     assert np.max(np.abs(acc)) < 1e-12 * scale  # brentq to 1e-15 in u
     assert st.sense.deflection_m > 5 * st.drive.deflection_m  # (13/4)^2 ~ 10x the load
+
+
+def test_undriven_fem_transient_settles_on_the_two_bias_static_state():
+    # second method: v_ac = 0 at Q = 5 from rest (settles in ~30 periods) ends on the static state
+    # the statics find under the same (12 V, 6 V); measured agreement 5e-10 (steady_rtol 1e-5 of
+    # the 1e-3 floor on the mean: the rule of rom.steady)
+    low_q = DEVICE.replace(quality_factor=5.0, v_dc_v=12.0, v_ac_v=0.0)
+    tr = fem_transient(low_q, 30_000.0, n_elements=2, max_periods=400, v_dc_drive_v=6.0)
+    st = fem_static(low_q, 2, v_dc_drive_v=6.0)
+    assert tr.outcome == "steady"
+    assert tr.p_max == pytest.approx(st.p, rel=1e-7) and tr.q_min == pytest.approx(st.q, rel=1e-7)
+    # the same through the model protocol (an OperatingPoint with two biases)
+    op = OperatingPoint(v_dc_sense_v=12.0, v_dc_drive_v=6.0, v_ac_v=0.0, omega_rad_s=0.0)
+    res = FemProtocolModel(low_q.device, elements=2).transient(op, 30_000.0, start="rest", max_periods=400)
+    assert (res.outcome.value, res.p_max, res.q_min) == ("steady", tr.p_max, tr.q_min)

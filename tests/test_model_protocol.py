@@ -104,6 +104,8 @@ def test_fem_analyses_needing_one_bias_say_so():
     split = OperatingPoint(v_dc_sense_v=12.0, v_dc_drive_v=6.0, omega_rad_s=0.0)
     with pytest.raises(UsageError, match=r"v_dc_sense_v = 12.0 != v_dc_drive_v = 6.0: the FEM frequencies"):
         fem.frequencies(split)
+    with pytest.raises(UsageError, match="the FEM periodic orbit needs one V_DC"):
+        fem.periodic_orbit(split, 34_700.0)
     st = fem.statics(split)  # the statics take both biases
     assert st.details["v_dc_drive_v"] == 6.0 and st.drive_deflection_m < st.sense_deflection_m
     with pytest.raises(UsageError, match="elements = 0"):
