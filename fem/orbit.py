@@ -69,7 +69,7 @@ class OrbitSummary:
 
 
 def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
-    """ROM orbit states x(0) (4,) (nondimensional, rom.model) at ``freq_hz``, keyed by branch:
+    """ROM orbit states x(0) (4N,) (nondimensional, rom.model) at ``freq_hz``, keyed by branch:
     where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' / 'rom-upper' by
     increasing q amplitude; where once, 'rom-lower' = 'rom-upper'. Each crossing is corrected
     by shooting Newton at exactly freq_hz (tolerance 1e-12)."""
@@ -98,15 +98,16 @@ def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str,
 
 
 def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
-    """ROM state (nondimensional time kappa) -> RomState (rates in 1/s)."""
-    return RomState(float(x[0]), float(x[1]), float(x[2]) / rom.kappa_s, float(x[3]) / rom.kappa_s)
+    """ROM state x (4N,) (nondimensional time kappa) -> RomState (rates in 1/s) with all N sense
+    and drive modal coordinates, so the beam takes the N-mode deflection (fem.states)."""
+    return RomState.from_rom(x, rom.kappa_s)
 
 
 def _start_state(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray:
     if start not in STARTS:
         raise UsageError(f"--start = {start!r}: must be one of {', '.join(STARTS)}")
     if start == "rest":
-        return np.zeros(4)
+        return np.zeros(rom.state_size)
     orbits = rom_orbits_at(rom, freq_hz, v_ac_v)
     if start not in orbits:
         raise UsageError(f"--start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
@@ -116,14 +117,15 @@ def _start_state(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, start: str) -
 
 def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, model: str = "fem",
                    n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
-                   tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS) -> OrbitSummary:
+                   tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1) -> OrbitSummary:
     """The periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the device's) of the FEM
-    (``n_elements``, ``steps_per_period``) or the ROM, started from ``start`` (see STARTS).
+    (``n_elements``, ``steps_per_period``) or the ``n_modes``-mode ROM, started from ``start``
+    (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     if model not in ("fem", "rom"):
         raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
-    rom = GyroscopeROM(params)
+    rom = GyroscopeROM(params, n_modes=n_modes)
     x_rom = _start_state(rom, freq_hz, v_ac, start)
     t0 = time.perf_counter()
     if model == "rom":

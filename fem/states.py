@@ -1,5 +1,6 @@
-"""States of the exudyn gyroscope model: the ROM state (p, q and rates), the full FEM state at
-a drive-period boundary, the ROM -> beam map (exact first modes of each plane) and the rigid
+"""States of the exudyn gyroscope model: the ROM state (p, q, the higher modal coordinates of
+an N-mode ROM and rates), the full FEM state at a drive-period boundary, the ROM -> beam map
+(the ROM's N exact modes of each plane, docs/rom-derivation.md section 10) and the rigid
 rotation about the spin axis that re-expresses a state at base angle 0."""
 
 from __future__ import annotations
@@ -19,12 +20,43 @@ from .model import FemModel
 
 @dataclass(frozen=True)
 class RomState:
-    """A ROM state: p = v(L)/g, q = w(L)/g and their time derivatives (1/s), rotating frame."""
+    """A ROM state: p = v(L)/g, q = w(L)/g and their time derivatives (1/s), rotating frame.
+    ``higher``: the N-mode ROM's further coordinates (rom.model, R5), (a_2..a_N, b_2..b_N,
+    da_2/dt..da_N/dt, db_2/dt..db_N/dt), rates in 1/s, modes normalised to phi_i(1) = 1 so
+    a_1 = p - sum a_i; empty: the single-mode state (a_1 = p, b_1 = q)."""
 
     p: float
     q: float
     dp_dt: float = 0.0
     dq_dt: float = 0.0
+    higher: tuple = ()
+
+    def __post_init__(self) -> None:
+        if len(self.higher) % 4:
+            raise UsageError(f"RomState.higher has {len(self.higher)} entries: must be 4 (N - 1) for N modes")
+
+    @property
+    def n_modes(self) -> int:
+        return 1 + len(self.higher) // 4
+
+    @classmethod
+    def from_rom(cls, x, kappa_s: float) -> "RomState":
+        """From an N-mode ROM state x = (z, dz/dt_hat) (4N,), z = (p, q, a_2.., b_2..) (rom.model)
+        and its time scale kappa_s (s): rates / kappa_s in 1/s."""
+        x = np.asarray(x, dtype=float)
+        nd = len(x) // 2
+        z, dz = x[:nd], x[nd:] / kappa_s
+        return cls(float(z[0]), float(z[1]), float(dz[0]), float(dz[1]),
+                   tuple(float(v) for v in (*z[2:], *dz[2:])))
+
+    def modal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(a, b, da/dt, db/dt), each (N,): modal amplitudes of the sense and drive modes."""
+        k = self.n_modes - 1
+        h = np.asarray(self.higher, dtype=float).reshape(4, k) if k else np.zeros((4, 0))
+
+        def full(first: float, rest: np.ndarray) -> np.ndarray:
+            return np.concatenate([[first - rest.sum()], rest])
+        return full(self.p, h[0]), full(self.q, h[1]), full(self.dp_dt, h[2]), full(self.dq_dt, h[3])
 
 
 @dataclass(frozen=True)
@@ -91,20 +123,24 @@ def set_initial_from_fem(model: FemModel, state: FemState) -> None:
 
 def set_initial_from_rom(model: FemModel, state: RomState) -> None:
     """Set the model's initial coordinates and velocities (t = 0, base frame = inertial frame)
-    to v = g p phi(x/L), w = g q psi(x/L) with the exact first modes of each plane; the
-    inertial velocities add the base spin Omega x r."""
+    to v = g sum_i a_i phi_i(x/L), w = g sum_j b_j psi_j(x/L) with the state's N exact modes of
+    each plane (docs/rom-derivation.md section 10; N = 1: v = g p phi_1) at the beam nodes
+    (positions and slopes); the inertial velocities add the base spin Omega x r."""
     p = model.params
     g, L = p.gap_m, p.beam_length_m
-    phi = rom_modes.sense_plane(p).modes(1)[0]
-    psi = rom_modes.drive_plane(p).modes(1)[0]
+    nm = state.n_modes
+    phis, psis = rom_modes.sense_plane(p).modes(nm), rom_modes.drive_plane(p).modes(nm)
+    a, b, da, db = state.modal()
     om = model.omega_rad_s
     mbs = model.mbs
     n = model.n_elements
     xi = np.linspace(0.0, 1.0, n + 1)
-    v, dv = g * state.p * phi(xi), g * state.p * phi(xi, 1) / L
-    w, dw = g * state.q * psi(xi), g * state.q * psi(xi, 1) / L
-    vt, dvt = g * state.dp_dt * phi(xi), g * state.dp_dt * phi(xi, 1) / L
-    wt, dwt = g * state.dq_dt * psi(xi), g * state.dq_dt * psi(xi, 1) / L
+
+    def field(modes, amp, order: int) -> np.ndarray:
+        """g sum_i amp_i d^order mode_i / dx^order at the nodes, m (order 0) or 1 (order 1)."""
+        return g * sum(c * m(xi, order) for c, m in zip(amp, modes)) / L**order
+    v, dv, w, dw = field(phis, a, 0), field(phis, a, 1), field(psis, b, 0), field(psis, b, 1)
+    vt, dvt, wt, dwt = field(phis, da, 0), field(phis, da, 1), field(psis, db, 0), field(psis, db, 1)
     q0 = np.array(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial)) * 0.0
     u0 = q0.copy()
     lm, vm = U.to_model(1.0, "length"), U.to_model(1.0, "velocity")
