@@ -51,3 +51,32 @@ def test_orbit_usage_errors(capsys):
     assert "rom-unstable" in err and len(err.strip().splitlines()) == 1
     assert main(["orbit", "--freq-hz", "-1"]) == 2
     assert "--freq-hz" in capsys.readouterr().err
+
+
+def test_rom_orbit_modes_three_equals_its_transient(capsys):
+    # --modes 3: the 3-mode ROM's orbit, echoed; 34.7 kHz is above the 1 V bistable band (one
+    # orbit), so a plain transient of the same ROM must settle on it: extrema to 1e-7 relative
+    # (the transient's steady tolerance; measured 5e-9)
+    d = _orbit(capsys, "--freq-hz", "34700", "--modes", "3")
+    assert d["modes"] == 3 and d["outcome"] == "converged" and d["residual"] <= 1e-8
+    assert main(["simulate", "--json", "--vac", "1", "--freq-hz", "34700", "--modes", "3"]) == 0
+    sim = json.loads(capsys.readouterr().out)
+    assert sim["outcome"] == "steady"
+    for k in ("p_max", "q_max", "q_min"):
+        assert d[k] == pytest.approx(sim[k], rel=1e-7)
+    one = _orbit(capsys, "--freq-hz", "34700")
+    # the higher modes move the orbit (measured 4.9e-5 relative in q_max, 500x the transient
+    # agreement above): the option is not ignored
+    assert abs(d["q_max"] / one["q_max"] - 1) > 1e-5
+
+
+def test_fem_orbit_warm_start_from_three_modes_is_the_same_orbit(capsys):
+    # the FEM orbit does not depend on its start: from the 3-mode ROM orbit (all modes on the
+    # beam, fem.states) it converges to the one from the single-mode start, to the Newton
+    # tolerance (residual 1e-8: extrema to 1e-6; measured 1.7e-8)
+    args = ("--freq-hz", "34681.439", "--start", "rom-lower", "--model", "fem", "--elements", "2")
+    three = _orbit(capsys, *args, "--modes", "3")
+    one = _orbit(capsys, *args)
+    assert three["modes"] == 3 and three["outcome"] == "converged" and three["residual"] <= 1e-8
+    for k in ("p_max", "p_min", "q_max", "q_min"):
+        assert three[k] == pytest.approx(one[k], rel=1e-6)

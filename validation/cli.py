@@ -360,13 +360,15 @@ def cmd_orbit(args: argparse.Namespace) -> None:
     params = _device(args)
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     n = _check_elements(args) if args.model == "fem" else 0
-    res = periodic_orbit(params, args.freq_hz, model=args.model, n_elements=max(n, 1), start=args.start)
+    n_modes = _rom(args, params).n_modes   # --modes checked; the FEM starts from this ROM's orbit
+    res = periodic_orbit(params, args.freq_hz, model=args.model, n_elements=max(n, 1), start=args.start,
+                         n_modes=n_modes)
     mults = [[float(m.real), float(m.imag)] for m in res.multipliers]
     data = {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
             "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
             "stable": res.stable, "multipliers": mults, "residual": res.residual,
             "periods_integrated": res.periods_integrated, "newton_steps": res.newton_steps, "wall_s": res.wall_s,
-            "message": res.message, **({"elements": n} if args.model == "fem" else {})}
+            "message": res.message, "modes": n_modes, **({"elements": n} if args.model == "fem" else {})}
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
     _emit(args, data, f"{res.outcome}: {res.model} orbit at {res.freq_hz:.6f} Hz (v_ac = {res.v_ac_v:g} V, start "
                       f"{res.start}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
