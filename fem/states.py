@@ -138,7 +138,8 @@ def set_initial_from_rom(model: FemModel, state: RomState) -> None:
 
     def field(modes, amp, order: int) -> np.ndarray:
         """g sum_i amp_i d^order mode_i / dx^order at the nodes, m (order 0) or 1 (order 1)."""
-        return g * sum(c * m(xi, order) for c, m in zip(amp, modes)) / L**order
+        # (g c) m: for N = 1 the same rounding as g p phi(xi), the single-mode map's
+        return sum((g * c) * m(xi, order) for c, m in zip(amp, modes)) / L**order
     v, dv, w, dw = field(phis, a, 0), field(phis, a, 1), field(psis, b, 0), field(psis, b, 1)
     vt, dvt, wt, dwt = field(phis, da, 0), field(phis, da, 1), field(psis, db, 0), field(psis, db, 1)
     q0 = np.array(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Initial)) * 0.0
