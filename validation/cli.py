@@ -410,22 +410,42 @@ def cmd_converge(args: argparse.Namespace) -> None:
 
 
 def cmd_modes_study(args: argparse.Namespace) -> None:
-    from gyroval.rom.model import MAX_MODES
     from gyroval.validation.mode_study import ModeStudySettings, run_study, table, write_outputs
 
     params = _device(args)
     out = checks.check_out_dir(args.out)
-    for n in args.modes_list:
-        if not 1 <= n <= MAX_MODES:
-            raise CliError(f"--modes = {n}: must be an integer in [1, {MAX_MODES}]")
-    if len(set(args.modes_list)) != len(args.modes_list):
-        raise CliError(f"--modes = {' '.join(map(str, args.modes_list))}: each mode count at most once")
+    _mode_counts(args.modes_list)
     settings = ModeStudySettings(modes=tuple(args.modes_list), elements=_check_elements(args))
+    if args.frc and (args.no_fem or len(args.modes_list) < 2):
+        raise CliError("--frc: needs the FEM (drop --no-fem) and at least two --modes")
+    if args.frc and not 1 <= args.frc_elements <= 64:
+        raise CliError(f"--frc-elements = {args.frc_elements}: must be an integer in [1, 64]")
     checks.make_out_dir(out)
     rows = run_study(params, settings, fem=not args.no_fem)
     paths = write_outputs(rows, out)
     data = {"rows": rows, "files": {k: str(v) for k, v in paths.items()}, "modes": list(args.modes_list)}
-    _emit(args, data, table(rows) + f"\nwrote {', '.join(str(p) for p in paths.values())}")
+    text = table(rows)
+    if args.frc:
+        from gyroval.validation.mode_study import frc_rows, frc_table, run_frc_study, write_frc_outputs
+
+        _progress_note(args, f"FRC check points per N: the quick report at {args.frc_elements} elements")
+        metrics = run_frc_study(params, tuple(args.modes_list), out, args.frc_elements, progress=not args.json)
+        paths |= write_frc_outputs(metrics, out)
+        data.update(frc_rows=frc_rows(metrics), files={k: str(v) for k, v in paths.items()})
+        text += "\n\n" + frc_table(data["frc_rows"])
+    _emit(args, data, text + f"\nwrote {', '.join(str(p) for p in paths.values())}")
+
+
+def _mode_counts(counts: list[int]) -> tuple[int, ...]:
+    """--modes N [N ...] checked: each in [1, MAX_MODES], each once."""
+    from gyroval.rom.model import MAX_MODES
+
+    for n in counts:
+        if not 1 <= n <= MAX_MODES:
+            raise CliError(f"--modes = {n}: must be an integer in [1, {MAX_MODES}]")
+    if len(set(counts)) != len(counts):
+        raise CliError(f"--modes = {' '.join(map(str, counts))}: each mode count at most once")
+    return tuple(counts)
 
 
 def cmd_report(args: argparse.Namespace) -> None:
@@ -448,8 +468,9 @@ def cmd_report(args: argparse.Namespace) -> None:
     out = checks.check_out_dir(args.out)
     executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
     source = checks.device_source(args.params)
+    modes = _mode_counts(args.modes_list)
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
-                     progress=not args.json, device_source=source).run()
+                     progress=not args.json, device_source=source, modes=modes).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
     for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
@@ -561,6 +582,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mode counts per bending plane (default 1 2 3)")
     p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
     p.add_argument("--no-fem", action="store_true", help="ROM and closed form only")
+    p.add_argument("--frc", action="store_true", help="also the FRC check points (0.1 V, 1 V: extrema, folds) per N "
+                   "against FEM periodic orbits: the quick report, errors per N (a few minutes)")
+    p.add_argument("--frc-elements", type=int, default=4, metavar="N", help="FEM elements of --frc (default 4)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p = add("report", cmd_report, "validate the ROM against the exudyn model; HTML + Markdown + JSON + figures",
             vac=False)
@@ -574,6 +598,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
+    p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
+                   help="ROM modes per plane (default 1); several: the report's ROM has the first, and every "
+                        "error is repeated per N against the same FEM runs (metrics modes.N<n>.*)")
     g = p.add_argument_group("frequency sweeps (off by default: about 10 min more on 2 cores)")
     g.add_argument("--sweep", action="store_true",
                    help="FEM and ROM stepwise sweeps up and down through the bistable band")

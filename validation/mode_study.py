@@ -1,6 +1,7 @@
-"""ROM accuracy against mode count (issue 12, item 3: statics and linear frequencies; the FRC
-part is not here): the N-mode ROM for N = 1, 2, 3 side by side with the exudyn FEM and, where
-one exists, the closed form (Euler-Bernoulli beam + rigid tip body under the CoM force).
+"""ROM accuracy against mode count (issue 12, item 3): the N-mode ROM for N = 1, 2, 3 side by
+side with the exudyn FEM and, where one exists, the closed form (Euler-Bernoulli beam + rigid
+tip body under the CoM force); the FRC check points per N (:func:`run_frc_study`: one quick
+report's FEM results, every error re-scored per N by validation.mode_frc).
 
 Quantities (Omega = 0, as the FEM's statics and eigen solve; sense axis):
 * static CoM deflection at several V_DC (closed form: u (1-u)^2 = nu h V^2, h = the exact CoM
@@ -128,11 +129,18 @@ def plot(rows: list[dict], path: Path) -> Path:
         floor = rs[0]["fem_vs_exact"]
         if use_exact and floor is not None:
             ax.axhline(max(abs(floor), 1e-16), color=line.get_color(), ls="--", lw=0.8)
+    return _save_error_plot(fig, ax, rows, "|ROM / reference - 1|  (dashed: FEM vs exact)", path, 7)
+
+
+def _save_error_plot(fig, ax, rows: list[dict], ylabel: str, path: Path, fontsize: int) -> Path:
+    """Axes of an error-against-N figure (x: N, log y), saved to ``path`` (PNG)."""
+    import matplotlib.pyplot as plt
+
     ax.set_xlabel("modes per bending plane N")
-    ax.set_ylabel("|ROM / reference - 1|  (dashed: FEM vs exact)")
+    ax.set_ylabel(ylabel)
     ax.set_xticks(sorted({r["modes"] for r in rows}))
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=fontsize)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -149,4 +157,76 @@ def write_outputs(rows: list[dict], out: Path) -> dict[str, Path]:
     atomic_write_text(paths["csv"], "\n".join([",".join(keys)] + [",".join("" if r[k] is None else repr(r[k]) for k in keys)
                                                                 for r in rows]) + "\n")
     plot(rows, paths["png"])
+    return paths
+
+
+# --- FRC check points per N (validation.mode_frc on one report run's FEM results) ----------
+#: FEM mesh of the study's FRC part: 4 elements (mesh residual 1.6e-6 in the first frequencies)
+FRC_ELEMENTS = 4
+
+
+def run_frc_study(params: DeviceParams, modes: tuple[int, ...], out: Path, elements: int = FRC_ELEMENTS,
+                  workers: int = 2, progress: bool = False) -> dict:
+    """The quick report (validation.report: 0.1 V and 1 V check points, FEM folds; ``elements``)
+    with every error repeated per N (validation.mode_frc); writes it to ``out``/report. Returns
+    its metrics.json document (per-N rows in reference.modes, metrics modes.N<n>.*)."""
+    from gyroval.validation.report import Report, ReportSettings
+
+    if len(modes) < 2:
+        raise ValueError(f"modes = {modes}: the FRC study compares at least two mode counts")
+    settings = ReportSettings.quick_settings(elements=elements)
+    return Report(params, settings, Path(out) / "report", workers=workers, progress=progress, modes=modes).run()
+
+
+def frc_rows(metrics: dict) -> list[dict]:
+    """The per-N rows of the FRC and fold quantities, each with the floor and the mesh residual."""
+    mesh = metrics["metrics"]["mesh.residual_rel_error"]["value"]
+    return [r | {"mesh_residual": mesh} for r in metrics["reference"]["modes"]["rows"]
+            if r["quantity"].startswith("frc.")]
+
+
+def _frc_label(r: dict) -> str:
+    q = r["quantity"][4:].replace("max_rel_err.", "extrema ").replace("_rel_err.", " frequency ")
+    return f"{q.replace('abs_freq', 'equal f').replace('detuning', 'equal detuning')} at {r['vac_v']:g} V"
+
+
+def frc_table(rows: list[dict]) -> str:
+    """Plain-text table: |ROM - FEM| per quantity and N, with the floor (FEM orbit residual or fold fit)."""
+    def fmt(x):
+        return f"{x:>10.2e}" if x is not None else f"{'-':>10}"
+    head = f"{'FRC quantity':<40} {'N':>2} {'|error|':>10} {'floor':>10}"
+    return "\n".join([head] + [f"{_frc_label(r):<40} {r['modes']:>2} {fmt(None if r['error'] is None else abs(r['error']))}"
+                               f" {fmt(r['floor'])}" for r in rows])
+
+
+def plot_frc(rows: list[dict], path: Path) -> Path:
+    """|ROM/FEM - 1| against N per FRC quantity; dashed: its floor (the FEM orbits' residual,
+    or the fold fit's own error), dotted black: the FEM mesh residual."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for label in dict.fromkeys(_frc_label(r) for r in rows):
+        rs = [r for r in rows if _frc_label(r) == label and r["error"] is not None]
+        if not rs:
+            continue
+        line, = ax.semilogy([r["modes"] for r in rs], [max(abs(r["error"]), 1e-16) for r in rs], "o-", label=label)
+        if rs[0]["floor"]:
+            ax.axhline(rs[0]["floor"], color=line.get_color(), ls="--", lw=0.8)
+    if rows and rows[0]["mesh_residual"]:
+        ax.axhline(rows[0]["mesh_residual"], color="k", ls=":", lw=1.0, label="FEM mesh residual")
+    return _save_error_plot(fig, ax, rows, "|ROM / FEM - 1|  (dashed: floor of that quantity)", path, 6)
+
+
+def write_frc_outputs(metrics: dict, out: Path) -> dict[str, Path]:
+    """mode_frc.json (the per-N rows) and mode_frc.png in ``out``."""
+    from gyroval.validation.tasks import atomic_write_text
+
+    rows = frc_rows(metrics)
+    out = Path(out)
+    paths = {"frc_json": out / "mode_frc.json", "frc_png": out / "mode_frc.png",
+             "metrics": out / "report" / "metrics.json"}
+    atomic_write_text(paths["frc_json"], json.dumps({"rows": rows}, indent=1))
+    plot_frc(rows, paths["frc_png"])
     return paths

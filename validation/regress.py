@@ -25,7 +25,7 @@ from gyroval.rom.errors import UsageError
 
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.frc import gyroscope_problem
-from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.model import MAX_MODES, GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.statics import static_equilibrium
 from gyroval.rom.continuation import periodic_orbit
@@ -77,7 +77,7 @@ _REFERENCE = {"type": "object", "required": ["linear", "static", "mesh", "frc_ch
                       ("vac_v", "freq_hz", "rom_x0", "role", "rom_stable", "fem_outcome", "fem_branch",
                        *(f"fem_{k}" for k in EXTREMA)),
                       vac_v={"type": "number"}, freq_hz={"type": "number"},
-                      rom_x0={"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+                      rom_x0={"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4 * MAX_MODES},
                       role={"type": "string"}, rom_stable={"type": "boolean"}, fem_outcome={"type": ["string", "null"]},
                       fem_branch={"type": "string"}, rom_multiplier=_NUMBER_OR_NULL,
                       departure={"type": ["object", "null"], "properties": {
@@ -213,9 +213,11 @@ def summary_lines(result: dict) -> list[str]:
 
 def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = None,
                                  rom: GyroscopeROM | None = None) -> dict:
-    """Recompute the ROM side of the baseline's metrics against its stored FEM reference."""
+    """Recompute the ROM side of the baseline's metrics against its stored FEM reference (the ROM
+    with the baseline's ``modes``[0] modes per plane, and the per-N errors for all its ``modes``)."""
     params = params or DeviceParams.from_dict(baseline["device"])
-    rom = rom or GyroscopeROM(params)
+    modes = list(baseline.get("modes") or [1])
+    rom = rom or GyroscopeROM(params, n_modes=modes[0])
     ref = copy.deepcopy(baseline["reference"])
     lin = ref["linear"]
     for row in lin["rows"]:
@@ -244,7 +246,8 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
         except (RuntimeError, FloatingPointError):  # the ROM lost this orbit: its metrics go missing
             row.update({f"rom_{k}": float("nan") for k in EXTREMA})
         checks.append(score_check(rom, problem, row, ratio))
-    frc = {"curves": [], "checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"]}
+    frc = {"curves": [], "checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"],
+           "folds": ref.get("fem_folds") or [], "modes": modes}
     settings = report_settings(baseline["settings"])
     return build_metrics(params, settings, lin, stat, {**ref["mesh"], "rows": []}, frc, {})
 

@@ -170,9 +170,20 @@ def fold_metrics(folds: list[dict] | None) -> dict[str, dict]:
     return m
 
 
+def mode_metrics(per: dict | None) -> dict[str, dict]:
+    """Per-N errors (validation.mode_frc.per_mode) as metrics modes.N<n>.<report metric name>."""
+    from .mode_frc import metric_name
+
+    return {metric_name(r): _metric(r["error"], "1", f"ROM with {r['modes']} modes per plane / FEM - 1 of "
+                                    f"{r['quantity']} (docs/validation.md, ROM accuracy against mode count)", "error")
+            for r in (per or {}).get("rows", [])}
+
+
 def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None) -> dict:
-    """metrics.json: every number with unit and definition (docs/validation.md)."""
+    """metrics.json: every number with unit and definition (docs/validation.md). With several mode
+    counts (frc["modes"], the first the report's ROM) also every error per N (mode_metrics)."""
     m: dict[str, dict] = {}
+    modes = list(frc.get("modes") or [1])
     for r in lin["rows"]:
         tag = f"omega{r['omega_rad_s']:g}_vdc{r['v_dc_v']:g}"
         for ax in ("sense", "drive"):
@@ -203,6 +214,12 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
         m.update(_check_metrics(vac, rows))
     m.update(fold_metrics(frc.get("folds")))
     m.update(sweep_metrics(sweeps))
+    per = None
+    if len(modes) > 1:
+        from .mode_frc import per_mode
+
+        per = per_mode(params, modes, lin, stat, frc)
+        m.update(mode_metrics(per))
     for k, v in timings.items():
         m[f"cost.{k.lower().replace(' ', '_')}_s"] = _metric(v, "s", f"wall time: {k}", "cost")
     reference = {"linear": lin, "static": stat, "mesh": {k: v for k, v in mesh.items() if k != "rows"},
@@ -210,5 +227,7 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
                  "frc_checks": frc["checks"], "fem_linear_drive_hz": frc["fem_linear_drive_hz"]}
     if sweeps:
         reference["sweeps"] = sweeps
+    if per:
+        reference["modes"] = per
     return {"metrics_version": METRICS_VERSION, "code_version": code_version(), "device": params.to_dict(),
-            "settings": asdict(settings), "metrics": m, "reference": reference}
+            "settings": asdict(settings), "metrics": m, "reference": reference, "modes": modes}

@@ -45,15 +45,18 @@ class ReportSections:
     (validation.tasks); each section returns a plain dict for metrics and rendering."""
 
     def __init__(self, params: DeviceParams, settings: "ReportSettings", out: Path,
-                 workers: int = 1, executor=None, progress: bool = True, device_source: str | None = None):
+                 workers: int = 1, executor=None, progress: bool = True, device_source: str | None = None,
+                 modes: tuple[int, ...] = (1,)):
         """``device_source`` names where the device came from in the report ("built-in Table 1",
         or a TOML file's path and content hash); default: Table 1 if ``params`` is it, else
-        "given in code"."""
+        "given in code". ``modes``: ROM modes per plane; the report's ROM has modes[0], the
+        others are re-scored against the same FEM results (validation.mode_frc)."""
         self.params, self.settings, self.out = params, settings, Path(out)
         self.device_source = device_source or _default_source(params)
         self.workers, self.executor, self.progress = workers, executor, progress
         self.cache = TaskCache(self.out / "cache")
-        self.rom = GyroscopeROM(params)
+        self.modes = tuple(int(n) for n in modes)
+        self.rom = GyroscopeROM(params, n_modes=self.modes[0])
         self.device = params.to_dict()
         self.timings: dict[str, float] = {}
         self.rom_curves: dict = {}  # v_ac -> rom.frc.FrcCurve, filled by frc()
@@ -80,7 +83,8 @@ class ReportSections:
         from gyroval.rom.modes import first_frequencies_hz
         exact = first_frequencies_hz(self.params)
         for v, r in zip(s.modes_vdcs, fem):
-            rom = linear_frequencies(self.params.replace(omega_rad_s=0.0, v_dc_v=v))
+            p = self.params.replace(omega_rad_s=0.0, v_dc_v=v)
+            rom = linear_frequencies(p, GyroscopeROM(p, n_modes=self.rom.n_modes))
             row = {"omega_rad_s": 0.0, "v_dc_v": v, "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
                    "fem_sense_hz": r.get("sense_hz"), "fem_drive_hz": r.get("drive_hz"),
                    "exact_sense_hz": float(exact["sense"][0]) if v == 0 else None,
@@ -90,7 +94,7 @@ class ReportSections:
             r = self._run([Task("gyroval.validation.fem_tasks:fem_modes", {"device": self.device,
                                                                    "n_elements": s.elements}, "ring-down")],
                           "FEM ring-down")[0]
-            rom = linear_frequencies(self.params)
+            rom = linear_frequencies(self.params, self.rom)
             if r.get("outcome") == "ok":
                 lo, hi = r["low_hz"], r["high_hz"]
                 sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
@@ -147,7 +151,7 @@ class ReportSections:
         rom = self.rom
         problem = gyroscope_problem(rom)
         rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
-        rom_lin = linear_frequencies(self.params)["drive_hz"]
+        rom_lin = linear_frequencies(self.params, rom)["drive_hz"]
         fem_lin = rd[0]["fem_drive_hz"] if rd else None
         if fem_lin is None:  # no ring-down: FEM's frequency at Omega = 0 about the same V_DC
             z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
@@ -188,7 +192,7 @@ class ReportSections:
             rows.append(score_check(rom, problem, row, ratio))
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
-                "folds": folds}
+                "folds": folds, **({"modes": list(self.modes)} if len(self.modes) > 1 else {})}
 
     def _orbit_task(self, vac: float, freq_hz: float, x0, label: str) -> Task:
         s = self.settings
@@ -300,6 +304,8 @@ class ReportSections:
         from . import sweep as sw
 
         s = self.settings
+        if self.rom.n_modes > 1:   # rom_tasks.rom_transient integrates the single-mode ROM
+            return {"vac_v": None, "skipped": "the ROM sweeps are single-mode: run them without --modes"}
         folded = [v for v, c in self.rom_curves.items() if len(c.folds()) >= 2]
         vac = s.sweep_vac if s.sweep_vac is not None else (max(folded) if folded else None)
         if vac is None or vac not in folded:
@@ -349,10 +355,13 @@ class ReportSections:
             out[model] = {"up": u.to_dict(), "down": d.to_dict(), **sw.hysteresis(u, d)}
         return out
 
-    def _beam_initial(self, x) -> list[float]:
-        """A ROM state (p, q, dp/dt_hat, dq/dt_hat) as fem_transient's ``initial`` (rates in 1/s)."""
-        k = self.rom.kappa_s
-        return [float(x[0]), float(x[1]), float(x[2]) / k, float(x[3]) / k]
+    def _beam_initial(self, x) -> list:
+        """A ROM state x (4N,) as fem_transient's ``initial``: the RomState fields (p, q, dp/dt,
+        dq/dt in 1/s), and for N > 1 its higher modal coordinates (fem.states.RomState.higher)."""
+        x, k = np.asarray(x, dtype=float), self.rom.kappa_s
+        nd = len(x) // 2
+        higher = [float(v) for v in x[2:nd]] + [float(v) / k for v in x[nd + 2:]]
+        return [float(x[0]), float(x[1]), float(x[nd]) / k, float(x[nd + 1]) / k] + ([higher] if higher else [])
 
     def check_periods(self, cp) -> tuple[int, int]:
         """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
