@@ -123,3 +123,24 @@ def test_a_regressed_higher_mode_rom_fails_its_per_n_metrics(monkeypatch):
     worse = {w["metric"] for w in compare_to_baseline({"metrics": mode_metrics(per)}, base)["worse"]}
     assert {"modes.N2.linear.drive_rel_diff.omega0_vdc10", "modes.N3.linear.drive_rel_diff.omega0_vdc10"} <= worse
     assert not any(w.startswith("modes.N1.") for w in worse)
+
+
+def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
+    # `report --modes 2` on the miniature settings of tests/test_report.py (2 elements): the FEM
+    # runs start from the 2-mode ROM orbits (their higher modal coordinates in the task input)
+    from gyroval.validation.report import Report
+    from test_report import MINI
+
+    metrics = Report(DeviceParams(), MINI, tmp_path, workers=1, progress=False, modes=(2,)).run()
+    m = metrics["metrics"]
+    assert metrics["modes"] == [2]
+    checks = metrics["reference"]["frc_checks"]
+    assert all(len(c["rom_x0"]) == 8 for c in checks)        # the 2-mode ROM's states
+    # as from the single-mode start (measured): 2 of 3 converge to 1e-8; at 35.9 kHz the solve
+    # stalls at 2e-8 .. 4e-8, the noise of MINI's 120 steps per period, for N = 1 as for N = 2
+    assert m["frc.fem_orbits_converged.vac0.1"]["value"] >= 2
+    assert all(c["fem_residual"] < 1e-7 for c in checks)
+    # static CoM deflection at 10 V: the cubic Hermite beam is exact for a tip force and moment, so
+    # the FEM has no mesh error here and the ROM's truncation shows: N = 1 -2.3e-3, N = 2 -4.9e-5
+    # (measured here: -4.9e-5; the single-mode report -2.3e-3); 2e-4 separates them
+    assert abs(m["static.sense_deflection_rel_diff.vdc10"]["value"]) < 2e-4

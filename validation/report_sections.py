@@ -192,7 +192,7 @@ class ReportSections:
             rows.append(score_check(rom, problem, row, ratio))
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
-                "folds": folds, **({"modes": list(self.modes)} if len(self.modes) > 1 else {})}
+                "folds": folds, "modes": list(self.modes)}
 
     def _orbit_task(self, vac: float, freq_hz: float, x0, label: str) -> Task:
         s = self.settings
