@@ -144,3 +144,12 @@ def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
     # the FEM has no mesh error here and the ROM's truncation shows: N = 1 -2.3e-3, N = 2 -4.9e-5
     # (measured here: -4.9e-5; the single-mode report -2.3e-3); 2e-4 separates them
     assert abs(m["static.sense_deflection_rel_diff.vdc10"]["value"]) < 2e-4
+    # its baseline (8-entry ROM states) loads, and regress recomputes it with the 2-mode ROM
+    import json
+
+    from gyroval.validation.jsonutil import jsonable
+    from gyroval.validation.regress import make_baseline
+
+    base = make_baseline(json.loads(json.dumps(jsonable(metrics))))   # as read from metrics.json
+    again = compare_to_baseline(rom_metrics_against_baseline(base), base)
+    assert not again["worse"] and not again["missing"] and "static.sense_deflection_rel_diff.vdc10" in again["checked"]
