@@ -26,7 +26,7 @@ from .transient import simulate
 class FemProtocolModel:
     """The FEM with ``elements`` beam elements and ``steps_per_period`` time steps per drive
     period (transients, orbits). ``start_modes``: modes of the ROM whose linear response
-    starts a transient (``start = 'linear'``)."""
+    starts a transient (``start = 'linear'``) and whose orbit starts a periodic orbit."""
 
     name = "fem"
 
@@ -106,5 +106,5 @@ class FemProtocolModel:
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
         params = legacy_params(self.device, op, "the FEM periodic orbit")
         res = periodic_orbit(params, freq_hz, model="fem", n_elements=self.elements, start=start,
-                             steps_per_period=self.steps_per_period)
-        return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements})
+                             steps_per_period=self.steps_per_period, n_modes=self.start_modes)
+        return orbit_from_summary(res, orbit_details(res) | {"modes": self.start_modes, "elements": self.elements})

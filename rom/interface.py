@@ -216,11 +216,9 @@ class RomModel:
                          res.q_min, res.message, details)
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
-        """The ROM's orbit by Newton-Krylov on its flow (single-mode: gyroval.fem.orbit)."""
+        """The ROM's orbit by Newton-Krylov on its flow (gyroval.fem.orbit)."""
         from gyroval.fem.orbit import periodic_orbit  # the orbit solver of both models lives there
 
-        if self.n_modes != 1:
-            raise UsageError(f"n_modes = {self.n_modes}: the ROM periodic orbit is single-mode (n_modes = 1)")
         res = periodic_orbit(legacy_params(self.device, op, "the ROM periodic orbit"), freq_hz, model="rom",
-                             start=start)
-        return orbit_from_summary(res, orbit_details(res))
+                             start=start, n_modes=self.n_modes)
+        return orbit_from_summary(res, orbit_details(res) | {"modes": self.n_modes})
