@@ -4,6 +4,7 @@ Imports ``rom.params``, ``rom.modes`` and ``rom.simulate`` only. See docs/fem-mo
 The public API is flat (``from gyroval.fem import simulate, FemState``); modules, one job each:
 
 * ``model``     - the exudyn system (beam, tip body, clamp, electrostatics, damping);
+* ``anisotropic`` - the drive-plane bending correction of a rectangular beam (a != b);
 * ``settings``  - solver settings, Newton tolerances, Jacobian-refresh rule, integrator period error;
 * ``statics``   - static equilibrium and pull-in under V_DC;
 * ``eigen``     - natural frequencies about the static equilibrium;

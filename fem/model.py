@@ -5,8 +5,10 @@ Formulation (choice and numbers: docs/fem-model.md):
 
 * beam: ``ObjectANCFCable`` (3D Euler-Bernoulli ANCF cable, cubic Hermite position
   field, nodes ``NodePointSlope1`` with coordinates r, r' = dr/dx; Gerstmayr & Shabana,
-  Nonlinear Dyn. 45 (2006) 109-130). Bending stiffness E I (isotropic: needs a = b),
-  axial stiffness E A. Its first frequencies converge as h^4.
+  Nonlinear Dyn. 45 (2006) 109-130). Bending stiffness E I_z (isotropic), axial
+  stiffness E A. Its first frequencies converge as h^4. A rectangular beam (a != b) gets
+  the drive-plane difference E (I_y - I_z), rho (I_y - I_z) and its damping along the
+  base-frame z axis, turning with the base (fem.anisotropic, eq. A1).
 * beam rotary inertia (Rayleigh term, ``params.rotary_inertia``): the cable has none;
   it is added as the constant mass matrix rho I int S'^T S' dx of the slope field
   (kinetic energy rho I |d r'/dt|^2 / 2 in the inertial frame, exact to first order in
@@ -33,7 +35,9 @@ Formulation (choice and numbers: docs/fem-model.md):
 * damping: stiffness-proportional on strain rates (bendingDamping = beta E I,
   axialDamping = beta E A; frame-invariant, zero under rigid spin). beta = 1/(Q w)
   with w the geometric mean of the exact first sense and drive frequencies, so
-  each first mode has Q within +-1.3e-4 relative of ``quality_factor``.
+  each first mode has Q within +-1.3e-4 relative of ``quality_factor``. A rectangular
+  beam has one beta per plane (beta_s on the cable's bending, beta_d E I_y in the drive
+  plane through fem.anisotropic): each first mode has Q = ``quality_factor``.
 
 All internal values are in fem.units (um, us, ng); public methods take and return SI.
 """
@@ -57,6 +61,7 @@ from gyroval.rom import modes as rom_modes
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .anisotropic import DrivePlaneCorrection, is_square
 
 esym = exu.symbolic
 
@@ -178,14 +183,16 @@ def damping_beta_s(params: DeviceParams) -> float:
     return 1.0 / (params.quality_factor * w)
 
 
+def plane_betas_s(params: DeviceParams) -> tuple[float, float]:
+    """(beta_sense, beta_drive) (s): 1/(Q w) with each plane's exact first frequency."""
+    f = rom_modes.first_frequencies_hz(params, 1)
+    return tuple(1.0 / (params.quality_factor * 2.0 * math.pi * f[k][0]) for k in ("sense", "drive"))
+
+
 class FemModel:
     """A self-contained exudyn SystemContainer of the device (built by :func:`build_model`)."""
 
     def __init__(self, params: DeviceParams, options: FemOptions) -> None:
-        if not math.isclose(params.beam_width_m, params.beam_thickness_m, rel_tol=1e-12):
-            raise FemModelError(
-                f"beam_width_m = {params.beam_width_m!r} != beam_thickness_m = {params.beam_thickness_m!r}: "
-                "the ANCF cable has one bending stiffness, so this model needs a square beam (a = b)")
         self.params = params
         self.options = options
         p, o = params, options
@@ -203,42 +210,16 @@ class FemModel:
     def _build(self) -> None:
         p, mbs = self.params, self.mbs
         L = U.to_model(p.beam_length_m, "length")
-        a = U.to_model(p.beam_width_m, "length")
-        E = U.to_model(p.youngs_modulus_pa, "pressure")
-        rho = U.to_model(p.density_kg_m3, "density")
-        A, I = a * a, a**4 / 12.0
         e = U.to_model(p.eccentricity_m, "length")
         M = U.to_model(p.tip_mass_kg, "mass")
         J11, J22, J33 = (U.to_model(j, "inertia") for j in p.tip_inertia_kg_m2)
         omega = U.to_model(self.omega_rad_s, "rate")
-        n = self.n_elements
-        h = L / n
         self.length, self.ecc, self.gap = L, e, U.to_model(p.gap_m, "length")
         self.beta = U.to_model(damping_beta_s(p), "time") if self.options.damping else 0.0
 
         n_ground = mbs.AddNode(NodePointGround())
         m_ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=n_ground, coordinate=0))
-        self.beam_nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[i * h, 0, 0, 1, 0, 0]))
-                           for i in range(n + 1)]
-        self.beam_elements = [
-            mbs.AddObject(ObjectANCFCable(
-                nodeNumbers=[self.beam_nodes[i], self.beam_nodes[i + 1]], length=h, massPerLength=rho * A,
-                bendingStiffness=E * I, axialStiffness=E * A,
-                bendingDamping=self.beta * E * I, axialDamping=self.beta * E * A,
-                useReducedOrderIntegration=self.options.reduced_integration,
-                visualization={"show": False, "radius": 0.0, "color": [-1.0] * 4}))
-            for i in range(n)]
-        for c in range(6):  # clamp on the spin axis: r(0) = 0, r'(0) = e_x
-            mc = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.beam_nodes[0], coordinate=c))
-            mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_ground, mc]))
-        if self.rotary_inertia:
-            # one 12x12 mass-only object per element: exudyn differentiates an ObjectGenericODE2
-            # without jacobianUserFunction numerically over all its coordinates, and a single
-            # object over all nodes (with zero K, D) made each Jacobian ~2x as expensive and
-            # the per-residual mass-matrix assembly ~20 % of a step (measured, docs/fem-model.md)
-            me = hermite_slope_mass(1, h, rho * I)
-            for i in range(n):
-                mbs.AddObject(ObjectGenericODE2(nodeNumbers=self.beam_nodes[i:i + 2], massMatrix=me))
+        self._add_beam(m_ground, omega)
 
         # tip body: reference point at the beam end, CoM at [e, 0, 0]
         self.tip_node = mbs.AddNode(NodeRigidBodyRxyz(referenceCoordinates=[L, 0, 0, 0, 0, 0],
@@ -272,6 +253,45 @@ class FemModel:
                 raise FemModelError("tip_force_n needs omega_rad_s = 0 (it is a fixed inertial force)")
             mbs.AddLoad(LoadForceVector(markerNumber=self.com_marker, loadVector=list(U.to_model(f, "force"))))
         mbs.Assemble()
+
+    def _add_beam(self, m_ground: int, omega: float) -> None:
+        """Cable elements, clamp, rotary inertia, and for a != b the drive-plane correction."""
+        p, mbs, n = self.params, self.mbs, self.n_elements
+        L, h = self.length, self.length / n
+        a, b = U.to_model(p.beam_width_m, "length"), U.to_model(p.beam_thickness_m, "length")
+        E = U.to_model(p.youngs_modulus_pa, "pressure")
+        rho = U.to_model(p.density_kg_m3, "density")
+        A, I, Iy = a * b, b * a**3 / 12.0, a * b**3 / 12.0      # I = I_z: sense-plane bending
+        square = is_square(p.beam_width_m, p.beam_thickness_m)
+        beta_s, beta_d = ((self.beta, self.beta) if square or not self.options.damping else
+                          tuple(U.to_model(x, "time") for x in plane_betas_s(p)))
+        self.beam_nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[i * h, 0, 0, 1, 0, 0]))
+                           for i in range(n + 1)]
+        self.beam_elements = [
+            mbs.AddObject(ObjectANCFCable(
+                nodeNumbers=[self.beam_nodes[i], self.beam_nodes[i + 1]], length=h, massPerLength=rho * A,
+                bendingStiffness=E * I, axialStiffness=E * A,
+                bendingDamping=beta_s * E * I, axialDamping=self.beta * E * A,
+                useReducedOrderIntegration=self.options.reduced_integration,
+                visualization={"show": False, "radius": 0.0, "color": [-1.0] * 4}))
+            for i in range(n)]
+        for c in range(6):  # clamp on the spin axis: r(0) = 0, r'(0) = e_x
+            mc = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.beam_nodes[0], coordinate=c))
+            mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_ground, mc]))
+        if self.rotary_inertia:
+            # one 12x12 mass-only object per element: exudyn differentiates an ObjectGenericODE2
+            # without jacobianUserFunction numerically over all its coordinates, and a single
+            # object over all nodes (with zero K, D) made each Jacobian ~2x as expensive and
+            # the per-residual mass-matrix assembly ~20 % of a step (measured, docs/fem-model.md)
+            me = hermite_slope_mass(1, h, rho * I)
+            for i in range(n):
+                mbs.AddObject(ObjectGenericODE2(nodeNumbers=self.beam_nodes[i:i + 2], massMatrix=me))
+        self.drive_correction = None
+        if not square:  # drive plane: E I_y, rho I_y, beta_d E I_y (fem.anisotropic, eq. A1)
+            self.drive_correction = DrivePlaneCorrection(
+                n, L, E * (Iy - I), rho * (Iy - I) if self.rotary_inertia else 0.0,
+                beta_d * E * Iy - beta_s * E * I, omega)
+            self.drive_correction.add_to(mbs, self.beam_nodes)
 
     def _add_electrostatics(self, omega: float) -> None:
         p, mbs = self.params, self.mbs
