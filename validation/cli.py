@@ -375,6 +375,13 @@ def cmd_orbit(args: argparse.Namespace) -> None:
                       + (f"\n{res.message}" if res.message else ""))
 
 
+def cmd_rate(args: argparse.Namespace) -> None:
+    """Rate response by continuation in Omega (body: validation.rate_command)."""
+    from gyroval.validation import rate_command
+
+    _emit(args, *rate_command.run(args, _device(args)))
+
+
 def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
@@ -585,6 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "
                                                      "ROM side against the FEM reference stored in the baseline)")
     p.add_argument("--create", action="store_true", help="write --baseline from --metrics with default tolerances")
+    from gyroval.validation.rate_command import add_arguments as add_rate_arguments
+    add_rate_arguments(add("rate", cmd_rate, "sense response against the rotation rate (continuation in Omega): "
+                                            "scale factor, nonlinearity, quadrature; rate.json/csv/png"))
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
