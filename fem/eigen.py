@@ -31,15 +31,19 @@ class ModalResult:
 
 
 def modes(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None,
-          n_modes: int = 6) -> ModalResult:
-    """Eigenfrequencies linearised about the static equilibrium under V_DC at Omega = 0."""
+          n_modes: int = 6, *, v_dc_drive_v: float | None = None) -> ModalResult:
+    """Eigenfrequencies linearised about the static equilibrium under V_DC at Omega = 0;
+    ``v_dc_drive_v`` gives the drive electrode its own bias (V_DC stays the sense one)."""
     v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
+    vd = v if v_dc_drive_v is None else float(v_dc_drive_v)
+    top = max(abs(v), abs(vd))
     model = static_model(params, n_elements)
-    st = static_equilibrium(params, n_elements, v) if v != 0.0 else static_result(model, 0.0, True)
+    st = (static_equilibrium(params, n_elements, v, v_dc_drive_v=vd) if top != 0.0
+          else static_result(model, 0.0, True))
     if not st.has_equilibrium:
         raise UsageError(st.reason)
-    if v != 0.0:
-        reached, _ = march_voltage(model, 0.0, abs(v))
+    if top != 0.0:
+        reached, _ = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(vd) / top))
         if not reached:
             raise NumericalFailure(f"fem.eigen.modes: voltage stepping to V_DC = {v:g} V failed on a model "
                                    "whose static equilibrium was just found")

@@ -21,7 +21,7 @@ fit's full-scale output SF * Omega_fs (Omega_fs the largest rate in the range).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -88,9 +88,6 @@ class RatePoint:
     q_min: float
     stable: bool
 
-    def to_dict(self) -> dict:
-        return self.__dict__.copy()
-
 
 @dataclass
 class RateResponse:
@@ -110,9 +107,7 @@ class RateResponse:
     special_points: list[dict] = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        d = {k: v for k, v in self.__dict__.items() if k != "points"}
-        d["points"] = [p.to_dict() for p in self.points]
-        return d
+        return asdict(self)     # points as dicts
 
     def array(self, key: str) -> np.ndarray:
         return np.array([getattr(p, key) for p in self.points])

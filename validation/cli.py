@@ -382,6 +382,13 @@ def cmd_rate(args: argparse.Namespace) -> None:
     _emit(args, *rate_command.run(args, _device(args)))
 
 
+def cmd_tune(args: argparse.Namespace) -> None:
+    """Mode matching by electrostatic tuning (body: validation.tune_command)."""
+    from gyroval.validation import tune_command
+
+    _emit(args, *tune_command.run(args, _device(args)))
+
+
 def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
@@ -595,6 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
     from gyroval.validation.rate_command import add_arguments as add_rate_arguments
     add_rate_arguments(add("rate", cmd_rate, "sense response against the rotation rate (continuation in Omega): "
                                             "scale factor, nonlinearity, quadrature; rate.json/csv/png"))
+    from gyroval.validation.tune_command import add_arguments as add_tune_arguments
+    add_tune_arguments(add("tune", cmd_tune, "mode matching by electrostatic tuning: both first frequencies "
+                                            "against one electrode's bias, the matching bias; tune.json/csv/png"))
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")

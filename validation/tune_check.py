@@ -1,0 +1,34 @@
+"""The ROM's mode-matching bias (rom.tune) against the FEM's (fem.eigen.modes with a bias per
+electrode) at Omega = 0: the FEM's matching bias is the root of its f_drive - f_sense (Brent,
+rom.tune.matching_bias), bracketed around the ROM's."""
+
+from __future__ import annotations
+
+from gyroval.fem.eigen import modes as fem_modes
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.tune import biases, matching_bias, tune
+
+#: half-width of the FEM's bracket around the ROM's matching bias, V (ROM and FEM frequencies
+#: differ by ~1e-6 = 0.035 Hz, the split moves ~70 Hz/V: 5e-4 V)
+BRACKET_V = 0.05
+
+
+def fem_matching_check(params: DeviceParams, sweep: str = "drive", n_elements: int = 8) -> dict:
+    """ROM and FEM matching biases at Omega = 0 (V), their relative difference, FEM evaluations."""
+    p0 = params.replace(omega_rad_s=0.0)
+    rom = GyroscopeROM(p0)
+    v_rom = tune(rom, sweep, n_points=2).matching_vdc_v
+    calls = []
+
+    def fem_difference(v: float) -> float:
+        vs, vd = biases(rom, sweep, v)
+        r = fem_modes(p0, n_elements, v_dc_v=vs, v_dc_drive_v=vd)
+        calls.append((v, r.sense_hz, r.drive_hz))
+        return r.drive_hz - r.sense_hz
+
+    v_fem = matching_bias(fem_difference, v_rom - BRACKET_V, v_rom + BRACKET_V)
+    out = {"sweep": sweep, "elements": n_elements, "rom_matching_vdc_v": v_rom,
+           "fem_matching_vdc_v": float("nan") if v_fem is None else v_fem, "fem_evaluations": len(calls)}
+    out["rel_diff"] = out["fem_matching_vdc_v"] / v_rom - 1.0
+    return out
