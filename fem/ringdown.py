@@ -53,7 +53,7 @@ class RingdownResult:
 def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | None = None,
              v_dc_v: float | None = None, periods: int = 120, steps_per_period: int = STEPS_PER_PERIOD,
              kick: RomState = RomState(0.0, 0.0, 1.0, 1.0), samples_per_period: int = 12,
-             damping: bool = True) -> RingdownResult:
+             damping: bool = True, v_dc_drive_v: float | None = None) -> RingdownResult:
     """Free decay from the straight beam with initial velocities ``kick`` (dp/dt, dq/dt in 1/s,
     scaled to ~1e-3 g amplitude) under V_DC; fits 2 damped sinusoids + offsets to p(t), q(t).
     ``fit_quality`` says whether the record was long and undamped enough (:func:`fit_quality`)."""
@@ -61,8 +61,10 @@ def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | Non
     v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
     f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
     scale = 1e-3 * 2 * math.pi * f_ref
+    vd = v if v_dc_drive_v is None else float(v_dc_drive_v)   # the drive electrode's own bias
     model = build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=om, v_dc_v=v, v_ac_v=0.0,
-                                           damping=damping, electrostatics=v != 0.0))
+                                           damping=damping, electrostatics=v != 0.0 or vd != 0.0,
+                                           v_dc_drive_v=vd))
     set_initial_from_rom(model, RomState(kick.p, kick.q, kick.dp_dt * scale, kick.dq_dt * scale))
     period = U.to_model(1.0 / f_ref, "time")
     h = period / steps_per_period

@@ -71,3 +71,19 @@ def test_cli_tune_json_keys(tmp_path, capsys):
     for key in ("vdc_sense_v", "vdc_drive_v", "sense_hz", "drive_hz", "split_hz"):
         assert key in d["points"][0]
     assert (tmp_path / "tune.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_smallest_split_when_spinning_rom_against_fem_ringdown():
+    # 100 rad/s, the ROM's matching biases: FEM ring-down (4 elements, 150 periods) natural
+    # frequencies; measured split -1.4e-4 (-4.3 mHz: 1.2e-7 of the frequencies, the ring-down
+    # fit's level; each frequency -1.3e-6 as at equal biases); bound 1e-3 of the 31.8 Hz split
+    from gyroval.fem.settings import Quiet
+    from gyroval.validation.tune_check import fem_split_check
+
+    with Quiet():
+        c = fem_split_check(DeviceParams(), "drive", 4)
+    assert c["fit_quality"] == "ok"
+    assert c["split_rel_diff"] == pytest.approx(0.0, abs=1e-3)
+    for f, g in zip(c["fem_hz"], c["rom_hz"]):
+        assert f == pytest.approx(g, rel=5e-6)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from gyroval.fem.eigen import modes as fem_modes
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.tune import biases, matching_bias, tune
+from gyroval.rom.tune import biases, frequencies_at, matching_bias, tune
 
 #: half-width of the FEM's bracket around the ROM's matching bias, V (ROM and FEM frequencies
 #: differ by ~1e-6 = 0.035 Hz, the split moves ~70 Hz/V: 5e-4 V)
@@ -32,3 +32,23 @@ def fem_matching_check(params: DeviceParams, sweep: str = "drive", n_elements: i
            "fem_matching_vdc_v": float("nan") if v_fem is None else v_fem, "fem_evaluations": len(calls)}
     out["rel_diff"] = out["fem_matching_vdc_v"] / v_rom - 1.0
     return out
+
+
+def fem_split_check(params: DeviceParams, sweep: str = "drive", n_elements: int = 8, periods: int = 150,
+                    steps_per_period: int = 600) -> dict:
+    """Spinning: the FEM's two natural frequencies from a ring-down (fem.ringdown, corrected for
+    damping and the integrator) at the ROM's matching biases, and their split against the ROM's
+    smallest split (Hz)."""
+    from gyroval.fem.ringdown import ringdown
+
+    rom = GyroscopeROM(params)
+    res = tune(rom, sweep, n_points=2)
+    vs, vd = biases(rom, sweep, res.matching_vdc_v)
+    r = ringdown(params, n_elements, v_dc_v=vs, v_dc_drive_v=vd, periods=periods, steps_per_period=steps_per_period)
+    f = sorted(float(x) for x in r.natural_frequencies_hz)
+    rom_f = frequencies_at(rom, sweep, res.matching_vdc_v)
+    rom_lo, rom_hi = sorted((rom_f["sense_hz"], rom_f["drive_hz"]))
+    return {"sweep": sweep, "elements": n_elements, "omega_rad_s": params.omega_rad_s,
+            "matching_vdc_v": res.matching_vdc_v, "rom_min_split_hz": res.min_split_hz,
+            "fem_split_hz": f[1] - f[0], "split_rel_diff": (f[1] - f[0]) / res.min_split_hz - 1.0,
+            "fem_hz": f, "rom_hz": [rom_lo, rom_hi], "fit_quality": r.fit_quality, "wall_s": r.wall_s}

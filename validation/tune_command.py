@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vdc-from", type=float, metavar="A", help="sweep start, V (default 0.9 V_DC)")
     p.add_argument("--vdc-to", type=float, metavar="B", help="sweep end, V (default 1.1 V_DC)")
     p.add_argument("--points", type=int, default=41, metavar="N", help="biases in the sweep (default 41)")
-    p.add_argument("--fem-check", action="store_true", help="the FEM's matching bias at Omega = 0 (eigen)")
+    p.add_argument("--fem-check", action="store_true",
+                   help="the FEM's matching bias at Omega = 0 (eigen); spinning also its split (ring-down)")
     p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
@@ -39,8 +40,12 @@ def run(args: argparse.Namespace, params: DeviceParams) -> tuple[dict, str]:
     checks.make_out_dir(out)
     data = {"device": params.to_dict(), **res.to_dict()}
     if args.fem_check:
-        from gyroval.validation.tune_check import fem_matching_check
+        from gyroval.fem.settings import Quiet
+        from gyroval.validation.tune_check import fem_matching_check, fem_split_check
         data["fem_check"] = fem_matching_check(params, args.sweep, args.elements)
+        if params.omega_rad_s != 0.0 and res.message == "":
+            with Quiet():   # exudyn prints on stdout
+                data["fem_split_check"] = fem_split_check(params, args.sweep, args.elements)
     atomic_write_text(out / "tune.csv", "\n".join([",".join(KEYS)] + [
         ",".join(repr(float(getattr(p, k))) for k in KEYS) for p in res.points]) + "\n")
     atomic_write_text(out / "tune.json", json.dumps(jsonable(data), indent=1))
@@ -52,6 +57,10 @@ def run(args: argparse.Namespace, params: DeviceParams) -> tuple[dict, str]:
         c = data["fem_check"]
         text.append(f"FEM ({c['elements']} elements, Omega = 0): {c['fem_matching_vdc_v']:.9g} V vs ROM "
                     f"{c['rom_matching_vdc_v']:.9g} V ({c['rel_diff']:+.2e})")
+    if "fem_split_check" in data:
+        c = data["fem_split_check"]
+        text.append(f"FEM ring-down at the matching bias: split {c['fem_split_hz']:.6g} Hz vs ROM "
+                    f"{c['rom_min_split_hz']:.6g} Hz ({c['split_rel_diff']:+.2e})")
     text.append(f"wrote {out / 'tune.json'}, {out / 'tune.csv'}, {out / 'tune.png'}")
     return data, "\n".join(text)
 
