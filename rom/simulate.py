@@ -5,7 +5,8 @@ The forced ROM (R1-R2) is integrated one forcing period at a time (scipy
 the max/min of p and q are found from the dense output (roots of p' and q').
 Steady state: the extrema converge geometrically, d_n ~ r^n, so the distance of
 the current extrema from their limit is estimated as d_n r / (1 - r) (Aitken);
-the run is steady when that estimate is below ``tol`` (relative to the amplitude).
+the run is steady when that estimate is below ``tol`` (relative to the amplitude; the one
+rule of rom.steady, shared with the FEM transient).
 Dynamic pull-in: a terminal event when the CoM gap closes to ``PULLIN_GAP`` of g.
 """
 
@@ -19,7 +20,8 @@ from scipy.optimize import brentq
 
 from .errors import UsageError
 from .model import GyroscopeROM
-from .statics import static_equilibrium
+from .statics import static_equilibrium_at
+from .steady import aitken_remaining, period_change
 
 #: Remaining CoM gap (fraction of g) at which a transient is declared pulled in.
 PULLIN_GAP = 0.01
@@ -128,8 +130,8 @@ def linear_response_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
 def _linear_orbit(rom: GyroscopeROM, par: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
     """(z0, Z, w) of the linear response z0 + Re(Z e^{i w t}) (see linear_response_state);
     None without a static equilibrium."""
-    om_e, v_ac, v_dc = par
-    st = static_equilibrium(rom, v_dc)
+    om_e, v_ac, v_s, v_d, _ = rom.unpack(par)
+    rom, st = static_equilibrium_at(rom, par)  # the ROM at par's spin
     n = rom.n_dof
     if not st.has_equilibrium:
         return None
@@ -137,19 +139,19 @@ def _linear_orbit(rom: GyroscopeROM, par: np.ndarray) -> tuple[np.ndarray, np.nd
     if rom.n_modes == 1:
         c = rom.coeffs
         p0, q0 = st.sense.coordinate, st.drive.coordinate
-        kp, kq = rom.linear_stiffness(p0, q0, v_dc)
+        kp, kq = rom.linear_stiffness(p0, q0, v_s, v_d)
         g = c.gyro * c.omega
         dyn = np.array([[kp - w * w * c.m_p + 1j * w * c.c_p, -1j * w * g],
                         [1j * w * g, kq - w * w * c.m_q + 1j * w * c.c_q]])
-        force = np.array([0.0, 2 * c.nu * c.psi_com * v_dc * v_ac / (1 - c.psi_com * q0) ** 2])
+        force = np.array([0.0, 2 * c.nu * c.psi_com * v_d * v_ac / (1 - c.psi_com * q0) ** 2])
         z0 = np.array([p0, q0])
     else:
         s = rom.system
         z0 = st.coordinates()
         u_d = rom.com_gap_fraction(np.concatenate([z0, np.zeros(n)]))[1]
-        dyn = (rom.tangent_stiffness(z0, v_dc) - w * w * s.mass
+        dyn = (rom.tangent_stiffness(z0, v_s, v_d) - w * w * s.mass
                + 1j * w * (s.damping - rom.coeffs.omega * s.gyro))
-        force = 2 * rom.coeffs.nu * v_dc * v_ac / (1 - u_d) ** 2 * s.e_d
+        force = 2 * rom.coeffs.nu * v_d * v_ac / (1 - u_d) ** 2 * s.e_d
     amp = np.linalg.solve(dyn, force)
     return np.asarray(z0, dtype=float), amp, w
 
@@ -175,7 +177,13 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
     replaced by rest; ``start_replaced`` and the message say so)."""
     if not np.isfinite(freq_hz) or freq_hz <= 0:
         raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
-    par = rom.par(freq_hz, v_ac_v, v_dc_v)
+    return simulate_par(rom, freq_hz, rom.par(freq_hz, v_ac_v, v_dc_v), x0, options)
+
+
+def simulate_par(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x0: np.ndarray | None = None,
+                 options: SimulationOptions = SimulationOptions()) -> SteadyState:
+    """:func:`simulate_steady` at the operating point of a parameter vector (rom.model.PAR_NAMES:
+    spin and both electrode biases); ``freq_hz`` is par's excitation frequency in Hz."""
     if x0 is None and par[1] == 0.0:
         return _static_result(rom, freq_hz, par)
     replaced = ""
@@ -192,7 +200,7 @@ def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = No
 def _static_result(rom: GyroscopeROM, freq_hz: float, par: np.ndarray) -> SteadyState:
     """v_ac = 0 from the static state: the system is autonomous and the static equilibrium
     under V_DC (rom.statics) is its steady state, exactly; without one, static pull-in."""
-    st = static_equilibrium(rom, par[2])
+    rom, st = static_equilibrium_at(rom, par)
     if not st.has_equilibrium:
         reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
         return SteadyState("pull-in", freq_hz, 0, message=f"v_ac = 0 and no static equilibrium: {reason}")
@@ -232,10 +240,10 @@ def _integrate(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x: np.ndarray
         ext = (*_extrema(sol, t0, t0 + period, 0, nd), *_extrema(sol, t0, t0 + period, 1, nd))
         x = sol.y[:, -1]
         if hist:
-            scale = max(ext[0] - ext[1], ext[2] - ext[3], 1e-300)
-            deltas.append(np.max(np.abs(np.subtract(ext, hist[-1]))) / scale)
+            deltas.append(period_change(hist[-1], ext))
         hist.append(ext)
-        if n + 1 >= options.min_periods and len(deltas) >= 3 and _remaining(deltas, r_min) < options.tol:
+        if (n + 1 >= options.min_periods and len(deltas) >= 3
+                and aitken_remaining(*deltas[-3:], r_min) < options.tol):  # rom.steady: the one rule
             return SteadyState("steady", freq_hz, n + 1, *ext, state=x.copy(), history=np.array(hist))
     ext = hist[-1]
     return SteadyState("not-converged", freq_hz, options.max_periods, *ext, state=x.copy(),
@@ -252,21 +260,9 @@ def free_decay_per_period(rom: GyroscopeROM, freq_hz: float) -> float:
     return float(np.exp(-w / (2 * rom.params.quality_factor) / freq_hz))
 
 
-def _remaining(deltas: list[float], r_min: float = 0.0) -> float:
-    """Aitken estimate of the distance to the limit from the last per-period changes; the
-    ratio is at least ``r_min``."""
-    d0, d1, d2 = deltas[-3:]
-    if d2 == 0.0:
-        return 0.0
-    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
-    if r >= 1.0:
-        return np.inf
-    return d2 * r / (1.0 - r)
-
-
 def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     """At rest at the static equilibrium under V_DC (or undeflected if there is none)."""
-    st = static_equilibrium(rom, par[2])
+    rom, st = static_equilibrium_at(rom, par)
     if not st.has_equilibrium:
         return np.zeros(rom.state_size)
     return np.concatenate([st.coordinates(), np.zeros(rom.n_dof)])
