@@ -292,13 +292,27 @@ def cmd_orbit(args: argparse.Namespace) -> None:
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     model = _model(args, params)
     res = model.periodic_orbit(params.operating, args.freq_hz, start=args.start)
-    d = res.details
+    d = res.details | {"modes": args.modes}
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
     _emit(args, d, f"{d['outcome']}: {d['model']} orbit at {res.freq_hz:.6f} Hz (v_ac = {d['v_ac_v']:g} V, start "
                    f"{d['start']}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
                    f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]\n"
                    f"|multipliers| {mu}: {'stable' if res.stable else 'unstable' if res.stable is False else '?'}"
                    + (f"\n{res.message}" if res.message else ""))
+
+
+def cmd_rate(args: argparse.Namespace) -> None:
+    """Rate response by continuation in Omega (body: validation.rate_command)."""
+    from gyroval.validation import rate_command
+
+    _emit(args, *rate_command.run(args, _device(args)))
+
+
+def cmd_tune(args: argparse.Namespace) -> None:
+    """Mode matching by electrostatic tuning (body: validation.tune_command)."""
+    from gyroval.validation import tune_command
+
+    _emit(args, *tune_command.run(args, _device(args)))
 
 
 def cmd_converge(args: argparse.Namespace) -> None:
@@ -538,6 +552,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "
                                                      "ROM side against the FEM reference stored in the baseline)")
     p.add_argument("--create", action="store_true", help="write --baseline from --metrics with default tolerances")
+    from gyroval.validation.rate_command import add_arguments as add_rate_arguments
+    add_rate_arguments(add("rate", cmd_rate, "sense response against the rotation rate (continuation in Omega): "
+                                            "scale factor, nonlinearity, quadrature; rate.json/csv/png"))
+    from gyroval.validation.tune_command import add_arguments as add_tune_arguments
+    add_tune_arguments(add("tune", cmd_tune, "mode matching by electrostatic tuning: both first frequencies "
+                                            "against one electrode's bias, the matching bias; tune.json/csv/png"))
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
