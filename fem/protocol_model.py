@@ -1,8 +1,8 @@
 """The exudyn FEM behind the model protocol (gyroval.rom.interface): a thin wrapper of
 gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions.
 
-Operating points with two different electrode biases reach the statics only; the other
-analyses need one V_DC (UsageError naming both biases otherwise).
+Operating points with two different electrode biases reach the statics and the transient;
+the frequencies and the periodic orbit need one V_DC (UsageError naming both biases otherwise).
 """
 
 from __future__ import annotations
@@ -12,13 +12,21 @@ from gyroval.rom.errors import UsageError
 from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient, legacy_params,
                                    orbit_details, orbit_from_summary, outcome_of, pair_sense_drive)
 
+from gyroval.rom.simulate import start_state
+
+from .eigen import modes
+from .orbit import periodic_orbit
+from .ringdown import ringdown
 from .settings import STEPS_PER_PERIOD
+from .states import RomState
+from .statics import static_equilibrium, static_pullin
+from .transient import simulate
 
 
 class FemProtocolModel:
     """The FEM with ``elements`` beam elements and ``steps_per_period`` time steps per drive
     period (transients, orbits). ``start_modes``: modes of the ROM whose linear response
-    starts a transient (``start = 'linear'``)."""
+    starts a transient (``start = 'linear'``) and whose orbit starts a periodic orbit."""
 
     name = "fem"
 
@@ -31,8 +39,6 @@ class FemProtocolModel:
 
     def statics(self, op: OperatingPoint) -> Statics:
         """Static state under op's biases and the common-bias static pull-in (Omega = 0)."""
-        from .statics import static_equilibrium, static_pullin
-
         params, n = legacy_params(self.device, op), self.elements
         st = static_equilibrium(params, n_elements=n, v_dc_drive_v=op.v_dc_drive_v)
         pi = static_pullin(params, n_elements=n)
@@ -51,9 +57,6 @@ class FemProtocolModel:
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
         with sense and drive as the ROM's pair). UsageError without a static equilibrium."""
-        from .eigen import modes
-        from .ringdown import ringdown
-
         params, n = legacy_params(self.device, op, "the FEM frequencies"), self.elements
         if op.omega_rad_s == 0.0:
             try:
@@ -77,12 +80,7 @@ class FemProtocolModel:
                   max_periods: int = 2000) -> Transient:
         """From rest, or (``start = 'linear'``) from the ROM's linear response mapped onto the
         beam (rest if that orbit nears the gap: rom.simulate.start_state)."""
-        from gyroval.rom.simulate import start_state
-
-        from .states import RomState
-        from .transient import simulate
-
-        params = legacy_params(self.device, op, "the FEM transient")
+        params = legacy_params(self.device, op)  # V_DC = the sense bias; the drive one below
         initial, begin = None, None
         if start == "linear":
             rom_model = RomModel(self.device, self.start_modes)
@@ -93,7 +91,8 @@ class FemProtocolModel:
         elif start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
         res = simulate(params, freq_hz, n_elements=self.elements, initial=initial, max_periods=max_periods,
-                       steps_per_period=self.steps_per_period)
+                       steps_per_period=self.steps_per_period,
+                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
         outcome = outcome_of(res.outcome)
         details = {"outcome": outcome.value, "freq_hz": freq_hz, "periods": res.periods, "p_max": res.p_max,
@@ -105,8 +104,6 @@ class FemProtocolModel:
                          details)
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
-        from .orbit import periodic_orbit
-
         params = legacy_params(self.device, op, "the FEM periodic orbit")
         res = periodic_orbit(params, freq_hz, model="fem", n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, n_modes=self.start_modes)
