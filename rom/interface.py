@@ -23,11 +23,7 @@ import numpy as np
 
 from .device import DEVICE_FIELDS, Device, OperatingPoint
 from .errors import UsageError
-from .frequencies import linear_frequencies
-from .model import GyroscopeROM
 from .params import DeviceParams
-from .simulate import SimulationOptions, simulate_par
-from .statics import static_equilibrium
 
 
 class Outcome(str, enum.Enum):
@@ -173,6 +169,8 @@ class RomModel:
     name = "rom"
 
     def __init__(self, device: Device, n_modes: int = 1):
+        from .model import GyroscopeROM
+
         self.device, self.n_modes = device, n_modes
         self._base = GyroscopeROM(legacy_params(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)), n_modes)
 
@@ -186,6 +184,8 @@ class RomModel:
                                 v_dc_drive_v=op.v_dc_drive_v)
 
     def statics(self, op: OperatingPoint) -> Statics:
+        from .statics import static_equilibrium
+
         st = static_equilibrium(self.rom(op), op.v_dc_sense_v, v_dc_drive_v=op.v_dc_drive_v)
         message = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
         details = {"pullin_voltage_v": st.pullin_voltage_v, "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
@@ -201,12 +201,16 @@ class RomModel:
 
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Raises UsageError without a stable static equilibrium (rom.frequencies)."""
+        from .frequencies import linear_frequencies
+
         res = linear_frequencies(legacy_params(self.device, op), self.rom(op),
                                  v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
         return Frequencies(res["sense_hz"], res["drive_hz"], res)
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
                   max_periods: int = 5000) -> Transient:
+        from .simulate import SimulationOptions, simulate_par
+
         if not np.isfinite(freq_hz) or freq_hz <= 0:
             raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
         opts = SimulationOptions(max_periods=max_periods, start=start)

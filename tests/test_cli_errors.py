@@ -195,7 +195,7 @@ def test_extreme_valid_inputs_are_results_without_warnings():
 def test_folds_honours_vac(monkeypatch, tmp_path):
     # the (f, V_DC) fold map is computed at the given --vac (it was 1 V whatever --vac said);
     # the continuation itself is tests/test_cli.py::test_folds_map's, stopped here before it runs
-    from gyroval.validation import cli
+    from gyroval.validation import commands_continuation
 
     class Stop(Exception):
         pass
@@ -207,7 +207,7 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
         if second == "v_dc":
             raise Stop
 
-    monkeypatch.setattr(cli, "_fold_map", record)
+    monkeypatch.setattr(commands_continuation, "_fold_map", record)
     for vac, expected in ((None, 1.0), ("1.25", 1.25)):
         argv = ["folds", "--vac-max", "1.5", "--out", str(tmp_path / "f")] + (["--vac", vac] if vac else [])
         with pytest.raises(Stop):
