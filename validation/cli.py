@@ -489,6 +489,12 @@ def cmd_regress(args: argparse.Namespace) -> None:
         raise SystemExit(1)
 
 
+def cmd_envelope(args: argparse.Namespace) -> None:
+    from gyroval.validation.envelope_cli import command
+
+    _emit(args, *command(args))
+
+
 # --- parser -----------------------------------------------------------------------------
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line usage errors (exit code 2, no usage dump)."""
@@ -585,6 +591,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--metrics", metavar="FILE", help="metrics.json of a report run (default: recompute the "
                                                      "ROM side against the FEM reference stored in the baseline)")
     p.add_argument("--create", action="store_true", help="write --baseline from --metrics with default tolerances")
+    from gyroval.validation import envelope_cli
+    p = sub.add_parser("envelope", help=envelope_cli.HELP, description=envelope_cli.HELP)
+    envelope_cli.add_arguments(p)
+    p.set_defaults(func=cmd_envelope)
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
