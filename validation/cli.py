@@ -446,8 +446,10 @@ def cmd_report(args: argparse.Namespace) -> None:
     out = checks.check_out_dir(args.out)
     executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
     source = checks.device_source(args.params)
+    from gyroval.validation.envelope_report import load_for_report
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
-                     progress=not args.json, device_source=source).run()
+                     progress=not args.json, device_source=source,
+                     envelope_doc=load_for_report(args.envelope)).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
     for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
@@ -457,7 +459,15 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 def cmd_regress(args: argparse.Namespace) -> None:
+    from gyroval.validation import envelope_regress
     from gyroval.validation.regress import compare_to_baseline
+
+    if envelope_regress.is_envelope_file(args.metrics if args.create else args.baseline):
+        data, text, failed = envelope_regress.regress_command(args)
+        _emit(args, data, text)
+        if failed:
+            raise SystemExit(1)
+        return
 
     if args.create:
         from pathlib import Path
@@ -576,6 +586,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
+    p.add_argument("--envelope", metavar="DIR", help="add the section of a `gyroval envelope --out DIR` run")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     g = p.add_argument_group("frequency sweeps (off by default: about 10 min more on 2 cores)")

@@ -196,6 +196,9 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     vals = [abs(v) for v in errs.values() if v is not None]
     rec["worst_rel_error"] = max(vals) if vals else None
     rec["within_tolerance"] = bool(vals) and max(vals) <= tolerance and not rec["missing"]
+    if "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
+        rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
+                          "the FRC errors are missing, the point is not within tolerance")
     rec["fem_orbits_converged"], rec["fem_orbits"] = sc["fem_orbits_converged"], sc["fem_orbits"]
     return rec
 

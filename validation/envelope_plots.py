@@ -1,7 +1,7 @@
 """Figures of `gyroval envelope` (from envelope.json alone): per N the worst relative error as a
 colour map over (V_DC, v_ac) with a log v_ac axis, the tolerance contour, the static pull-in
 line, the bistable region above the fold map's cusp, the dynamic pull-in (and no-equilibrium)
-cells and the default operating point; the same side by side; the smallest N within tolerance."""
+cells, "?" on cells with a missing error, and the default operating point; the same side by side; the smallest N within tolerance."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def _grid(doc: dict, n: int, omega: float):
     for p in doc["points"]:
         if p["modes"] == n and p["omega_rad_s"] == omega:
             i, j = int(np.searchsorted(vac, p["v_ac_v"])), int(np.searchsorted(vdc, p["v_dc_v"]))
-            outcome[i, j] = p["outcome"]
+            outcome[i, j] = "missing" if p["outcome"] == "ok" and p.get("missing") else p["outcome"]
             if p["worst_rel_error"] is not None:
                 worst[i, j] = max(p["worst_rel_error"], 1e-12)
     return vdc, vac, worst, outcome
@@ -51,7 +51,9 @@ def draw_map(ax, doc: dict, n: int, omega: float):
         ax.contour(vdc, vac, np.log10(np.where(np.isfinite(worst), worst, 1.0)), levels=[np.log10(tol)],
                    colors="w", linewidths=1.8)
     for (i, j), o in np.ndenumerate(outcome):
-        if o in HATCH:
+        if o == "missing":  # scored, but an error that should exist is missing: not within tolerance
+            ax.text(vdc[j], vac[i], "?", ha="center", va="center", color="w", fontsize=12, weight="bold")
+        elif o in HATCH:
             hatch, colour = HATCH[o]
             ax.add_patch(Rectangle((xe[j], ye[i]), xe[j + 1] - xe[j], ye[i + 1] - ye[i], fill=False,
                                    hatch=hatch, edgecolor=colour, lw=0))

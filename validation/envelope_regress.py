@@ -61,7 +61,10 @@ def trim_orbit(o: dict) -> dict:
     return {k: o.get(k) for k in _ORBIT_KEYS}
 
 
-def is_envelope_file(path: str) -> bool:
+def is_envelope_file(path: str | None) -> bool:
+    """True if ``path`` is an envelope_metrics.json or an envelope baseline (its "kind")."""
+    if not path:
+        return False
     try:
         return json.loads(Path(path).read_text()).get("kind") == KIND
     except (OSError, ValueError, AttributeError):
@@ -113,3 +116,30 @@ def rom_against_reference(baseline: dict, params: DeviceParams | None = None) ->
             points.append(score_point(rom, rp["rom_ref"], fem["modes"], fem["static"], ref["fem_pullin_v"], rp["orbits"],
                                       (rp["v_dc_v"], rp["v_ac_v"], rp["omega_rad_s"], n), s.tolerance))
     return {"metrics": metrics_of(points, s.modes)}
+
+
+def regress_command(args) -> tuple[dict, str, bool]:
+    """`gyroval regress` on an envelope file: --create writes a baseline from envelope_metrics.json;
+    otherwise the run (--metrics, or the ROM recomputed against the baseline's FEM reference) is
+    compared with the baseline. Returns (JSON result, text, whether it failed)."""
+    from gyroval.validation import cli_checks as checks
+
+    from .regress import compare_to_baseline, summary_lines
+    from .tasks import atomic_write_text
+
+    if args.create:
+        if Path(args.baseline).is_dir():
+            raise UsageError(f"--baseline {args.baseline}: is a directory (--create writes a file)")
+        checks.check_out_dir(str(Path(args.baseline).parent), "--baseline")
+        base = make_baseline(load(checks.check_input_file(args.metrics, "--metrics"), "--metrics"))
+        atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
+        n = sum("tolerance" in m for m in base["metrics"].values())
+        return ({"baseline": args.baseline, "metrics_with_tolerance": n},
+                f"wrote envelope baseline {args.baseline} ({n} metrics with tolerances)", False)
+    baseline = load(checks.check_input_file(args.baseline, "--baseline"), "--baseline")
+    if args.metrics:
+        run = load(checks.check_input_file(args.metrics, "--metrics"), "--metrics")
+    else:
+        run = rom_against_reference(baseline)
+    result = compare_to_baseline(run, baseline)
+    return result, "\n".join(summary_lines(result)), bool(result["worse"] or result["missing"])

@@ -133,7 +133,9 @@ class Report(ReportSections):
         mesh = self.mesh()
         frc = self.frc(lin)
         sweeps = self.sweeps(frc) if self.settings.sweep else None
+        envelope = self.envelope(self.envelope_doc)
         self.timings["total"] = time.perf_counter() - t_all
         metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps)
-        write_outputs(self.out, metrics, lin, stat, mesh, frc, sweeps, device_source=self.device_source)
+        write_outputs(self.out, metrics, lin, stat, mesh, frc, sweeps, device_source=self.device_source,
+                      envelope=envelope)
         return metrics

@@ -31,9 +31,11 @@ def _csv(path: Path, rows: list[dict]) -> None:
 
 
 def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
-                  sweeps: dict | None = None, device_source: str | None = None) -> None:
+                  sweeps: dict | None = None, device_source: str | None = None,
+                  envelope: tuple[list[str], list[str]] | None = None) -> None:
     """Everything into ``out``; ``device_source`` names the device in the report ("built-in
-    Table 1", or a TOML file's path and content hash)."""
+    Table 1", or a TOML file's path and content hash); ``envelope``: the envelope section's
+    Markdown lines and figure names (ReportSections.envelope), appended."""
     from . import plots
 
     atomic_write_text(out / "metrics.json", json.dumps(jsonable(metrics), indent=1))
@@ -52,6 +54,9 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
         curve = next(c for c in frc["curves"] if c["vac_v"] == sweeps["vac_v"])
         figs["sweeps.png"] = plots.plot_sweeps(curve, sweeps, out / "sweeps.png")
     md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source)
+    if envelope:
+        md += "\n".join(envelope[0]) + "\n"
+        figs.update({name: out / name for name in envelope[1]})
     atomic_write_text(out / "report.md", md)
     atomic_write_text(out / "report.html", render_html(md, {k: out / k for k in figs}))
 

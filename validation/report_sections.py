@@ -45,13 +45,15 @@ class ReportSections:
     (validation.tasks); each section returns a plain dict for metrics and rendering."""
 
     def __init__(self, params: DeviceParams, settings: "ReportSettings", out: Path,
-                 workers: int = 1, executor=None, progress: bool = True, device_source: str | None = None):
+                 workers: int = 1, executor=None, progress: bool = True, device_source: str | None = None,
+                 envelope_doc: dict | None = None):
         """``device_source`` names where the device came from in the report ("built-in Table 1",
         or a TOML file's path and content hash); default: Table 1 if ``params`` is it, else
         "given in code"."""
         self.params, self.settings, self.out = params, settings, Path(out)
         self.device_source = device_source or _default_source(params)
         self.workers, self.executor, self.progress = workers, executor, progress
+        self.envelope_doc = envelope_doc  # a `gyroval envelope` run's envelope.json (report --envelope)
         self.cache = TaskCache(self.out / "cache")
         self.rom = GyroscopeROM(params)
         self.device = params.to_dict()
@@ -70,6 +72,13 @@ class ReportSections:
         return self.params.replace(**changes).to_dict()
 
     # --- sections ------------------------------------------------------------------------
+    def envelope(self, doc: dict | None) -> tuple[list[str], list[str]] | None:
+        """The envelope section (validation.envelope_report) from a `gyroval envelope` run's
+        envelope.json (``doc``, None: no section): Markdown lines and the figures copied to out."""
+        from .envelope_report import section
+
+        return section(doc, self.out) if doc else None
+
     def linear(self) -> dict:
         s = self.settings
         rows = []
