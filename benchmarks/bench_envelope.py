@@ -49,8 +49,9 @@ def main() -> None:
     n = len(args.vdc) * len(args.vac)
     full = default_settings(params)
     n_full = len(full.vdcs) * len(full.vacs)
-    print(f"extrapolated default envelope ({len(full.vdcs)} x {len(full.vacs)}, N = {list(full.modes)}): "
-          f"{times[2][0] / n * n_full / 60:.1f} min wall on 2 workers, {times[2][1] / n * n_full / 60:.1f} min CPU")
+    print(f"extrapolated to the default {len(full.vdcs)} x {len(full.vacs)} grid with N = {args.modes}, "
+          f"{args.elements} elements: {times[2][0] / n * n_full / 60:.1f} min wall on 2 workers, "
+          f"{times[2][1] / n * n_full / 60:.1f} min CPU")
 
 
 if __name__ == "__main__":

@@ -172,3 +172,28 @@ def test_dask_local_cluster_gives_the_same_point(mini, tmp_path):
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         res = run_envelope(default_params(), s, tmp_path, executor=client.get_executor(), progress=False)
     assert res["points"][0]["errors"] == _point(doc, 10.0, 0.1)["errors"]
+
+
+@pytest.mark.parametrize("args, text", [(["--vdc", "-1"], "--vdc = -1.0: must be >= 0 V"),
+                                        (["--modes", "9"], "--modes = [9]"),
+                                        (["--tolerance", "2"], "--tolerance = 2.0: must be in (0, 1)"),
+                                        (["--vac", "0"], "--vac = 0.0"),
+                                        (["--vdc", "10", "10"], "each value at most once")])
+def test_bad_options_are_one_line_usage_errors(tmp_path, capsys, args, text):
+    # checked before any computation: exit 2, one line naming the option and the value
+    assert main(["envelope", *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert text in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_shipped_envelope_baseline_passes():
+    # validation/baselines/envelope_small.json (V_DC 10, 30 V x v_ac 0.1, 1 V, N = 1 and 3, 4 elements):
+    # the current ROM recomputed against its stored FEM reference is no worse (2.5 min on a loaded machine)
+    from pathlib import Path
+
+    import gyroval.validation as v
+
+    base = Path(v.__path__[0]) / "baselines" / "envelope_small.json"
+    assert main(["regress", "--baseline", str(base)]) == 0

@@ -63,10 +63,12 @@ def command(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def summary_lines(doc: dict) -> list[str]:
+    from gyroval.validation.envelope import OUTCOMES
+
     lines = []
     for n in doc["settings"]["modes"]:
         pts = [p for p in doc["points"] if p["modes"] == n]
-        counts = {o: sum(p["outcome"] == o for p in pts) for o in ("ok", "dynamic-pull-in", "no-equilibrium", "failed")}
+        counts = {o: sum(p["outcome"] == o for p in pts) for o in OUTCOMES}
         ok = sum(p["within_tolerance"] for p in pts)
         worst = [p["worst_rel_error"] for p in pts if p["worst_rel_error"] is not None]
         lines.append(f"N = {n}: {ok} of {len(pts)} points within {doc['tolerance']:g}; "

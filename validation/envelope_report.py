@@ -9,6 +9,8 @@ from pathlib import Path
 
 from gyroval.rom.errors import UsageError
 
+from .envelope import OUTCOMES
+
 FIGURES = ("envelope_modes.png", "envelope_smallest_n.png")
 
 
@@ -38,7 +40,7 @@ def section(doc: dict, out: Path) -> tuple[list[str], list[str]]:
          "|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for n in s["modes"]:
         pts = [p for p in doc["points"] if p["modes"] == n]
-        c = {o: sum(p["outcome"] == o for p in pts) for o in ("ok", "dynamic-pull-in", "no-equilibrium", "failed")}
+        c = {o: sum(p["outcome"] == o for p in pts) for o in OUTCOMES}
         w = [p["worst_rel_error"] for p in pts if p["worst_rel_error"] is not None]
         L.append(f"| {n} | {len(pts)} | {sum(p['within_tolerance'] for p in pts)} | {c['ok']} | {c['dynamic-pull-in']} | "
                  f"{c['no-equilibrium']} | {c['failed']} | {max(w):.3g} |" if w else
