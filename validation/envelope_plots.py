@@ -48,8 +48,9 @@ def draw_map(ax, doc: dict, n: int, omega: float):
                          shading="flat")
     tol = doc["tolerance"]
     if vdc.size > 1 and vac.size > 1 and np.isfinite(worst).sum() >= 4:
-        ax.contour(vdc, vac, np.log10(np.where(np.isfinite(worst), worst, 1.0)), levels=[np.log10(tol)],
-                   colors="w", linewidths=1.8)
+        # unscored cells and cells with a missing error count as outside the tolerance
+        inside = np.where(np.isfinite(worst) & (outcome != "missing"), worst, 1.0)
+        ax.contour(vdc, vac, np.log10(inside), levels=[np.log10(tol)], colors="w", linewidths=1.8)
     for (i, j), o in np.ndenumerate(outcome):
         if o == "missing":  # scored, but an error that should exist is missing: not within tolerance
             ax.text(vdc[j], vac[i], "?", ha="center", va="center", color="w", fontsize=12, weight="bold")

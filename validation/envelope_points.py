@@ -285,7 +285,8 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
         e["peak_sense_amplitude"] = _rel(rom["peak"]["p_pp"], fem.get("p_pp"))
     e["stability"] = (1.0 - sum(fem["agree"]) / len(fem["agree"])) if fem["agree"] else None
     # undefined (not missing) at V_DC = 0: no static deflection, and the force (v_ac cos)^2 has no
-    # component at the excitation frequency, so the FRC has no resonance peak in its range
-    undefined = ["static_deflection", *FRC_ERRORS] if v_dc_v == 0 else []
+    # component at the excitation frequency, so the FRC has no resonance peak in its range (and no
+    # FEM orbits whose stability could be compared)
+    undefined = ["static_deflection", *FRC_ERRORS, "stability"] if v_dc_v == 0 else []
     return {"errors": e, "undefined": undefined, "fem_orbits_converged": fem["converged"], "fem_orbits": fem["orbits"],
             "fem_pull_in": fem["pull_in"]}
