@@ -407,8 +407,10 @@ def cmd_report(args: argparse.Namespace) -> None:
     executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
     source = checks.device_source(args.params)
     modes = _mode_counts(args.modes_list)
+    from gyroval.validation.envelope_report import load_for_report
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
-                     progress=not args.json, device_source=source, modes=modes).run()
+                     progress=not args.json, device_source=source, modes=modes,
+                     envelope_doc=load_for_report(args.envelope)).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
     for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
@@ -418,7 +420,15 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 def cmd_regress(args: argparse.Namespace) -> None:
+    from gyroval.validation import envelope_regress
     from gyroval.validation.regress import compare_to_baseline
+
+    if envelope_regress.is_envelope_file(args.metrics if args.create else args.baseline):
+        data, text, failed = envelope_regress.regress_command(args)
+        _emit(args, data, text)
+        if failed:
+            raise SystemExit(1)
+        return
 
     if args.create:
         from pathlib import Path
@@ -448,6 +458,12 @@ def cmd_regress(args: argparse.Namespace) -> None:
     _emit(args, result, "\n".join(summary_lines(result)))
     if result["worse"] or result["missing"]:
         raise SystemExit(1)
+
+
+def cmd_envelope(args: argparse.Namespace) -> None:
+    from gyroval.validation.envelope_cli import command
+
+    _emit(args, *command(args))
 
 
 # --- parser -----------------------------------------------------------------------------
@@ -534,6 +550,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
+    p.add_argument("--envelope", metavar="DIR", help="add the section of a `gyroval envelope --out DIR` run")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
@@ -558,6 +575,10 @@ def build_parser() -> argparse.ArgumentParser:
     from gyroval.validation.tune_command import add_arguments as add_tune_arguments
     add_tune_arguments(add("tune", cmd_tune, "mode matching by electrostatic tuning: both first frequencies "
                                             "against one electrode's bias, the matching bias; tune.json/csv/png"))
+    from gyroval.validation import envelope_cli
+    p = sub.add_parser("envelope", help=envelope_cli.HELP, description=envelope_cli.HELP)
+    envelope_cli.add_arguments(p)
+    p.set_defaults(func=cmd_envelope)
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
