@@ -30,7 +30,7 @@ from gyroval.validation.commands_models import (  # noqa: F401
 from gyroval.validation.commands_continuation import cmd_frc, FOLDS_VAC_V, cmd_folds  # noqa: F401
 from gyroval.validation.commands_gyro import cmd_rate, cmd_tune  # noqa: F401
 from gyroval.validation.commands_studies import (  # noqa: F401
-    cmd_converge, cmd_modes_study, cmd_report, cmd_regress)
+    cmd_converge, cmd_envelope, cmd_modes_study, cmd_report, cmd_regress)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -116,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
+    p.add_argument("--envelope", metavar="DIR", help="add the section of a `gyroval envelope --out DIR` run")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
@@ -140,6 +141,10 @@ def build_parser() -> argparse.ArgumentParser:
     from gyroval.validation.tune_command import add_arguments as add_tune_arguments
     add_tune_arguments(add("tune", cmd_tune, "mode matching by electrostatic tuning: both first frequencies "
                                             "against one electrode's bias, the matching bias; tune.json/csv/png"))
+    from gyroval.validation import envelope_cli
+    p = sub.add_parser("envelope", help=envelope_cli.HELP, description=envelope_cli.HELP)
+    envelope_cli.add_arguments(p)
+    p.set_defaults(func=cmd_envelope)
     p = add("converge", cmd_converge, "beam-element convergence study of the exudyn model vs exact values")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")

@@ -1,4 +1,4 @@
-"""`gyroval converge`, `modes-study`, `report`, `regress`: studies over many runs."""
+"""`gyroval converge`, `modes-study`, `report`, `regress`, `envelope`: studies over many runs."""
 
 from __future__ import annotations
 
@@ -92,8 +92,10 @@ def cmd_report(args: argparse.Namespace) -> None:
     executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
     source = checks.device_source(args.params)
     modes = _mode_counts(args.modes_list)
+    from gyroval.validation.envelope_report import load_for_report
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,
-                     progress=not args.json, device_source=source, modes=modes).run()
+                     progress=not args.json, device_source=source, modes=modes,
+                     envelope_doc=load_for_report(args.envelope)).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
     for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
@@ -103,7 +105,15 @@ def cmd_report(args: argparse.Namespace) -> None:
 
 
 def cmd_regress(args: argparse.Namespace) -> None:
+    from gyroval.validation import envelope_regress
     from gyroval.validation.regress import compare_to_baseline
+
+    if envelope_regress.is_envelope_file(args.metrics if args.create else args.baseline):
+        data, text, failed = envelope_regress.regress_command(args)
+        _emit(args, data, text)
+        if failed:
+            raise SystemExit(1)
+        return
 
     if args.create:
         from pathlib import Path
@@ -133,3 +143,9 @@ def cmd_regress(args: argparse.Namespace) -> None:
     _emit(args, result, "\n".join(summary_lines(result)))
     if result["worse"] or result["missing"]:
         raise SystemExit(1)
+
+
+def cmd_envelope(args: argparse.Namespace) -> None:
+    from gyroval.validation.envelope_cli import command
+
+    _emit(args, *command(args))
