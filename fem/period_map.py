@@ -53,6 +53,11 @@ from .states import FemState, RomState, rotated_about_spin_axis, set_initial_fro
 #: map's noise is <= 1e-10 relative of the state (measured, docs/fem-model.md), well below the
 #: 1e-8 the orbit solver asks for.
 MAP_NEWTON_RTOL = 1e-10
+#: Where the absolute Newton tolerance ends the steps' iterations (small forces: 0.1 V) the
+#: modified Newton method's last iterate is only just inside it, and the map's noise reaches
+#: 1-5e-8 of the state (second differences, 8 elements, 0.1 V, measured; docs/fem-model.md);
+#: full Newton (a fresh Jacobian every iteration, quadratic convergence) lowers it to 2-7e-9 at
+#: ~4x the cost per period. ``FemPeriodMap.full_newton`` switches between the two.
 
 
 def generalized_alpha_coefficients(spectral_radius: float = SPECTRAL_RADIUS) -> tuple[float, float, float, float]:
@@ -84,13 +89,15 @@ class FemPeriodMap:
     """P(z): one drive period of the FEM from the integrator state z (see the module docstring).
 
     Built once for (params, freq_hz, v_ac_v, n_elements, steps_per_period); every call reuses
-    the exudyn system. ``period_correction`` as in fem.transient.simulate (drive applied at
+    the exudyn system. ``full_newton``: full instead of modified Newton in every step (lower
+    noise, ~4x the cost; settable later, see MAP_NEWTON_RTOL). ``period_correction`` as in fem.transient.simulate (drive applied at
     freq_hz * integrator_frequency_ratio). ``evaluations`` counts the periods integrated.
     """
 
     def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, n_elements: int = 8,
                  steps_per_period: int = STEPS_PER_PERIOD, omega_rad_s: float | None = None,
-                 period_correction: bool = True, newton_rtol: float = MAP_NEWTON_RTOL):
+                 period_correction: bool = True, newton_rtol: float = MAP_NEWTON_RTOL,
+                 full_newton: bool = False):
         if not (math.isfinite(freq_hz) and freq_hz > 0):
             raise ValueError(f"freq_hz = {freq_hz!r}: must be finite and > 0")
         if int(steps_per_period) != steps_per_period or steps_per_period < 8:
@@ -116,11 +123,21 @@ class FemPeriodMap:
         ga = self.settings.timeIntegration.generalizedAlpha
         ga.computeInitialAccelerations = False
         ga.resetAccelerations = False
+        self.full_newton = full_newton
         self.solver = exu.MainSolverImplicitSecondOrder()
         self.model.mbs.sys["dynamicSolver"] = self.solver   # read by JacobianRefresh
         self.evaluations = 0
         self._run: dict = {}
         self.model.mbs.SetPostStepUserFunction(self._post_step)
+
+    @property
+    def full_newton(self) -> bool:
+        """Full (True) or modified (False) Newton in the map's steps."""
+        return not self.settings.timeIntegration.newton.useModifiedNewton
+
+    @full_newton.setter
+    def full_newton(self, value: bool) -> None:
+        self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
 
     # --- state <-> vector -------------------------------------------------------------
     def _pack(self, q: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:

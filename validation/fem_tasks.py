@@ -102,11 +102,11 @@ def fem_convergence(device: dict, elements: list[int], formulations: list[str]) 
     return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": jsonable(rates(rows))}
 
 
-#: fem_orbit restarts Newton-Krylov once from its last iterate when it stopped this close (relative
-#: residual) to the tolerance: a stall at the map's noise, not a missing orbit
+#: fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last iterate
+#: when it stopped this close (relative residual) to the tolerance: a stall at the map's noise
+#: (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton; measured),
+#: not a missing orbit
 RESTART_BELOW = 1e-6
-
-
 @task_result(nullable=(*EXTREMA, "residual", "mu_max"),
              required={"converged": (*EXTREMA, "residual")})
 def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list[float],
@@ -133,9 +133,11 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
                               extrema_tol=EXTREMA_TOL)
     periods, restarted = res.periods_integrated, False
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
-        # workaround (newton_krylov stops when one Newton step fails to decrease the residual; measured
-        # at 0.1 V off resonance: stalled at 1.2e-8 .. 2.3e-8): one fresh Newton-Krylov run from its last
-        # iterate, with a new Krylov space, within the same total budget
+        # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
+        # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise (1-5e-8,
+        # measured). One more run from its last iterate on the full-Newton map (noise 2-7e-9),
+        # within the same total budget
+        fmap.full_newton = True
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
         periods, restarted = periods + res.periods_integrated, True
@@ -146,6 +148,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
            "residual": _finite(res.residual), "multipliers": mu,
            "mu_max": float(np.max(np.abs(res.multipliers))) if mu else None,
            "periods": int(periods), "newton_periods": int(res.newton_periods), "restarted": restarted,
+           "full_newton": restarted,
            "newton_steps": int(res.newton_steps), "message": res.message,
            "wall_s": time.perf_counter() - t0}
     if outcome == "failed":

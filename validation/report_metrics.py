@@ -79,6 +79,10 @@ def _check_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
     m[f"frc.fem_orbits_beyond_fold.vac{vac:g}"] = _metric(
         sum(r["fem_outcome"] == "beyond-fem-fold" for r in rows), "count",
         "checked points past a FEM fold (the ROM's orbit there has no FEM counterpart)", "value")
+    m[f"frc.fem_orbits_beyond_fold_detuned_converged.vac{vac:g}"] = _metric(
+        sum((r.get("fem_detuned") or {}).get("outcome") == "converged" for r in rows), "count",
+        "of the points past a FEM fold: those whose FEM orbit at equal detuning (FEM frequency f / ratio) "
+        "converged (compared in the table's equal-detuning columns)", "value")
     m[f"frc.fem_orbits_converged.vac{vac:g}"] = _metric(
         sum(r["fem_outcome"] in _DONE for r in rows), "count",
         "checked points (stable and unstable) where the FEM periodic orbit converged", "count")

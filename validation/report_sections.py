@@ -186,6 +186,7 @@ class ReportSections:
             if i in tr:
                 self._transient_check(row, curve, cp, tr[i], transients[i])
             rows.append(score_check(rom, problem, row, ratio))
+        self._beyond_fold_at_detuning([r for r in rows if r["fem_outcome"] == "beyond-fem-fold"], ratio)
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
                 "folds": folds}
@@ -197,6 +198,24 @@ class ReportSections:
                      "n_elements": s.elements, "initial": self._beam_initial(x0),
                      "steps_per_period": s.steps_per_period, "tol": s.orbit_tol,
                      "max_periods": s.orbit_max_periods}, label)
+
+    def _beyond_fold_at_detuning(self, rows: list[dict], ratio: float) -> None:
+        """A check point past a FEM fold has no FEM orbit on its branch at the same frequency (a
+        result, docs/validation.md): its FEM orbit is solved at equal detuning instead (FEM
+        frequency f / ratio, from the same ROM orbit) and compared with the ROM orbit at f there
+        (``detuning``; ``fem_detuned``: that orbit's outcome, extrema, residual, multiplier)."""
+        if not rows:
+            return
+        tasks = [self._orbit_task(r["vac_v"], r["freq_hz"] / ratio, r["rom_x0"],
+                                  f"orbit at equal detuning v_ac={r['vac_v']:g} f={r['freq_hz'] / ratio:.3f}")
+                 for r in rows]
+        for row, o in zip(rows, self._run(tasks, "FEM orbits and transients")):
+            row["fem_detuned"] = {"freq_hz": row["freq_hz"] / ratio, "outcome": o.get("outcome"),
+                                  "residual": o.get("residual"), "mu_max": o.get("mu_max"),
+                                  "periods": o.get("periods"), **{k: o.get(k) for k in compare.EXTREMA}}
+            rom_ext = {k: row[f"rom_{k}"] for k in compare.EXTREMA}
+            if o.get("outcome") == "converged" and all(np.isfinite(v) for v in rom_ext.values()):
+                row["detuning"] = compare.extrema_errors(o, rom_ext)
 
     def _transient_task(self, vac: float, cp, label: str) -> Task:
         s = self.settings

@@ -1,0 +1,76 @@
+"""The FEM period map's noise where the absolute Newton tolerance ends the steps (0.1 V, off
+resonance), and the orbit solve that gets below it (fem.period_map.FemPeriodMap.full_newton,
+validation.fem_tasks.fem_orbit). 2 elements, 300 steps per period: ~10 s."""
+
+import numpy as np
+import pytest
+
+from gyroval.fem.orbit import rom_orbits_at, rom_state_of
+from gyroval.fem.period_map import FemPeriodMap
+from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.validation.fem_tasks import fem_orbit
+
+#: a 0.1 V check point of the default report (arclength point below resonance) where the
+#: modified-Newton map stalled at 1.2e-8 (8 elements, 600 steps; measured)
+F_HZ, VAC = 34338.849, 0.1
+NOISE_REL = 1e-8   # issue 10: the map's noise must be <= 1e-8 relative
+
+
+def _second_differences(m: FemPeriodMap, z: np.ndarray, n: int = 4) -> np.ndarray:
+    """||P(z + 2d) - 2 P(z + d) + P(z)|| / ||z|| along n random d, ||d|| = 1e-8 ||z||: the map's
+    curvature contributes ~1e-16 at this step, so what is left is its noise (x sqrt(6))."""
+    rng = np.random.default_rng(3)
+    nz = float(np.linalg.norm(z))
+    pz = m(z).state
+    out = []
+    for _ in range(n):
+        d = rng.standard_normal(len(z))
+        d *= 1e-8 * nz / np.linalg.norm(d)
+        out.append(np.linalg.norm(m(z + 2 * d).state - 2 * m(z + d).state + pz) / nz)
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def start():
+    p = DeviceParams().replace(v_ac_v=VAC)
+    rom = GyroscopeROM(p)
+    return p, rom, rom_orbits_at(rom, F_HZ, VAC)["rom-upper"]
+
+
+def test_full_newton_map_noise_below_target_and_orbit_converges(start):
+    """Measured: modified Newton 1.4e-8 .. 2e-7 (the orbit stalls at 1.4e-8), full Newton
+    1.1e-9 .. 4.6e-9 (converges in 22 periods). Asserted: full-Newton noise <= 1e-8 (issue 10's
+    target) at every direction, orbit residual <= 1e-8, and the modified map's median noise at
+    least 3x larger (measured ~20x: why fem_orbit switches)."""
+    p, rom, x = start
+    noise = {}
+    for full in (False, True):
+        m = FemPeriodMap(p, F_HZ, n_elements=2, steps_per_period=300, full_newton=full)
+        assert m.full_newton is full
+        r = newton_krylov_orbit(m, m.vector_from_state(rom_state_of(rom, x)), tol=1e-8, max_periods=60,
+                                multipliers=False)
+        noise[full] = _second_differences(m, r.state)
+        if full:
+            assert r.outcome == "converged" and r.residual <= 1e-8, (r.outcome, r.residuals)
+    assert np.all(noise[True] <= NOISE_REL), noise
+    assert np.median(noise[False]) >= 3.0 * np.median(noise[True]), noise
+
+
+def test_fem_orbit_task_restarts_on_the_full_newton_map(start):
+    """The report's orbit task at the same point: converged (residual <= 1e-8), on the
+    full-Newton map if the first solve stalled; the extrema are the ROM's to the 2-element
+    FEM-ROM difference (measured < 1e-3 of the amplitude at 8 elements; tolerance 1e-2)."""
+    p, rom, x = start
+    k = rom.kappa_s
+    r = fem_orbit(p.to_dict(), F_HZ, VAC, 2, [x[0], x[1], x[2] / k, x[3] / k], 300, 1e-8, 60)
+    assert r["outcome"] == "converged" and r["residual"] <= 1e-8, r
+    assert r["full_newton"] == r["restarted"]
+    from gyroval.rom.continuation import Shooting
+    from gyroval.rom.frc import gyroscope_problem
+    problem, par = gyroscope_problem(rom), rom.par(F_HZ, VAC)
+    sh = Shooting()
+    mx, mn = sh.extrema(problem, sh.unknowns_from_orbit(problem, x, par), par)
+    amp = mx[1] - mn[1]
+    assert abs(r["q_max"] - mx[1]) <= 1e-2 * amp and abs(r["q_min"] - mn[1]) <= 1e-2 * amp
