@@ -21,7 +21,7 @@ from .eigen import ModalResult, modes
 from .harmonic import drive_amplitude_linear
 from .model import FemModel, FemModelError, FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
-from .orbit import OrbitSummary, periodic_orbit, rom_orbits_at, rom_state_of
+from .orbit import OrbitSummary, RomOrbitFinder, periodic_orbit, rom_orbits_at, rom_state_of
 from .period_map import FemPeriodMap, PeriodMapValue
 from .ringdown import RingdownResult, fit_damped_modes, ringdown
 from .settings import (DYNAMIC_PULLIN_FRACTION, JACOBIAN_REFRESH_EXCESS, SPECTRAL_RADIUS, STEPS_PER_PERIOD,
@@ -33,7 +33,7 @@ from .transient import TransientResult, remaining_estimate, simulate, slowest_de
 
 __all__ = [
     "BaseFrameMonitor", "DYNAMIC_PULLIN_FRACTION", "FemModel", "FemModelError", "FemOptions", "FemPeriodMap",
-    "FemState", "OrbitSummary", "PeriodMapValue", "periodic_orbit", "rom_orbits_at", "rom_state_of",
+    "FemState", "OrbitSummary", "PeriodMapValue", "RomOrbitFinder", "periodic_orbit", "rom_orbits_at", "rom_state_of",
     "JACOBIAN_REFRESH_EXCESS", "JacobianRefresh", "ModalResult", "PeriodExtrema", "PullinResult", "Quiet",
     "RingdownResult", "RomState", "SPECTRAL_RADIUS", "STEPS_PER_PERIOD", "StaticResult", "TransientResult",
     "build_model", "drive_amplitude_linear", "dynamic_settings", "fit_damped_modes", "install_jacobian_refresh",

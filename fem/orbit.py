@@ -68,33 +68,54 @@ class OrbitSummary:
         return bool(np.max(np.abs(self.multipliers)) < 1.0)
 
 
+class RomOrbitFinder:
+    """The ROM's periodic orbits at given drive frequencies for one device: its ROM
+    frequency-response curve (rom.frc, the expensive part: ~1 s per v_ac) is computed once per
+    v_ac and kept in this object, so that callers solving many orbits reuse it."""
+
+    def __init__(self, rom: GyroscopeROM):
+        self.rom = rom
+        self._curves: dict[float, object] = {}
+
+    def curve(self, v_ac_v: float):
+        """The ROM FRC at v_ac (V), computed on first use."""
+        key = float(v_ac_v)
+        if key not in self._curves:
+            self._curves[key] = frequency_response(self.rom, key)
+        return self._curves[key]
+
+    def at(self, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
+        """ROM orbit states x(0) (4,) (nondimensional, rom.model) at ``freq_hz``, keyed by
+        branch: where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' /
+        'rom-upper' by increasing q amplitude; where once, 'rom-lower' = 'rom-upper'. Each
+        crossing is corrected by shooting Newton at exactly freq_hz (tolerance 1e-12)."""
+        curve = self.curve(v_ac_v)
+        br = curve.branch
+        f = curve.array("freq_hz")
+        ks = np.nonzero(np.diff(np.sign(f - freq_hz)))[0]
+        problem = gyroscope_problem(self.rom)
+        par = self.rom.par(freq_hz, v_ac_v)
+        found = []
+        for k in ks:
+            w = (freq_hz - f[k]) / (f[k + 1] - f[k])
+            x_guess = (1 - w) * br.x0[k] + w * br.x0[k + 1]
+            try:
+                x = rom_shooting_orbit(problem, par, x_guess=x_guess)
+            except RuntimeError:
+                continue
+            found.append((curve.points[k].q_max - curve.points[k].q_min, x))
+        found.sort(key=lambda t: t[0])
+        if not found:
+            return {}
+        out = {"rom-lower": found[0][1], "rom-upper": found[-1][1]}
+        if len(found) >= 3:
+            out["rom-unstable"] = found[1][1]
+        return out
+
+
 def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
-    """ROM orbit states x(0) (4,) (nondimensional, rom.model) at ``freq_hz``, keyed by branch:
-    where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' / 'rom-upper' by
-    increasing q amplitude; where once, 'rom-lower' = 'rom-upper'. Each crossing is corrected
-    by shooting Newton at exactly freq_hz (tolerance 1e-12)."""
-    curve = frequency_response(rom, v_ac_v)
-    br = curve.branch
-    f = curve.array("freq_hz")
-    ks = np.nonzero(np.diff(np.sign(f - freq_hz)))[0]
-    problem = gyroscope_problem(rom)
-    par = rom.par(freq_hz, v_ac_v)
-    found = []
-    for k in ks:
-        w = (freq_hz - f[k]) / (f[k + 1] - f[k])
-        x_guess = (1 - w) * br.x0[k] + w * br.x0[k + 1]
-        try:
-            x = rom_shooting_orbit(problem, par, x_guess=x_guess)
-        except RuntimeError:
-            continue
-        found.append((curve.points[k].q_max - curve.points[k].q_min, x))
-    found.sort(key=lambda t: t[0])
-    if not found:
-        return {}
-    out = {"rom-lower": found[0][1], "rom-upper": found[-1][1]}
-    if len(found) >= 3:
-        out["rom-unstable"] = found[1][1]
-    return out
+    """:meth:`RomOrbitFinder.at` for a single call (computes the ROM FRC)."""
+    return RomOrbitFinder(rom).at(freq_hz, v_ac_v)
 
 
 def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
@@ -102,12 +123,12 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
     return RomState(float(x[0]), float(x[1]), float(x[2]) / rom.kappa_s, float(x[3]) / rom.kappa_s)
 
 
-def _start_state(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray:
+def _start_state(finder: RomOrbitFinder, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray:
     if start not in STARTS:
         raise UsageError(f"--start = {start!r}: must be one of {', '.join(STARTS)}")
     if start == "rest":
         return np.zeros(4)
-    orbits = rom_orbits_at(rom, freq_hz, v_ac_v)
+    orbits = finder.at(freq_hz, v_ac_v)
     if start not in orbits:
         raise UsageError(f"--start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
                          f"(available: {', '.join(sorted(orbits)) or 'none'})")
@@ -116,15 +137,23 @@ def _start_state(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, start: str) -
 
 def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, model: str = "fem",
                    n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
-                   tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS) -> OrbitSummary:
+                   tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS,
+                   rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
     """The periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the device's) of the FEM
     (``n_elements``, ``steps_per_period``) or the ROM, started from ``start`` (see STARTS).
+    ``rom_orbits``: a RomOrbitFinder of the same device, to reuse its ROM curves over calls
+    (default: a new one). The FEM's converged state is returned as ``fem_state`` (the period
+    end state after one more period from the fixed point; None unless converged).
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     if model not in ("fem", "rom"):
         raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
-    rom = GyroscopeROM(params)
-    x_rom = _start_state(rom, freq_hz, v_ac, start)
+    if rom_orbits is None:
+        rom_orbits = RomOrbitFinder(GyroscopeROM(params))
+    elif rom_orbits.rom.params != params:
+        raise UsageError("rom_orbits: a RomOrbitFinder of another device (its ROM curves do not apply)")
+    rom = rom_orbits.rom
+    x_rom = _start_state(rom_orbits, freq_hz, v_ac, start)
     t0 = time.perf_counter()
     if model == "rom":
         par = rom.par(freq_hz, v_ac)
@@ -145,6 +174,8 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         extrema = tuple(float(v) for v in e[:4])
         fem_state, n_el = None, n_elements
+        if res.outcome == "converged":
+            fem_state = fmap(res.state).fem_state
     outcome = {"solver-failure": "failed"}.get(res.outcome, res.outcome)
     wall = time.perf_counter() - t0
     return OrbitSummary(model, float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
