@@ -12,6 +12,7 @@ converged by Newton-Krylov (fem.orbit). The result is a rom.frc.FrcCurve (the RO
 from __future__ import annotations
 
 import math
+import time
 from collections import OrderedDict
 
 import numpy as np
@@ -19,14 +20,16 @@ import numpy as np
 from gyroval.rom.continuation import ContinuationOptions
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.continuation.newton_picard import map_continuation
-from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz
+from gyroval.rom.continuation import periodic_orbit as rom_shooting_orbit
+from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
-from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, rom_orbits_at, rom_state_of
+from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, RomOrbitFinder, rom_orbits_at, rom_state_of
 from .period_map import FemPeriodMap, PeriodMapValue
+from .states import RomState
 
-__all__ = ["fem_frequency_response", "FemMapInFrequency", "N_DOMINANT"]
+__all__ = ["fem_frequency_response", "fem_fold", "rom_fold_starts", "FemMapInFrequency", "N_DOMINANT"]
 
 #: Dominant Floquet directions carried by Newton: the four first-mode multipliers near the
 #: unit circle and the pair at |mu| ~ 0.33 (docs/fem-model.md, "Multipliers"); the rest are
@@ -50,10 +53,11 @@ class FemMapInFrequency:
     the corrector and the d/dlam difference alternate between two or three frequencies)."""
 
     def __init__(self, params: DeviceParams, f_ref_hz: float, v_ac_v: float, n_elements: int,
-                 steps_per_period: int, z_scale: float = 1.0, keep: int = 4):
+                 steps_per_period: int, z_scale: float = 1.0, keep: int = 4, full_newton: bool = False):
         self.params, self.f_ref_hz, self.v_ac_v = params, float(f_ref_hz), float(v_ac_v)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
         self.z_scale, self.keep = float(z_scale), int(keep)
+        self.full_newton = bool(full_newton)
         self._maps: OrderedDict = OrderedDict()
         self.evaluations = 0
 
@@ -62,7 +66,7 @@ class FemMapInFrequency:
         m = self._maps.get(key)
         if m is None:
             m = FemPeriodMap(self.params, key, v_ac_v=self.v_ac_v, n_elements=self.n_elements,
-                             steps_per_period=self.steps_per_period)
+                             steps_per_period=self.steps_per_period, full_newton=self.full_newton)
             self._maps[key] = m
             while len(self._maps) > self.keep:
                 self._maps.popitem(last=False)
@@ -128,3 +132,99 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_
     return FrcCurve(v_ac, points, specials, br.stop_reason,
                     f"fem newton-picard ({n_elements} elements, {steps_per_period} steps/period)",
                     br.elapsed_s, br)
+
+
+#: fem_fold: start this far (Hz, ROM frequency) from the ROM fold on the stable branch that ends
+#: there, steps of at most FOLD_STEP_HZ (Hz)
+FOLD_OFFSET_HZ = 0.5
+FOLD_STEP_HZ = 0.1
+
+
+def rom_fold_starts(rom: GyroscopeROM, v_ac_v: float, offset_hz: float = FOLD_OFFSET_HZ,
+                    rom_orbits: RomOrbitFinder | None = None) -> list[dict]:
+    """Per fold of the ROM FRC at v_ac (V): ``rom_fold_hz``, ``band_side`` (+1 if the bistable
+    band lies above the fold), and the ROM orbit ``x_rom`` (4,) on the stable branch that ends
+    there at ``rom_start_hz`` = fold + band_side * offset_hz (shooting Newton from the curve's
+    stable point next to the fold), with ``rom_mu`` its largest multiplier modulus (< 1: checked;
+    a fold whose start lands elsewhere is left out)."""
+    from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
+
+    finder = rom_orbits or RomOrbitFinder(rom)
+    curve = finder.curve(v_ac_v)
+    folds = curve.folds()
+    f = curve.array("freq_hz")
+    stable = np.array([pt.stable for pt in curve.points])
+    problem = gyroscope_problem(rom)
+    out = []
+    for k in np.nonzero(stable[1:] != stable[:-1])[0]:
+        if not folds:
+            break
+        ks = k if stable[k] else k + 1
+        fold = min(folds, key=lambda sp: abs(sp["freq_hz"] - 0.5 * (f[k] + f[k + 1])))
+        side = 1.0 if f[ks] > fold["freq_hz"] else -1.0
+        f0 = fold["freq_hz"] + side * offset_hz
+        par = rom.par(f0, v_ac_v)
+        try:
+            x = rom_shooting_orbit(problem, par, x_guess=np.asarray(curve.branch.x0[ks]))
+        except RuntimeError:
+            continue
+        mu, _ = floquet_multipliers_arnoldi(flow_period_map(problem, par), x, 4, 4)
+        if float(np.max(np.abs(mu))) < 1.0:
+            out.append({"rom_fold_hz": float(fold["freq_hz"]), "band_side": side, "rom_start_hz": float(f0),
+                        "x_rom": x, "rom_mu": float(np.max(np.abs(mu))),
+                        "rom_fold_q_pp": float(fold["q_max"] - fold["q_min"])})
+    return out
+
+
+def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: RomState, band_side: float,
+             n_elements: int = 8, steps_per_period: int = 600, max_step_hz: float = FOLD_STEP_HZ,
+             span_hz: float = 4 * FOLD_OFFSET_HZ, full_newton: bool = False, options: dict | None = None) -> dict:
+    """The FEM fold next to a stable FEM orbit by a short Newton-Picard continuation (the
+    engine's driver, its fold event): from ``start`` (a ROM orbit mapped onto the beam, e.g.
+    from :func:`rom_fold_starts`) at the FEM frequency ``start_freq_hz``, on the stable branch
+    that ends at the fold (``band_side`` = +1: the bistable band lies above the fold, so the run
+    goes down in frequency; -1: up), until the first unstable point past the fold or ``span_hz``.
+    ``full_newton``: the maps' steps by full Newton (noise 2-7e-9 instead of up to 5e-8 where
+    the absolute Newton tolerance ends them, fem.period_map; at 1 V the modified-Newton map's
+    noise, 0.5-1.6e-9, is already below the corrector tolerance NEWTON_TOL: measured, the same
+    2-element fold to 5e-5 Hz with either). ``options``: ContinuationOptions fields to override.
+
+    Returns a dict: ``outcome`` "fold" or "no-fold" (with ``message``); ``freq_hz`` (FEM Hz),
+    ``q_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
+    ``wall_s``, ``n_elements``, ``steps_per_period``."""
+    if band_side not in (1, -1):
+        raise ValueError(f"band_side = {band_side!r}: must be +1 or -1")
+    t0 = time.perf_counter()
+    out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "points": 0, "periods": 0,
+           "n_elements": int(n_elements), "steps_per_period": int(steps_per_period),
+           "start_freq_hz": float(start_freq_hz), "message": ""}
+    fmap0 = FemPeriodMap(params, start_freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
+                         steps_per_period=steps_per_period, full_newton=full_newton)
+    res = newton_krylov_orbit(fmap0, fmap0.vector_from_state(start), tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS,
+                              multipliers=False)
+    out["periods"] = res.periods_integrated
+    if res.outcome != "converged":
+        out.update(message=f"start orbit {res.outcome} (residual {res.residual:.3g})", wall_s=time.perf_counter() - t0)
+        return out
+    z_scale = float(np.max(np.abs(res.state)))
+    pmap = FemMapInFrequency(params, start_freq_hz, v_ac_v, n_elements, steps_per_period, z_scale,
+                             full_newton=full_newton)
+    step, span = max_step_hz / start_freq_hz, span_hz / start_freq_hz
+    lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)
+    opts = ContinuationOptions(**{**dict(ds=step, ds_max=0.05, ds_min=1e-9, direction=-int(band_side), par_min=lo,
+                                         par_max=hi, max_dpar=step, max_steps=60, newton_tol=NEWTON_TOL,
+                                         event_newton_tol=NEWTON_TOL, event_tol=1e-6, newton_maxit=12,
+                                         newton_fast=6, newton_slow=10,
+                                         stop=lambda info: None if info.stable else "first unstable point past "
+                                                                                    "the fold"),
+                                  **(options or {})})
+    br = map_continuation(pmap, res.state / z_scale, 1.0, opts, n_dominant=N_DOMINANT, fd_step=FD_STEP,
+                          lam_step=1e-8, central=True)
+    out.update(points=len(br.lam), periods=out["periods"] + br.evaluations, message=br.stop_reason)
+    folds = br.folds()
+    if folds:
+        sp = folds[0]
+        out.update(outcome="fold", freq_hz=float(sp.par * start_freq_hz), q_pp=float(sp.xmax[2] - sp.xmax[3]),
+                   mu_max=float(np.max(np.abs(sp.multipliers))))
+    out["wall_s"] = time.perf_counter() - t0
+    return out

@@ -73,9 +73,11 @@ class RomOrbitFinder:
     frequency-response curve (rom.frc, the expensive part: ~1 s per v_ac) is computed once per
     v_ac and kept in this object, so that callers solving many orbits reuse it."""
 
-    def __init__(self, rom: GyroscopeROM):
+    def __init__(self, rom: GyroscopeROM, curves: dict | None = None):
+        """``curves``: ROM FRCs already computed, keyed by v_ac (V) (rom.frc.frequency_response
+        of this ``rom`` at default options)."""
         self.rom = rom
-        self._curves: dict[float, object] = {}
+        self._curves: dict[float, object] = {float(k): c for k, c in (curves or {}).items()}
 
     def curve(self, v_ac_v: float):
         """The ROM FRC at v_ac (V), computed on first use."""

@@ -68,3 +68,31 @@ def test_cli_frc_fem_two_elements(tmp_path):
     for pt in pts:
         assert abs(pt["q_max"] / np.interp(pt["freq_hz"], f_rom, q_rom) - 1) < 0.05
     assert (out / "frc.png").stat().st_size > 0 and (out / "frc_vac1.csv").exists()
+
+
+@pytest.mark.slow
+def test_fem_fold_continuation_matches_the_frc_fold():
+    """fem.frc.fem_fold (short continuation from the ROM orbit 0.5 Hz before the ROM's upper
+    fold, at equal detuning) against the fold of an FEM FRC started elsewhere (34 683.5 Hz,
+    from the ROM's lower orbit there): 2 elements, 300 steps, 1 V. Same map, different starts
+    and paths: the two fold events agree to their location tolerance plus the map's noise
+    (measured 34 683.97603 by fem_fold, 34 683.976 by the FRC of test_fem_fold_two_elements_against_rom;
+    tolerance 2e-3 Hz); the multiplier at the fold is 1 to 1e-4 (central differences)."""
+    from gyroval.fem.frc import fem_fold, rom_fold_starts
+    from gyroval.fem.orbit import rom_state_of
+    from gyroval.rom.model import GyroscopeROM
+
+    p = DeviceParams()
+    rom = GyroscopeROM(p)
+    ratio = linear_frequencies(dataclasses.replace(p, omega_rad_s=0.0))["drive_hz"] / modes(p, 2).drive_hz
+    st = next(s for s in rom_fold_starts(rom, 1.0) if abs(s["rom_fold_hz"] - ROM_UPPER_FOLD_HZ) < 0.01)
+    assert st["band_side"] == -1 and st["rom_mu"] < 1.0
+    r = fem_fold(p, 1.0, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]), -1, n_elements=2,
+                 steps_per_period=300)
+    assert r["outcome"] == "fold", r
+    assert abs(r["mu_max"] - 1.0) < 1e-4
+    c = fem_frequency_response(p, 1.0, n_elements=2, steps_per_period=300, freq_min_hz=34683.5,
+                               freq_max_hz=34684.5, max_step_hz=0.2, max_points=60)
+    folds = c.folds()
+    assert folds, c.stop_reason
+    assert abs(folds[0]["freq_hz"] - r["freq_hz"]) < 2e-3, (folds[0]["freq_hz"], r["freq_hz"])

@@ -379,11 +379,16 @@ def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
     unused = [opt for opt, v in (("--vdc", args.vdc), ("--vac", args.vac), ("--omega", args.omega),
-                                 ("--q", args.q)) if v is not None]
+                                 ("--q", args.q)) if v is not None and not (args.nonlinear and opt == "--vac")]
     if unused:
         raise CliError(f"{unused[0]} = {getattr(args, unused[0][2:])!r}: not used by converge (the study "
                        f"compares the beam's first frequencies and static deflection at Omega = 0 without "
                        f"electrostatics or damping with their exact values); drop it")
+    nl_elements = args.nonlinear_elements or [2, 4, 8, 16]
+    if args.nonlinear and (len(set(nl_elements)) != len(nl_elements) or len(nl_elements) < 3
+                           or not all(1 <= n <= 64 for n in nl_elements)):
+        raise CliError(f"--nonlinear-elements = {' '.join(map(str, nl_elements))}: give at least three different "
+                       f"meshes in [1, 64] (errors against the finest, a rate across the others)")
     params = _device(args)
     out = checks.check_out_dir(args.out)
     for n in args.elements_list:
@@ -403,8 +408,33 @@ def cmd_converge(args: argparse.Namespace) -> None:
     lines += [f"{r.formulation:<10} {r.n_elements:>8} {r.sense_rel_error:>14.3e} {r.drive_rel_error:>14.3e} "
               f"{r.static_y_rel_error:>12.3e}" for r in rows]
     lines += [f"observed rate ({f}): frequency {rt[f]['sense_rel_error']:.2f}" for f in rt]
+    if args.nonlinear:
+        data["nonlinear"] = _converge_nonlinear(args, params, nl_elements, out, lines)
     lines.append(f"wrote {', '.join(str(p) for p in paths.values())}")
     _emit(args, data, "\n".join(lines))
+
+
+def _converge_nonlinear(args, params, elements: list[int], out, lines: list[str]) -> dict:
+    """--nonlinear: FEM folds and peak drive amplitude vs elements (gyroval.fem.fold_convergence)."""
+    import json
+    from dataclasses import asdict
+
+    from gyroval.fem.fold_convergence import fold_rates, fold_study
+
+    vac = params.v_ac_v if args.vac is None else float(args.vac)
+    _progress_note(args, f"FEM fold continuations and peak orbits at v_ac = {vac:g} V on {len(elements)} meshes")
+    rows = fold_study(params, vac, tuple(elements))
+    res = {"v_ac_v": vac, "rows": [asdict(r) for r in rows], "rates": fold_rates(rows)}
+    (out / "convergence_nonlinear.json").write_text(json.dumps(res, indent=1))
+    lines.append(f"{'elements':>8} {'fold1 (Hz)':>14} {'fold2 (Hz)':>14} {'peak drive amp':>15}")
+    lines += [f"{r.n_elements:>8} {_nz(r.fold1_hz, '.4f'):>14} {_nz(r.fold2_hz, '.4f'):>14} "
+              f"{_nz(r.peak_drive_amplitude, '.6f'):>15}" for r in rows]
+    lines += [f"observed rate ({k}): {_nz(v['rate'], '.2f')}" for k, v in res["rates"].items()]
+    return res
+
+
+def _nz(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
 
 
 def cmd_modes_study(args: argparse.Namespace) -> None:
@@ -440,7 +470,7 @@ def cmd_report(args: argparse.Namespace) -> None:
           "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
-          "sweep_max_periods": args.sweep_max_periods}
+          "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation or None}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
@@ -572,6 +602,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="smaller run, about a minute")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
+    p.add_argument("--fold-continuation", action="store_true", help="also the FEM folds by Newton-Picard "
+                   "continuation at the folding v_ac (~1600 periods per fold: ~75 s CPU each at 8 elements)")
     g = p.add_argument_group("frequency sweeps (off by default: about 10 min more on 2 cores)")
     g.add_argument("--sweep", action="store_true",
                    help="FEM and ROM stepwise sweeps up and down through the bistable band")
@@ -590,6 +622,10 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
     p.add_argument("--formulations", nargs="+", choices=("cable", "cable2d", "ancf_beam", "ge_beam"),
                    help="exudyn beam formulations (default: all)")
+    p.add_argument("--nonlinear", action="store_true", help="also the FEM folds and peak drive amplitude at "
+                   "--vac (default the device's) vs elements (slow: ~20 min at 2 4 8 16)")
+    p.add_argument("--nonlinear-elements", type=int, nargs="+", metavar="N",
+                   help="meshes of --nonlinear (default 2 4 8 16; errors against the finest)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     return parser
 

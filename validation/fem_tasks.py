@@ -154,3 +154,16 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
     if outcome == "failed":
         out["error"] = res.message or "exudyn solver failed in the period map"
     return out
+
+
+@task_result(nullable=("freq_hz", "q_pp", "mu_max"), required={"fold": ("freq_hz", "q_pp", "mu_max")})
+def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[float], band_side: int,
+             n_elements: int, steps_per_period: int, full_newton: bool = False) -> dict:
+    """The FEM fold next to a stable FEM orbit at ``start_freq_hz`` by a short Newton-Picard
+    continuation towards it (gyroval.fem.frc.fem_fold), from ``initial`` = a ROM orbit (p, q,
+    dp/dt, dq/dt in 1/s) mapped onto the beam. Outcomes "fold" / "no-fold" (message)."""
+    from gyroval.fem import RomState
+    from gyroval.fem.frc import fem_fold as run_fold
+
+    return run_fold(DeviceParams.from_dict(device), v_ac_v, start_freq_hz, RomState(*initial), int(band_side),
+                    n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)

@@ -171,6 +171,32 @@ def fold_metrics(folds: list[dict] | None) -> dict[str, dict]:
             m[f"frc.fem_{tag}_orbits_converged.vac{vac:g}"] = _metric(
                 fd["orbits_converged"], "count", f"FEM orbits converged of the {fd['orbits']} probing the fold",
                 "value")
+            m.update(_continuation_fold_metrics(tag, vac, fd.get("continuation")))
+    return m
+
+
+#: (metric suffix, key of the fold dict, unit, definition) of the continuation folds
+_CONTINUATION_FOLD = (
+    ("hz", "freq_hz", "Hz", "FEM fold frequency located by the fold event of a short Newton-Picard continuation "
+     "of FEM orbits (fem.frc.fem_fold)"),
+    ("minus_rom_fold_hz", "minus_rom_fold_hz", "Hz", "that fold at equal detuning (x f_lin,ROM / f_lin,FEM) minus "
+     "the ROM fold"),
+    ("q_pp_rel_diff", "q_pp_rel_diff", "1", "FEM/ROM - 1 of q peak-to-peak at the fold (continuation)"),
+    ("mesh_residual_hz", "mesh_residual_hz", "Hz", "the FEM's mesh error at the fold: first-frequency error of the "
+     "mesh x fold frequency"),
+    ("integrator_residual_hz", "integrator_residual_hz", "Hz", "residual of the integrator's period correction at "
+     "the fold: 2 |R - 1| |f_fold - f_lin,FEM|"),
+)
+
+
+def _continuation_fold_metrics(tag: str, vac: float, c: dict | None) -> dict[str, dict]:
+    """The FEM fold located by the Newton-Picard continuation's fold event (fem.frc.fem_fold)."""
+    if c is None:
+        return {}
+    m = {f"frc.fem_{tag}_continuation_{suffix}.vac{vac:g}": _metric(c.get(key), unit, text)
+         for suffix, key, unit, text in _CONTINUATION_FOLD}
+    m[f"frc.fem_{tag}_continuation_periods.vac{vac:g}"] = _metric(
+        c.get("periods"), "count", "one-period FEM integrations of the fold continuation", "cost")
     return m
 
 

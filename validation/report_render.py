@@ -162,6 +162,21 @@ def _render_folds(folds: list[dict]) -> list[str]:
         L.append(f"| {fd['vac_v']:g} | {fd['rom_fold_hz']:.4f} | {_fmt(ff, '.4f')} | {_fmt(diff, '+.4f')} | "
                  f"{_fmt(fem['vertex_freq_hz'], '.4f')} | {fd['rom_fold_q_pp']:.5f} / {_fmt(fem['q_pp'], '.5f')} | "
                  f"{_fmt(err, '+.4f')} | {fd['orbits_converged']} / {fd['orbits']} | {_fmt(fd['max_residual'], '.1e')} |")
+    cont = [fd for fd in sorted(folds, key=lambda d: (d["vac_v"], d["rom_fold_hz"])) if fd.get("continuation")]
+    if cont:
+        L += ["", "FEM folds located by the fold event of a short Newton-Picard continuation of FEM orbits "
+                  "(fem.frc.fem_fold), from the stable ROM orbit 0.5 Hz before each ROM fold, with the FEM's own "
+                  "residuals there (mesh: first-frequency error x fold frequency; integrator: 2 |R - 1| "
+                  "|f_fold - f_lin,FEM|).", "",
+              "| v_ac (V) | ROM fold (Hz) | FEM fold (Hz) | FEM at equal detuning - ROM (Hz) | q_pp FEM/ROM - 1 | "
+              "mesh residual (Hz) | integrator residual (Hz) | mu at fold | points | periods | outcome |",
+              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+        for fd in cont:
+            c = fd["continuation"]
+            L.append(f"| {fd['vac_v']:g} | {fd['rom_fold_hz']:.4f} | {_fmt(c.get('freq_hz'), '.4f')} | "
+                     f"{_fmt(c.get('minus_rom_fold_hz'), '+.4f')} | {_fmt(c.get('q_pp_rel_diff'), '+.2e')} | "
+                     f"{_fmt(c.get('mesh_residual_hz'), '.4f')} | {_fmt(c.get('integrator_residual_hz'), '.4f')} | "
+                     f"{_fmt(c.get('mu_max'), '.7f')} | {c.get('points')} | {c.get('periods')} | {c.get('outcome')} |")
     return L
 
 

@@ -57,6 +57,7 @@ class ReportSections:
         self.device = params.to_dict()
         self.timings: dict[str, float] = {}
         self.rom_curves: dict = {}  # v_ac -> rom.frc.FrcCurve, filled by frc()
+        self.mesh_residual_rel: float | None = None  # the mesh's first-frequency error, filled by mesh()
 
     # --- helpers -------------------------------------------------------------------------
     def _run(self, tasks: list[Task], desc: str) -> list[dict]:
@@ -136,6 +137,7 @@ class ReportSections:
         rows = r["rows"]
         at = next(x for x in rows if x["n_elements"] == s.elements)
         residual = max(abs(at["sense_rel_error"]), abs(at["drive_rel_error"]))
+        self.mesh_residual_rel = residual   # beside the FEM folds (frc)
         return {"rows": rows, "rates": r["rates"], "residual_rel_error": residual, "elements": s.elements}
 
     def frc(self, linear: dict) -> dict:
@@ -169,13 +171,17 @@ class ReportSections:
         self.timings["ROM continuation"] = time.perf_counter() - t0
         fold_tasks = [self._orbit_task(pl["vac_v"], f / ratio, x, f"fold orbit f={f / ratio:.3f}")
                       for pl in fold_plan for f, x in pl["probes"]]
-        # longest runs (the transients) first, so that the pool's last task is a short one
+        np_tasks, np_meta = self._fold_continuation_tasks(ratio)
+        # longest runs (fold continuations, then the transients) first: the pool's last task is a short one
         order = sorted(transients, key=lambda i: -transients[i].inputs["max_periods"])
-        done = self._run([transients[i] for i in order] + orbit_tasks + fold_tasks, "FEM orbits and transients")
+        done = self._run(np_tasks + [transients[i] for i in order] + orbit_tasks + fold_tasks,
+                         "FEM orbits and transients")
+        np_res, done = done[:len(np_tasks)], done[len(np_tasks):]
         tr = dict(zip(order, done[:len(order)]))
         orbits = done[len(order):len(order) + len(orbit_tasks)]
         fold_orbits = done[len(order) + len(orbit_tasks):]
         folds = self._fem_folds(fold_plan, fold_orbits, ratio)
+        self._attach_fold_continuations(folds, np_meta, np_res, ratio, fem_lin)
         rows = []
         for i, ((vac, curve, cp), o) in enumerate(zip(checks, orbits)):
             row = self._check_row(vac, curve, cp, o)
@@ -295,6 +301,53 @@ class ReportSections:
                 plan.append({"vac_v": vac, "band_side": side, "rom_fold_hz": sp["freq_hz"], "rom_fold_q_pp": sp["q_max"] - sp["q_min"],
                              "probes": probes, "rom_fit": compare.fold_from_orbits(amp, mu, freq)})
         return plan
+
+    def _fold_continuation_tasks(self, ratio: float) -> tuple[list[Task], list[dict]]:
+        """FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold
+        event) on each curve with a bistable band: from the stable ROM orbit fem.frc.FOLD_OFFSET_HZ
+        before each ROM fold, mapped onto the beam at equal detuning (FEM frequency f / ratio)."""
+        from gyroval.fem.frc import rom_fold_starts
+        from gyroval.fem.orbit import RomOrbitFinder
+
+        s = self.settings
+        if not s.fold_continuation:
+            return [], []
+        finder = RomOrbitFinder(self.rom, self.rom_curves)
+        tasks, meta = [], []
+        for vac, curve in self.rom_curves.items():
+            if len(curve.folds()) < 2:
+                continue
+            for st in rom_fold_starts(self.rom, vac, rom_orbits=finder):
+                f = st["rom_start_hz"] / ratio
+                tasks.append(Task("gyroval.validation.fem_tasks:fem_fold",
+                                  {"device": self._device_at(v_ac_v=vac), "v_ac_v": vac, "start_freq_hz": f,
+                                   "initial": self._beam_initial(st["x_rom"]), "band_side": int(st["band_side"]),
+                                   "n_elements": s.elements, "steps_per_period": s.steps_per_period},
+                                  f"FEM fold continuation v_ac={vac:g} from f={f:.3f}"))
+                meta.append({"vac_v": vac, "rom_fold_hz": st["rom_fold_hz"]})
+        return tasks, meta
+
+    def _attach_fold_continuations(self, folds: list[dict], meta: list[dict], results: list[dict], ratio: float,
+                                   fem_lin_hz: float) -> None:
+        """Each fold dict gets ``continuation``: the fem_fold task's result with the fold at equal
+        detuning minus the ROM fold (Hz), and the FEM's own residuals there (Hz): mesh (first-frequency
+        error at this mesh x fold frequency) and integrator (2 |R - 1| |f_fold - f_lin,FEM|, the
+        period correction's residual, R = fem.settings.integrator_frequency_ratio)."""
+        from gyroval.fem.settings import integrator_frequency_ratio
+
+        r_err = abs(integrator_frequency_ratio(self.settings.steps_per_period) - 1.0)
+        for m, r in zip(meta, results):
+            fd = next((d for d in folds if d["vac_v"] == m["vac_v"] and abs(d["rom_fold_hz"] - m["rom_fold_hz"]) < 1e-6),
+                      None)
+            if fd is None:
+                continue
+            f = r.get("freq_hz") if r.get("outcome") == "fold" else None
+            fd["continuation"] = {
+                **r, "minus_rom_fold_hz": None if f is None else f * ratio - fd["rom_fold_hz"],
+                "q_pp_rel_diff": None if f is None else r["q_pp"] / fd["rom_fold_q_pp"] - 1.0,
+                "mesh_residual_hz": (None if f is None or self.mesh_residual_rel is None
+                                     else abs(self.mesh_residual_rel) * f),
+                "integrator_residual_hz": None if f is None else 2.0 * r_err * abs(f - fem_lin_hz)}
 
     @staticmethod
     def _fem_folds(plan: list[dict], orbits: list[dict], ratio: float) -> list[dict]:
