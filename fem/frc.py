@@ -186,18 +186,36 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     goes down in frequency; -1: up), until the first unstable point past the fold or ``span_hz``.
     ``full_newton``: the maps' steps by full Newton (noise 2-7e-9 instead of up to 5e-8 where
     the absolute Newton tolerance ends them, fem.period_map; at 1 V the modified-Newton map's
-    noise, 0.5-1.6e-9, is already below the corrector tolerance NEWTON_TOL: measured, the same
-    2-element fold to 5e-5 Hz with either). ``options``: ContinuationOptions fields to override.
+    noise, 0.5-1.6e-9 at 8 elements, is below the corrector tolerance NEWTON_TOL: measured, the
+    same 2-element fold to 5e-5 Hz with either). A run on the modified-Newton map that ends
+    without a fold is repeated once on the full-Newton map (``full_newton`` in the result says
+    which one located it). ``options``: ContinuationOptions fields to override.
 
     Returns a dict: ``outcome`` "fold" or "no-fold" (with ``message``); ``freq_hz`` (FEM Hz),
     ``q_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
     ``wall_s``, ``n_elements``, ``steps_per_period``."""
     if band_side not in (1, -1):
         raise ValueError(f"band_side = {band_side!r}: must be +1 or -1")
+    out = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
+                        span_hz, full_newton, options)
+    if out["outcome"] != "fold" and not full_newton:
+        # measured (2 elements, 600 steps, upper fold): the corrector diverged at the start on the
+        # modified-Newton map's noise; the full-Newton map (noise 2-7e-9) is the remedy, as for orbits
+        again = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period,
+                              max_step_hz, span_hz, True, options)
+        again.update(periods=again["periods"] + out["periods"], wall_s=again["wall_s"] + out["wall_s"],
+                     message=f"{again['message']} (full Newton; modified Newton: {out['message']})")
+        out = again
+    return out
+
+
+def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
+                  span_hz, full_newton, options) -> dict:
+    """One fem_fold attempt on the modified- or full-Newton map (arguments as fem_fold)."""
     t0 = time.perf_counter()
     out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "points": 0, "periods": 0,
            "n_elements": int(n_elements), "steps_per_period": int(steps_per_period),
-           "start_freq_hz": float(start_freq_hz), "message": ""}
+           "start_freq_hz": float(start_freq_hz), "message": "", "full_newton": bool(full_newton)}
     fmap0 = FemPeriodMap(params, start_freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
                          steps_per_period=steps_per_period, full_newton=full_newton)
     res = newton_krylov_orbit(fmap0, fmap0.vector_from_state(start), tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS,
