@@ -91,8 +91,9 @@ def test_fem_fold_continuation_matches_the_frc_fold():
                  steps_per_period=300)
     assert r["outcome"] == "fold", r
     assert abs(r["mu_max"] - 1.0) < 1e-4
-    c = fem_frequency_response(p, 1.0, n_elements=2, steps_per_period=300, freq_min_hz=34683.5,
-                               freq_max_hz=34684.5, max_step_hz=0.2, max_points=60)
+    # start below the ROM's fold, where its lower orbit (the branch that folds) exists
+    c = fem_frequency_response(p, 1.0, n_elements=2, steps_per_period=300, freq_min_hz=34682.0,
+                               freq_max_hz=34684.5, max_step_hz=0.5, max_points=80)
     folds = c.folds()
     assert folds, c.stop_reason
     assert abs(folds[0]["freq_hz"] - r["freq_hz"]) < 2e-3, (folds[0]["freq_hz"], r["freq_hz"])
