@@ -218,12 +218,12 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
 def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):
     # the models' solvers raise NumericalFailure for "did not converge" (exit 1); a plain
     # RuntimeError is a bug and keeps its traceback
-    from gyroval.validation import cli
+    from gyroval.validation import cli_checks
 
     def bug(*a, **k):
         raise RuntimeError("dictionary changed size during iteration")
 
-    monkeypatch.setattr(cli.checks, "need_equilibrium", bug)
+    monkeypatch.setattr(cli_checks, "need_equilibrium", bug)
     with pytest.raises(RuntimeError):
         main(["modes"])
 

@@ -8,7 +8,7 @@ from gyroval.fem import simulate as fem_simulate
 from gyroval.fem.orbit import periodic_orbit as summary_orbit
 from gyroval.fem.protocol_model import FemProtocolModel
 from gyroval.fem.statics import static_equilibrium as fem_static
-from gyroval.rom.device import Device, OperatingPoint
+from gyroval.rom.device import OperatingPoint
 from gyroval.rom.errors import UsageError
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.interface import Model, Outcome, RomModel, outcome_of

@@ -16,21 +16,12 @@ import sys
 from typing import Callable
 
 from gyroval.rom.errors import EXIT_USAGE
-from gyroval.validation import cli_checks as checks  # noqa: F401 (commands merged in here use it)
-from gyroval.validation.cli_checks import CliError  # noqa: F401
+from gyroval.validation.cli_common import add_device_options
+from gyroval.validation.commands_continuation import cmd_folds, cmd_frc
+from gyroval.validation.commands_gyro import cmd_rate, cmd_tune
+from gyroval.validation.commands_models import cmd_modes, cmd_orbit, cmd_params, cmd_simulate, cmd_static
+from gyroval.validation.commands_studies import cmd_converge, cmd_envelope, cmd_modes_study, cmd_regress, cmd_report
 from gyroval.validation.console import run as run_command
-
-# the shared helpers under the names the command bodies use (commands merged in here keep working)
-from gyroval.validation.cli_common import (  # noqa: F401
-    add_device_options as _add_device_options, device_params as _device, emit as _emit,
-    check_elements as _check_elements, rom_of as _rom, model_of as _model, progress_note as _progress_note,
-    raise_if_failed as _raise_if_failed, mode_counts as _mode_counts)
-from gyroval.validation.commands_models import (  # noqa: F401
-    cmd_params, cmd_modes, cmd_static, cmd_simulate, cmd_orbit)
-from gyroval.validation.commands_continuation import cmd_frc, FOLDS_VAC_V, cmd_folds  # noqa: F401
-from gyroval.validation.commands_gyro import cmd_rate, cmd_tune  # noqa: F401
-from gyroval.validation.commands_studies import (  # noqa: F401
-    cmd_converge, cmd_envelope, cmd_modes_study, cmd_report, cmd_regress)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     def add(name: str, func: Callable, help_text: str, json_flag: bool = True,
             vac: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
-        _add_device_options(p, vac)
+        add_device_options(p, vac)
         if json_flag:
             p.add_argument("--json", action="store_true", help="machine-readable output")
         p.set_defaults(func=func)
@@ -119,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--envelope", metavar="DIR", help="add the section of a `gyroval envelope --out DIR` run")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
+    p.add_argument("--fold-continuation", action="store_true", help="also the FEM folds by Newton-Picard "
+                   "continuation at the folding v_ac (~1600 periods per fold: ~75 s CPU each at 8 elements)")
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
                    help="ROM modes per plane (default 1); several: the report's ROM has the first, and every "
                         "error is repeated per N against the same FEM runs (metrics modes.N<n>.*)")
@@ -150,6 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
     p.add_argument("--formulations", nargs="+", choices=("cable", "cable2d", "ancf_beam", "ge_beam"),
                    help="exudyn beam formulations (default: all)")
+    p.add_argument("--nonlinear", action="store_true", help="also the FEM folds and peak drive amplitude at "
+                   "--vac (default the device's) vs elements (slow: ~20 min at 2 4 8 16)")
+    p.add_argument("--nonlinear-elements", type=int, nargs="+", metavar="N",
+                   help="meshes of --nonlinear (default 2 4 8 16; errors against the finest)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     return parser
 
