@@ -148,7 +148,7 @@ def pair_sense_drive(low_hz: float, high_hz: float, reference: Frequencies) -> t
 
 
 def orbit_from_summary(res, details: dict[str, Any]) -> Orbit:
-    """An Orbit from gyroval.fem.orbit's OrbitSummary (both models' orbits are computed there)."""
+    """An Orbit from an OrbitSummary (rom.orbit: the result type of both models' orbit solves)."""
     return Orbit(outcome_of(res.outcome), res.freq_hz, res.p_max, res.p_min, res.q_max, res.q_min, res.stable,
                  res.multipliers, res.residual, res.periods_integrated, res.wall_s, res.message, details)
 
@@ -220,9 +220,9 @@ class RomModel:
                          res.q_min, res.message, details)
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
-        """The ROM's orbit by Newton-Krylov on its flow (gyroval.fem.orbit, any mode count)."""
-        from gyroval.fem.orbit import periodic_orbit  # the orbit solver of both models lives there
+        """The ROM's orbit by Newton-Krylov on its flow (rom.orbit, any mode count)."""
+        from .orbit import rom_periodic_orbit
 
-        res = periodic_orbit(legacy_params(self.device, op, "the ROM periodic orbit"), freq_hz, model="rom",
-                             start=start, n_modes=self.n_modes)
+        res = rom_periodic_orbit(legacy_params(self.device, op, "the ROM periodic orbit"), freq_hz, start=start,
+                                 n_modes=self.n_modes)
         return orbit_from_summary(res, orbit_details(res))

@@ -153,3 +153,20 @@ def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
     base = make_baseline(json.loads(json.dumps(jsonable(metrics))))   # as read from metrics.json
     again = compare_to_baseline(rom_metrics_against_baseline(base), base)
     assert not again["worse"] and not again["missing"] and "static.sense_deflection_rel_diff.vdc10" in again["checked"]
+
+
+def test_report_markdown_has_the_per_mode_table():
+    # render_modes lays out validation.mode_frc.per_mode's rows as quantity x N; a synthetic
+    # two-quantity input checks names, signs and the floor column without a report run
+    from gyroval.validation.report_render import render_modes
+
+    per = {"modes": [1, 3], "rows": [
+        {"quantity": "frc.max_rel_err.detuning", "modes": 1, "vac_v": 0.1, "error": 4.37e-4, "floor": 4.8e-8},
+        {"quantity": "frc.max_rel_err.detuning", "modes": 3, "vac_v": 0.1, "error": 6.95e-5, "floor": 4.8e-8},
+        {"quantity": "static.pullin_rel_diff", "modes": 1, "error": 1.1e-3, "floor": None},
+        {"quantity": "static.pullin_rel_diff", "modes": 3, "error": -8.3e-6, "floor": None}]}
+    text = "\n".join(render_modes(per))
+    assert "| quantity | N = 1 | N = 3 | floor |" in text
+    assert "| frc.max_rel_err.detuning.vac0.1 | +4.37e-04 | +6.95e-05 | 4.8e-08 |" in text
+    assert "| static.pullin_rel_diff | +1.10e-03 | -8.30e-06 | — |" in text
+    assert render_modes({"modes": [1], "rows": []}) == [] and render_modes(None) == []

@@ -118,6 +118,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     L += _render_transients(frc["checks"])
     L += _render_folds(frc.get("folds") or [])
     L += render_sweeps(sweeps, s, mesh)
+    L += render_modes(metrics.get("reference", {}).get("modes"))
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):
@@ -128,6 +129,34 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
             L.append(f"| {k[5:-2]} | {_fmt(v['value'], '.1f')} |")
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     return "\n".join(L) + "\n"
+
+
+def render_modes(per: dict | None) -> list[str]:
+    """The ROM-FEM errors per mode count (validation.mode_frc.per_mode: report --modes 1 2 3), one
+    row per quantity, one column per N, with the quantity's floor (FEM orbit residual or the fold
+    fit's own error) beside them; what the numbers mean is in docs/validation.md."""
+    if not per or len(per.get("modes", [])) < 2:
+        return []
+    from .mode_frc import metric_name
+
+    modes = list(per["modes"])
+    table: dict[str, dict] = {}
+    for r in per["rows"]:
+        name = metric_name(r).split(".", 2)[2]   # drop "modes.N<n>."
+        entry = table.setdefault(name, {"floor": None})
+        entry[r["modes"]] = r["error"]
+        if r.get("floor") is not None:
+            entry["floor"] = r["floor"]
+    L = ["", "### ROM accuracy against mode count", "",
+         f"Every error above repeated for N = {', '.join(map(str, modes))} modes per plane against the same FEM "
+         "results (metrics `modes.N<n>.*`). Where N = 3 stays above the floor, docs/validation.md "
+         "(\"FRC check points per N\") says why: the single-mode floor is truncation; near resonance and next "
+         "to the folds what remains does not change with N or with the mesh.", "",
+         "| quantity | " + " | ".join(f"N = {n}" for n in modes) + " | floor |",
+         "|---|" + "---:|" * (len(modes) + 1)]
+    for name, e in table.items():
+        L.append(f"| {name} | " + " | ".join(_fmt(e.get(n), "+.2e") for n in modes) + f" | {_fmt(e['floor'], '.1e')} |")
+    return L
 
 
 def _render_transients(checks: list[dict]) -> list[str]:

@@ -1,0 +1,168 @@
+"""Periodic orbits of the ROM at one drive frequency, with Floquet multipliers (issue 10).
+
+* :class:`RomOrbitFinder` / :func:`rom_orbits_at` - the ROM's periodic orbits at freq_hz (lower,
+  unstable, upper branch), from its frequency-response curve (rom.frc) corrected by shooting.
+* :func:`start_state` - the ROM state a periodic-orbit solve starts from (a branch, or rest).
+* :func:`rom_periodic_orbit` - the ROM's orbit by the generic Newton-Krylov solver on its flow
+  over one period (rom.continuation.newton_krylov); the FEM's uses the same settings
+  (fem.orbit). :class:`OrbitSummary` is the result of both. Outcomes: "converged",
+  "not-converged", "pull-in", "failed" (a result, never an exception).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .continuation import Shooting
+from .continuation import periodic_orbit as rom_shooting_orbit
+from .continuation.newton_krylov import flow_period_map, newton_krylov_orbit
+from .errors import UsageError
+from .frc import frequency_response, gyroscope_problem
+from .model import GyroscopeROM
+from .params import DeviceParams
+
+#: Start choices: a ROM branch at the frequency, or rest (straight beam, voltages on).
+STARTS = ("rom-upper", "rom-lower", "rom-unstable", "rest")
+#: Newton-Krylov settings of the orbit (issue 10 target: residual <= 1e-8 in <= 30 periods).
+ORBIT_TOL = 1e-8
+ORBIT_MAX_PERIODS = 60
+#: change of the per-period extrema between the last two Newton iterates, / their spread: the
+#: transient's steady_rtol (fem.transient.simulate), the same measure of "the extrema settled"
+EXTREMA_TOL = 1e-5
+
+
+@dataclass(frozen=True)
+class OrbitSummary:
+    """A periodic orbit at one drive frequency. p, q: beam end (ROM: tip) / g; multipliers:
+    complex, largest modulus first; residual ||P(x) - x|| / ||x||; wall_s: solver time."""
+
+    model: str
+    freq_hz: float
+    v_ac_v: float
+    outcome: str
+    p_max: float
+    p_min: float
+    q_max: float
+    q_min: float
+    multipliers: np.ndarray
+    residual: float
+    periods_integrated: int
+    newton_steps: int
+    wall_s: float
+    start: str
+    n_elements: int = 0
+    message: str = ""
+    fem_state: object | None = field(default=None, repr=False)  # the FEM's converged FemState (fem.orbit)
+
+    @property
+    def stable(self) -> bool | None:
+        if len(self.multipliers) == 0 or self.outcome != "converged":
+            return None
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+
+class RomOrbitFinder:
+    """The ROM's periodic orbits at given drive frequencies for one device: its ROM
+    frequency-response curve (rom.frc, the expensive part: ~1 s per v_ac) is computed once per
+    v_ac and kept in this object, so that callers solving many orbits reuse it."""
+
+    def __init__(self, rom: GyroscopeROM, curves: dict | None = None):
+        """``curves``: ROM FRCs already computed, keyed by v_ac (V) (rom.frc.frequency_response
+        of this ``rom`` at default options)."""
+        self.rom = rom
+        self._curves: dict[float, object] = {float(k): c for k, c in (curves or {}).items()}
+
+    def curve(self, v_ac_v: float):
+        """The ROM FRC at v_ac (V), computed on first use."""
+        key = float(v_ac_v)
+        if key not in self._curves:
+            self._curves[key] = frequency_response(self.rom, key)
+        return self._curves[key]
+
+    def at(self, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
+        """ROM orbit states x(0) (4N,) (nondimensional, rom.model) at ``freq_hz``, keyed by
+        branch: where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' /
+        'rom-upper' by increasing q amplitude; where once, 'rom-lower' = 'rom-upper'. Each
+        crossing is corrected by shooting Newton at exactly freq_hz (tolerance 1e-12)."""
+        curve = self.curve(v_ac_v)
+        br = curve.branch
+        f = curve.array("freq_hz")
+        ks = np.nonzero(np.diff(np.sign(f - freq_hz)))[0]
+        problem = gyroscope_problem(self.rom)
+        par = self.rom.par(freq_hz, v_ac_v)
+        found = []
+        for k in ks:
+            w = (freq_hz - f[k]) / (f[k + 1] - f[k])
+            x_guess = (1 - w) * br.x0[k] + w * br.x0[k + 1]
+            try:
+                x = rom_shooting_orbit(problem, par, x_guess=x_guess)
+            except RuntimeError:
+                continue
+            found.append((curve.points[k].q_max - curve.points[k].q_min, x))
+        found.sort(key=lambda t: t[0])
+        if not found:
+            return {}
+        out = {"rom-lower": found[0][1], "rom-upper": found[-1][1]}
+        if len(found) >= 3:
+            out["rom-unstable"] = found[1][1]
+        return out
+
+
+def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
+    """:meth:`RomOrbitFinder.at` for a single call (computes the ROM FRC)."""
+    return RomOrbitFinder(rom).at(freq_hz, v_ac_v)
+
+
+def start_state(finder: RomOrbitFinder, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray:
+    if start not in STARTS:
+        raise UsageError(f"--start = {start!r}: must be one of {', '.join(STARTS)}")
+    if start == "rest":
+        return np.zeros(finder.rom.state_size)
+    orbits = finder.at(freq_hz, v_ac_v)
+    if start not in orbits:
+        raise UsageError(f"--start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
+                         f"(available: {', '.join(sorted(orbits)) or 'none'})")
+    return orbits[start]
+
+
+def solver_outcome(outcome: str) -> str:
+    """The orbit outcome of a newton_krylov result's outcome (its 'solver-failure' is 'failed')."""
+    return {"solver-failure": "failed"}.get(outcome, outcome)
+
+
+def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, start: str = "rom-upper",
+                       tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
+                       rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
+    """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the
+    device's), by Newton-Krylov on its one-period flow from ``start`` (see STARTS)."""
+    v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    rom_orbits = finder_for(params, n_modes, rom_orbits)
+    rom = rom_orbits.rom
+    x_rom = start_state(rom_orbits, freq_hz, v_ac, start)
+    t0 = time.perf_counter()
+    par = rom.par(freq_hz, v_ac)
+    problem = gyroscope_problem(rom)
+    res = newton_krylov_orbit(flow_period_map(problem, par), x_rom, tol=tol, max_periods=max_periods,
+                              n_multipliers=4)
+    ext = (np.full(4, math.nan), np.full(4, math.nan))
+    if res.outcome == "converged":
+        sh = Shooting()
+        ext = sh.extrema(problem, sh.unknowns_from_orbit(problem, res.state, par), par)
+    extrema = (ext[0][0], ext[1][0], ext[0][1], ext[1][1])
+    wall = time.perf_counter() - t0
+    return OrbitSummary("rom", float(freq_hz), v_ac, solver_outcome(res.outcome), *[float(v) for v in extrema],
+                        res.multipliers, float(res.residual), res.periods_integrated, res.newton_steps, wall, start,
+                        0, res.message, None)
+
+
+def finder_for(params: DeviceParams, n_modes: int, rom_orbits: RomOrbitFinder | None) -> RomOrbitFinder:
+    """``rom_orbits``, checked to be of this device and mode count, or a new RomOrbitFinder."""
+    if rom_orbits is None:
+        return RomOrbitFinder(GyroscopeROM(params, n_modes=n_modes))
+    if rom_orbits.rom.params != params or rom_orbits.rom.n_modes != n_modes:
+        raise UsageError("rom_orbits: a RomOrbitFinder of another device or mode count (its ROM curves do not apply)")
+    return rom_orbits
