@@ -98,6 +98,13 @@ def fem_convergence(device: dict, elements: list[int], formulations: list[str]) 
     return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": jsonable(rates(rows))}
 
 
+def task_initial(state) -> list:
+    """A fem.states.RomState as the ``initial`` of fem_transient / fem_orbit (the inverse of
+    ``RomState(*initial)``): (p, q, dp/dt, dq/dt in 1/s), plus its higher modal coordinates
+    for N > 1 modes."""
+    return [state.p, state.q, state.dp_dt, state.dq_dt] + ([list(state.higher)] if state.higher else [])
+
+
 #: fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last iterate
 #: when it stopped this close (relative residual) to the tolerance: a stall at the map's noise
 #: (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton; measured),

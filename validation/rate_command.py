@@ -70,13 +70,17 @@ def _text(res, fem: dict | None, out: Path) -> str:
              f"rate part {res.rate_part_m_per_rad_s:.6g}, quadrature part {res.quadrature_m_per_rad_s:.6g} m/(rad/s)"]
     if fem:
         for r in fem["rates"]:
-            lines.append(f"  FEM at {r['omega_rad_s']:.4g} rad/s: {r['outcome']}, sense {r['sense_rel_diff']:+.2e}, "
-                         f"drive {r['drive_rel_diff']:+.2e} vs ROM (residual {r['residual']:.2g})")
+            lines.append(f"  FEM at {r['omega_rad_s']:.4g} rad/s: {r['outcome']}, sense {_g(r['sense_rel_diff'], '+.2e')}, "
+                         f"drive {_g(r['drive_rel_diff'], '+.2e')} vs ROM (residual {_g(r['residual'], '.2g')})")
         if "scale_factor_rel_diff" in fem:
             lines.append(f"  FEM scale factor {fem['fem_scale_factor_m_per_rad_s']:.6g} m/(rad/s) "
                          f"({fem['scale_factor_rel_diff']:+.2e} vs the ROM's, beam end, half peak-to-peak)")
     lines.append(f"wrote {out / 'rate.json'}, {out / 'rate.csv'}, {out / 'rate.png'}")
     return "\n".join(lines)
+
+
+def _g(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
 
 
 def plot_rate(res, path: Path, fem: dict | None = None) -> Path:

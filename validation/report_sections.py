@@ -436,12 +436,12 @@ class ReportSections:
         return out
 
     def _beam_initial(self, x) -> list:
-        """A ROM state x (4N,) as fem_transient's ``initial``: the RomState fields (p, q, dp/dt,
-        dq/dt in 1/s), and for N > 1 its higher modal coordinates (fem.states.RomState.higher)."""
-        x, k = np.asarray(x, dtype=float), self.rom.kappa_s
-        nd = len(x) // 2
-        higher = [float(v) for v in x[2:nd]] + [float(v) / k for v in x[nd + 2:]]
-        return [float(x[0]), float(x[1]), float(x[nd]) / k, float(x[nd + 1]) / k] + ([higher] if higher else [])
+        """A ROM state x (4N,) as fem_transient's ``initial`` (fem_tasks.task_initial)."""
+        from gyroval.fem.states import RomState
+
+        from .fem_tasks import task_initial
+
+        return task_initial(RomState.from_rom(x, self.rom.kappa_s))
 
     def check_periods(self, cp) -> tuple[int, int]:
         """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
