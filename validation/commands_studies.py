@@ -114,7 +114,8 @@ def cmd_report(args: argparse.Namespace) -> None:
           "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
-          "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation or None}
+          "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation or None,
+          "rate": args.rate or None}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
@@ -127,7 +128,7 @@ def cmd_report(args: argparse.Namespace) -> None:
                      envelope_doc=load_for_report(args.envelope)).run()
     m = metrics["metrics"]
     lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
-    for key in sorted(k for k in m if k.startswith("frc.max_rel_err") or "jump" in k or "width_hz" in k):
+    for key in sorted(k for k in m if k.startswith(("frc.max_rel_err", "rate.scale_factor_rel_diff")) or "jump" in k or "width_hz" in k):
         lines.append(f"{key}: {m[key]['value']}")
     lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")
     _emit(args, metrics, "\n".join(lines))

@@ -249,5 +249,6 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
     frc = {"curves": [], "checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"],
            "folds": ref.get("fem_folds") or [], "modes": modes}
     settings = report_settings(baseline["settings"])
-    return build_metrics(params, settings, lin, stat, {**ref["mesh"], "rows": []}, frc, {})
+    # the --rate section's metrics are the stored ones (not recomputed here: `regress --metrics` guards them)
+    return build_metrics(params, settings, lin, stat, {**ref["mesh"], "rows": []}, frc, {}, rate=ref.get("rate"))
 

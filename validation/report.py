@@ -66,6 +66,12 @@ class ReportSettings:
     sweep_steps_per_period: int = 300
     sweep_max_periods: int = 1000
     sweep_rtol: float = 1e-4
+    # the rate response against FEM periodic orbits (--rate; off by default): per v_ac the ROM's
+    # continuation in Omega over 0..rate_omega_max_rad_s at the drive resonance, FEM orbits at
+    # rate_points of its rates on the report's mesh, steps and orbit tolerance (validation.report_rate)
+    rate: bool = False
+    rate_points: int = 3
+    rate_omega_max_rad_s: float = 100.0
 
     def __post_init__(self) -> None:
         # each message names the field and its `gyroval report` option (a UsageError: exit 2)
@@ -101,6 +107,10 @@ class ReportSettings:
             raise bad("sweep_elements", "must be in [1, 256]")
         if self.sweep_max_periods < 20:
             raise bad("sweep_max_periods", "must be >= 20")
+        if not 1 <= self.rate_points <= 20:
+            raise bad("rate_points", "must be in [1, 20]")
+        if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
+            raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
@@ -122,11 +132,18 @@ class ReportSettings:
 _OPTION = {"points": "--points", "elements": "--elements", "vacs": "--vac", "steps_per_period": "--steps-per-period",
            "max_periods": "--max-periods", "sweep_vac": "--sweep-vac", "sweep_step_hz": "--sweep-step-hz",
            "sweep_refine_hz": "--sweep-refine-hz", "sweep_elements": "--sweep-elements",
-           "sweep_max_periods": "--sweep-max-periods"}
+           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate"}
 
 
 class Report(ReportSections):
     """One report run: ROM side, FEM tasks, metrics. ``run()`` writes everything to ``out``."""
+
+    def rate_response(self, mesh: dict) -> dict:
+        """The --rate section (validation.report_rate): every FEM orbit a cached task."""
+        from .report_rate import rate_section
+
+        return rate_section(self.params, self.settings, self.rom, lambda tasks: self._run(tasks, "FEM rate orbits"),
+                            mesh.get("residual_rel_error"), self.timings)
 
     def run(self) -> dict:
         t_all = time.perf_counter()
@@ -136,9 +153,10 @@ class Report(ReportSections):
         mesh = self.mesh()
         frc = self.frc(lin)
         sweeps = self.sweeps(frc) if self.settings.sweep else None
+        rate = self.rate_response(mesh) if self.settings.rate else None
         envelope = self.envelope(self.envelope_doc)
         self.timings["total"] = time.perf_counter() - t_all
-        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps)
+        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps, rate)
         write_outputs(self.out, metrics, lin, stat, mesh, frc, sweeps, device_source=self.device_source,
-                      envelope=envelope)
+                      envelope=envelope, rate=rate)
         return metrics

@@ -18,6 +18,10 @@ def _metric(value, unit: str, definition: str, kind: str = "value") -> dict:
     return {"value": v, "unit": unit, "definition": definition, "kind": kind}
 
 
+#: the public name of the metric constructor (for the sections' own metric modules: validation.report_rate)
+metric = _metric
+
+
 
 def sweep_metrics(sweeps: dict) -> dict[str, dict]:
     """The sweep section's metrics (docs/validation.md, "Sweeps")."""
@@ -209,9 +213,13 @@ def mode_metrics(per: dict | None) -> dict[str, dict]:
             for r in (per or {}).get("rows", [])}
 
 
-def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None) -> dict:
+def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None,
+                  rate: dict | None = None) -> dict:
     """metrics.json: every number with unit and definition (docs/validation.md). With several mode
-    counts (frc["modes"], the first the report's ROM) also every error per N (mode_metrics)."""
+    counts (frc["modes"], the first the report's ROM) also every error per N (mode_metrics); with
+    ``rate`` (the --rate section, validation.report_rate) its ``rate.*`` metrics."""
+    from .report_rate import rate_metrics
+
     m: dict[str, dict] = {}
     modes = list(frc.get("modes") or [1])
     for r in lin["rows"]:
@@ -244,6 +252,7 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
         m.update(_check_metrics(vac, rows))
     m.update(fold_metrics(frc.get("folds")))
     m.update(sweep_metrics(sweeps))
+    m.update(rate_metrics(rate))
     per = None
     if len(modes) > 1:
         from .mode_frc import per_mode
@@ -257,6 +266,8 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
                  "frc_checks": frc["checks"], "fem_linear_drive_hz": frc["fem_linear_drive_hz"]}
     if sweeps:
         reference["sweeps"] = sweeps
+    if rate:
+        reference["rate"] = rate
     if per:
         reference["modes"] = per
     return {"metrics_version": METRICS_VERSION, "code_version": code_version(), "device": params.to_dict(),

@@ -32,10 +32,11 @@ def _csv(path: Path, rows: list[dict]) -> None:
 
 def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
                   sweeps: dict | None = None, device_source: str | None = None,
-                  envelope: tuple[list[str], list[str]] | None = None) -> None:
+                  envelope: tuple[list[str], list[str]] | None = None, rate: dict | None = None) -> None:
     """Everything into ``out``; ``device_source`` names the device in the report ("built-in
     Table 1", or a TOML file's path and content hash); ``envelope``: the envelope section's
-    Markdown lines and figure names (ReportSections.envelope), appended."""
+    Markdown lines and figure names (ReportSections.envelope), appended; ``rate``: the --rate
+    section (validation.report_rate)."""
     from . import plots
 
     atomic_write_text(out / "metrics.json", json.dumps(jsonable(metrics), indent=1))
@@ -53,7 +54,10 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
         _csv(out / "sweeps.csv", rows)
         curve = next(c for c in frc["curves"] if c["vac_v"] == sweeps["vac_v"])
         figs["sweeps.png"] = plots.plot_sweeps(curve, sweeps, out / "sweeps.png")
-    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source)
+    if rate:
+        _csv(out / "rate_checks.csv", [{"v_ac_v": lv["v_ac_v"], "freq_hz": lv["freq_hz"], **r}
+                                       for lv in rate["levels"] for r in lv["rates"]])
+    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source, rate=rate)
     if envelope:
         md += "\n".join(envelope[0]) + "\n"
         figs.update({name: out / name for name in envelope[1]})
@@ -66,7 +70,9 @@ def _fmt(v, spec=".3e"):
 
 
 def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str],
-                    sweeps: dict | None = None, device_source: str | None = None) -> str:
+                    sweeps: dict | None = None, device_source: str | None = None, rate: dict | None = None) -> str:
+    from .report_rate import render_rate
+
     m = metrics["metrics"]
     s = metrics["settings"]
     L = ["# gyroval report", "",
@@ -118,6 +124,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     L += _render_transients(frc["checks"])
     L += _render_folds(frc.get("folds") or [])
     L += render_sweeps(sweeps, s, mesh)
+    L += render_rate(rate)
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):
