@@ -37,6 +37,31 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
     return RomState.from_rom(x, rom.kappa_s)
 
 
+#: solve_fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last
+#: iterate when it stopped this close (relative residual) to the tolerance: a stall at the map's
+#: noise (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton;
+#: measured), not a missing orbit
+RESTART_BELOW = 1e-6
+
+
+def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
+                    max_periods: int = ORBIT_MAX_PERIODS):
+    """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers; a solve stalled
+    at the modified-Newton map's noise is finished once on the full-Newton map within the same
+    total budget. Returns (newton_krylov result, periods integrated in all, restarted)."""
+    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
+                              extrema_tol=EXTREMA_TOL)
+    periods, restarted = res.periods_integrated, False
+    if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
+        # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
+        # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
+        fmap.full_newton = True
+        res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
+                                  extrema_tol=EXTREMA_TOL)
+        periods, restarted = periods + res.periods_integrated, True
+    return res, periods, restarted
+
+
 def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, model: str = "fem",
                    n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
@@ -59,8 +84,7 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
     t0 = time.perf_counter()
     fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
     z0 = fmap.vector_from_state(rom_state_of(rom, x_rom))
-    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
-                              extrema_tol=EXTREMA_TOL)
+    res, periods, _ = solve_fem_orbit(fmap, z0, tol, max_periods)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
@@ -69,5 +93,5 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
     outcome = solver_outcome(res.outcome)
     wall = time.perf_counter() - t0
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
-                        float(res.residual), res.periods_integrated, res.newton_steps, wall, start, n_el,
+                        float(res.residual), periods, res.newton_steps, wall, start, n_el,
                         res.message, fem_state)

@@ -80,3 +80,11 @@ def test_fem_orbit_warm_start_from_three_modes_is_the_same_orbit(capsys):
     assert three["modes"] == 3 and three["outcome"] == "converged" and three["residual"] <= 1e-8
     for k in ("p_max", "p_min", "q_max", "q_min"):
         assert three[k] == pytest.approx(one[k], rel=1e-6)
+
+
+def test_fem_orbit_cli_finishes_a_stall_at_the_map_noise(capsys):
+    # at the drive resonance on 2 elements the modified-Newton map's noise stalled Newton-Krylov
+    # at 2.0e-8 (above the 1e-8 tolerance, measured); `gyroval orbit` now uses the same full-Newton
+    # finish as the report (fem.orbit.solve_fem_orbit), so the orbit converges to the tolerance
+    d = _orbit(capsys, "--freq-hz", "34855", "--model", "fem", "--elements", "2")
+    assert d["outcome"] == "converged" and d["residual"] <= 1e-8

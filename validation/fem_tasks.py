@@ -105,11 +105,6 @@ def task_initial(state) -> list:
     return [state.p, state.q, state.dp_dt, state.dq_dt] + ([list(state.higher)] if state.higher else [])
 
 
-#: fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last iterate
-#: when it stopped this close (relative residual) to the tolerance: a stall at the map's noise
-#: (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton; measured),
-#: not a missing orbit
-RESTART_BELOW = 1e-6
 @task_result(nullable=(*EXTREMA, "residual", "mu_max"),
              required={"converged": (*EXTREMA, "residual")})
 def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list[float],
@@ -124,26 +119,14 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
     import numpy as np
 
     from gyroval.fem import RomState
-    from gyroval.fem.orbit import EXTREMA_TOL
+    from gyroval.fem.orbit import solve_fem_orbit
     from gyroval.fem.period_map import FemPeriodMap
-    from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 
     t0 = time.perf_counter()
     fmap = FemPeriodMap(DeviceParams.from_dict(device), freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
                         steps_per_period=steps_per_period)
     z0 = fmap.vector_from_state(RomState(*initial))
-    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
-                              extrema_tol=EXTREMA_TOL)
-    periods, restarted = res.periods_integrated, False
-    if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
-        # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
-        # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise (1-5e-8,
-        # measured). One more run from its last iterate on the full-Newton map (noise 2-7e-9),
-        # within the same total budget
-        fmap.full_newton = True
-        res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
-                                  extrema_tol=EXTREMA_TOL)
-        periods, restarted = periods + res.periods_integrated, True
+    res, periods, restarted = solve_fem_orbit(fmap, z0, tol, max_periods)
     outcome = outcome_of(res.outcome).value
     ext = res.extrema if res.extrema is not None else [math.nan] * 4
     mu = [[float(m.real), float(m.imag)] for m in res.multipliers]
