@@ -276,3 +276,10 @@ def beyond_fem_fold(freq_hz: float, vac_v: float, folds: list[dict]) -> float | 
         if 0 < past <= BEYOND_FOLD_MAX_HZ:
             return float(past)
     return None
+
+
+def rel_diff(a: float | None, b: float | None) -> float | None:
+    """a / b - 1, or None where either is missing or not finite or b is 0 (a missing value,
+    never a silent number)."""
+    ok = a is not None and b is not None and math.isfinite(a) and math.isfinite(b) and b != 0
+    return float(a / b - 1) if ok else None

@@ -31,6 +31,7 @@ from gyroval.rom.statics import static_equilibrium
 
 from . import compare
 from .tasks import Task, task_result
+from .compare import rel_diff
 
 #: half-spacing of the peak probes as a fraction of f / Q (a Lorentzian peak's parabola fit
 #: error at x = h / half-width = 0.05 is ~1e-6 relative)
@@ -233,10 +234,6 @@ def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, 
 
 
 # --- errors ------------------------------------------------------------------------------
-def _rel(a, b) -> float | None:
-    return float(a / b - 1) if a is not None and b and math.isfinite(a) and math.isfinite(b) else None
-
-
 def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
     """FEM peak amplitudes and fold frequencies (FEM Hz) from its orbits at the N = 1 probes."""
     pairs = [(pr, o) for pr, o in zip(rom_ref.get("probes") or [], orbits) if o.get("outcome") == "converged"]
@@ -263,26 +260,26 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
     """Relative errors ROM (``rom``, N modes) against FEM at one point (docs/validation.md,
     "Envelope"): name -> ROM/FEM - 1 (None where undefined or the FEM result is missing)."""
     s = rom["statics"]
-    e = {"sense_freq": _rel(s.get("sense_hz"), fem_modes.get("sense_hz")),
-         "drive_freq": _rel(s.get("drive_hz"), fem_modes.get("drive_hz")),
-         "static_deflection": _rel(s.get("sense_deflection_m"), fem_static.get("sense_deflection_m"))
+    e = {"sense_freq": rel_diff(s.get("sense_hz"), fem_modes.get("sense_hz")),
+         "drive_freq": rel_diff(s.get("drive_hz"), fem_modes.get("drive_hz")),
+         "static_deflection": rel_diff(s.get("sense_deflection_m"), fem_static.get("sense_deflection_m"))
          if v_dc_v > 0 else None,
-         "pullin_margin": _rel(1 - v_dc_v / s["pullin_v"], 1 - v_dc_v / fem_pullin_v) if fem_pullin_v else None}
+         "pullin_margin": rel_diff(1 - v_dc_v / s["pullin_v"], 1 - v_dc_v / fem_pullin_v) if fem_pullin_v else None}
     fem = _fem_peak_and_folds(rom_ref, orbits)
     ratio = freq_ratio(s, fem_modes)
     if rom["bistable"]:
         top = max(range(len(rom["folds"])), key=lambda i: rom["folds"][i]["q_pp"])
         ftop = fem["folds"].get(f"fold{top + 1}", {})
-        e["peak_drive_amplitude"] = _rel(rom["peak"]["q_pp"], ftop.get("q_pp"))
-        e["peak_sense_amplitude"] = _rel(rom["peak"]["p_pp"], ftop.get("p_pp"))
+        e["peak_drive_amplitude"] = rel_diff(rom["peak"]["q_pp"], ftop.get("q_pp"))
+        e["peak_sense_amplitude"] = rel_diff(rom["peak"]["p_pp"], ftop.get("p_pp"))
         for i, fd in enumerate(rom["folds"]):
             f_fem = fem["folds"].get(f"fold{i + 1}", {}).get("freq_hz")
             shift = fd["freq_hz"] - s["drive_hz_at_omega"]
             e[f"fold{i + 1}_freq"] = (None if f_fem is None or ratio is None
                                       else float((fd["freq_hz"] - f_fem * ratio) / shift))
     else:
-        e["peak_drive_amplitude"] = _rel(rom["peak"]["q_pp"], fem.get("q_pp"))
-        e["peak_sense_amplitude"] = _rel(rom["peak"]["p_pp"], fem.get("p_pp"))
+        e["peak_drive_amplitude"] = rel_diff(rom["peak"]["q_pp"], fem.get("q_pp"))
+        e["peak_sense_amplitude"] = rel_diff(rom["peak"]["p_pp"], fem.get("p_pp"))
     e["stability"] = (1.0 - sum(fem["agree"]) / len(fem["agree"])) if fem["agree"] else None
     # undefined (not missing) at V_DC = 0: no static deflection, and the force (v_ac cos)^2 has no
     # component at the excitation frequency, so the FRC has no resonance peak in its range (and no

@@ -28,6 +28,7 @@ from gyroval.rom.simulate import orbit_extrema
 from gyroval.rom.statics import static_equilibrium
 
 from . import compare
+from .compare import rel_diff
 
 _DONE = ("steady", "converged")
 
@@ -47,11 +48,6 @@ def embed_state(x, n_modes: int) -> np.ndarray:
     return out
 
 
-def _rel(a, b) -> float | None:
-    ok = a is not None and b is not None and math.isfinite(a) and math.isfinite(b) and b != 0
-    return float(a / b - 1) if ok else None
-
-
 def _row(quantity: str, n: int, error, floor=None, **where) -> dict:
     return {"quantity": quantity, "modes": n, **where, "error": error, "floor": floor}
 
@@ -63,15 +59,15 @@ def _linear_static_rows(params: DeviceParams, n: int, lin: dict, stat: dict) -> 
         p = params.replace(omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"])
         f = linear_frequencies(p, GyroscopeROM(p, n_modes=n))
         for ax in ("sense", "drive"):
-            rows.append(_row(f"linear.{ax}_rel_diff", n, _rel(f[f"{ax}_hz"], r[f"fem_{ax}_hz"]),
+            rows.append(_row(f"linear.{ax}_rel_diff", n, rel_diff(f[f"{ax}_hz"], r[f"fem_{ax}_hz"]),
                              omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"]))
     rom = GyroscopeROM(params, n_modes=n)
     for r in stat["rows"]:
         st = static_equilibrium(rom, r["v_dc_v"])
         d = st.sense.deflection_m if st.has_equilibrium else None
-        rows.append(_row("static.sense_deflection_rel_diff", n, _rel(d, r["fem_sense_deflection_m"]) if d else None,
+        rows.append(_row("static.sense_deflection_rel_diff", n, rel_diff(d, r["fem_sense_deflection_m"]) if d else None,
                          v_dc_v=r["v_dc_v"]))
-    rows.append(_row("static.pullin_rel_diff", n, _rel(static_equilibrium(rom).pullin_voltage_v, stat["fem_pullin_v"])))
+    rows.append(_row("static.pullin_rel_diff", n, rel_diff(static_equilibrium(rom).pullin_voltage_v, stat["fem_pullin_v"])))
     return rows
 
 
@@ -129,7 +125,7 @@ def _frc_rows(rom: GyroscopeROM, frc: dict, ratio: float, same_rom: bool) -> lis
             fit = fd["rom_fit"]["freq_hz"]
             floor = abs(fit / fd["rom_fold_hz"] - 1) if fit is not None else None
             for mode, ref in (("abs_freq", fem_hz), ("detuning", None if fem_hz is None else fem_hz * ratio)):
-                rows.append(_row(f"frc.fold{i + 1}_rel_err.{mode}", n, _rel(rom_hz, ref), floor, vac_v=vac))
+                rows.append(_row(f"frc.fold{i + 1}_rel_err.{mode}", n, rel_diff(rom_hz, ref), floor, vac_v=vac))
     return rows
 
 

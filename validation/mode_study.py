@@ -27,6 +27,7 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.modes import first_frequencies_hz, sense_plane, static_flexibility
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
+from gyroval.validation.compare import rel_diff
 
 
 @dataclass(frozen=True)
@@ -66,10 +67,6 @@ def _fem_values(params: DeviceParams, s: ModeStudySettings) -> dict:
     return out
 
 
-def _rel(a: float, b: float) -> float | None:
-    return None if not (np.isfinite(a) and np.isfinite(b) and b != 0) else float(a / b - 1)
-
-
 def run_study(params: DeviceParams, settings: ModeStudySettings = ModeStudySettings(), fem: bool = True) -> list[dict]:
     """Rows {quantity, v_dc_v, modes, rom, fem, exact, err_vs_fem, err_vs_exact, fem_vs_exact}."""
     params = params.replace(omega_rad_s=0.0)
@@ -89,8 +86,8 @@ def run_study(params: DeviceParams, settings: ModeStudySettings = ModeStudySetti
         for quantity, v, value, exact, fem_value in cases:
             rows.append({"quantity": quantity, "v_dc_v": v, "modes": n, "rom": float(value),
                          "fem": float(fem_value), "exact": float(exact),
-                         "err_vs_fem": _rel(value, fem_value), "err_vs_exact": _rel(value, exact),
-                         "fem_vs_exact": _rel(fem_value, exact)})
+                         "err_vs_fem": rel_diff(value, fem_value), "err_vs_exact": rel_diff(value, exact),
+                         "fem_vs_exact": rel_diff(fem_value, exact)})
     return rows
 
 
