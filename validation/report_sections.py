@@ -25,6 +25,7 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
 from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
+from gyroval.rom.interface import Frequencies, pair_sense_drive
 
 from . import compare
 from .tasks import Task, TaskCache, run_tasks
@@ -105,8 +106,7 @@ class ReportSections:
                           "FEM ring-down")[0]
             rom = linear_frequencies(self.params, self.rom)
             if r.get("outcome") == "ok":
-                lo, hi = r["low_hz"], r["high_hz"]
-                sense, drive = (lo, hi) if rom["sense_hz"] <= rom["drive_hz"] else (hi, lo)
+                sense, drive = pair_sense_drive(r["low_hz"], r["high_hz"], Frequencies(rom["sense_hz"], rom["drive_hz"]))
                 rows.append({"omega_rad_s": self.params.omega_rad_s, "v_dc_v": self.params.v_dc_v,
                              "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
                              "fem_sense_hz": sense, "fem_drive_hz": drive, "exact_sense_hz": None,
