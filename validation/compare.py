@@ -259,6 +259,28 @@ def fold_from_orbits(amp: Iterable[float], mu: Iterable[float], freq: Iterable[f
             "vertex_freq_hz": float(c0 - c1**2 / (4 * c2)) if c2 != 0 else None}
 
 
+
+def fold_vertex(amp: Iterable[float], freq: Iterable[float]) -> dict | None:
+    """A fold as the turning point of the least-squares parabola f(a) through orbits on both
+    branches next to it (``amp`` q peak-to-peak / g, ``freq`` Hz): {"freq_hz", "q_pp"}. Uses no
+    multipliers: where the branch's leading multiplier is a complex pair (|mu| < 1, far from 1)
+    until just before the fold, the crossing of fold_from_orbits rests on round-off-level
+    differences of |mu|. None with fewer than 3 finite orbits, no curvature, or a vertex outside
+    the orbits' amplitude span (an extrapolated fold)."""
+    a, f = (np.asarray(list(v), dtype=float) for v in (amp, freq))
+    ok = np.isfinite(a) & np.isfinite(f)
+    a, f = a[ok], f[ok]
+    if a.size < 3:
+        return None
+    a0 = float(a.mean())
+    c2, c1, c0 = np.polyfit(a - a0, f, 2)
+    if c2 == 0:
+        return None
+    xv = -c1 / (2 * c2)
+    if not (a - a0).min() <= xv <= (a - a0).max():
+        return None
+    return {"freq_hz": float(c0 - c1**2 / (4 * c2)), "q_pp": float(a0 + xv)}
+
 #: a check point this close (Hz) outside a FEM fold, on the side where its branch pair has ended,
 #: has no FEM orbit there to converge to (the fold estimates' own error: <= 0.02 Hz, measured)
 BEYOND_FOLD_MAX_HZ = 1.0

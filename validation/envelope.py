@@ -111,6 +111,14 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
     grid = [(vdc, vac, om) for om in s.omegas for vdc in s.vdcs for vac in s.vacs]
     first = _Batch()
     n_ref = max(s.modes)  # the FEM is checked at this ROM's probes
+    # the longest tasks first (cusp continuations: up to ~30 s, ROM points <= ~10 s, FEM statics
+    # < 1 s), so that no long task is left running alone at the end of the batch
+    for vdc in s.vdcs:
+        for om in s.omegas:
+            for n in s.modes:
+                first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope_points:rom_cusp", {
+                    "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
+                    "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)}, f"cusp V_DC={vdc:g} N={n}"))
     for vdc, vac, om in grid:
         for n in s.modes:
             first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope_points:rom_point", {
@@ -120,11 +128,6 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
         modes, static = ep.fem_static_tasks(_device(params, vdc, 0.0, 0.0), s.elements)
         first.add(("fem_modes", vdc), modes)
         first.add(("fem_static", vdc), static)
-        for om in s.omegas:
-            for n in s.modes:
-                first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope_points:rom_cusp", {
-                    "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
-                    "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)}, f"cusp V_DC={vdc:g} N={n}"))
     first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
     r1 = first.run(cache, "ROM points, FEM statics", **kw)
     t_rom = time.perf_counter() - t0
@@ -162,7 +165,8 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
                  "fem_by_vdc": {f"{vdc:g}": {"modes": r1[("fem_modes", vdc)], "static": r1[("fem_static", vdc)]}
                                 for vdc in s.vdcs},
                  "points": [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
-                             "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k) for k in ("outcome", "bistable", "probes")},
+                             "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k)
+                                         for k in ("outcome", "bistable", "probes", "folds")},
                              "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]}
                             for vdc, vac, om in grid]}
     doc["files"] = write_outputs(doc, reference, out)

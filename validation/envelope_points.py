@@ -10,7 +10,8 @@ Quantities (SI; amplitudes are peak-to-peak / g):
   three orbits at the ROM peak and +-h (h = f / (40 Q), the same fit for ROM and FEM); with
   folds the amplitudes at the larger-amplitude fold;
 * fold frequencies, as the fold's detuning from the linear drive resonance (FEM folds from FEM
-  orbits on both sides of each ROM fold: compare.fold_probes, compare.fold_from_orbits);
+  orbits on both sides of each ROM fold: compare.fold_probes, and the fit's vertex corrected by
+  its error on the reference ROM, corrected_fold);
 * stability labels of the FEM orbits (largest |mu| < 1) against the ROM orbits they were
   started from (the probes of the ROM with the most modes of the run, the reference ROM).
 """
@@ -249,10 +250,27 @@ def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
         out["q_pp"], out["p_pp"] = peak_from_orbits(f, q, p)
         return out
     for role, rows in amp.items():
-        f, q, p, mu = zip(*rows)
-        fit = compare.fold_from_orbits(q, mu, f)
-        out["folds"][role] = {"freq_hz": fit["freq_hz"], "q_pp": fit["q_pp"], "p_pp": at_fold(q, p, fit["q_pp"])}
+        f, q, p, _ = zip(*rows)
+        j, rom_folds = int(role[4:]) - 1, rom_ref.get("folds") or []
+        fold = corrected_fold(q, f, [pr for pr, _ in pairs if pr["role"] == role], rom_folds[j]) \
+            if j < len(rom_folds) else None  # a reference without its folds: the fold is missing
+        out["folds"][role] = {"freq_hz": fold and fold["freq_hz"], "q_pp": fold and fold["q_pp"],
+                              "p_pp": at_fold(q, p, fold and fold["q_pp"])}
     return out
+
+
+def corrected_fold(q_pp, freq_hz, rom_probes: list[dict], rom_fold: dict) -> dict | None:
+    """The FEM fold from its orbits at one fold's probes: the vertex of f(q_pp)
+    (compare.fold_vertex), corrected by the same fit's own error on the reference ROM's orbits at
+    the same probes (its continuation fold ``rom_fold`` minus its vertex: the two curves have the
+    same shape to ~1e-3, so the fit's cubic-term error, up to 8e-4 in q_pp and 0.04 Hz in narrow
+    bands, cancels to first order). None where either fit is undefined."""
+    fem = compare.fold_vertex(q_pp, freq_hz)
+    rom = compare.fold_vertex([pr["q_pp"] for pr in rom_probes], [pr["freq_hz"] for pr in rom_probes])
+    if fem is None or rom is None:
+        return None
+    return {"freq_hz": fem["freq_hz"] + (rom_fold["freq_hz"] - rom["freq_hz"]),
+            "q_pp": fem["q_pp"] + (rom_fold["q_pp"] - rom["q_pp"])}
 
 
 def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v: float | None,

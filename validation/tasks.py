@@ -39,9 +39,18 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+import numpy  # noqa: F401  (loaded here so that threadpool_limits sees numpy's and scipy's BLAS:
+import scipy.linalg  # noqa: F401  it limits only the libraries loaded when it is entered)
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from gyroval.rom.errors import UsageError
+
+#: BLAS/OpenMP threads of one task: parallelism is across tasks (one per worker), and numpy's and
+#: scipy's OpenBLAS pools (2 threads each by default) only spin on the ROM's small matrices: a
+#: cusp task took 36.5 s wall / 42.6 s CPU with them, 33.8 s / 33.8 s with one thread, a ROM
+#: point 10.1 s / 15.2 s against 9.9 s / 9.9 s (docs/validation.md, "Envelope")
+TASK_BLAS_THREADS = 1
 
 
 @dataclass(frozen=True)
@@ -262,10 +271,12 @@ def execute(func: str, inputs: dict[str, Any]) -> dict:
 
     A result that fails the function's :class:`ResultSpec` becomes a failure naming the bad
     field. A MemoryError is marked ``"transient": true`` (not cached: retried on the next run).
+    The function runs with :data:`TASK_BLAS_THREADS` BLAS threads.
     """
     try:
         fn = _resolve(func)
-        result = fn(**inputs)
+        with threadpool_limits(limits=TASK_BLAS_THREADS):
+            result = fn(**inputs)
     except MemoryError as exc:
         return {"outcome": "failed", "error": f"MemoryError: {exc}", "transient": True}
     except Exception as exc:  # the sweep goes on; the report lists the failure

@@ -88,3 +88,12 @@ def returns(result: dict) -> dict:
 def returns_declared(result: dict) -> dict:
     """Returns ``result``; declares ``note`` nullable and ``amplitude`` required when steady."""
     return result
+
+
+def blas_threads() -> dict:
+    """The BLAS thread counts this task runs with (numpy's and scipy's OpenBLAS, as threadpoolctl
+    reads them from the libraries themselves) and whether scipy's library is among them."""
+    from threadpoolctl import threadpool_info
+
+    info = [d for d in threadpool_info() if d["user_api"] == "blas"]
+    return {"outcome": "ok", "threads": [int(d["num_threads"]) for d in info], "libraries": len(info)}
