@@ -25,10 +25,9 @@ from gyroval.rom.params import DeviceParams
 
 
 def run(electrostatics: bool, n_elements: int = 8, steps: int = 4000,
-        omega_rad_s: float | None = None) -> dict:
-    p = DeviceParams()
-    model = build_model(p, n_elements=n_elements, electrostatics=electrostatics, v_ac_v=0.1,
-                        drive_freq_hz=34850.0, omega_rad_s=omega_rad_s)
+        omega_rad_s: float = DeviceParams().omega_rad_s) -> dict:
+    p = DeviceParams(v_ac_v=0.1, omega_rad_s=omega_rad_s)
+    model = build_model(p, n_elements=n_elements, electrostatics=electrostatics, drive_freq_hz=34850.0)
     an.set_initial_from_rom(model, an.RomState(0.0, 0.0, 1e3, 1e3))
     h = 1e6 / 35180.0 / an.STEPS_PER_PERIOD  # us
     ss = an.dynamic_settings(n_elements, h, steps)
@@ -50,7 +49,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--elements", type=int, nargs="*", default=[2, 4, 8, 16, 32])
-    ap.add_argument("--omega", type=float, default=None, help="base spin, rad/s (default: device)")
+    ap.add_argument("--omega", type=float, default=DeviceParams().omega_rad_s,
+                    help="base spin, rad/s (default: the device's)")
     a = ap.parse_args()
     run(False, 8, 200)  # warm-up (imports, first assembly)
 

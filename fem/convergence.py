@@ -213,8 +213,8 @@ def evaluate(params: DeviceParams, formulation: str, n_elements: int,
     d = _Dev(params)
     t0 = time.perf_counter()
     if formulation == "cable":
-        model = build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=0.0, electrostatics=False,
-                                               damping=False))
+        model = build_model(params.replace(omega_rad_s=0.0), FemOptions(n_elements=n_elements, electrostatics=False,
+                                                                        damping=False))
         mbs, n_r, com = model.mbs, model.tip_node, True
         keep = model
     elif formulation in ("ancf_beam", "ge_beam"):

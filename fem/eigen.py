@@ -30,15 +30,13 @@ class ModalResult:
     n_elements: int
 
 
-def modes(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None,
-          n_modes: int = 6, *, v_dc_drive_v: float | None = None) -> ModalResult:
-    """Eigenfrequencies linearised about the static equilibrium under V_DC at Omega = 0;
-    ``v_dc_drive_v`` gives the drive electrode its own bias (V_DC stays the sense one)."""
-    v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
-    vd = v if v_dc_drive_v is None else float(v_dc_drive_v)
+def modes(params: DeviceParams, n_elements: int = 8, n_modes: int = 6) -> ModalResult:
+    """Eigenfrequencies linearised about the static equilibrium at Omega = 0 under params'
+    biases (v_dc_v on the sense electrode, v_dc_drive_v on the drive one)."""
+    v, vd = params.v_dc_v, params.v_dc_drive_v
     top = max(abs(v), abs(vd))
     model = static_model(params, n_elements)
-    st = (static_equilibrium(params, n_elements, v, v_dc_drive_v=vd) if top != 0.0
+    st = (static_equilibrium(params, n_elements) if top != 0.0
           else static_result(model, 0.0, True))
     if not st.has_equilibrium:
         raise UsageError(st.reason)

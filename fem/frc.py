@@ -86,17 +86,17 @@ def _mults(mu) -> list:
     return [[float(np.real(z)), float(np.imag(z))] for z in np.asarray(mu)]
 
 
-def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_elements: int = 4,
+def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int = 4,
                            steps_per_period: int = 300, freq_min_hz: float | None = None,
                            freq_max_hz: float | None = None, max_step_hz: float | None = None,
                            max_points: int = 2000, n_dominant: int = N_DOMINANT,
                            fd_step: float = FD_STEP) -> FrcCurve:
-    """FEM FRC of p and q (beam end / g) at fixed v_ac (V; default the device's) from
+    """FEM FRC of p and q (beam end / g) at fixed v_ac (V), params' biases and spin, from
     freq_min_hz to freq_max_hz (default the ROM's +-3 % range), continued upwards from the ROM
     orbit at freq_min_hz mapped onto the beam. Points: stability and the n_dominant dominant
     multipliers; special points: folds etc. (SI, as rom.frc.frequency_response). A failed start
     or step ends the curve with its stop_reason (never an exception)."""
-    v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    v_ac = float(v_ac_v)
     if not math.isfinite(v_ac):
         raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
     if int(n_elements) != n_elements or n_elements < 1:

@@ -6,8 +6,8 @@ first harmonic of the drive force about the static equilibrium under V_DC,
 with M, K, D from exudyn's ComputeLinearizedSystem projected into the constraint null space
 (K includes the electrostatic softening of the static state) and F the drive electrode's force
 linearised in v_ac: the first harmonic of eps0 A (V_DC + v_ac cos w t)^2 / (2 (g - d_z)^2) at the
-CoM, 2 k V_DC v_ac / (g - d_z)^2 along the drive axis (the v_ac^2 terms, a static shift and a
-second harmonic, are v_ac / (4 V_DC) of it). The reference of the periodic orbit in the linear
+CoM, 2 k V_DC v_ac / (g - d_z)^2 along the drive axis, V_DC the drive electrode's bias (the
+v_ac^2 terms, a static shift and a second harmonic, are v_ac / (4 V_DC) of it). The reference of the periodic orbit in the linear
 limit (issue 10); at Omega != 0 the base frame turns and a linearisation about a static state
 does not apply.
 """
@@ -33,8 +33,13 @@ def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, 
     Raises ValueError if params.omega_rad_s != 0 or there is no static equilibrium."""
     if params.omega_rad_s != 0.0:
         raise ValueError(f"omega_rad_s = {params.omega_rad_s!r}: the linear harmonic response needs Omega = 0")
-    model = build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=0.0, v_dc_v=0.0, v_ac_v=0.0))
-    reached, v_last = march_voltage(model, 0.0, params.v_dc_v)
+    model = build_model(params.replace(v_dc_v=0.0, v_ac_v=0.0), FemOptions(n_elements=n_elements))
+    v_s, v_d = params.v_dc_v, params.v_dc_drive_v  # sense, drive electrode biases
+    top = max(abs(v_s), abs(v_d))
+    if v_s == v_d:
+        reached, v_last = march_voltage(model, 0.0, v_s)
+    else:
+        reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v_s) / top, abs(v_d) / top))
     if not reached:
         raise ValueError(f"v_dc_v = {params.v_dc_v!r}: no static equilibrium (stable branch ends near {v_last:.6g} V)")
     initial_to_current(model)
@@ -44,7 +49,7 @@ def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, 
     sd = model.mbs.systemData
     com = model.com_displacement_m()
     k_el = 0.5 * params.permittivity_f_m * params.electrode_area_m2
-    fz1 = 2.0 * k_el * params.v_dc_v * v_ac_v / (params.gap_m - com[2]) ** 2
+    fz1 = 2.0 * k_el * v_d * v_ac_v / (params.gap_m - com[2]) ** 2
     # generalized force of the CoM force: (dCoM_z/dq)^T fz, dCoM/dq by central differences of the
     # CoM position (step 1e-4 um: truncation and round-off both < 1e-9 relative)
     q0 = np.array(sd.GetODE2Coordinates())

@@ -77,14 +77,10 @@ class FemModelError(ValueError):
 
 @dataclass(frozen=True)
 class FemOptions:
-    """Build options. ``None`` takes the value from the DeviceParams (SI everywhere)."""
+    """Build options (SI). The operating point (spin, both electrode biases, v_ac) is the
+    DeviceParams' (another: ``params.replace(...)``); ``rotary_inertia`` None: the params'."""
 
     n_elements: int = 8
-    omega_rad_s: float | None = None      # base spin about x
-    v_dc_v: float | None = None           # both electrodes
-    v_dc_sense_v: float | None = None     # sense electrode only (None: v_dc_v)
-    v_dc_drive_v: float | None = None     # drive electrode only (None: v_dc_v)
-    v_ac_v: float | None = None           # drive electrode AC amplitude
     drive_freq_hz: float = 0.0            # Omega_e / (2 pi); 0 with v_ac: constant V_DC + v_ac
     electrostatics: bool = True
     damping: bool = True
@@ -97,10 +93,8 @@ class FemOptions:
     def __post_init__(self) -> None:
         if not isinstance(self.n_elements, (int, np.integer)) or self.n_elements < 1:
             raise FemModelError(f"n_elements = {self.n_elements!r}: must be an integer >= 1")
-        for name in ("omega_rad_s", "v_dc_v", "v_dc_sense_v", "v_dc_drive_v", "v_ac_v", "drive_freq_hz"):
-            v = getattr(self, name)
-            if v is not None and not math.isfinite(v):
-                raise FemModelError(f"{name} = {v!r}: must be finite")
+        if not math.isfinite(self.drive_freq_hz):
+            raise FemModelError(f"drive_freq_hz = {self.drive_freq_hz!r}: must be finite")
         if self.drive_freq_hz < 0:
             raise FemModelError(f"drive_freq_hz = {self.drive_freq_hz!r}: must be >= 0")
 
@@ -198,11 +192,9 @@ class FemModel:
         self.params = params
         self.options = options
         p, o = params, options
-        self.omega_rad_s = p.omega_rad_s if o.omega_rad_s is None else float(o.omega_rad_s)
-        self.v_dc_v = p.v_dc_v if o.v_dc_v is None else float(o.v_dc_v)
-        self.v_dc_sense_v = self.v_dc_v if o.v_dc_sense_v is None else float(o.v_dc_sense_v)
-        self.v_dc_drive_v = self.v_dc_v if o.v_dc_drive_v is None else float(o.v_dc_drive_v)
-        self.v_ac_v = p.v_ac_v if o.v_ac_v is None else float(o.v_ac_v)
+        self.omega_rad_s = p.omega_rad_s
+        self.v_dc_v = self.v_dc_sense_v = p.v_dc_v
+        self.v_dc_drive_v, self.v_ac_v = p.v_dc_drive_v, p.v_ac_v
         self.rotary_inertia = p.rotary_inertia if o.rotary_inertia is None else bool(o.rotary_inertia)
         self.n_elements = int(o.n_elements)
         self._keep: list = []  # symbolic functions must outlive the system
@@ -332,19 +324,14 @@ class FemModel:
             markerNumbers=[m0, self.com_marker], springForceUserFunction=uf))
 
     # --- parameters that change without rebuilding ----------------------------------
-    def set_voltages(self, v_dc_v: float, v_ac_v: float | None = None, *,
-                     v_dc_drive_v: float | None = None) -> None:
-        """Change V_DC (and v_ac) of the electrostatic forces in place: ``v_dc_v`` on the sense
-        electrode and, unless ``v_dc_drive_v`` gives its own, on the drive electrode."""
+    def set_voltages(self, v_dc_sense_v: float, v_dc_drive_v: float) -> None:
+        """Change the two electrode biases (V) of the electrostatic forces in place."""
         if not self.options.electrostatics:
             raise FemModelError("model built without electrostatics")
-        self.v_dc_v = self.v_dc_sense_v = float(v_dc_v)
-        self.v_dc_drive_v = self.v_dc_v if v_dc_drive_v is None else float(v_dc_drive_v)
+        self.v_dc_v = self.v_dc_sense_v = float(v_dc_sense_v)
+        self.v_dc_drive_v = float(v_dc_drive_v)
         self._sym["vdcs"].SetValue(self.v_dc_sense_v)
         self._sym["vdcd"].SetValue(self.v_dc_drive_v)
-        if v_ac_v is not None:
-            self.v_ac_v = float(v_ac_v)
-            self._sym["vac"].SetValue(self.v_ac_v)
 
     # --- outputs (SI) ------------------------------------------------------------------
     def base_angle(self, time_model: float | None = None) -> float:

@@ -62,11 +62,12 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
     return res, periods, restarted
 
 
-def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, model: str = "fem",
+def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: str = "fem",
                    n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                    rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
-    """The periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the device's) of the FEM
+    """The periodic orbit at ``freq_hz`` (Hz) and ``v_ac_v`` (V), at params' two biases and
+    spin, of the FEM
     (``n_elements``, ``steps_per_period``) or the ``n_modes``-mode ROM, started from ``start``
     (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
@@ -77,7 +78,7 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = 
         raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
     if model == "rom":
         return rom_periodic_orbit(params, freq_hz, v_ac_v, start, tol, max_periods, n_modes, rom_orbits)
-    v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    v_ac = float(v_ac_v)
     rom_orbits = finder_for(params, n_modes, rom_orbits)
     rom = rom_orbits.rom
     x_rom = start_state(rom_orbits, freq_hz, v_ac, start)

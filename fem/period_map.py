@@ -88,16 +88,16 @@ class PeriodMapValue:
 class FemPeriodMap:
     """P(z): one drive period of the FEM from the integrator state z (see the module docstring).
 
-    Built once for (params, freq_hz, v_ac_v, n_elements, steps_per_period); every call reuses
+    Built once for (params: spin and both biases, freq_hz, v_ac_v (V), n_elements,
+    steps_per_period); every call reuses
     the exudyn system. ``full_newton``: full instead of modified Newton in every step (lower
     noise, ~4x the cost; settable later, see MAP_NEWTON_RTOL). ``period_correction`` as in fem.transient.simulate (drive applied at
     freq_hz * integrator_frequency_ratio). ``evaluations`` counts the periods integrated.
     """
 
-    def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, n_elements: int = 8,
-                 steps_per_period: int = STEPS_PER_PERIOD, omega_rad_s: float | None = None,
-                 period_correction: bool = True, newton_rtol: float = MAP_NEWTON_RTOL,
-                 full_newton: bool = False):
+    def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
+                 steps_per_period: int = STEPS_PER_PERIOD, period_correction: bool = True,
+                 newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False):
         if not (math.isfinite(freq_hz) and freq_hz > 0):
             raise ValueError(f"freq_hz = {freq_hz!r}: must be finite and > 0")
         if int(steps_per_period) != steps_per_period or steps_per_period < 8:
@@ -106,8 +106,8 @@ class FemPeriodMap:
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
         self.excitation_hz = self.freq_hz * (integrator_frequency_ratio(steps_per_period)
                                              if period_correction else 1.0)
-        self.model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v,
-                                                    drive_freq_hz=self.excitation_hz, omega_rad_s=omega_rad_s))
+        self.model = build_model(params.replace(v_ac_v=v_ac_v),
+                                 FemOptions(n_elements=n_elements, drive_freq_hz=self.excitation_hz))
         self.period_model = U.to_model(1.0 / self.excitation_hz, "time")
         self.h = self.period_model / self.steps_per_period
         self.w_e = 2.0 * math.pi / self.period_model

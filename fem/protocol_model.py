@@ -1,8 +1,8 @@
 """The exudyn FEM behind the model protocol (gyroval.rom.interface): a thin wrapper of
 gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions.
 
-Operating points with two different electrode biases reach the statics and the transient;
-the frequencies and the periodic orbit need one V_DC (UsageError naming both biases otherwise).
+Operating points with two different electrode biases reach every analysis (statics,
+frequencies, transient, periodic orbit) through the combined DeviceParams (legacy_params).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class FemProtocolModel:
     def statics(self, op: OperatingPoint) -> Statics:
         """Static state under op's biases and the common-bias static pull-in (Omega = 0)."""
         params, n = legacy_params(self.device, op), self.elements
-        st = static_equilibrium(params, n_elements=n, v_dc_drive_v=op.v_dc_drive_v)
+        st = static_equilibrium(params, n_elements=n)
         pi = static_pullin(params, n_elements=n)
         details = {"pullin_voltage_v": pi.pullin_voltage_v, "pullin_bracket_v": pi.bracket_v,
                    "v_dc_v": op.v_dc_sense_v, "has_equilibrium": st.has_equilibrium,
@@ -57,14 +57,14 @@ class FemProtocolModel:
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
         with sense and drive as the ROM's pair). UsageError without a static equilibrium."""
-        params, n = legacy_params(self.device, op, "the FEM frequencies"), self.elements
+        params, n = legacy_params(self.device, op), self.elements
         if op.omega_rad_s == 0.0:
             try:
                 res = modes(params, n_elements=n)
             except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
                 if not str(exc).startswith("no static equilibrium"):
                     raise
-                raise UsageError(f"v_dc_v = {op.v_dc_v:g}: {exc}; FEM modes need V_DC below it") from None
+                raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
             details = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
         else:
             rd = ringdown(params, n_elements=n)
@@ -73,14 +73,16 @@ class FemProtocolModel:
             details = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
                        "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,
                        "wall_s": rd.wall_s, "fit_quality": rd.fit_quality, "fit_message": rd.fit_message}
-        details |= {"model": "fem", "elements": n, "omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_v}
+        details |= {"model": "fem", "elements": n, "omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_sense_v}
+        if not op.equal_biases:
+            details["v_dc_drive_v"] = op.v_dc_drive_v
         return Frequencies(details["sense_hz"], details["drive_hz"], details)
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
                   max_periods: int = 2000) -> Transient:
         """From rest, or (``start = 'linear'``) from the ROM's linear response mapped onto the
         beam (rest if that orbit nears the gap: rom.simulate.start_state)."""
-        params = legacy_params(self.device, op)  # V_DC = the sense bias; the drive one below
+        params = legacy_params(self.device, op)
         initial, begin = None, None
         if start == "linear":
             rom_model = RomModel(self.device, self.start_modes)
@@ -90,9 +92,8 @@ class FemProtocolModel:
             initial = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
         elif start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
-        res = simulate(params, freq_hz, n_elements=self.elements, initial=initial, max_periods=max_periods,
-                       steps_per_period=self.steps_per_period,
-                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
+        res = simulate(params, freq_hz, op.v_ac_v, n_elements=self.elements, initial=initial,
+                       max_periods=max_periods, steps_per_period=self.steps_per_period)
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
         outcome = outcome_of(res.outcome)
         details = {"outcome": outcome.value, "freq_hz": freq_hz, "periods": res.periods, "p_max": res.p_max,
@@ -104,7 +105,7 @@ class FemProtocolModel:
                          details)
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
-        params = legacy_params(self.device, op, "the FEM periodic orbit")
-        res = periodic_orbit(params, freq_hz, model="fem", n_elements=self.elements, start=start,
+        params = legacy_params(self.device, op)
+        res = periodic_orbit(params, freq_hz, op.v_ac_v, model="fem", n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, n_modes=self.start_modes)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements})

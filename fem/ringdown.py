@@ -50,21 +50,18 @@ class RingdownResult:
             self.steps_per_period)
 
 
-def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | None = None,
-             v_dc_v: float | None = None, periods: int = 120, steps_per_period: int = STEPS_PER_PERIOD,
-             kick: RomState = RomState(0.0, 0.0, 1.0, 1.0), samples_per_period: int = 12,
-             damping: bool = True, v_dc_drive_v: float | None = None) -> RingdownResult:
+def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
+             steps_per_period: int = STEPS_PER_PERIOD, kick: RomState = RomState(0.0, 0.0, 1.0, 1.0),
+             samples_per_period: int = 12, damping: bool = True) -> RingdownResult:
     """Free decay from the straight beam with initial velocities ``kick`` (dp/dt, dq/dt in 1/s,
-    scaled to ~1e-3 g amplitude) under V_DC; fits 2 damped sinusoids + offsets to p(t), q(t).
+    scaled to ~1e-3 g amplitude) at params' spin and biases (v_dc_v sense, v_dc_drive_v drive;
+    another: ``params.replace(...)``); fits 2 damped sinusoids + offsets to p(t), q(t).
     ``fit_quality`` says whether the record was long and undamped enough (:func:`fit_quality`)."""
-    om = params.omega_rad_s if omega_rad_s is None else float(omega_rad_s)
-    v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
+    v, vd = params.v_dc_v, params.v_dc_drive_v
     f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
     scale = 1e-3 * 2 * math.pi * f_ref
-    vd = v if v_dc_drive_v is None else float(v_dc_drive_v)   # the drive electrode's own bias
-    model = build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=om, v_dc_v=v, v_ac_v=0.0,
-                                           damping=damping, electrostatics=v != 0.0 or vd != 0.0,
-                                           v_dc_drive_v=vd))
+    model = build_model(params.replace(v_ac_v=0.0), FemOptions(n_elements=n_elements, damping=damping,
+                                                               electrostatics=v != 0.0 or vd != 0.0))
     set_initial_from_rom(model, RomState(kick.p, kick.q, kick.dp_dt * scale, kick.dq_dt * scale))
     period = U.to_model(1.0 / f_ref, "time")
     h = period / steps_per_period
@@ -94,8 +91,8 @@ def ringdown(params: DeviceParams, n_elements: int = 8, omega_rad_s: float | Non
     zeta = -poles.real / np.abs(poles)
     order = np.argsort(freqs)
     quality, message = fit_quality(freqs[order], zeta[order], periods / f_ref)
-    return RingdownResult(freqs[order], zeta[order], om, v, rms, n_elements, steps_per_period, wall,
-                          quality, message)
+    return RingdownResult(freqs[order], zeta[order], params.omega_rad_s, v, rms, n_elements, steps_per_period,
+                          wall, quality, message)
 
 
 #: Amplitude ratio (signal / kick) below which a decaying record carries no information for

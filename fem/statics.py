@@ -66,8 +66,9 @@ class StaticResult:
 
 
 def static_model(params: DeviceParams, n_elements: int) -> FemModel:
-    return build_model(params, FemOptions(n_elements=n_elements, omega_rad_s=0.0, v_dc_v=0.0, v_ac_v=0.0,
-                                          damping=False))
+    """The static model: Omega = 0, both biases and v_ac 0 (march_voltage raises them), no damping."""
+    return build_model(params.replace(omega_rad_s=0.0, v_dc_v=0.0, v_ac_v=0.0),
+                       FemOptions(n_elements=n_elements, damping=False))
 
 
 def march_voltage(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12, *,
@@ -77,7 +78,7 @@ def march_voltage(model: FemModel, v_from: float, v_to: float, max_halvings: int
     v_ok, dv = v_from, v_to - v_from
 
     def set_v(v: float) -> None:
-        model.set_voltages(v * scales[0], v_dc_drive_v=v * scales[1])
+        model.set_voltages(v * scales[0], v * scales[1])
     halvings = 0
     while v_ok < v_to:
         v_try = min(v_to, v_ok + dv)
@@ -113,18 +114,17 @@ def static_result(model: FemModel, v: float, ok: bool, reason: str = "") -> Stat
     return StaticResult(True, v, float(com[1]), float(com[2]), p, q, model.n_elements)
 
 
-def static_equilibrium(params: DeviceParams, n_elements: int = 8, v_dc_v: float | None = None, *,
-                       v_dc_drive_v: float | None = None) -> StaticResult:
-    """Stable static equilibrium under V_DC (default: params.v_dc_v) on the sense electrode and,
-    unless ``v_dc_drive_v`` gives its own bias, on the drive electrode. Unequal biases are
-    marched together (both scaled by one load factor)."""
-    v = params.v_dc_v if v_dc_v is None else float(v_dc_v)
+def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResult:
+    """Stable static equilibrium under params' biases: v_dc_v on the sense electrode,
+    v_dc_drive_v on the drive one (another bias: ``params.replace(v_dc_v=...)``). Unequal
+    biases are marched together (both scaled by one load factor)."""
+    v, v_d = params.v_dc_v, params.v_dc_drive_v
     model = static_model(params, n_elements)
-    if v_dc_drive_v is None or float(v_dc_drive_v) == v:
+    if v_d == v:
         reached, v_last = march_voltage(model, 0.0, abs(v))
     else:
-        top = max(abs(v), abs(float(v_dc_drive_v)))
-        reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(float(v_dc_drive_v)) / top))
+        top = max(abs(v), abs(v_d))
+        reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(v_d) / top))
         v_last *= abs(v) / top  # the sense bias reached
     if not reached:
         return static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable branch ends "
@@ -176,7 +176,7 @@ def static_pullin(params: DeviceParams, n_elements: int = 8, rtol: float = 1e-5,
     while (v_hi - v_lo) > rtol * v_hi:
         v_mid = 0.5 * (v_lo + v_hi)
         model.mbs.systemData.SetSystemState(state_lo, exu.ConfigurationType.Initial)
-        model.set_voltages(v_lo)
+        model.set_voltages(v_lo, v_lo)
         reached, v_last = march_voltage(model, v_lo, v_mid, max_halvings=4)
         solves += 1
         if reached:

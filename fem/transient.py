@@ -58,13 +58,13 @@ class TransientResult:
         return self.steps / self.wall_s if self.wall_s > 0 else math.nan
 
 
-def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, n_elements: int = 8,
+def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
              initial: RomState | FemState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
-             steady_periods: int = 5, omega_rad_s: float | None = None,
-             steady_estimate: str = "change", period_correction: bool = True,
-             v_dc_drive_v: float | None = None) -> TransientResult:
-    """Forced transient at drive frequency ``freq_hz`` from rest (straight, co-rotating beam,
+             steady_periods: int = 5, steady_estimate: str = "change",
+             period_correction: bool = True) -> TransientResult:
+    """Forced transient at drive frequency ``freq_hz`` (Hz) and drive amplitude ``v_ac_v`` (V)
+    at params' spin and biases (v_dc_v sense, v_dc_drive_v drive) from rest (straight, co-rotating beam,
     voltages switched on at t = 0), from a ROM state mapped onto the beam (RomState), or from
     the final state of an earlier run (FemState, e.g. the previous step of a sweep); stops at
     steady state, at dynamic pull-in, or after ``max_periods``. A run that ends on a period
@@ -97,7 +97,6 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     (docs/fem-model.md): FEM - ROM extrema 3.1e-4 -> 0.9e-4 of the amplitude at 1 V,
     34.70 kHz, and 2.9e-4 -> 0.75e-4 at 0.1 V at resonance. False reproduces the
     uncorrected runs. ``TransientResult.excitation_hz`` is the frequency actually applied.
-    ``v_dc_drive_v``: the drive electrode's own bias (params.v_dc_v stays the sense one).
 
     Work bound: ``steps_per_period`` is raised to resolve the stiffer first mode with
     STEPS_PER_MODE_PERIOD steps (:func:`first_mode_hz`; it matters below ~1.2 kHz on the
@@ -116,8 +115,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, 
     capped = max_periods > periods_cap
     run_periods = min(max_periods, periods_cap)
     f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
-    model = build_model(params, FemOptions(n_elements=n_elements, v_ac_v=v_ac_v, drive_freq_hz=f_exc,
-                                           omega_rad_s=omega_rad_s, v_dc_drive_v=v_dc_drive_v))
+    model = build_model(params.replace(v_ac_v=v_ac_v), FemOptions(n_elements=n_elements, drive_freq_hz=f_exc))
     if isinstance(initial, FemState):
         set_initial_from_fem(model, initial)
     elif initial is not None:

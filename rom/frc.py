@@ -163,10 +163,10 @@ def start_orbit(rom: GyroscopeROM, par: np.ndarray, disc, problem: PeriodicForce
         return u
 
 
-def frequency_response(rom: GyroscopeROM, v_ac_v: float | None = None,
-                       options: FrcOptions = FrcOptions()) -> FrcCurve:
-    """FRC of p and q in the excitation frequency at fixed v_ac (default: the device's)."""
-    v_ac = rom.params.v_ac_v if v_ac_v is None else float(v_ac_v)
+def frequency_response(rom: GyroscopeROM, v_ac_v: float, options: FrcOptions = FrcOptions()) -> FrcCurve:
+    """FRC of p and q in the excitation frequency at fixed v_ac (V), at the ROM's operating
+    point (its two biases and spin: rom.par)."""
+    v_ac = float(v_ac_v)
     if not np.isfinite(v_ac):
         raise UsageError(f"v_ac_v = {v_ac!r}: must be finite")
     lo_def, hi_def = default_range_hz(rom, options.span)
@@ -238,12 +238,13 @@ class FoldMap:
 
 
 def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, bounds_v: tuple[float, float] = (0.0, 2.0),
-             options: FrcOptions = FrcOptions(), fixed_vac_v: float | None = None) -> FoldMap:
+             options: FrcOptions = FrcOptions()) -> FoldMap:
     """Two-parameter continuation of the FRC's folds in (om_e, ``second``).
 
     The folds of the FRC at ``second = start_v`` are continued down to the cusp and up to
-    ``bounds_v[1]`` (volts). For ``second = "v_dc"`` the drive level is ``fixed_vac_v``
-    (default: the device's v_ac).
+    ``bounds_v[1]`` (volts). For ``second = "v_dc"`` the drive level is the ROM's v_ac
+    (rom.params.v_ac_v; another: ``rom.at_operating_point(v_ac_v=...)``); its drive-bias
+    offset v_dc_drive_v - v_dc_v stays fixed while v_dc moves.
     """
     if second not in ("v_ac", "v_dc"):
         raise UsageError(f"second = {second!r}: must be 'v_ac' or 'v_dc'")
@@ -255,9 +256,12 @@ def fold_map(rom: GyroscopeROM, second: str = "v_ac", start_v: float = 1.0, boun
     if second == "v_ac":
         curve = frequency_response(rom, start_v, options)
         fixed = {"v_dc_v": rom.params.v_dc_v}
+        if not rom.params.equal_biases:
+            fixed["v_dc_drive_v"] = rom.params.v_dc_drive_v
     else:
-        vac = rom.params.v_ac_v if fixed_vac_v is None else fixed_vac_v
-        curve = frequency_response(rom.at_operating_point(v_dc_v=start_v), vac, options)
+        vac, offset = rom.params.v_ac_v, rom.params.v_dc_drive_v - rom.params.v_dc_v
+        curve = frequency_response(rom.at_operating_point(v_dc_v=start_v, v_dc_drive_v=start_v + offset), vac,
+                                   options)
         fixed = {"v_ac_v": vac}
     if curve.branch is None:
         raise NoFoldError(second, start_v, curve.stop_reason)

@@ -15,7 +15,7 @@ from .errors import UsageError
 from .modal_matrices import plane_indices
 from .model import GyroscopeROM
 from .params import DeviceParams
-from .statics import static_equilibrium
+from .statics import static_state
 
 
 def gyroscopic_frequencies_om(rom: GyroscopeROM, k_t: np.ndarray) -> np.ndarray:
@@ -44,22 +44,21 @@ def plane_frequencies_om(rom: GyroscopeROM, k_t: np.ndarray) -> tuple[np.ndarray
     return out[0], out[1]
 
 
-def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None, *,
-                       v_dc_drive_v: float | None = None) -> dict[str, float]:
-    """Coupled (gyroscopic) and uncoupled first frequencies at the device's Omega and V_DC.
+def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None) -> dict[str, float]:
+    """Coupled (gyroscopic) and uncoupled first frequencies at the ROM's Omega and params' biases.
 
     Keys: ``sense_hz``, ``drive_hz`` (coupled modes nearer to each axis's uncoupled
     frequency), ``sense_uncoupled_hz``, ``drive_uncoupled_hz`` (Omega's gyroscopic
     coupling removed, spin softening and electrostatics kept), ``sense_mechanical_hz``,
     ``drive_mechanical_hz`` (Omega = 0, V_DC = 0: the exact beam + tip-body values).
     For N = 1 the closed form (F1); for N > 1 the eigenvalues of (F2), first pair.
-    ``v_dc_drive_v`` gives the drive electrode its own bias (params.v_dc_v stays the sense one).
+    Biases: params.v_dc_v on the sense electrode, params.v_dc_drive_v on the drive one (key
+    ``v_dc_drive_v`` added when they differ). ``rom``: a ROM of params' device (default: built).
     Raises ValueError when there is no stable static equilibrium.
     """
     rom = GyroscopeROM(params) if rom is None else rom
-    v_s = params.v_dc_v
-    v_d = v_s if v_dc_drive_v is None else float(v_dc_drive_v)
-    st = static_equilibrium(rom, v_s, v_dc_drive_v=v_d)
+    v_s, v_d = params.v_dc_v, params.v_dc_drive_v
+    st = static_state(rom, v_s, v_d)
     if not st.has_equilibrium:
         raise UsageError("; ".join(r for r in (st.sense.reason, st.drive.reason) if r))
     c = rom.coeffs
@@ -83,4 +82,4 @@ def linear_frequencies(params: DeviceParams, rom: GyroscopeROM | None = None, *,
         "drive_mechanical_hz": float(hz(np.sqrt(c.k_q / c.m_q))),
         "omega_rad_s": params.omega_rad_s,
         "v_dc_v": params.v_dc_v,
-    } | ({} if v_dc_drive_v is None else {"v_dc_drive_v": v_d})
+    } | ({} if params.equal_biases else {"v_dc_drive_v": v_d})

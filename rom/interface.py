@@ -21,7 +21,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .device import DEVICE_FIELDS, Device, OperatingPoint
+from .device import Device, OperatingPoint
 from .errors import UsageError
 from .params import DeviceParams
 
@@ -132,14 +132,9 @@ class Model(Protocol):
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit: ...
 
 
-def legacy_params(device: Device, op: OperatingPoint, what: str = "") -> DeviceParams:
-    """The combined DeviceParams of (device, op) for functions that take it. ``what`` given:
-    UsageError if the biases differ (that analysis needs one V_DC); else V_DC = the sense bias."""
-    if what and not op.equal_biases:
-        raise UsageError(f"v_dc_sense_v = {op.v_dc_sense_v!r} != v_dc_drive_v = {op.v_dc_drive_v!r}: {what} "
-                         "needs one V_DC on both electrodes")
-    return DeviceParams(**{k: getattr(device, k) for k in DEVICE_FIELDS}, v_dc_v=op.v_dc_sense_v,
-                        v_ac_v=op.v_ac_v, omega_rad_s=op.omega_rad_s)
+def legacy_params(device: Device, op: OperatingPoint) -> DeviceParams:
+    """The combined DeviceParams of (device, op) for functions that take it (both biases)."""
+    return DeviceParams.from_parts(device, op)
 
 
 def pair_sense_drive(low_hz: float, high_hz: float, reference: Frequencies) -> tuple[float, float]:
@@ -175,18 +170,18 @@ class RomModel:
         self._base = GyroscopeROM(legacy_params(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)), n_modes)
 
     def rom(self, op: OperatingPoint):
-        """The GyroscopeROM at op's spin (its legacy defaults: op's sense bias, v_ac)."""
-        return self._base.at_operating_point(omega_rad_s=op.omega_rad_s, v_dc_v=op.v_dc_sense_v, v_ac_v=op.v_ac_v)
+        """The GyroscopeROM at op (spin, both biases, v_ac)."""
+        return self._base.at_operating_point(omega_rad_s=op.omega_rad_s, v_dc_v=op.v_dc_sense_v,
+                                             v_dc_drive_v=op.v_dc_drive_v, v_ac_v=op.v_ac_v)
 
     def par(self, op: OperatingPoint, freq_hz: float) -> np.ndarray:
         """The ROM parameter vector (rom.model.PAR_NAMES) of op at excitation ``freq_hz``."""
-        return self.rom(op).par(freq_hz, op.v_ac_v, op.v_dc_sense_v, v_dc_sense_v=op.v_dc_sense_v,
-                                v_dc_drive_v=op.v_dc_drive_v)
+        return self.rom(op).par(freq_hz, op.v_ac_v)
 
     def statics(self, op: OperatingPoint) -> Statics:
         from .statics import static_equilibrium
 
-        st = static_equilibrium(self.rom(op), op.v_dc_sense_v, v_dc_drive_v=op.v_dc_drive_v)
+        st = static_equilibrium(self.rom(op))
         message = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
         details = {"pullin_voltage_v": st.pullin_voltage_v, "sense_pullin_voltage_v": st.sense.pullin_voltage_v,
                    "drive_pullin_voltage_v": st.drive.pullin_voltage_v,
@@ -203,8 +198,7 @@ class RomModel:
         """Raises UsageError without a stable static equilibrium (rom.frequencies)."""
         from .frequencies import linear_frequencies
 
-        res = linear_frequencies(legacy_params(self.device, op), self.rom(op),
-                                 v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
+        res = linear_frequencies(legacy_params(self.device, op), self.rom(op))
         return Frequencies(res["sense_hz"], res["drive_hz"], res)
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
@@ -223,6 +217,6 @@ class RomModel:
         """The ROM's orbit by Newton-Krylov on its flow (rom.orbit, any mode count)."""
         from .orbit import rom_periodic_orbit
 
-        res = rom_periodic_orbit(legacy_params(self.device, op, "the ROM periodic orbit"), freq_hz, start=start,
+        res = rom_periodic_orbit(legacy_params(self.device, op), freq_hz, op.v_ac_v, start=start,
                                  n_modes=self.n_modes)
         return orbit_from_summary(res, orbit_details(res))

@@ -25,7 +25,8 @@ N = 1 this is (R1-R2). The parameter vector ``par``, in the order ``PAR_NAMES`` 
     dv_sense  sense-electrode bias offset, V: V_s = v_dc + dv_sense
     dv_drive  drive-electrode bias offset, V: V_d = v_dc + dv_drive (+ v_ac cos)
 
-Equal biases are dv_sense = dv_drive = 0 (``par`` builds them so). A legacy 3-entry vector
+Equal biases are dv_sense = dv_drive = 0; ``par`` and ``par_at`` build v_dc = the sense bias,
+dv_sense = 0, dv_drive = V_d - V_s. A legacy 3-entry vector
 (om_e, v_ac, v_dc) is still accepted: it means the device's Om and equal biases.
 """
 
@@ -146,14 +147,16 @@ class GyroscopeROM:
 
     def at_operating_point(self, **changes: float) -> "GyroscopeROM":
         """The same coefficients at another operating point (``omega_rad_s``, ``v_dc_v``,
-        ``v_ac_v``); only Om = kappa Omega depends on it, the modes do not."""
-        bad = set(changes) - {"omega_rad_s", "v_dc_v", "v_ac_v"}
+        ``v_dc_drive_v``, ``v_ac_v``; ``v_dc_v`` alone sets both biases, as
+        DeviceParams.replace); only Om = kappa Omega depends on it, the modes do not."""
+        bad = set(changes) - {"omega_rad_s", "v_dc_v", "v_dc_drive_v", "v_ac_v"}
         if bad:
             raise UsageError(f"at_operating_point: {sorted(bad)} are not operating-point fields")
         other = copy.copy(self)
         other.params = self.params.replace(**changes)
-        other.coeffs = replace(self.coeffs, omega=self.coeffs.kappa_s * other.params.omega_rad_s)
-        other.system = system_matrices(self.modal, other.coeffs.omega)
+        if other.params.omega_rad_s != self.params.omega_rad_s:
+            other.coeffs = replace(self.coeffs, omega=self.coeffs.kappa_s * other.params.omega_rad_s)
+            other.system = system_matrices(self.modal, other.coeffs.omega)
         return other
 
     # --- units -------------------------------------------------------------------------
@@ -168,18 +171,22 @@ class GyroscopeROM:
     def hz_from_om(self, om: float | np.ndarray) -> float | np.ndarray:
         return np.asarray(om) / (2.0 * np.pi * self.kappa_s)
 
-    def par(self, freq_hz: float, v_ac_v: float | None = None, v_dc_v: float | None = None, *,
-            omega_rad_s: float | None = None, v_dc_sense_v: float | None = None,
-            v_dc_drive_v: float | None = None) -> np.ndarray:
-        """Parameter vector (PAR_NAMES), shape (6,). ``v_dc_v`` is the common bias (default the
-        device's); ``v_dc_sense_v``/``v_dc_drive_v`` set one electrode's bias (default v_dc_v);
-        ``omega_rad_s`` the spin (default the one the ROM was built at)."""
-        v_dc = self.params.v_dc_v if v_dc_v is None else float(v_dc_v)
-        dv_s = 0.0 if v_dc_sense_v is None else float(v_dc_sense_v) - v_dc
-        dv_d = 0.0 if v_dc_drive_v is None else float(v_dc_drive_v) - v_dc
-        om = self.coeffs.omega if omega_rad_s is None else self.kappa_s * float(omega_rad_s)
-        return np.array([self.om_from_hz(freq_hz), self.params.v_ac_v if v_ac_v is None else v_ac_v,
-                         v_dc, om, dv_s, dv_d], dtype=float)
+    def par(self, freq_hz: float, v_ac_v: float) -> np.ndarray:
+        """Parameter vector (PAR_NAMES), shape (6,), at the ROM's own operating point (its
+        params: sense bias v_dc_v, drive bias v_dc_drive_v; its spin) with drive amplitude
+        ``v_ac_v`` (V): (om_e, v_ac, V_s, Om, 0, V_d - V_s). Another operating point:
+        :meth:`par_at`, or the ROM :meth:`at_operating_point`."""
+        p = self.params
+        return self._par(freq_hz, v_ac_v, p.v_dc_v, p.v_dc_drive_v - p.v_dc_v, self.coeffs.omega)
+
+    def par_at(self, freq_hz: float, op) -> np.ndarray:
+        """Parameter vector (PAR_NAMES) of an OperatingPoint ``op`` (rom.device: both biases,
+        v_ac, spin) at excitation ``freq_hz`` (Hz): (om_e, v_ac, V_s, kappa Omega, 0, V_d - V_s)."""
+        return self._par(freq_hz, op.v_ac_v, op.v_dc_sense_v, op.v_dc_drive_v - op.v_dc_sense_v,
+                         self.kappa_s * float(op.omega_rad_s))
+
+    def _par(self, freq_hz: float, v_ac_v: float, v_s: float, dv_d: float, om: float) -> np.ndarray:
+        return np.array([self.om_from_hz(freq_hz), v_ac_v, float(v_s), om, 0.0, float(dv_d)], dtype=float)
 
     def unpack(self, par: np.ndarray) -> tuple:
         """(om_e, v_ac, V_s, V_d0, Om) from ``par``: V_s the sense bias, V_d0 the drive bias
@@ -287,23 +294,21 @@ class GyroscopeROM:
 
     # --- linear frequencies ---------------------------------------------------------------
     def linear_stiffness(self, p_static: float, q_static: float, v_dc_v: float,
-                         v_dc_drive_v: float | None = None) -> tuple[float, float]:
+                         v_dc_drive_v: float) -> tuple[float, float]:
         """First-mode tangent stiffnesses (k_p,eff, k_q,eff) about a static state (single-mode
         model), incl. centrifugal softening and the electrostatic negative stiffness
-        2 nu V^2 phiY^2/(1-u)^3; V = v_dc_v on the sense electrode and on the drive one
-        unless ``v_dc_drive_v`` is given."""
+        2 nu V^2 phiY^2/(1-u)^3; V = v_dc_v on the sense electrode, v_dc_drive_v on the drive one."""
         c = self.coeffs
-        v_d = v_dc_v if v_dc_drive_v is None else v_dc_drive_v
+        v_d = v_dc_drive_v
         kp = c.k_p - c.omega**2 * c.s_p - 2 * c.nu * v_dc_v**2 * c.phi_com**2 / (1 - c.phi_com * p_static) ** 3
         kq = c.k_q - c.omega**2 * c.s_q - 2 * c.nu * v_d**2 * c.psi_com**2 / (1 - c.psi_com * q_static) ** 3
         return kp, kq
 
-    def tangent_stiffness(self, z_static: np.ndarray, v_dc_v: float,
-                          v_dc_drive_v: float | None = None) -> np.ndarray:
+    def tangent_stiffness(self, z_static: np.ndarray, v_dc_v: float, v_dc_drive_v: float) -> np.ndarray:
         """K - Om^2 S - sum 2 nu V^2 e e^T / (1-u)^3 about a static state z (2N,): (2N, 2N);
         V as in :meth:`linear_stiffness`."""
         s, nu = self.system, self.coeffs.nu
-        v_d = v_dc_v if v_dc_drive_v is None else v_dc_drive_v
+        v_d = v_dc_drive_v
         _, _, u_s, u_d = self._forces(np.asarray(z_static, dtype=float))
         return (s.stiff - 2 * nu * (v_dc_v**2 * np.outer(s.e_s, s.e_s) / (1 - u_s) ** 3
                                     + v_d**2 * np.outer(s.e_d, s.e_d) / (1 - u_d) ** 3))

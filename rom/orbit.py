@@ -134,12 +134,13 @@ def solver_outcome(outcome: str) -> str:
     return {"solver-failure": "failed"}.get(outcome, outcome)
 
 
-def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, start: str = "rom-upper",
+def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, start: str = "rom-upper",
                        tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                        rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
-    """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the
-    device's), by Newton-Krylov on its one-period flow from ``start`` (see STARTS)."""
-    v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
+    """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and ``v_ac_v`` (V) at
+    params' biases (sense v_dc_v, drive v_dc_drive_v) and spin, by Newton-Krylov on its
+    one-period flow from ``start`` (see STARTS)."""
+    v_ac = float(v_ac_v)
     rom_orbits = finder_for(params, n_modes, rom_orbits)
     rom = rom_orbits.rom
     x_rom = start_state(rom_orbits, freq_hz, v_ac, start)

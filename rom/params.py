@@ -36,12 +36,28 @@ _LEGACY_ORDER = ("beam_length_m", "beam_width_m", "beam_thickness_m", "tip_lengt
 @dataclass(frozen=True)
 class DeviceParams(Device):
     """The gyroscope: geometry, material, electrodes and operating point (SI). The combined
-    legacy view of a :class:`Device` and an :class:`OperatingPoint` with one V_DC on both
-    electrodes (``.device``, ``.operating``, ``from_parts``); validated as a Device is."""
+    view of a :class:`Device` and an :class:`OperatingPoint` (``.device``, ``.operating``,
+    ``from_parts``); validated as a Device is.
 
-    v_dc_v: float = field(default=10.0, metadata=_spec("DC bias on both electrodes", "float"))
+    V_DC per electrode, defaulting to one value: ``v_dc_v`` is the sense electrode's bias and
+    the drive electrode's too unless ``v_dc_drive_v`` gives its own (``DeviceParams(v_dc_v=10,
+    v_dc_drive_v=12)``). ``replace(v_dc_v=...)`` without ``v_dc_drive_v`` sets both biases."""
+
+    v_dc_v: float = field(default=10.0, metadata=_spec("DC bias on the sense electrode (and the drive one "
+                                                       "unless v_dc_drive_v is given)", "float"))
     v_ac_v: float = field(default=0.1, metadata=_spec("AC amplitude on the drive electrode", "float"))
     omega_rad_s: float = field(default=100.0, metadata=_spec("base spin rate Omega about x", "float"))
+    v_dc_drive_v: float = field(default=None, metadata=_spec("DC bias on the drive electrode (default: v_dc_v)",
+                                                             "float"))
+
+    def __post_init__(self) -> None:
+        if self.v_dc_drive_v is None:  # one value on both electrodes
+            object.__setattr__(self, "v_dc_drive_v", self.v_dc_v)
+        super().__post_init__()
+
+    @property
+    def equal_biases(self) -> bool:
+        return self.v_dc_v == self.v_dc_drive_v
 
     # --- the two parts -----------------------------------------------------------------
     @property
@@ -51,28 +67,35 @@ class DeviceParams(Device):
 
     @property
     def operating(self) -> OperatingPoint:
-        """How it is run: V_DC on both electrodes, v_ac, Omega."""
-        return OperatingPoint(self.v_dc_v, v_ac_v=self.v_ac_v, omega_rad_s=self.omega_rad_s)
+        """How it is run: the two electrode biases (one V_DC if equal), v_ac, Omega."""
+        if self.equal_biases:
+            return OperatingPoint(self.v_dc_v, v_ac_v=self.v_ac_v, omega_rad_s=self.omega_rad_s)
+        return OperatingPoint(v_dc_sense_v=self.v_dc_v, v_dc_drive_v=self.v_dc_drive_v, v_ac_v=self.v_ac_v,
+                              omega_rad_s=self.omega_rad_s)
 
     @classmethod
     def from_parts(cls, device: Device, op: OperatingPoint) -> "DeviceParams":
-        """The combined view; the operating point must have one bias on both electrodes."""
-        if not op.equal_biases:
-            raise ParameterError(f"v_dc_sense_v = {op.v_dc_sense_v!r} != v_dc_drive_v = {op.v_dc_drive_v!r}: "
-                                 "DeviceParams holds one V_DC; use the Device and OperatingPoint")
-        return cls(**device.to_dict(), v_dc_v=op.v_dc_sense_v, v_ac_v=op.v_ac_v, omega_rad_s=op.omega_rad_s)
+        """The combined view: v_dc_v = the sense bias, v_dc_drive_v = the drive bias."""
+        return cls(**device.to_dict(), v_dc_v=op.v_dc_sense_v, v_ac_v=op.v_ac_v, omega_rad_s=op.omega_rad_s,
+                   v_dc_drive_v=op.v_dc_drive_v)
 
     # --- conversion ----------------------------------------------------------------
     def replace(self, **changes: Any) -> "DeviceParams":
-        """A copy with some fields changed (validated)."""
+        """A copy with some fields changed (validated); ``v_dc_v`` without ``v_dc_drive_v``
+        sets both electrode biases."""
         check_known(changes, _FIELD_NAMES)
+        if "v_dc_v" in changes and "v_dc_drive_v" not in changes:
+            changes = changes | {"v_dc_drive_v": changes["v_dc_v"]}
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in _LEGACY_ORDER}
+        """The fields in their historical order; ``v_dc_drive_v`` (last) only when the
+        drive bias differs from v_dc_v (equal biases: exactly today's keys)."""
+        out = {name: getattr(self, name) for name in _LEGACY_ORDER}
+        return out if self.equal_biases else out | {"v_dc_drive_v": self.v_dc_drive_v}
 
     def to_toml(self) -> str:
-        """TOML text in exactly the format :func:`load_params` reads."""
+        """TOML text in exactly the format :func:`load_params` reads (one [device] table)."""
         return tomli_w.dumps({"device": self.to_dict()})
 
     @classmethod
@@ -129,25 +152,47 @@ def default_params() -> DeviceParams:
 def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:
     """Read a TOML file (``[device]`` and ``[operating]`` tables, or today's one ``[device]``
     table holding the operating point too), apply overrides (None: keep), validate. The
-    combined view: the file must give one V_DC for both electrodes (else :func:`load_device`)."""
+    combined view of :func:`load_device` (both electrode biases)."""
     device, op = load_device(path, **overrides)
     return DeviceParams.from_parts(device, op)
 
 
 def load_device(path: str | Path | Any, **overrides: Any) -> tuple[Device, OperatingPoint]:
     """(Device, OperatingPoint) from a TOML file as :func:`load_params` reads it. Overrides may
-    be any Device field or operating key (``v_dc_v`` sets both electrode biases)."""
+    be any Device field or operating key: ``v_dc_v`` sets both electrode biases, then
+    ``v_dc_sense_v`` / ``v_dc_drive_v`` one electrode's (the other keeps its bias)."""
     dev, op = _tables(path)
-    for key, value in overrides.items():
-        if value is None:
-            continue
-        check_known([key], _FIELD_NAMES + OPERATING_KEYS[1:])
-        if key == "v_dc_v":
-            op = {k: v for k, v in op.items() if k not in ("v_dc_sense_v", "v_dc_drive_v")}
-        (op if key in OPERATING_KEYS else dev)[key] = value
+    given = {k: v for k, v in overrides.items() if v is not None}
+    check_known(given, _FIELD_NAMES + OPERATING_KEYS[1:])
+    if "v_dc_v" in given:
+        op = {k: v for k, v in op.items() if k not in ("v_dc_sense_v", "v_dc_drive_v")} | {"v_dc_v": given["v_dc_v"]}
+    op = _per_electrode(op, path)
+    for key, value in given.items():
+        if key != "v_dc_v":
+            (op if key in OPERATING_KEYS else dev)[key] = value
     device = Device.from_dict(dev)
     _check_file_lengths(device, path)
-    return device, OperatingPoint.from_dict(op)
+    return device, OperatingPoint.from_dict(_one_bias(op))
+
+
+def _per_electrode(op: dict[str, Any], path: Any) -> dict[str, Any]:
+    """The operating keys with a bias per electrode: ``v_dc_v`` is the default of both
+    (DeviceParams' vocabulary: ``v_dc_v`` with ``v_dc_drive_v`` is sense + drive)."""
+    if "v_dc_v" not in op:
+        return dict(op)
+    if "v_dc_sense_v" in op:
+        raise ParameterError(f"parameter file '{path}': v_dc_v = {op['v_dc_v']!r} with v_dc_sense_v = "
+                             f"{op['v_dc_sense_v']!r}: give one bias for both electrodes or the two biases")
+    rest = {k: v for k, v in op.items() if k != "v_dc_v"}
+    return {"v_dc_sense_v": op["v_dc_v"], "v_dc_drive_v": op.get("v_dc_drive_v", op["v_dc_v"])} | rest
+
+
+def _one_bias(op: dict[str, Any]) -> dict[str, Any]:
+    """Equal electrode biases as one ``v_dc_v`` (OperatingPoint takes one or both)."""
+    if "v_dc_sense_v" in op and op.get("v_dc_sense_v") == op.get("v_dc_drive_v"):
+        rest = {k: v for k, v in op.items() if k not in ("v_dc_sense_v", "v_dc_drive_v")}
+        return {"v_dc_v": op["v_dc_sense_v"]} | rest
+    return op
 
 
 def _tables(path: str | Path | Any) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -43,13 +43,13 @@ POINTS_PER_RANGE = 40
 
 @dataclass(frozen=True)
 class RateOptions:
-    """Rates (rad/s), drive (Hz, V; None: the drive resonance at the operating point, the
-    device's v_ac) and collocation mesh of a rate response."""
+    """Drive amplitude (V), rates (rad/s), drive frequency (Hz; None: the drive resonance at
+    the operating point) and collocation mesh of a rate response."""
 
+    v_ac_v: float
     omega_max_rad_s: float = 100.0
     fit_max_rad_s: float | None = None      # default: omega_max_rad_s
     freq_hz: float | None = None
-    v_ac_v: float | None = None
     ntst: int = 40
     ncol: int = 5
 
@@ -61,7 +61,7 @@ class RateOptions:
             raise UsageError(f"--fit-max = {fit!r}: must be in (0, --omega-max = {self.omega_max_rad_s!r}] rad/s")
         if self.freq_hz is not None and not (np.isfinite(self.freq_hz) and self.freq_hz > 0):
             raise UsageError(f"--freq-hz = {self.freq_hz!r}: must be a positive frequency in Hz")
-        if self.v_ac_v is not None and not np.isfinite(self.v_ac_v):
+        if not np.isfinite(self.v_ac_v):
             raise UsageError(f"--vac = {self.v_ac_v!r}: must be finite")
 
 
@@ -147,13 +147,14 @@ def nonlinearity_ppm(omega: np.ndarray, amp: np.ndarray, slope: float) -> float:
     return float(np.max(np.abs(amp - slope * omega)) / (abs(slope) * np.max(omega)) * 1e6)
 
 
-def rate_response(rom: GyroscopeROM, options: RateOptions = RateOptions()) -> RateResponse:
-    """Sense response against Omega in [0, omega_max] by continuation in ``om`` (see module)."""
+def rate_response(rom: GyroscopeROM, options: RateOptions) -> RateResponse:
+    """Sense response against Omega in [0, omega_max] by continuation in ``om`` (see module),
+    at the ROM's two biases."""
     f = options.freq_hz or linear_frequencies(rom.params, rom)["drive_hz"]
-    v_ac = rom.params.v_ac_v if options.v_ac_v is None else float(options.v_ac_v)
+    v_ac = float(options.v_ac_v)
     fit_max = options.fit_max_rad_s or options.omega_max_rad_s
     problem, disc = gyroscope_problem(rom), Collocation(ntst=options.ntst, m=options.ncol)
-    par0 = rom.par(f, v_ac, omega_rad_s=0.0)
+    par0 = rom.par_at(f, rom.params.operating.replace(v_ac_v=v_ac, omega_rad_s=0.0))
     t0 = time.perf_counter()
     try:
         u0 = start_orbit(rom, par0, disc, problem)

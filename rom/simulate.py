@@ -169,15 +169,15 @@ def _extrema(sol, t0: float, t1: float, k: int, n_dof: int = 2) -> tuple[float, 
     return max(vals), min(vals)
 
 
-def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float | None = None,
-                    v_dc_v: float | None = None, x0: np.ndarray | None = None,
+def simulate_steady(rom: GyroscopeROM, freq_hz: float, v_ac_v: float, x0: np.ndarray | None = None,
                     options: SimulationOptions = SimulationOptions()) -> SteadyState:
-    """Integrate the forced ROM at ``freq_hz`` until steady state (or pull-in), from ``x0``
-    or else from ``options.start`` (:func:`start_state`: a linear start too near the gap is
+    """Integrate the forced ROM at ``freq_hz`` (Hz) and drive amplitude ``v_ac_v`` (V) at the
+    ROM's operating point (its biases and spin: rom.par) until steady state (or pull-in), from
+    ``x0`` or else from ``options.start`` (:func:`start_state`: a linear start too near the gap is
     replaced by rest; ``start_replaced`` and the message say so)."""
     if not np.isfinite(freq_hz) or freq_hz <= 0:
         raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite positive frequency")
-    return simulate_par(rom, freq_hz, rom.par(freq_hz, v_ac_v, v_dc_v), x0, options)
+    return simulate_par(rom, freq_hz, rom.par(freq_hz, v_ac_v), x0, options)
 
 
 def simulate_par(rom: GyroscopeROM, freq_hz: float, par: np.ndarray, x0: np.ndarray | None = None,
@@ -268,8 +268,7 @@ def _rest_state(rom: GyroscopeROM, par: np.ndarray) -> np.ndarray:
     return np.concatenate([st.coordinates(), np.zeros(rom.n_dof)])
 
 
-def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float | None = None,
-                    v_dc_v: float | None = None,
+def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float,
                     options: SimulationOptions = SimulationOptions()) -> list[SteadyState]:
     """Stepped sweep: each frequency starts from the previous steady state (the order of
     ``freqs_hz`` sets the direction, up or down), the first from ``options.start``.
@@ -277,7 +276,7 @@ def frequency_sweep(rom: GyroscopeROM, freqs_hz: np.ndarray, v_ac_v: float | Non
     out: list[SteadyState] = []
     x = None
     for f in np.asarray(freqs_hz, dtype=float):
-        res = simulate_steady(rom, float(f), v_ac_v, v_dc_v, x0=x, options=options)
+        res = simulate_steady(rom, float(f), v_ac_v, x0=x, options=options)
         out.append(res)
         if res.outcome == "pull-in":
             break

@@ -96,13 +96,16 @@ def _axis(rom: GyroscopeROM, axis: str, v_dc_v: float) -> AxisStatics:
                        modal=tuple(float(a) for a in modal))
 
 
-def static_equilibrium(rom: GyroscopeROM, v_dc_v: float | None = None, *,
-                       v_dc_drive_v: float | None = None) -> StaticResult:
-    """Stable static state under V_DC (default: the device's V_DC) on the sense electrode and,
-    unless ``v_dc_drive_v`` gives the drive electrode its own bias, on the drive one too."""
-    v = rom.params.v_dc_v if v_dc_v is None else float(v_dc_v)
-    v_d = v if v_dc_drive_v is None else float(v_dc_drive_v)
-    return StaticResult(sense=_axis(rom, "sense", v), drive=_axis(rom, "drive", v_d))
+def static_equilibrium(rom: GyroscopeROM) -> StaticResult:
+    """Stable static state at the ROM's operating point: its params' sense bias v_dc_v and
+    drive bias v_dc_drive_v (another bias: ``rom.at_operating_point(v_dc_v=...)``)."""
+    return static_state(rom, rom.params.v_dc_v, rom.params.v_dc_drive_v)
+
+
+def static_state(rom: GyroscopeROM, v_dc_sense_v: float, v_dc_drive_v: float) -> StaticResult:
+    """Stable static state under explicit electrode biases (V), each plane under its own (S1)."""
+    return StaticResult(sense=_axis(rom, "sense", float(v_dc_sense_v)),
+                        drive=_axis(rom, "drive", float(v_dc_drive_v)))
 
 
 def static_equilibrium_at(rom: GyroscopeROM, par: np.ndarray) -> tuple[GyroscopeROM, StaticResult]:
@@ -111,7 +114,7 @@ def static_equilibrium_at(rom: GyroscopeROM, par: np.ndarray) -> tuple[Gyroscope
     _, _, v_s, v_d, om = rom.unpack(par)
     if om != rom.coeffs.omega:
         rom = rom.at_operating_point(omega_rad_s=float(om) / rom.kappa_s)
-    return rom, static_equilibrium(rom, float(v_s), v_dc_drive_v=float(v_d))
+    return rom, static_state(rom, float(v_s), float(v_d))
 
 
 def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float, higher=()) -> np.ndarray:

@@ -48,16 +48,21 @@ class TuneResult:
         return asdict(self)     # points as dicts
 
 
+def held_bias_v(rom: GyroscopeROM, sweep: str) -> float:
+    """The held electrode's bias (V): the drive bias when the sense one is swept, else the sense bias."""
+    return rom.params.v_dc_drive_v if sweep == "sense" else rom.params.v_dc_v
+
+
 def biases(rom: GyroscopeROM, sweep: str, v: float) -> tuple[float, float]:
-    """(sense, drive) biases with the swept electrode at v and the other at the device's V_DC."""
-    held = rom.params.v_dc_v
+    """(sense, drive) biases with the swept electrode at v and the other at its own bias."""
+    held = held_bias_v(rom, sweep)
     return (v, held) if sweep == "sense" else (held, v)
 
 
 def frequencies_at(rom: GyroscopeROM, sweep: str, v: float) -> dict[str, float]:
     """linear_frequencies with the swept electrode at v (V)."""
     vs, vd = biases(rom, sweep, v)
-    return linear_frequencies(rom.params.replace(v_dc_v=vs), rom, v_dc_drive_v=vd)
+    return linear_frequencies(rom.params.replace(v_dc_v=vs, v_dc_drive_v=vd), rom)
 
 
 def _point(rom: GyroscopeROM, sweep: str, v: float) -> TunePoint:
@@ -77,10 +82,11 @@ def matching_bias(difference, v_lo: float, v_hi: float) -> float | None:
 
 def tune(rom: GyroscopeROM, sweep: str = "drive", v_from: float | None = None, v_to: float | None = None,
          n_points: int = 41) -> TuneResult:
-    """Sweep one bias over [v_from, v_to] (default 0.9 .. 1.1 V_DC) with the other at V_DC."""
+    """Sweep one bias over [v_from, v_to] (default 0.9 .. 1.1 of the held bias) with the other
+    electrode at its own bias (held_bias_v)."""
     if sweep not in SWEEPS:
         raise UsageError(f"--sweep = {sweep!r}: must be one of {', '.join(SWEEPS)}")
-    v0 = rom.params.v_dc_v
+    v0 = held_bias_v(rom, sweep)
     lo = 0.9 * v0 if v_from is None else float(v_from)
     hi = 1.1 * v0 if v_to is None else float(v_to)
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo < hi):

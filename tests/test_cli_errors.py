@@ -203,7 +203,7 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
     seen = {}
 
     def record(fold_map, what, rom, second, **kw):
-        seen[second] = kw.get("fixed_vac_v")
+        seen[second] = rom.params.v_ac_v  # the v_dc map's drive level: its ROM's v_ac
         if second == "v_dc":
             raise Stop
 
@@ -212,7 +212,7 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
         argv = ["folds", "--vac-max", "1.5", "--out", str(tmp_path / "f")] + (["--vac", vac] if vac else [])
         with pytest.raises(Stop):
             main(argv)
-        assert seen == {"v_ac": None, "v_dc": expected}
+        assert seen["v_dc"] == expected
 
 
 def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):

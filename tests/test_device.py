@@ -51,8 +51,9 @@ def test_legacy_view_splits_and_joins():
     assert DeviceParams.from_parts(p.device, p.operating) == p
     assert p.tip_mass_kg == p.device.tip_mass_kg  # derived quantities shared
     assert list(p.to_dict())[12:15] == ["v_dc_v", "v_ac_v", "omega_rad_s"]  # the historical key order
-    with pytest.raises(ParameterError, match="DeviceParams holds one V_DC"):
-        DeviceParams.from_parts(p.device, OperatingPoint(v_dc_sense_v=1.0, v_dc_drive_v=2.0))
+    # two biases: the combined view holds both (v_dc_v the sense one; tests/test_bias_everywhere.py)
+    two = DeviceParams.from_parts(p.device, OperatingPoint(v_dc_sense_v=1.0, v_dc_drive_v=2.0))
+    assert (two.v_dc_v, two.v_dc_drive_v) == (1.0, 2.0) and two.operating.v_dc_drive_v == 2.0
 
 
 def test_two_table_file_and_todays_single_table_file_load_the_same(tmp_path):
@@ -70,8 +71,7 @@ def test_two_table_file_and_todays_single_table_file_load_the_same(tmp_path):
     d2, op2 = load_device(split, quality_factor=100.0, v_ac_v=0.3)
     assert d2.quality_factor == 100.0 and (op2.v_dc_sense_v, op2.v_dc_drive_v, op2.v_ac_v) == (12.0, 8.0, 0.3)
     assert load_device(split, v_dc_v=5.0)[1] == OperatingPoint(5.0, v_ac_v=0.1, omega_rad_s=100.0)
-    with pytest.raises(ParameterError, match="holds one V_DC"):
-        load_params(split)
+    assert (load_params(split).v_dc_v, load_params(split).v_dc_drive_v) == (12.0, 8.0)
 
 
 def test_operating_key_in_both_tables_is_a_clear_error(tmp_path):

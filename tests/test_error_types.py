@@ -1,7 +1,6 @@
 """Issue 11: rom/ and fem/ raise NumericalFailure for solver failures and UsageError for bad
 input (the console maps the types, no guessing from file paths); "no fold" is NoFoldError."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -25,7 +24,7 @@ def test_solver_failures_are_numerical_failures_and_still_runtime_errors():
 @pytest.mark.parametrize("make", [
     lambda: GyroscopeROM(P, n_modes=0),
     lambda: SimulationOptions(start="sideways"),
-    lambda: simulate_steady(GyroscopeROM(P), -1.0),
+    lambda: simulate_steady(GyroscopeROM(P), -1.0, 0.1),
     lambda: FrcOptions(span=0.7),
 ])
 def test_bad_input_is_a_usage_error(make):
@@ -45,7 +44,7 @@ def test_frc_near_static_pullin_is_a_curve_not_a_traceback():
     # V_DC = 38 V, 1.5 V below the static pull-in 39.55 V: Newton from the linear response
     # fails in the variational integration (FloatingPointError); the homotopy from v_ac = 0
     # reaches the orbit, the FRC is a result (its points stay inside the gap limit)
-    rom = GyroscopeROM(dataclasses.replace(P, v_dc_v=38.0))
+    rom = GyroscopeROM(P.replace(v_dc_v=38.0))
     c = frequency_response(rom, 0.1)
     assert len(c.points) > 10 and not c.stop_reason.startswith("no orbit")
     reach = [max(rom.com_max_bound(c.branch.xmax[k, :2], c.branch.xmin[k, :2])) for k in range(len(c.points))]

@@ -19,14 +19,14 @@ def test_each_electrode_bias_loads_its_own_axis():
     # 2 elements. The planes are statically independent up to geometric coupling ~(w/L)^2 ~ 1e-8:
     # under (V_s, V_d) = (12, 6) V the sense deflection is the one under 12 V on both electrodes
     # and the drive deflection the one under 6 V (measured agreement 2e-8; bound 1e-6)
-    split = fem_static(DEVICE, 2, 12.0, v_dc_drive_v=6.0)
-    at12, at6 = fem_static(DEVICE, 2, 12.0), fem_static(DEVICE, 2, 6.0)
+    split = fem_static(DEVICE.replace(v_dc_v=12.0, v_dc_drive_v=6.0), 2)
+    at12, at6 = fem_static(DEVICE.replace(v_dc_v=12.0), 2), fem_static(DEVICE.replace(v_dc_v=6.0), 2)
     assert split.has_equilibrium
     assert split.sense_deflection_m == pytest.approx(at12.sense_deflection_m, rel=1e-6)
     assert split.drive_deflection_m == pytest.approx(at6.drive_deflection_m, rel=1e-6)
     assert split.drive_deflection_m < 0.5 * split.sense_deflection_m  # (6/12)^2 of the load, softer
     # second model: the ROM with the same two biases, within the 2-element mesh error (2.3e-3)
-    rom = rom_static(GyroscopeROM(DEVICE), 12.0, v_dc_drive_v=6.0)
+    rom = rom_static(GyroscopeROM(DEVICE.replace(v_dc_v=12.0, v_dc_drive_v=6.0)))
     assert split.sense_deflection_m == pytest.approx(rom.sense.deflection_m, rel=5e-3)
     assert split.drive_deflection_m == pytest.approx(rom.drive.deflection_m, rel=5e-3)
 
@@ -34,7 +34,8 @@ def test_each_electrode_bias_loads_its_own_axis():
 def test_rom_statics_with_two_biases_solve_the_static_equations():
     # second method: the (R5) right-hand side at rest under par's two biases vanishes
     base = GyroscopeROM(DeviceParams(), n_modes=2)
-    par = base.par(30_000.0, 0.0, 10.0, v_dc_sense_v=13.0, v_dc_drive_v=4.0)
+    par = base.par_at(30_000.0, OperatingPoint(v_dc_sense_v=13.0, v_dc_drive_v=4.0, v_ac_v=0.0,
+                                                 omega_rad_s=base.params.omega_rad_s))
     rom, st = static_equilibrium_at(base, par)
     x = np.concatenate([st.coordinates(), np.zeros(rom.n_dof)])
     acc = rom.rhs(0.0, x, par)[rom.n_dof:]
@@ -47,9 +48,9 @@ def test_undriven_fem_transient_settles_on_the_two_bias_static_state():
     # second method: v_ac = 0 at Q = 5 from rest (settles in ~30 periods) ends on the static state
     # the statics find under the same (12 V, 6 V); measured agreement 5e-10 (steady_rtol 1e-5 of
     # the 1e-3 floor on the mean: the rule of rom.steady)
-    low_q = DEVICE.replace(quality_factor=5.0, v_dc_v=12.0, v_ac_v=0.0)
-    tr = fem_transient(low_q, 30_000.0, n_elements=2, max_periods=400, v_dc_drive_v=6.0)
-    st = fem_static(low_q, 2, v_dc_drive_v=6.0)
+    low_q = DEVICE.replace(quality_factor=5.0, v_dc_v=12.0, v_dc_drive_v=6.0, v_ac_v=0.0)
+    tr = fem_transient(low_q, 30_000.0, low_q.v_ac_v, n_elements=2, max_periods=400)
+    st = fem_static(low_q, 2)
     assert tr.outcome == "steady"
     assert tr.p_max == pytest.approx(st.p, rel=1e-7) and tr.q_min == pytest.approx(st.q, rel=1e-7)
     # the same through the model protocol (an OperatingPoint with two biases)

@@ -21,7 +21,7 @@ def test_pure_spin_keeps_beam_straight_and_dissipates_nothing(omega_rad_s):
     # rigid spin about the clamp axis: no strain rate, so stiffness-proportional material
     # damping does no work; deflections stay at round-off (1e-12 g) and the tip body's
     # spin at Omega (1e-12 relative) over 20 periods of the first mode
-    model = build_model(P, n_elements=8, omega_rad_s=omega_rad_s, electrostatics=False, damping=True)
+    model = build_model(P.replace(omega_rad_s=omega_rad_s), n_elements=8, electrostatics=False, damping=True)
     h = 28.4 / 100  # us, 100 steps per first-mode period
     model.mbs.SolveDynamic(an.dynamic_settings(8, h, 2000))
     p, q = model.pq()
@@ -37,7 +37,7 @@ def test_pure_spin_keeps_beam_straight_and_dissipates_nothing(omega_rad_s):
 def test_quality_factor_from_free_decay():
     # beta = 1/(Q sqrt(w_s w_d)) gives each first mode Q within 1.3e-4; generalized-alpha
     # (rho_inf 0.9) adds numerical damping O((w h)^3); required 1 %
-    r = an.ringdown(P, 8, omega_rad_s=0.0, v_dc_v=0.0, periods=50, steps_per_period=300)
+    r = an.ringdown(P.replace(omega_rad_s=0.0, v_dc_v=0.0), 8, periods=50, steps_per_period=300)
     assert r.fit_rms < 1e-6
     assert r.quality_factors == pytest.approx([P.quality_factor] * 2, rel=1e-2)
 
@@ -47,8 +47,8 @@ def test_ringdown_frequencies_match_eigen_with_integrator_shift():
     # Omega = 0, V_DC = 0: damped frequency = eigenfrequency sqrt(1 - zeta^2) times the
     # generalized-alpha period error; measured -1.228e-5 at 600 steps/period against
     # -(w h)^2/12 - zeta^2/2 = -1.226e-5; checked to 5e-7 of the frequency
-    ev = an.modes(P, 8, v_dc_v=0.0)
-    r = an.ringdown(P, 8, omega_rad_s=0.0, v_dc_v=0.0, periods=100, steps_per_period=600)
+    ev = an.modes(P.replace(v_dc_v=0.0), 8)
+    r = an.ringdown(P.replace(omega_rad_s=0.0, v_dc_v=0.0), 8, periods=100, steps_per_period=600)
     shift = (2 * math.pi / 600) ** 2 / 12
     for f, z, f0 in zip(r.frequencies_hz, r.damping_ratios, (ev.sense_hz, ev.drive_hz)):
         assert f / math.sqrt(1 - z**2) * (1 + shift) == pytest.approx(f0, rel=5e-7)
@@ -74,9 +74,9 @@ def test_low_drive_far_from_resonance_matches_rom():
     # with the ROM's to TOL_AMP (see docs/fem-model.md for the measured value)
     rom = GyroscopeROM(P)
     f = 0.8 * 35180.0
-    ref = simulate_steady(rom, f)
+    ref = simulate_steady(rom, f, P.v_ac_v)
     x, k = ref.state, rom.kappa_s
-    fem = an.simulate(P, f, n_elements=8, initial=an.RomState(x[0], x[1], x[2] / k, x[3] / k),
+    fem = an.simulate(P, f, P.v_ac_v, n_elements=8, initial=an.RomState(x[0], x[1], x[2] / k, x[3] / k),
                       max_periods=60, min_periods=10, steps_per_period=300, steady_rtol=1e-4)
     assert fem.outcome in ("steady", "max-periods")
     amp_fem, amp_rom = fem.q_max - fem.q_min, ref.q_max - ref.q_min

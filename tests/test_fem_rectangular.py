@@ -108,7 +108,7 @@ def test_analytic_jacobian_equals_numerical(monkeypatch):
     # against exudyn's own numerical differentiation of its force user function (built without
     # the Jacobian function); entries are up to 1.7e8, round-off of the differences ~1e-5
     p = _device(1.05)
-    opts = an.FemOptions(n_elements=2, omega_rad_s=5e4, electrostatics=False)
+    p, opts = p.replace(omega_rad_s=5e4), an.FemOptions(n_elements=2, electrostatics=False)
     analytic = an.build_model(p, opts)
 
     def add_without_jacobian(self, mbs, nodes):
@@ -146,7 +146,7 @@ def test_quality_factor_of_each_plane():
     # one beta per plane (beta_d E I_y through the correction): each first mode has Q = 200;
     # generalized-alpha (rho_inf 0.9) shifts it by < 1e-4 (measured 200.013 / 200.014); 1e-3
     # fails the square beam's shared beta (Q off by -+2.4 % at a/b = 1.05)
-    r = an.ringdown(_device(1.05), 4, omega_rad_s=0.0, v_dc_v=0.0, periods=50, steps_per_period=300)
+    r = an.ringdown(_device(1.05).replace(omega_rad_s=0.0, v_dc_v=0.0), 4, periods=50, steps_per_period=300)
     assert r.quality_factors == pytest.approx([200.0, 200.0], rel=1e-3)
 
 

@@ -75,7 +75,7 @@ def test_rotary_inertia_elements_sum_to_global_matrix():
 
 
 def _free_run(refresh: bool, steps: int = 2000):
-    model = build_model(P, n_elements=8, v_ac_v=0.1, drive_freq_hz=34850.0)
+    model = build_model(P.replace(v_ac_v=0.1), n_elements=8, drive_freq_hz=34850.0)
     an.set_initial_from_rom(model, an.RomState(0.0, 0.0, 1e3, 1e3))
     ss = an.dynamic_settings(8, 1e6 / 35180.0 / an.STEPS_PER_PERIOD, steps)
     if refresh:

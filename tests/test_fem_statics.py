@@ -45,6 +45,6 @@ def test_static_pullin_within_half_percent():
 
 
 def test_above_pullin_no_equilibrium():
-    st = an.static_equilibrium(P, 4, v_dc_v=45.0)
+    st = an.static_equilibrium(P.replace(v_dc_v=45.0), 4)
     assert not st.has_equilibrium
     assert "no static equilibrium" in st.reason and math.isnan(st.sense_deflection_m)

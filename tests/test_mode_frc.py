@@ -43,7 +43,7 @@ def _reference():
         f = linear_frequencies(p, GyroscopeROM(p, n_modes=3))
         lin["rows"].append({"omega_rad_s": 0.0, "v_dc_v": v, "fem_sense_hz": f["sense_hz"],
                             "fem_drive_hz": f["drive_hz"], "method": "eigen"})
-    stat = {"rows": [{"v_dc_v": v, "fem_sense_deflection_m": static_equilibrium(rom3, v).sense.deflection_m}
+    stat = {"rows": [{"v_dc_v": v, "fem_sense_deflection_m": static_equilibrium(rom3.at_operating_point(v_dc_v=v)).sense.deflection_m}
                      for v in (10.0, 30.0)], "fem_pullin_v": static_equilibrium(rom3).pullin_voltage_v}
     fem_lin = linear_frequencies(P, rom3)["drive_hz"]
     checks = []

@@ -23,7 +23,7 @@ def _fd(fun, x, h):
 @pytest.mark.parametrize("t", [0.0, 0.37, 5.1])
 def test_jacobians_against_central_differences(t):
     x = np.array([0.12, -0.31, 0.05, -0.2])
-    par = ROM.par(35_000.0, 0.8, 11.0)
+    par = ROM.at_operating_point(v_dc_v=11.0).par(35_000.0, 0.8)
     jx = _fd(lambda y: ROM.rhs(t, y, par), x, np.full(4, 1e-6))
     np.testing.assert_allclose(ROM.jac_x(t, x, par), jx, rtol=1e-7, atol=1e-10)  # O(h^2) FD error
     jp = _fd(lambda pp: ROM.rhs(t, x, pp), par, np.full(len(par), 1e-6))
@@ -82,7 +82,7 @@ def test_axisymmetric_rotor_whirl_frequencies(rotary, j11_zero):
     root = np.sqrt((om * jp) ** 2 + 4 * c.m_p * c.k_p)
     w_fwd, w_bwd = (om * jp + root) / (2 * c.m_p), (om * jp - root) / (2 * c.m_p)
     expected = sorted([abs(w_fwd - om), abs(w_bwd - om)])
-    kp, kq = rom.linear_stiffness(0.0, 0.0, 0.0)
+    kp, kq = rom.linear_stiffness(0.0, 0.0, 0.0, 0.0)
     got = sorted(rom.coupled_frequencies_om(kp, kq))
     np.testing.assert_allclose(got, expected, rtol=1e-12)  # same quadratic, solved two ways
     if j11_zero and not rotary:
@@ -134,7 +134,7 @@ def test_stacked_evaluation_equals_pointwise():
     rng = np.random.default_rng(1)
     t = rng.uniform(0, 10, 7)
     X = rng.uniform(-0.3, 0.3, (4, 7))
-    par = ROM.par(34_900.0, 1.0, 10.0)
+    par = ROM.par(34_900.0, 1.0)
     for fun, shape in ((ROM.rhs, (4,)), (ROM.jac_x, (4, 4)), (ROM.jac_par, (4, len(par))), (ROM.jac_t, (4,))):
         stacked = fun(t, X, par)
         assert stacked.shape == shape + (7,)

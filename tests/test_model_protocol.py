@@ -45,7 +45,7 @@ def test_rom_through_the_protocol_is_todays_rom_exactly(n_modes):
     assert fr.details == linear_frequencies(PARAMS, rom)
     # a transient: 40 periods at 30 kHz from the linear start
     tr = model.transient(OP, 30_000.0, max_periods=40)
-    old = simulate_steady(rom, 30_000.0, options=SimulationOptions(max_periods=40))
+    old = simulate_steady(rom, 30_000.0, OP.v_ac_v, options=SimulationOptions(max_periods=40))
     assert tr.details == old.to_dict() | {"v_ac_v": OP.v_ac_v, "model": "rom"}
     assert tr.outcome.value == old.outcome
 
@@ -69,7 +69,7 @@ def test_rom_operating_point_is_passed_at_evaluation():
 
 def test_rom_orbit_through_the_protocol():
     res = RomModel(DEVICE).periodic_orbit(OP.replace(v_ac_v=1.0), 34_669.114, "rom-unstable")
-    old = summary_orbit(PARAMS.replace(v_ac_v=1.0), 34_669.114, model="rom", start="rom-unstable")
+    old = summary_orbit(PARAMS.replace(v_ac_v=1.0), 34_669.114, 1.0, model="rom", start="rom-unstable")
     assert res.outcome is Outcome.CONVERGED and res.stable is False  # the middle branch: unstable
     assert res.q_max == old.q_max and res.residual == old.residual
     np.testing.assert_array_equal(res.multipliers, old.multipliers)
@@ -92,20 +92,17 @@ def test_fem_through_the_protocol_on_two_elements():
     # a 3-period transient from the ROM's linear start: the same run as the FEM function's
     tr = fem.transient(OP, 30_000.0, max_periods=3)
     rom_model = GyroscopeROM(PARAMS)
-    x = start_state(rom_model, rom_model.par(30_000.0), "linear").x
-    old = fem_simulate(PARAMS, 30_000.0, n_elements=2, max_periods=3,
+    x = start_state(rom_model, rom_model.par(30_000.0, OP.v_ac_v), "linear").x
+    old = fem_simulate(PARAMS, 30_000.0, OP.v_ac_v, n_elements=2, max_periods=3,
                        initial=RomState(x[0], x[1], x[2] / rom_model.kappa_s, x[3] / rom_model.kappa_s))
     assert tr.outcome is outcome_of(old.outcome) is Outcome.NOT_CONVERGED  # 3 periods: not yet steady
     assert (tr.p_max, tr.q_max, tr.periods) == (old.p_max, old.q_max, 3)
 
 
-def test_fem_analyses_needing_one_bias_say_so():
+def test_fem_statics_take_both_biases():
+    # (the frequencies and the periodic orbit take them too: tests/test_bias_everywhere.py)
     fem = FemProtocolModel(DEVICE, elements=2)
     split = OperatingPoint(v_dc_sense_v=12.0, v_dc_drive_v=6.0, omega_rad_s=0.0)
-    with pytest.raises(UsageError, match=r"v_dc_sense_v = 12.0 != v_dc_drive_v = 6.0: the FEM frequencies"):
-        fem.frequencies(split)
-    with pytest.raises(UsageError, match="the FEM periodic orbit needs one V_DC"):
-        fem.periodic_orbit(split, 34_700.0)
     st = fem.statics(split)  # the statics take both biases
     assert st.details["v_dc_drive_v"] == 6.0 and st.drive_deflection_m < st.sense_deflection_m
     with pytest.raises(UsageError, match="elements = 0"):

@@ -32,7 +32,7 @@ def test_linear_frequencies_at_zero_voltage_are_the_exact_ones():
     # both planes (rom.modes, root-solved); agreement to eigen-solve rounding (measured 1e-14)
     params = DEFAULT.replace(v_dc_v=0.0)
     rom = GyroscopeROM(params, n_modes=3)
-    w = gyroscopic_frequencies_om(rom, rom.tangent_stiffness(np.zeros(6), 0.0))
+    w = gyroscopic_frequencies_om(rom, rom.tangent_stiffness(np.zeros(6), 0.0, 0.0))
     exact = first_frequencies_hz(params, 3)
     np.testing.assert_allclose(rom.hz_from_om(w), np.sort(np.concatenate([exact["sense"], exact["drive"]])),
                                rtol=1e-10)
@@ -43,8 +43,8 @@ def test_general_eigen_solve_reproduces_the_single_mode_quartic():
     params = DeviceParams(omega_rad_s=2e4)  # spin large enough to split the pair visibly
     rom = GyroscopeROM(params)
     st = static_equilibrium(rom)
-    kp, kq = rom.linear_stiffness(st.sense.coordinate, st.drive.coordinate, params.v_dc_v)
-    w = gyroscopic_frequencies_om(rom, rom.tangent_stiffness(st.coordinates(), params.v_dc_v))
+    kp, kq = rom.linear_stiffness(st.sense.coordinate, st.drive.coordinate, params.v_dc_v, params.v_dc_v)
+    w = gyroscopic_frequencies_om(rom, rom.tangent_stiffness(st.coordinates(), params.v_dc_v, params.v_dc_v))
     np.testing.assert_allclose(w, sorted(rom.coupled_frequencies_om(kp, kq)), rtol=1e-12)
 
 
@@ -89,7 +89,7 @@ def test_stacked_evaluation_equals_pointwise_n2():
     rng = np.random.default_rng(1)
     t = rng.uniform(0, 10, 5)
     X = rng.uniform(-0.1, 0.1, (8, 5))
-    par = rom.par(34_900.0, 1.0, 10.0)
+    par = rom.par(34_900.0, 1.0)
     for fun, shape in ((rom.rhs, (8,)), (rom.jac_x, (8, 8)), (rom.jac_par, (8, len(par))), (rom.jac_t, (8,))):
         stacked = fun(t, X, par)
         assert stacked.shape == shape + (5,)
@@ -99,7 +99,7 @@ def test_stacked_evaluation_equals_pointwise_n2():
 
 def test_n_mode_static_state_solves_the_equations_and_folds_at_one_third():
     rom = GyroscopeROM(DeviceParams(), n_modes=3)
-    st = static_equilibrium(rom, 30.0)
+    st = static_equilibrium(rom.at_operating_point(v_dc_v=30.0))
     z = st.coordinates()
     res = static_residual(rom, z[0], z[1], 30.0, z[2:])
     assert np.max(np.abs(res)) < 1e-12 * np.max(np.abs(rom.system.acc_disp @ z))  # rounding
@@ -107,12 +107,12 @@ def test_n_mode_static_state_solves_the_equations_and_folds_at_one_third():
     # fold: the tangent stiffness of the 2N-dimensional static problem becomes singular at V_PI
     v_pi = st.pullin_voltage_v
     for v, small in ((0.9 * v_pi, False), (v_pi * (1 - 1e-8), True)):
-        s = static_equilibrium(rom, v)
-        lam = np.linalg.eigvalsh(rom.tangent_stiffness(s.coordinates(), v))
+        s = static_equilibrium(rom.at_operating_point(v_dc_v=v))
+        lam = np.linalg.eigvalsh(rom.tangent_stiffness(s.coordinates(), v, v))
         ratio = lam[0] / rom.coeffs.k_q
         # near the fold the lowest eigenvalue ~ sqrt(V_PI - V): 1e-4 at 1e-8 below (measured 2.7e-4)
         assert (abs(ratio) < 1e-3) if small else (ratio > 0.1)
-    assert not static_equilibrium(rom, v_pi * (1 + 1e-9)).has_equilibrium
+    assert not static_equilibrium(rom.at_operating_point(v_dc_v=v_pi * (1 + 1e-9))).has_equilibrium
 
 
 def _exact_com_deflection_m(params: DeviceParams, axis: str, v: float) -> float:
@@ -138,7 +138,7 @@ def test_statics_converge_to_the_closed_form_beam(params, volts):
             errs = [static_equilibrium(rom).__getattribute__(axis).pullin_voltage_v
                     / beam_pullin_voltage_v(params, axis) - 1]
             for v in volts:
-                got = getattr(static_equilibrium(rom, v), axis).deflection_m
+                got = getattr(static_equilibrium(rom.at_operating_point(v_dc_v=v)), axis).deflection_m
                 errs.append(got / _exact_com_deflection_m(params, axis, v) - 1)
             errors[n, axis] = np.array(errs)
             assert errs[0] > 0 and all(e < 0 for e in errs[1:])  # a Ritz model is stiffer: V_PI high

@@ -46,7 +46,7 @@ def test_frequencies_and_statics_identical(name):
     for key, value in linear_frequencies(DEVICES[name], rom).items():
         assert value == pytest.approx(ref["frequencies"][key], rel=RTOL), key
     for v, want in ref["static"].items():
-        st = static_equilibrium(rom, float(v))
+        st = static_equilibrium(rom.at_operating_point(v_dc_v=float(v)))
         assert st.has_equilibrium == want["has_equilibrium"]
         assert st.pullin_voltage_v == pytest.approx(want["pullin_voltage_v"], rel=RTOL)
         got = {"sense_deflection_m": st.sense.deflection_m, "drive_deflection_m": st.drive.deflection_m,

@@ -26,16 +26,16 @@ def test_fem_low_drive_frequency_resolves_the_first_mode_and_stays_steady():
     # (1.7 per first-mode period) Newton jumped to 0.91 g in step 7, "pull-in after 0 periods".
     # Physics: 100 Hz is 350x below the first mode, the response is quasi-static.
     rom = GyroscopeROM(P)
-    x = linear_response_state(rom, rom.par(100.0))
+    x = linear_response_state(rom, rom.par(100.0, rom.params.v_ac_v))
     nd = rom.n_dof
     ini = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
-    r = simulate(P, 100.0, n_elements=8, initial=ini, max_periods=2, min_periods=2)
+    r = simulate(P, 100.0, P.v_ac_v, n_elements=8, initial=ini, max_periods=2, min_periods=2)
     assert r.outcome == "max-periods" and r.periods == 2
     assert r.steps_per_period >= STEPS_PER_MODE_PERIOD * first_mode_hz(P) / 100.0
     # quasi-static: the ROM's orbit over one period from its linear start (the drive's 0.1 V
     # swings q by 2 %); FEM (8 elements) and single-mode ROM statics differ by 4.4e-4
     # relative (measured), 2e-3 bounds that with room
-    rom_ext = orbit_extrema(rom, x, rom.par(100.0))
+    rom_ext = orbit_extrema(rom, x, rom.par(100.0, rom.params.v_ac_v))
     assert r.p_max == pytest.approx(rom_ext["p_max"], rel=2e-3)
     assert r.q_max == pytest.approx(rom_ext["q_max"], rel=2e-3)
     assert r.q_min == pytest.approx(rom_ext["q_min"], rel=2e-3)
@@ -47,11 +47,11 @@ def test_rom_linear_start_beyond_the_gap_is_replaced_by_rest():
     p = dataclasses.replace(P, quality_factor=2.0e4)
     rom = GyroscopeROM(p)
     f = linear_frequencies(p)["sense_hz"]
-    s = start_state(rom, rom.par(f), "linear")
+    s = start_state(rom, rom.par(f, rom.params.v_ac_v), "linear")
     assert s.replaced == "rest" and "replaced by rest" in s.message
-    rest = start_state(rom, rom.par(f), "rest")
+    rest = start_state(rom, rom.par(f, rom.params.v_ac_v), "rest")
     np.testing.assert_array_equal(s.x, rest.x)
-    r = simulate_steady(rom, f, options=SimulationOptions(max_periods=40))
+    r = simulate_steady(rom, f, p.v_ac_v, options=SimulationOptions(max_periods=40))
     assert r.start_replaced == "rest" and r.to_dict()["start_replaced"] == "rest"
     assert r.outcome != "pull-in"
     # bounded, from rest: far inside the gap after 40 periods (0.07 g measured)
@@ -61,9 +61,9 @@ def test_rom_linear_start_beyond_the_gap_is_replaced_by_rest():
 def test_rom_linear_start_inside_the_gap_is_kept():
     rom = GyroscopeROM(P)
     f = linear_frequencies(P)["sense_hz"]
-    s = start_state(rom, rom.par(f), "linear")
+    s = start_state(rom, rom.par(f, rom.params.v_ac_v), "linear")
     assert s.replaced == "" and s.message == ""
-    np.testing.assert_array_equal(s.x, linear_response_state(rom, rom.par(f)))
+    np.testing.assert_array_equal(s.x, linear_response_state(rom, rom.par(f, rom.params.v_ac_v)))
 
 
 def test_rom_vac_zero_is_the_static_equilibrium():
@@ -117,7 +117,7 @@ def test_fem_no_pullin_below_the_search_bound_is_a_result():
     assert not r.has_pullin and np.isnan(r.pullin_voltage_v)
     assert r.bracket_v == (20.0, np.inf) and r.message == "no pull-in below 20 V"
     # the state reported is the static equilibrium at 20 V (same solver, same march: 1e-9)
-    st = fem_static(P, n_elements=2, v_dc_v=20.0)
+    st = fem_static(P.replace(v_dc_v=20.0), n_elements=2)
     assert r.sense_deflection_m == pytest.approx(st.sense_deflection_m, rel=1e-6)
     full = static_pullin(P, n_elements=2)
     # 8 elements: 39.50309 V (docs/fem-model.md); 2 elements 39.50344 V, mesh error 9e-6

@@ -23,7 +23,7 @@ def closed_form(rom0: GyroscopeROM, freq_hz: float, v_ac: float, omega: float) -
     rom = rom0.at_operating_point(omega_rad_s=omega)
     c, st = rom.coeffs, static_equilibrium(rom)
     p0, q0 = st.sense.coordinate, st.drive.coordinate
-    kp, kq = rom.linear_stiffness(p0, q0, rom.params.v_dc_v)
+    kp, kq = rom.linear_stiffness(p0, q0, rom.params.v_dc_v, rom.params.v_dc_drive_v)
     w, g = float(rom.om_from_hz(freq_hz)), c.gyro * c.omega
     hp, hq = kp - w * w * c.m_p + 1j * w * c.c_p, kq - w * w * c.m_q + 1j * w * c.c_q
     f = 2 * c.nu * c.psi_com * rom.params.v_dc_v * v_ac / (1 - c.psi_com * q0) ** 2
@@ -64,7 +64,7 @@ def test_default_drive_and_nonlinearity_at_operating_levels():
     # Omega 100 rad/s); the gyroscopic coupling (split 8.6 -> 33 Hz over 0..100 rad/s) bends the
     # response: measured 1.06e4 ppm at 0.1 V over 0..100 rad/s, 1458 ppm at 1 V over 0..50 rad/s
     from gyroval.rom.frequencies import linear_frequencies
-    r = rate_response(ROM, RateOptions(omega_max_rad_s=100.0))
+    r = rate_response(ROM, RateOptions(ROM.params.v_ac_v, omega_max_rad_s=100.0))
     assert r.freq_hz == pytest.approx(linear_frequencies(ROM.params, ROM)["drive_hz"], rel=1e-15)
     assert r.stop_reason == "parameter bound reached" and all(p.stable for p in r.points)
     assert 5e3 < r.nonlinearity_ppm < 2e4
@@ -87,7 +87,7 @@ def test_fit_definitions_by_hand():
                                         ({"freq_hz": 0.0}, "--freq-hz"), ({"v_ac_v": float("nan")}, "--vac")])
 def test_bad_options_name_the_field(kw, needle):
     with pytest.raises(UsageError, match=needle):
-        RateOptions(**kw)
+        RateOptions(**({"v_ac_v": 0.1} | kw))
 
 
 def test_cli_rate_json_keys_and_files(tmp_path, capsys):
@@ -99,7 +99,7 @@ def test_cli_rate_json_keys_and_files(tmp_path, capsys):
     for key in ("omega_rad_s", "sense_amplitude_m", "sense_phase_rad", "drive_amplitude_m", "stable"):
         assert key in d["points"][1]
     # the same scale factor as the library call (the CLI adds nothing to the physics)
-    r = rate_response(ROM, RateOptions(omega_max_rad_s=20.0))
+    r = rate_response(ROM, RateOptions(ROM.params.v_ac_v, omega_max_rad_s=20.0))
     assert d["scale_factor_m_per_rad_s"] == pytest.approx(r.scale_factor_m_per_rad_s, rel=1e-12)
     assert (tmp_path / "rate.png").stat().st_size > 0 and (tmp_path / "rate.csv").read_text().count("\n") > 20
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from gyroval.rom.device import OperatingPoint
 from gyroval.rom.model import PAR_INDEX, PAR_NAMES, GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
@@ -31,7 +32,7 @@ def test_jacobians_at_unequal_biases_and_other_spin(rom, t):
     # Om 300x the device's (centrifugal and gyroscopic terms visible), sense 12 V, drive 8.5 V
     rng = np.random.default_rng(3)
     x = 0.1 * rng.standard_normal(rom.state_size)
-    par = rom.par(35_000.0, 0.8, 10.0, omega_rad_s=3e4, v_dc_sense_v=12.0, v_dc_drive_v=8.5)
+    par = rom.par_at(35_000.0, OperatingPoint(v_dc_sense_v=12.0, v_dc_drive_v=8.5, v_ac_v=0.8, omega_rad_s=3e4))
     # central differences at h = 1e-6: truncation ~h^2 |f'''|, rounding ~1e-16 |f| / h, both
     # < 1e-8 of each Jacobian's largest entry, plus the rounding floor 1e-9 max|f| (> eps |f| / h)
     floor = 1e-9 * np.max(np.abs(rom.rhs(t, x, par)))
@@ -53,7 +54,7 @@ def test_jacobians_at_unequal_biases_and_other_spin(rom, t):
 def test_equal_biases_reproduce_the_legacy_parameter_vector():
     # dv = 0 and the device's Om: the same arithmetic as the 3-entry (om_e, v_ac, v_dc) vector
     x = np.array([0.12, -0.31, 0.05, -0.2])
-    par = ROM1.par(35_000.0, 0.8, 11.0)
+    par = ROM1.at_operating_point(v_dc_v=11.0).par(35_000.0, 0.8)
     legacy = par[:3]
     assert par[PAR_INDEX["om"]] == ROM1.coeffs.omega and par[4] == par[5] == 0.0
     for t in (0.0, 0.37):
@@ -67,8 +68,8 @@ def test_spin_in_par_matches_a_rom_built_at_that_spin(rom):
     # second method: at_operating_point rebuilds the system matrices at Om (K - Om^2 S, C - Om Gy)
     x = 0.1 * np.random.default_rng(5).standard_normal(rom.state_size)
     other = rom.at_operating_point(omega_rad_s=2e4)
-    par = rom.par(35_000.0, 0.8, 10.0, omega_rad_s=2e4)
-    ref = other.rhs(0.3, x, other.par(35_000.0, 0.8, 10.0))
+    par = rom.par_at(35_000.0, OperatingPoint(10.0, v_ac_v=0.8, omega_rad_s=2e4))
+    ref = other.rhs(0.3, x, other.par(35_000.0, 0.8))
     np.testing.assert_allclose(rom.rhs(0.3, x, par), ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
 
 
@@ -76,8 +77,9 @@ def test_each_bias_loads_its_own_electrode():
     # N = 1 (diagonal mass): the sense force sits in the p row only, the drive force in the q row,
     # so (V_s, V_d) gives the p row of a common bias V_s and the q row of a common bias V_d
     x = np.array([0.05, 0.08, 0.0, 0.0])
-    par = ROM1.par(35_000.0, 0.3, 10.0, v_dc_sense_v=14.0, v_dc_drive_v=6.0)
+    par = ROM1.par_at(35_000.0, OperatingPoint(v_dc_sense_v=14.0, v_dc_drive_v=6.0, v_ac_v=0.3,
+                                               omega_rad_s=ROM1.params.omega_rad_s))
     f = ROM1.rhs(0.2, x, par)
-    assert f[2] == pytest.approx(ROM1.rhs(0.2, x, ROM1.par(35_000.0, 0.3, 14.0))[2], rel=1e-14)
-    assert f[3] == pytest.approx(ROM1.rhs(0.2, x, ROM1.par(35_000.0, 0.3, 6.0))[3], rel=1e-14)
-    assert f[2] != pytest.approx(ROM1.rhs(0.2, x, ROM1.par(35_000.0, 0.3, 10.0))[2], rel=1e-6)
+    assert f[2] == pytest.approx(ROM1.rhs(0.2, x, ROM1.at_operating_point(v_dc_v=14.0).par(35_000.0, 0.3))[2], rel=1e-14)
+    assert f[3] == pytest.approx(ROM1.rhs(0.2, x, ROM1.at_operating_point(v_dc_v=6.0).par(35_000.0, 0.3))[3], rel=1e-14)
+    assert f[2] != pytest.approx(ROM1.rhs(0.2, x, ROM1.par(35_000.0, 0.3))[2], rel=1e-6)

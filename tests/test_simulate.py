@@ -41,14 +41,14 @@ def test_detected_steady_state_is_periodic():
 def test_dynamic_pullin_below_static_pullin():
     v_pi = static_equilibrium(ROM).pullin_voltage_v
     # 30 V DC (0.76 V_PI) + 10 V AC: the static state exists, the driven orbit ring-up from rest collapses
-    assert static_equilibrium(ROM, 30.0).has_equilibrium and 30.0 < v_pi
-    res = simulate_steady(ROM, 33_000.0, v_ac_v=10.0, v_dc_v=30.0, options=SimulationOptions(start="rest"))
+    assert static_equilibrium(ROM.at_operating_point(v_dc_v=30.0)).has_equilibrium and 30.0 < v_pi
+    res = simulate_steady(ROM.at_operating_point(v_dc_v=30.0), 33_000.0, v_ac_v=10.0, options=SimulationOptions(start="rest"))
     assert res.outcome == "pull-in"
     assert "gap closed" in res.message
 
 
 def test_above_static_pullin_collapses():
-    res = simulate_steady(ROM, 34_000.0, v_ac_v=0.1, v_dc_v=45.0)
+    res = simulate_steady(ROM.at_operating_point(v_dc_v=45.0), 34_000.0, v_ac_v=0.1)
     assert res.outcome == "pull-in"
 
 
@@ -61,7 +61,7 @@ def test_bad_options(kw, msg):
 
 def test_bad_frequency():
     with pytest.raises(ValueError, match="freq_hz"):
-        simulate_steady(ROM, -5.0)
+        simulate_steady(ROM, -5.0, 0.1)
 
 
 def test_steady_estimate_has_the_free_decay_as_its_ratio_floor():

@@ -37,7 +37,7 @@ def test_pullin_is_the_fold_of_the_static_branch():
     assert lo == pytest.approx(v_pi, rel=1e-5)  # Newton struggles near the fold (sqrt singularity)
     # at the fold the tangent stiffness vanishes and u = 1/3 (closed form of u (1-u)^2)
     p_fold = (1 / 3) / c.phi_com
-    kp, _ = ROM.linear_stiffness(p_fold, 0.0, v_pi)
+    kp, _ = ROM.linear_stiffness(p_fold, 0.0, v_pi, v_pi)
     assert abs(kp) < 1e-12 * c.k_p
 
 
@@ -65,7 +65,7 @@ def test_single_mode_statics_close_to_exact_beam_statics():
 
 
 def test_no_equilibrium_is_a_result_not_a_crash():
-    st = static_equilibrium(ROM, 45.0)
+    st = static_equilibrium(ROM.at_operating_point(v_dc_v=45.0))
     assert not st.has_equilibrium
     assert "no static equilibrium" in st.sense.reason
     assert np.isnan(st.sense.deflection_m)

@@ -1,6 +1,6 @@
 """`gyroval` command line: parses, calls, prints; no physics here.
 
-Every command takes ``--params FILE`` and the overrides ``--vdc --vac --omega --q``.
+Every command takes ``--params FILE`` and the overrides ``--vdc --vdc-drive --vac --omega --q``.
 Inputs (ranges, files, output directories) are checked before any computation
 (validation.cli_checks); exit codes and the clean stdout are validation.console's:
 0 result, 1 numerical failure or regression, 2 usage error (one line), 130 interrupted.

@@ -90,7 +90,7 @@ def pullin_voltage_v(params: DeviceParams) -> float:
     from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.statics import static_equilibrium
 
-    return static_equilibrium(GyroscopeROM(params), 0.0).pullin_voltage_v
+    return static_equilibrium(GyroscopeROM(params.replace(v_dc_v=0.0))).pullin_voltage_v
 
 
 def check_voltage(value: float, name: str, v_pullin: float) -> None:
@@ -126,6 +126,9 @@ def check_operating_point(params: DeviceParams, given: dict[str, bool], params_f
                        f"(spin softening cancels the mechanical stiffness at {lim:.6g} rad/s)")
     v_pi = pullin_voltage_v(params)
     check_voltage(params.v_dc_v, _source("--vdc", given.get("vdc", False), "v_dc_v", params_file), v_pi)
+    if not params.equal_biases:
+        check_voltage(params.v_dc_drive_v, _source("--vdc-drive", given.get("vdc_drive", False), "v_dc_drive_v",
+                                                   params_file), v_pi)
     if vac:
         check_voltage(params.v_ac_v, _source("--vac", given.get("vac", False), "v_ac_v", params_file), v_pi)
 
@@ -166,7 +169,9 @@ def need_equilibrium(params: DeviceParams, what: str) -> None:
     st = static_equilibrium(GyroscopeROM(params))
     if not st.has_equilibrium:
         reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
-        raise CliError(f"--vdc = {params.v_dc_v:g}: {reason}; {what} need V_DC below the static pull-in "
+        biases = f"--vdc = {params.v_dc_v:g}" + ("" if params.equal_biases else
+                                                 f", --vdc-drive = {params.v_dc_drive_v:g}")
+        raise CliError(f"{biases}: {reason}; {what} need V_DC below the static pull-in "
                        f"voltage {st.pullin_voltage_v:.6g} V")
 
 

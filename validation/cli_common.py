@@ -19,6 +19,8 @@ def add_device_options(p: argparse.ArgumentParser, vac: bool = True) -> None:
     g = p.add_argument_group("device")
     g.add_argument("--params", metavar="FILE", help="device TOML (default: the seed's Table 1 device)")
     g.add_argument("--vdc", type=float, metavar="V", help="DC bias on both electrodes, V")
+    g.add_argument("--vdc-drive", type=float, metavar="V",
+                   help="DC bias on the drive electrode, V (default: --vdc, or the device's)")
     if vac:
         g.add_argument("--vac", type=float, metavar="V", help="AC amplitude on the drive electrode, V")
     g.add_argument("--omega", type=float, metavar="RAD_S", help="base spin rate Omega, rad/s")
@@ -28,16 +30,22 @@ def add_device_options(p: argparse.ArgumentParser, vac: bool = True) -> None:
 def device_params(args: argparse.Namespace, vac: float | None = None, check_vac: bool = True) -> DeviceParams:
     """The device of ``--params`` (or Table 1) with the overrides; V_DC, v_ac and Omega checked
     against their physical ranges (cli_checks.check_operating_point)."""
-    overrides = {"v_dc_v": args.vdc, "v_ac_v": getattr(args, "vac", None) if vac is None else vac,
+    overrides = {"v_dc_v": args.vdc, "v_dc_drive_v": args.vdc_drive,
+                 "v_ac_v": getattr(args, "vac", None) if vac is None else vac,
                  "omega_rad_s": args.omega, "quality_factor": args.q}
     if args.params:
         params = load_params(args.params, **overrides)
     else:
         params = default_params().replace(**{k: v for k, v in overrides.items() if v is not None})
     given = {"vdc": args.vdc is not None, "vac": overrides["v_ac_v"] is not None, "omega": args.omega is not None,
-             "q": args.q is not None}
+             "q": args.q is not None, "vdc_drive": args.vdc_drive is not None}
     checks.check_operating_point(params, given, args.params, vac=check_vac)
     return params
+
+
+def bias_keys(params: DeviceParams) -> dict[str, float]:
+    """JSON keys of the two electrode biases, added only when they differ (equal: none, as before)."""
+    return {} if params.equal_biases else {"v_dc_v": params.v_dc_v, "v_dc_drive_v": params.v_dc_drive_v}
 
 
 def emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:

@@ -116,8 +116,8 @@ def cmd_folds(args: argparse.Namespace) -> None:
     fm_ac = _fold_map(fold_map, f"--vac-max = {args.vac_max!r}: the FRC at v_ac = {start_ac:g} V",
                       rom, "v_ac", start_v=start_ac, bounds_v=(0.0, args.vac_max), options=opts)
     fm_dc = _fold_map(fold_map, f"--vac = {fixed_vac!r}, --vdc = {params.v_dc_v!r}: the FRC at these voltages",
-                      rom, "v_dc", start_v=params.v_dc_v, bounds_v=(0.0, 0.99 * v_pi), options=opts,
-                      fixed_vac_v=fixed_vac)
+                      rom.at_operating_point(v_ac_v=fixed_vac), "v_dc", start_v=params.v_dc_v,
+                      bounds_v=(0.0, 0.99 * v_pi), options=opts)
     for fm, key, label, fname in ((fm_ac, "v_ac_v", "v_ac (V)", "folds_vac.png"),
                                   (fm_dc, "v_dc_v", "V_DC (V)", "folds_vdc.png")):
         maps.append(fm.to_dict())

@@ -7,7 +7,7 @@ import argparse
 
 from gyroval.validation import cli_checks as checks
 from gyroval.validation.cli_common import (
-    device_params as _device, emit as _emit, model_of as _model, progress_note as _progress_note,
+    bias_keys as _bias_keys, device_params as _device, emit as _emit, model_of as _model, progress_note as _progress_note,
     raise_if_failed as _raise_if_failed)
 
 
@@ -41,7 +41,9 @@ def cmd_static(args: argparse.Namespace) -> None:
     fem = model.name == "fem"
     data = st.details if fem else st.details | {"modes": args.modes}
     state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
-             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.message)
+             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V"
+             + ("" if params.equal_biases else f" (drive electrode {params.v_dc_drive_v:g} V)")
+             if st.has_equilibrium else st.message)
     if fem:
         head = (f"static pull-in voltage {st.pullin_voltage_v:.6f} V" if data["has_pullin"]
                 else data["pullin_message"]) + f" (exudyn, {data['elements']} elements)"
@@ -66,7 +68,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
         _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
                        args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
     res = model.transient(params.operating, args.freq_hz, start=args.start, max_periods=args.max_periods)
-    data = res.details if model.name == "fem" else res.details | {"modes": args.modes}
+    data = (res.details if model.name == "fem" else res.details | {"modes": args.modes}) | _bias_keys(params)
     if model.name == "fem":
         head = (f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, "
                 f"{model.elements} elements, {data['steps']} steps in {data['wall_s']:.1f} s)")
@@ -84,7 +86,7 @@ def cmd_orbit(args: argparse.Namespace) -> None:
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     model = _model(args, params)
     res = model.periodic_orbit(params.operating, args.freq_hz, start=args.start)
-    d = res.details | {"modes": args.modes}
+    d = res.details | {"modes": args.modes} | _bias_keys(params)
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
     _emit(args, d, f"{d['outcome']}: {d['model']} orbit at {res.freq_hz:.6f} Hz (v_ac = {d['v_ac_v']:g} V, start "
                    f"{d['start']}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"

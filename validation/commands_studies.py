@@ -15,10 +15,11 @@ from gyroval.validation.cli_common import (
 def cmd_converge(args: argparse.Namespace) -> None:
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs
 
-    unused = [opt for opt, v in (("--vdc", args.vdc), ("--vac", args.vac), ("--omega", args.omega),
-                                 ("--q", args.q)) if v is not None and not (args.nonlinear and opt == "--vac")]
+    unused = [opt for opt, v in (("--vdc", args.vdc), ("--vdc-drive", args.vdc_drive), ("--vac", args.vac),
+                                 ("--omega", args.omega), ("--q", args.q))
+              if v is not None and not (args.nonlinear and opt == "--vac")]
     if unused:
-        raise CliError(f"{unused[0]} = {getattr(args, unused[0][2:])!r}: not used by converge (the study "
+        raise CliError(f"{unused[0]} = {getattr(args, unused[0][2:].replace('-', '_'))!r}: not used by converge (the study "
                        f"compares the beam's first frequencies and static deflection at Omega = 0 without "
                        f"electrostatics or damping with their exact values); drop it")
     nl_elements = args.nonlinear_elements or [2, 4, 8, 16]

@@ -83,7 +83,7 @@ def at_fold(q_pp, p_pp, q_star: float | None) -> float | None:
 
 def _statics_values(params: DeviceParams, n_modes: int) -> dict:
     rom = GyroscopeROM(params, n_modes=n_modes)
-    st = static_equilibrium(rom, params.v_dc_v)
+    st = static_equilibrium(rom)
     out = {"pullin_v": st.pullin_voltage_v, "has_equilibrium": st.has_equilibrium}
     if not st.has_equilibrium:
         return out

@@ -63,7 +63,7 @@ def _linear_static_rows(params: DeviceParams, n: int, lin: dict, stat: dict) -> 
                              omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"]))
     rom = GyroscopeROM(params, n_modes=n)
     for r in stat["rows"]:
-        st = static_equilibrium(rom, r["v_dc_v"])
+        st = static_equilibrium(rom.at_operating_point(v_dc_v=r["v_dc_v"]))
         d = st.sense.deflection_m if st.has_equilibrium else None
         rows.append(_row("static.sense_deflection_rel_diff", n, rel_diff(d, r["fem_sense_deflection_m"]) if d else None,
                          v_dc_v=r["v_dc_v"]))

@@ -60,10 +60,10 @@ def _fem_values(params: DeviceParams, s: ModeStudySettings) -> dict:
     n = s.elements
     out = {"pullin_voltage_v": static_pullin(params, n_elements=n).pullin_voltage_v}
     for v in s.deflection_vdc_v:
-        st = fem_static(params, n_elements=n, v_dc_v=v)
+        st = fem_static(params.replace(v_dc_v=v), n_elements=n)
         out[("deflection", v)] = st.sense_deflection_m if st.has_equilibrium else float("nan")
     for v in s.frequency_vdc_v:
-        out[("frequency", v)] = modes(params, n_elements=n, v_dc_v=v).sense_hz
+        out[("frequency", v)] = modes(params.replace(v_dc_v=v), n_elements=n).sense_hz
     return out
 
 
@@ -78,7 +78,7 @@ def run_study(params: DeviceParams, settings: ModeStudySettings = ModeStudySetti
         cases = [("pullin_voltage_v", None, static_equilibrium(rom).sense.pullin_voltage_v,
                   beam_pullin_voltage_v(params, "sense"), ref.get("pullin_voltage_v", np.nan))]
         for v in settings.deflection_vdc_v:
-            cases.append(("sense_com_deflection_m", v, static_equilibrium(rom, v).sense.deflection_m,
+            cases.append(("sense_com_deflection_m", v, static_equilibrium(rom.at_operating_point(v_dc_v=v)).sense.deflection_m,
                           exact_com_deflection_m(params, v), ref.get(("deflection", v), np.nan)))
         for v in settings.frequency_vdc_v:
             f = linear_frequencies(params.replace(v_dc_v=v), rom.at_operating_point(v_dc_v=v))["sense_hz"]

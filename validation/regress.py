@@ -228,7 +228,7 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
             row[f"{ax}_rel_diff"] = (f[f"{ax}_hz"] / row[f"fem_{ax}_hz"] - 1) if row[f"fem_{ax}_hz"] else None
     stat = ref["static"]
     for row in stat["rows"]:
-        st = static_equilibrium(rom, row["v_dc_v"])
+        st = static_equilibrium(rom.at_operating_point(v_dc_v=row["v_dc_v"]))
         d = st.sense.deflection_m if st.has_equilibrium else None
         row["rom_sense_deflection_m"] = d
         row["rel_diff"] = (d / row["fem_sense_deflection_m"] - 1) if d and row["fem_sense_deflection_m"] else None

@@ -127,7 +127,7 @@ class ReportSections:
         res = self._run(tasks, "FEM statics")
         rows = []
         for v, r in zip(s.static_vdcs, res[:-1]):
-            st = static_equilibrium(self.rom, v)
+            st = static_equilibrium(self.rom.at_operating_point(v_dc_v=v))
             rom_d = st.sense.deflection_m if st.has_equilibrium else None
             fem_d = r.get("sense_deflection_m")
             rows.append({"v_dc_v": v, "rom_sense_deflection_m": rom_d, "fem_sense_deflection_m": fem_d,

@@ -23,7 +23,7 @@ def fem_matching_check(params: DeviceParams, sweep: str = "drive", n_elements: i
 
     def fem_difference(v: float) -> float:
         vs, vd = biases(rom, sweep, v)
-        r = fem_modes(p0, n_elements, v_dc_v=vs, v_dc_drive_v=vd)
+        r = fem_modes(p0.replace(v_dc_v=vs, v_dc_drive_v=vd), n_elements)
         calls.append((v, r.sense_hz, r.drive_hz))
         return r.drive_hz - r.sense_hz
 
@@ -44,7 +44,8 @@ def fem_split_check(params: DeviceParams, sweep: str = "drive", n_elements: int 
     rom = GyroscopeROM(params)
     res = tune(rom, sweep, n_points=2)
     vs, vd = biases(rom, sweep, res.matching_vdc_v)
-    r = ringdown(params, n_elements, v_dc_v=vs, v_dc_drive_v=vd, periods=periods, steps_per_period=steps_per_period)
+    r = ringdown(params.replace(v_dc_v=vs, v_dc_drive_v=vd), n_elements, periods=periods,
+                 steps_per_period=steps_per_period)
     f = sorted(float(x) for x in r.natural_frequencies_hz)
     rom_f = frequencies_at(rom, sweep, res.matching_vdc_v)
     rom_lo, rom_hi = sorted((rom_f["sense_hz"], rom_f["drive_hz"]))

@@ -31,7 +31,7 @@ def record(params: DeviceParams) -> dict:
            "jac_par": rom.jac_par(t, X, par).tolist(), "jac_t": rom.jac_t(t, X, par).tolist()}
     out["static"] = {}
     for v in (0.0, 10.0, 30.0, 45.0):
-        st = static_equilibrium(rom, v)
+        st = static_equilibrium(rom.at_operating_point(v_dc_v=v))
         out["static"][f"{v:g}"] = {"pullin_voltage_v": st.pullin_voltage_v, "has_equilibrium": st.has_equilibrium,
                                    "sense_deflection_m": st.sense.deflection_m,
                                    "drive_deflection_m": st.drive.deflection_m,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import default_range_hz
 from gyroval.rom.model import GyroscopeROM
 
@@ -58,13 +59,17 @@ def rom_equations(rom: GyroscopeROM) -> tuple[list[str], list[str], dict[str, fl
     return names, exprs, consts, aux
 
 
-def auto_system(rom: GyroscopeROM, v_ac_v: float | None = None) -> ForcedODE:
+def auto_system(rom: GyroscopeROM, v_ac_v: float) -> ForcedODE:
     """The ROM as an AUTO-07p ForcedODE (optional extra 'auto'); om_e starts at the lower end
-    of the default FRC range, v_ac at ``v_ac_v`` (default: the device's), v_dc the device's."""
+    of the default FRC range, v_ac at ``v_ac_v`` (V), v_dc the ROM's (one bias on both
+    electrodes: UsageError for a ROM whose params give the drive electrode its own)."""
+    if not rom.params.equal_biases:
+        raise UsageError(f"v_dc_v = {rom.params.v_dc_v!r} != v_dc_drive_v = {rom.params.v_dc_drive_v!r}: the "
+                         "AUTO-07p system has one V_DC on both electrodes")
     names, exprs, consts, aux = rom_equations(rom)
     return ForcedODE.from_expressions(
         names, exprs,
         parameters={"om_e": float(rom.om_from_hz(default_range_hz(rom)[0])),
-                    "v_ac": rom.params.v_ac_v if v_ac_v is None else float(v_ac_v),
+                    "v_ac": float(v_ac_v),
                     "v_dc": rom.params.v_dc_v},
         constants=consts, auxiliaries=aux, frequency="om_e")
