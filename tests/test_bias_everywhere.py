@@ -146,6 +146,20 @@ def test_fem_eigen_frequencies_at_unequal_biases_match_the_rom():
     assert fem.drive_hz < both10.drive_hz * (1 - 1e-3)  # 12 V softens the drive plane (by 2.4e-3)
 
 
+def test_fem_ringdown_frequencies_at_unequal_biases_match_the_rom():
+    # spinning (100 rad/s): the ring-down fit of the two split modes (4 elements, ~14 s) against
+    # the ROM's gyroscopic frequencies at (10 V, 12 V). 12 V puts the drive mode 154 Hz below
+    # the sense one (the pairing follows the ROM's). Measured FEM/ROM - 1: sense -1.0e-7, drive
+    # -2.0e-6 (the eigen difference above plus the fit's ~1e-7); bound 1e-5
+    op = SPLIT.replace(omega_rad_s=100.0)
+    fem = FemProtocolModel(DEVICE, elements=4).frequencies(op)
+    rom = RomModel(DEVICE).frequencies(op)
+    assert fem.details["fit_quality"] == "ok" and fem.details["v_dc_drive_v"] == 12.0
+    assert fem.sense_hz == pytest.approx(rom.sense_hz, rel=1e-5)
+    assert fem.drive_hz == pytest.approx(rom.drive_hz, rel=1e-5)
+    assert rom.drive_hz < rom.sense_hz - 100.0
+
+
 def test_fem_orbit_at_unequal_biases_matches_the_rom():
     # the ROM's drive resonance at (10 V, 12 V), Omega = 100 rad/s, v_ac = 0.1 V: FEM periodic
     # orbit (4 elements, 300 steps per period) against the single-mode ROM's, as
@@ -177,6 +191,15 @@ def test_cli_vdc_drive_reaches_the_analyses(capsys):
     d = json.loads(capsys.readouterr().out)
     ref = RomModel(DEVICE).transient(SPLIT.replace(omega_rad_s=100.0), 30_000.0, max_periods=30)
     assert (d["v_dc_drive_v"], d["q_max"]) == (12.0, ref.q_max)
+    # the FEM (eigen at Omega = 0) and the ROM orbit: the function results at the same biases
+    assert main(["modes", "--model", "fem", "--elements", "2", "--omega", "0", "--vdc-drive", "12", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (d["v_dc_drive_v"], d["drive_hz"]) == (12.0, FemProtocolModel(DEVICE, elements=2).frequencies(SPLIT).drive_hz)
+    op = SPLIT.replace(omega_rad_s=100.0)
+    f = round(0.985 * RomModel(DEVICE).frequencies(op).drive_hz, 3)
+    assert main(["orbit", "--freq-hz", str(f), "--vdc-drive", "12", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (d["v_dc_drive_v"], d["q_max"]) == (12.0, RomModel(DEVICE).periodic_orbit(op, f).q_max)
     # equal biases: no new key (today's JSON)
     assert main(["static", "--vdc", "10", "--json"]) == 0
     assert "v_dc_drive_v" not in json.loads(capsys.readouterr().out)
