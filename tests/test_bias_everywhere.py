@@ -105,6 +105,21 @@ def test_rom_par_carries_the_drive_bias_and_equal_biases_are_todays_vector():
     assert (equal[4], equal[5]) == (0.0, 0.0)
 
 
+def test_tune_holds_the_other_electrode_at_its_own_bias():
+    # a sense sweep on a device with 10.5 V on the drive electrode: the drive stays at 10.5 V;
+    # at the matching bias both planes' frequencies agree (Brent to 1e-9 V: ~7e-8 Hz at 70 Hz/V;
+    # measured 1.7e-9 Hz). The coupled pair of the closed form (F1) is compared to 1e-3 Hz only:
+    # at the crossing its discriminant cancels, sqrt(eps) ~ 1e-8 of 35 kHz (measured 4.6e-4 Hz)
+    from gyroval.rom.tune import frequencies_at, tune
+
+    rom = GyroscopeROM(DeviceParams(omega_rad_s=0.0, v_dc_v=10.0, v_dc_drive_v=10.5))
+    r = tune(rom, "sense", n_points=5)
+    assert r.held_vdc_v == 10.5 and {p.vdc_drive_v for p in r.points} == {10.5}
+    f = frequencies_at(rom, "sense", r.matching_vdc_v)
+    assert f["drive_uncoupled_hz"] == pytest.approx(f["sense_uncoupled_hz"], abs=1e-6)
+    assert f["drive_hz"] == pytest.approx(f["sense_hz"], abs=1e-3)
+
+
 def test_rom_orbit_at_unequal_biases_through_the_protocol():
     # the protocol's ROM orbit equals the function's at the combined params (the same solve)
     from gyroval.rom.orbit import rom_periodic_orbit
