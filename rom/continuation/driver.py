@@ -7,7 +7,8 @@ Unknowns y (Ny,): the problem's unknowns, its k free parameters last.  The loop 
 typed ``DriverState`` and delegates each job to a named step:
 
     predict      y_k + ds t_k along the unit tangent (W-norm)
-    correct      Newton(-chord) on  E(y) = 0,  <t_k, y - y_k>_W = ds     (``Corrector``)
+    correct      Newton(-chord) on  E(y) = 0,  <t_k, y - y_k>_W = ds     (``Corrector``;
+                 a problem with ``reuse_jacobian`` starts the chord from y_k's linearisation)
     tangent      [[dE/dy], [t_k^T W]] t = (0, 1): keeps the orientation through folds
     step size    Newton iteration count, tangent angle, largest parameter change (``StepSize``)
     bounds       a step leaving a parameter box ends exactly on its face (``bound_point``)
@@ -51,6 +52,8 @@ class ContinuationProblem(Protocol):
     W: np.ndarray        # (Ny,) weights of the arclength inner product
     nfree: int           # free parameters, the last entries of y
     chord: bool          # residual(y) much cheaper than linearise(y): reuse the Jacobian
+    # optional: reuse_jacobian (bool, default False): start each step's chord from the last
+    # converged point's linearisation instead of linearising at the predictor
     bounds: list         # [(lo, hi)] per free parameter
     terminal: dict       # special-point type -> stop reason (the curve ends there)
     start_failure: str   # stop-reason prefix when the start point does not converge
@@ -89,11 +92,18 @@ class Corrector:
         except STEP_FAILURES as exc:
             raise NewtonFailure(f"linearisation: {type(exc).__name__}: {exc}") from exc
 
-    def solve(self, y0, c, c0, tol, maxit, chord_rate=0.25):
-        """(y, iterations) from y0; raises NewtonFailure."""
+    def solve(self, y0, c, c0, tol, maxit, chord_rate=0.25, lin0=None):
+        """(y, iterations) from y0; raises NewtonFailure. lin0: a linearisation at a nearby
+        converged point (the step's start) to begin the chord with, used if the problem
+        sets ``reuse_jacobian`` (refreshed as any chord Jacobian when it contracts slowly)."""
         pb, k = self.problem, self.problem.nfree
         y = np.array(y0, dtype=float)
         prev, solver, prev_fresh, err = np.inf, None, True, np.inf
+        if lin0 is not None and getattr(pb, "reuse_jacobian", False):
+            try:
+                solver = pb.solver(lin0, c)
+            except STEP_FAILURES as exc:
+                raise NewtonFailure(f"{type(exc).__name__}: {exc}") from exc
         for it in range(1, maxit + 1):
             try:
                 if solver is None:
@@ -311,7 +321,8 @@ def _step(problem, cor, steps, locator, opts, state):
     c = cor.W * t
     reject = None
     try:
-        y_new, it = cor.solve(y + ds * t, c, c @ y + ds, opts.newton_tol, opts.newton_maxit)
+        y_new, it = cor.solve(y + ds * t, c, c @ y + ds, opts.newton_tol, opts.newton_maxit,
+                              lin0=state.lin)
         lin_new = cor.linearise(y_new)
         t_new = cor.tangent(lin_new, t)
         cosang = float(np.sum(cor.W * t * t_new))
@@ -367,7 +378,7 @@ def _accept_step(problem, locator, steps, opts, state, step, new, ds, it, reject
     try:
         if opts.detect_events and step.crossings:
             found = locator.locate(y, t, state.tf, y_new, t_new, tf_new, sigma_end,
-                                   step.crossings, k_index)
+                                   step.crossings, k_index, (state.lin, lin_new))
             for ev in found:
                 if ev.point.type in problem.terminal:
                     terminal = ev

@@ -109,23 +109,26 @@ class EventLocator:
     def __init__(self, corrector, opts):
         self.cor, self.opts = corrector, opts
 
-    def _point(self, y0, t0, y1, s1, sigma, cache):
+    def _point(self, y0, t0, y1, s1, sigma, cache, lins=(None, None)):
         if sigma in cache:
             return cache[sigma]
         cor = self.cor
         c = cor.W * t0
         guess = y0 + (sigma / s1) * (y1 - y0) if s1 != 0 else y0
+        lin0 = lins[0] if s1 == 0 or sigma / s1 < 0.5 else lins[1]   # the nearer end's
         y, _ = cor.solve(guess, c, c @ y0 + sigma, self.opts.event_newton_tol,
-                         2 * self.opts.newton_maxit)
+                         2 * self.opts.newton_maxit, lin0=lin0)
         lin = cor.linearise(y)
         t = cor.tangent(lin, t0)
         out = (y, lin, t, cor.problem.test_values(lin, t))
         cache[sigma] = out
         return out
 
-    def locate(self, y0, t0, tf0, y1, t1, tf1, s1, crossings, index) -> list:
+    def locate(self, y0, t0, tf0, y1, t1, tf1, s1, crossings, index, lins=(None, None)) -> list:
         """``LocatedEvent``s for the crossing kinds between y0 (sigma = 0, tangent t0) and
-        y1 (sigma = s1, tangent t1), sorted by sigma; index: the step's start point."""
+        y1 (sigma = s1, tangent t1), sorted by sigma; index: the step's start point; lins: the
+        linearisations at y0 and y1, to start the corrector's chord from (if the problem
+        reuses Jacobians, Corrector.solve)."""
         found = []
         cache = {}
         problem = self.cor.problem
@@ -136,11 +139,11 @@ class EventLocator:
                     return tf0[kind]
                 if sig == s1:
                     return tf1[kind]
-                return self._point(y0, t0, y1, s1, sig, cache)[3][kind]
+                return self._point(y0, t0, y1, s1, sig, cache, lins)[3][kind]
             try:
                 sig = brentq(psi, 0.0, s1, xtol=self.opts.event_tol * abs(s1),
                              rtol=4 * np.finfo(float).eps, maxiter=100)
-                y, lin, t, tf = self._point(y0, t0, y1, s1, sig, cache)
+                y, lin, t, tf = self._point(y0, t0, y1, s1, sig, cache, lins)
             except (NewtonFailure, ValueError, RuntimeError) as exc:
                 # location failed: report at the step's end, flagged
                 lin1 = self.cor.linearise(y1) if lin1 is None else lin1

@@ -9,7 +9,7 @@ import numpy as np
 
 from .problem import PeriodicForcedProblem
 
-__all__ = ["duffing", "van_der_pol", "gyroscopic_2dof"]
+__all__ = ["duffing", "van_der_pol", "gyroscopic_2dof", "duffing_params", "coupled_duffing_map"]
 
 
 def duffing() -> PeriodicForcedProblem:
@@ -115,3 +115,30 @@ def gyroscopic_2dof() -> PeriodicForcedProblem:
 
     return PeriodicForcedProblem(f, dfdx, dfdp, 4, names, "omega", dfdt=dfdt, vectorized=True,
                                  name="gyroscopic 2-dof")
+
+
+def duffing_params(omega: float, force: float = 0.1, zeta: float = 0.03, alpha: float = 0.5) -> np.ndarray:
+    """Parameters (7,) of :func:`duffing` for x'' + 2 zeta x' + x + alpha x^3 = F cos(omega t)."""
+    return np.array([omega, force, 2 * zeta, 1.0, alpha, 0.0, 0.0])
+
+
+def coupled_duffing_map(n_fast: int = 6, rate: float = 0.1, seed: int = 3):
+    """A black-box period map pmap(y (2 + n_fast,), omega) -> newton_krylov.MapValue for the
+    Newton-Picard tests and benchmarks: Duffing's one-period flow (duffing_params(omega),
+    rtol 1e-10) extended by n_fast states z that contract at ``rate`` per period (a random
+    rotation times rate) and are driven by the Duffing state, z' = rate R z + 0.05 (x0^2 + x1) 1.
+    Its fixed points' Duffing part, hence the folds, are those of Duffing alone; the complement
+    of the two dominant directions is what the Picard part has to handle."""
+    from .newton_krylov import MapValue, flow_period_map
+
+    pr = duffing()
+    R = np.linalg.qr(np.random.default_rng(seed).standard_normal((n_fast, n_fast)))[0]
+
+    def pmap(y, omega):
+        v = flow_period_map(pr, duffing_params(omega), rtol=1e-10, atol=1e-12)(y[:2])
+        if v.outcome != "ok":
+            return v
+        z = rate * R @ y[2:] + 0.05 * (y[0] ** 2 + y[1]) * np.ones(n_fast)
+        return MapValue(np.concatenate([v.state, z]), v.extrema)
+
+    return pmap

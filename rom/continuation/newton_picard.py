@@ -9,12 +9,16 @@ monodromy M = dP/dx of a dissipative system has a few dominant multipliers and t
 |mu| << 1. With V (N, p) an orthonormal basis of the dominant (nearly invariant) subspace,
 M V is computed by p finite-difference products; the bordered corrector system is solved with
 dx = V a + q, q in the complement: Newton (a small dense system) on span V and one Picard step
-on the complement (``NewtonPicardSolver``), whose error contracts at the rate of the largest
-neglected multiplier. The driver's Newton-chord loop with it converges linearly at that rate
-(a residual costs one period, a linearisation p + 3, a corrector solve one more).
-Jp = dP/dlam by a forward difference. Subspace iteration refreshes V at every linearisation
-(V <- orth(M V), Lust et al. sec. 3), so V follows the branch; the initial V is the
-dominant eigenspace from ARPACK (scipy.sparse.linalg.eigs) on the difference monodromy.
+on the complement (``NewtonPicardSolver``). V is refreshed by one subspace iteration per
+accepted point (V <- orth(M V), Lust et al. sec. 3), so span V is not invariant: the solver
+keeps the coupling Q M V = M V - V S (free: M V is in hand) in the complement's equation, and
+the driver starts each step's chord from the previous point's linearisation
+(``reuse_jacobian``); ``coupled=False`` gives the 1998 scheme with Q M V neglected (linear
+convergence at the rate of the invariance defect; docs/fem-model.md, measured side by side).
+A residual costs one period, a linearisation 2 p + 4 with central products (p + 3 forward),
+a corrector solve one more (a forward product). Jp = dP/dlam by a forward difference; the
+initial V is the dominant eigenspace from ARPACK (scipy.sparse.linalg.eigs) on the difference
+monodromy.
 
 Stability and events: the multipliers are the eigenvalues of S = V^T M V (the Rayleigh-Ritz
 projection of M on span V: the p dominant multipliers). The driver's test functions
@@ -109,8 +113,9 @@ def dominant_subspace(pmap, x, lam, p: int, fd_step: float = 1e-5, ncv: int | No
 class NPLinearisation:
     """Newton-Picard linearisation at (x (N,), lam): F (N,) = P(x, lam) - x, V (N, p) the
     dominant basis used, S (p, p) = V^T M V, Jp (N,) = dP/dlam, MQJp (N,) = M Q Jp, V_next
-    (N, p) = orth(M V) (subspace iteration), the map's extrema, and ``product`` v -> M v at
-    (x, lam) (one period each)."""
+    (N, p) = orth(M V) (subspace iteration), the map's extrema, ``product`` (v, forward=False)
+    -> M v at (x, lam) (the problem's differences, or forward ones: one period) and QMV (N, p) = Q M V = M V - V S, the
+    invariance defect of span V (zero for an invariant subspace)."""
 
     F: np.ndarray
     V: np.ndarray
@@ -120,6 +125,7 @@ class NPLinearisation:
     V_next: np.ndarray
     product: Callable = field(repr=False)
     extrema: np.ndarray | None = None
+    QMV: np.ndarray | None = None
 
     def monodromy(self) -> np.ndarray:
         """The reduced monodromy S (p, p): its eigenvalues are the p dominant multipliers."""
@@ -129,23 +135,28 @@ class NPLinearisation:
 class NewtonPicardSolver:
     """[[M - I, Jp], [c_u^T, c_lam]] (dx, dlam) = (r1, r2) by Newton-Picard (Lust et al. 1998,
     sec. 2 with zero inner Picard steps): dx = V a + q, q in the complement Q = I - V V^T,
-    span V taken as invariant (Q M V = 0) and Q M Q neglected (the Picard step):
+    Q M Q neglected (the Picard step). The complement's equation
+    Q M V a - q + Q Jp dlam = Q r1 gives q = E a + Q Jp dlam - Q r1 with E = Q M V (``coupled``;
+    E = 0, span V taken as invariant, in the 1998 scheme), and span V's
 
-        q = Q Jp dlam - Q r1,
-        (S - I) a + V^T M q + V^T Jp dlam = V^T r1,     c_u^T (V a + q) + c_lam dlam = r2,
+        (S - I) a + V^T M (q - E a) + V^T Jp dlam = V^T r1,     c_u^T (V a + q) + c_lam dlam = r2
 
-    a dense (p + 1) system; V^T M q needs one product (one period) per solve with r1 != 0.
-    The error this leaves contracts at the rate of the complement's largest multiplier."""
+    is a dense (p + 1) system (V^T M E a, second order in the defect, is left out: it would
+    cost p products). V^T M (q - E a) needs one product per solve with r1 != 0 (forward
+    difference if ``coupled``: it only sets the chord's rate, not the solution). The error
+    left contracts at the rate of the complement's largest multiplier (and of V^T M E)."""
 
-    def __init__(self, lin: NPLinearisation, c: np.ndarray):
+    def __init__(self, lin: NPLinearisation, c: np.ndarray, coupled: bool = True):
         V = lin.V
         self.lin, self.cu, self.cl = lin, np.asarray(c[:-1], float), float(c[-1])
+        self.coupled = bool(coupled) and lin.QMV is not None
+        self.E = lin.QMV if self.coupled else np.zeros_like(V)
         self.q1 = lin.Jp - V @ (V.T @ lin.Jp)
         p = V.shape[1]
         A = np.zeros((p + 1, p + 1))
         A[:p, :p] = lin.S - np.eye(p)
         A[:p, p] = V.T @ lin.MQJp + V.T @ lin.Jp
-        A[p, :p] = self.cu @ V
+        A[p, :p] = self.cu @ (V + self.E)
         A[p, p] = self.cu @ self.q1 + self.cl
         self.lu = lu_factor(A, check_finite=True)
 
@@ -157,13 +168,13 @@ class NewtonPicardSolver:
             raise ValueError(f"r has shape {r.shape}: Newton-Picard solves one right-hand side (N + 1,)")
         V, r1, r2 = self.lin.V, r[:-1], float(r[-1])
         q0 = -(r1 - V @ (V.T @ r1))
-        Mq0 = self.lin.product(q0) if np.any(q0) else np.zeros_like(q0)
+        Mq0 = self.lin.product(q0, forward=self.coupled) if np.any(q0) else np.zeros_like(q0)
         rhs = np.concatenate([V.T @ r1 - V.T @ Mq0, [r2 - self.cu @ q0]])
         z = lu_solve(self.lu, rhs)
         if not np.all(np.isfinite(z)):
             raise np.linalg.LinAlgError("singular reduced Newton-Picard system")
         a, dl = z[:-1], z[-1]
-        return np.concatenate([V @ a + q0 + self.q1 * dl, [dl]])
+        return np.concatenate([V @ a + self.E @ a + q0 + self.q1 * dl, [dl]])
 
 
 class MapOrbitProblem:
@@ -172,7 +183,9 @@ class MapOrbitProblem:
     V0 (N, p): initial dominant subspace; w (N,) state weights of the arclength norm (default
     1/N each); theta as ContinuationOptions.theta; fd_step: products' step / ||x||; lam_step:
     the forward-difference step of lam for Jp, / max(1, |lam|); central: central products
-    (2 periods each).
+    (2 periods each) for M V and M Q Jp; coupled: keep Q M V, forward products in the
+    corrector solves and chord steps from the previous point's linearisation (False: the
+    1998 scheme, kept to measure against).
     """
 
     kind = "periodic-orbit"
@@ -183,14 +196,19 @@ class MapOrbitProblem:
 
     def __init__(self, pmap: Callable[[np.ndarray, float], MapValue], V0: np.ndarray,
                  bounds=(-np.inf, np.inf), w: np.ndarray | None = None, theta: float = 0.5,
-                 fd_step: float = 1e-5, lam_step: float = 1e-7, central: bool = False):
+                 fd_step: float = 1e-5, lam_step: float = 1e-7, central: bool = False,
+                 coupled: bool = True):
         self.pmap, self.V = pmap, np.array(V0, dtype=float)
         n = self.V.shape[0]
         w = np.full(n, 1.0 / n) if w is None else np.asarray(w, dtype=float)
         self.W = np.concatenate([theta * w, [1.0 - theta]])
         self.bounds = [tuple(bounds)]
         self.fd_step, self.lam_step, self.central = fd_step, lam_step, central
+        self.coupled = bool(coupled)
+        #: the driver starts each corrector from the last converged point's linearisation
+        self.reuse_jacobian = self.coupled
         self.evaluations = 0
+        self.linearisations = 0
 
     def _map(self, x, lam):
         self.evaluations += 1
@@ -201,27 +219,30 @@ class MapOrbitProblem:
 
     def linearise(self, y) -> NPLinearisation:
         x, lam = y[:-1], float(y[-1])
+        self.linearisations += 1
         val = self._map(x, lam)
         px = val.state
         V = self.V
         MV = _products(self._map, x, lam, px, V, self.fd_step, self.central)
 
-        def product(v):
-            return _products(self._map, x, lam, px, v[:, None] / np.linalg.norm(v), self.fd_step,
-                             self.central)[:, 0] * np.linalg.norm(v)
+        def product(v, forward=False):
+            nv = np.linalg.norm(v)
+            return _products(self._map, x, lam, px, v[:, None] / nv, self.fd_step,
+                             self.central and not forward)[:, 0] * nv
 
         dl = self.lam_step * max(1.0, abs(lam))
         Jp = (self._map(x, lam + dl).state - px) / dl
         QJp = Jp - V @ (V.T @ Jp)
         MQJp = product(QJp) if np.any(QJp) else np.zeros_like(QJp)
         V_next, _ = np.linalg.qr(MV)
-        return NPLinearisation(px - x, V, V.T @ MV, Jp, MQJp, V_next, product, val.extrema)
+        S = V.T @ MV
+        return NPLinearisation(px - x, V, S, Jp, MQJp, V_next, product, val.extrema, MV - V @ S)
 
     def residual(self, y):
         return self._map(y[:-1], float(y[-1])).state - y[:-1]
 
     def solver(self, lin, c):
-        return NewtonPicardSolver(lin, c)
+        return NewtonPicardSolver(lin, c, self.coupled)
 
     def accept(self, lin) -> None:
         """Subspace iteration: the next linearisations use V = orth(M V) of the accepted point."""
@@ -263,7 +284,9 @@ class MapBranch:
     """A continued branch of map fixed points: lam (K,), states (K, N), multipliers (K, p)
     complex (largest modulus first), stable (K,), extrema (K, m): the map's per-period extrema
     vector at each point, in the map's own layout; special_points (driver SpecialPoint, fold etc.);
-    stop_reason, warnings, map evaluations, wall time (s)."""
+    stop_reason, warnings, map evaluations (the start's dominant subspace included), wall time
+    (s), the driver's run and the number of
+    linearisations (each 2 p + 4 map evaluations with central products)."""
 
     lam: np.ndarray
     states: np.ndarray
@@ -276,6 +299,7 @@ class MapBranch:
     evaluations: int
     elapsed_s: float
     run: object = field(default=None, repr=False)
+    linearisations: int = 0
 
     def folds(self) -> list:
         """Located folds (SpecialPoint; .par = lam, .xmax = the map's extrema there)."""
@@ -285,24 +309,32 @@ class MapBranch:
 def map_continuation(pmap: Callable[[np.ndarray, float], MapValue], x0: np.ndarray, lam0: float,
                      options: ContinuationOptions, n_dominant: int = 6, V0: np.ndarray | None = None,
                      w: np.ndarray | None = None, fd_step: float = 1e-5, lam_step: float = 1e-7,
-                     central: bool = False) -> MapBranch:
+                     central: bool = False, coupled: bool = True) -> MapBranch:
     """Continue the fixed point of pmap near (x0 (N,), lam0) in lam by Newton-Picard on the
-    ``n_dominant`` dominant Floquet directions (module docstring). Options as for the driver
+    ``n_dominant`` dominant Floquet directions (module docstring; ``coupled`` as for
+    MapOrbitProblem). Options as for the driver
     (set newton_tol and event_newton_tol above the map's noise, e.g. 1e-8 for a map with
     noise ~1e-9). Always returns a MapBranch (failures end it with a stop_reason)."""
     if not (isinstance(n_dominant, int) and 1 <= n_dominant <= len(x0)):
         raise ValueError(f"n_dominant = {n_dominant!r}: must be an integer in [1, {len(x0)}]")
     t0 = time.perf_counter()
     x0 = np.asarray(x0, dtype=float)
+    start_evals = [0]
+
+    def counted(x, lam):
+        start_evals[0] += 1
+        return pmap(x, lam)
+
     if V0 is None:
         try:
-            V0 = dominant_subspace(pmap, x0, lam0, n_dominant, fd_step)
+            V0 = dominant_subspace(counted, x0, lam0, n_dominant, fd_step)
         except MapFailure as exc:
             return MapBranch(np.zeros(0), np.zeros((0, len(x0))), np.zeros((0, n_dominant), complex),
                              np.zeros(0, bool), np.zeros((0, 0)), [],
-                             f"no dominant subspace at the start: {exc}", [], 0, time.perf_counter() - t0)
+                             f"no dominant subspace at the start: {exc}", [], start_evals[0],
+                             time.perf_counter() - t0)
     pb = MapOrbitProblem(pmap, V0, (options.par_min, options.par_max), w, options.theta, fd_step, lam_step,
-                         central)
+                         central, coupled)
     run = driver.run(pb, np.concatenate([x0, [lam0]]), options)
     pts = run.points
     infos = [p.info for p in pts]
@@ -314,4 +346,5 @@ def map_continuation(pmap: Callable[[np.ndarray, float], MapValue], x0: np.ndarr
     return MapBranch(np.array([p.y[-1] for p in pts]), arr([p.y[:-1] for p in pts], len(x0)),
                      arr([i.multipliers for i in infos], n_dominant, complex),
                      np.array([i.stable for i in infos], dtype=bool), arr([i.xmax for i in infos], m), list(run.special_points), run.stop_reason,
-                     list(run.warnings), pb.evaluations, time.perf_counter() - t0, run)
+                     list(run.warnings), pb.evaluations + start_evals[0], time.perf_counter() - t0, run,
+                     pb.linearisations)
