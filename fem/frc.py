@@ -32,9 +32,11 @@ from .states import RomState
 __all__ = ["fem_frequency_response", "fem_fold", "rom_fold_starts", "FemMapInFrequency", "N_DOMINANT"]
 
 #: Dominant Floquet directions carried by Newton: the four first-mode multipliers near the
-#: unit circle and the pair at |mu| ~ 0.33 (docs/fem-model.md, "Multipliers"); the rest are
-#: ~0 (higher modes, algorithmic modes of generalized alpha), handled by Picard.
-N_DOMINANT = 6
+#: unit circle and the four at |mu| ~ 0.33 (two pairs, one per plane); the rest are ~0 (higher
+#: modes, algorithmic modes of generalized alpha), handled by Picard. With 6 (one of the two
+#: 0.33 pairs left to Picard) the corrector contracted by only 0.33-0.46 per iteration (2
+#: elements, measured; docs/fem-model.md, "FEM frequency continuation").
+N_DOMINANT = 8
 #: Monodromy products: central differences with step 1e-4 of the state norm (forward ones moved
 #: the multiplier next to the fold by 2e-3, docs/fem-model.md "Perturbations and constraints").
 FD_STEP = 1e-4
@@ -90,12 +92,13 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_
                            steps_per_period: int = 300, freq_min_hz: float | None = None,
                            freq_max_hz: float | None = None, max_step_hz: float | None = None,
                            max_points: int = 2000, n_dominant: int = N_DOMINANT,
-                           fd_step: float = FD_STEP) -> FrcCurve:
+                           fd_step: float = FD_STEP, coupled: bool = True) -> FrcCurve:
     """FEM FRC of p and q (beam end / g) at fixed v_ac (V; default the device's) from
     freq_min_hz to freq_max_hz (default the ROM's +-3 % range), continued upwards from the ROM
     orbit at freq_min_hz mapped onto the beam. Points: stability and the n_dominant dominant
     multipliers; special points: folds etc. (SI, as rom.frc.frequency_response). A failed start
-    or step ends the curve with its stop_reason (never an exception)."""
+    or step ends the curve with its stop_reason (never an exception). ``coupled``: the
+    corrector of newton_picard.MapOrbitProblem (False: the 1998 scheme, to measure against)."""
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
     if not math.isfinite(v_ac):
         raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
@@ -123,7 +126,7 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_
                                event_newton_tol=NEWTON_TOL, event_tol=1e-6, newton_maxit=12,
                                newton_fast=6, newton_slow=10)
     br = map_continuation(pmap, start.state / z_scale, 1.0, opts, n_dominant=n_dominant, fd_step=fd_step,
-                          lam_step=1e-8, central=True)
+                          lam_step=1e-8, central=True, coupled=coupled)
     points = [FrcPoint(float(lam * f_lo), *[float(v) for v in e[:4]], bool(s), _mults(mu))
               for lam, e, s, mu in zip(br.lam, br.extrema, br.stable, br.multipliers)]
     specials = [{"type": sp.type, "freq_hz": float(sp.par * f_lo), "vac_v": v_ac, "vdc_v": params.v_dc_v,
@@ -229,7 +232,10 @@ def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, s
                              full_newton=full_newton)
     step, span = max_step_hz / start_freq_hz, span_hz / start_freq_hz
     lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)
-    opts = ContinuationOptions(**{**dict(ds=step, ds_max=0.05, ds_min=1e-9, direction=-int(band_side), par_min=lo,
+    # ds starts at ds_max, capped by max_dpar through the tangent (driver.StepSize.capped): starting
+    # at ds = step took 21 points to the 2-element upper fold instead of 9 (1115 / 695 periods, the
+    # same fold to 1e-6 Hz; measured)
+    opts = ContinuationOptions(**{**dict(ds=0.05, ds_max=0.05, ds_min=1e-9, direction=-int(band_side), par_min=lo,
                                          par_max=hi, max_dpar=step, max_steps=60, newton_tol=NEWTON_TOL,
                                          event_newton_tol=NEWTON_TOL, event_tol=1e-6, newton_maxit=12,
                                          newton_fast=6, newton_slow=10,

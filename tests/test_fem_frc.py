@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gyroval.fem import modes
-from gyroval.fem.frc import fem_frequency_response
+from gyroval.fem.frc import N_DOMINANT, fem_frequency_response
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.params import DeviceParams
 
@@ -44,8 +44,8 @@ def test_fem_fold_two_elements_against_rom():
 @pytest.mark.slow
 def test_cli_frc_fem_two_elements(tmp_path):
     """`gyroval frc --model fem --elements 2` over 34 560-34 600 Hz (below the bistable band:
-    one stable branch): the ROM's JSON schema, every point stable with 6 multipliers of modulus
-    < 1, no fold, and the FEM amplitude within 5 % of the ROM's at equal frequency (2 elements
+    one stable branch): the ROM's JSON schema, every point stable with N_DOMINANT = 8
+    multipliers of modulus < 1, no fold, and the FEM amplitude within 5 % of the ROM's at equal frequency (2 elements
     vs the single-mode ROM off resonance: the linear drive frequencies differ by ~0.1 %, which
     moves the response on this flank by a few %)."""
     out = tmp_path / "frc"
@@ -60,7 +60,7 @@ def test_cli_frc_fem_two_elements(tmp_path):
     pts = curve["points"]
     assert len(pts) >= 10   # at least (range / 30) steps: fem.frc.MIN_POINTS
     assert all(pt["stable"] for pt in pts)
-    assert all(len(pt["multipliers"]) == 6 and max(np.hypot(*m) for m in pt["multipliers"]) < 1 for pt in pts)
+    assert all(len(pt["multipliers"]) == N_DOMINANT and max(np.hypot(*m) for m in pt["multipliers"]) < 1 for pt in pts)
     assert not [sp for sp in curve["special_points"] if sp["type"] == "fold"]
     rom = data["rom_curves"][0]["points"]
     f_rom = np.array([pt["freq_hz"] for pt in rom])
