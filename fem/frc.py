@@ -141,6 +141,8 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float | None = None, n_
 #: there, steps of at most FOLD_STEP_HZ (Hz)
 FOLD_OFFSET_HZ = 0.5
 FOLD_STEP_HZ = 0.1
+#: fem_fold's event tolerance, relative to the step's arclength (see _fem_fold_run)
+FOLD_EVENT_TOL = 1e-2
 
 
 def rom_fold_starts(rom: GyroscopeROM, v_ac_v: float, offset_hz: float = FOLD_OFFSET_HZ,
@@ -234,10 +236,13 @@ def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, s
     lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)
     # ds starts at ds_max, capped by max_dpar through the tangent (driver.StepSize.capped): starting
     # at ds = step took 21 points to the 2-element upper fold instead of 9 (1115 / 695 periods, the
-    # same fold to 1e-6 Hz; measured)
+    # same fold to 1e-6 Hz; measured). Event tolerance 1e-2 of the step (of its arclength): at a
+    # fold lam(sigma) is quadratic in sigma, so the frequency error is ~1e-4 of the step's 0.1 Hz
+    # at most; measured at 2 elements against 1e-6: the same folds to 2e-5 Hz, 405 / 355 periods
+    # instead of 695 / 661 (upper / lower fold)
     opts = ContinuationOptions(**{**dict(ds=0.05, ds_max=0.05, ds_min=1e-9, direction=-int(band_side), par_min=lo,
                                          par_max=hi, max_dpar=step, max_steps=60, newton_tol=NEWTON_TOL,
-                                         event_newton_tol=NEWTON_TOL, event_tol=1e-6, newton_maxit=12,
+                                         event_newton_tol=NEWTON_TOL, event_tol=FOLD_EVENT_TOL, newton_maxit=12,
                                          newton_fast=6, newton_slow=10,
                                          stop=lambda info: None if info.stable else "first unstable point past "
                                                                                     "the fold"),

@@ -42,7 +42,7 @@ class ReportSettings:
     orbit_tol: float = 1e-8
     orbit_max_periods: int = 60
     # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold) beside the orbit-fit ones
-    # (--fold-continuation; off by default: ~470-680 periods per fold, ~20-36 s CPU each at 8 elements)
+    # (--fold-continuation; off by default: ~300-400 periods per fold, ~15-21 s CPU each at 8 elements)
     fold_continuation: bool = False
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
