@@ -25,7 +25,7 @@ from gyroval.rom.params import DeviceParams
 
 from .period_map import FemPeriodMap
 from .settings import STEPS_PER_PERIOD
-from .states import RomState
+from .states import FemState, RomState
 
 __all__ = ["EXTREMA_TOL", "ORBIT_MAX_PERIODS", "ORBIT_TOL", "STARTS", "OrbitSummary", "RomOrbitFinder",
            "periodic_orbit", "rom_orbits_at", "rom_state_of"]
@@ -65,33 +65,38 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
 def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, model: str = "fem",
                    n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
-                   rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
+                   rom_orbits: RomOrbitFinder | None = None, initial: RomState | FemState | None = None,
+                   end_state: bool = True) -> OrbitSummary:
     """The periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the device's) of the FEM
     (``n_elements``, ``steps_per_period``) or the ``n_modes``-mode ROM, started from ``start``
     (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
     over calls (default: a new one). The FEM's converged state is returned as ``fem_state`` (the
-    period end state after one more period from the fixed point; None unless converged).
+    period end state after one more period from the fixed point; None unless converged, or with
+    ``end_state`` False, which saves that period). ``initial``: the FEM's start state instead of
+    ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     if model not in ("fem", "rom"):
         raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
     if model == "rom":
-        return rom_periodic_orbit(params, freq_hz, v_ac_v, start, tol, max_periods, n_modes, rom_orbits)
+        return rom_periodic_orbit(params, freq_hz, v_ac_v, start, tol, max_periods, n_modes, rom_orbits, initial)
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
-    rom_orbits = finder_for(params, n_modes, rom_orbits)
-    rom = rom_orbits.rom
-    x_rom = start_state(rom_orbits, freq_hz, v_ac, start)
+    if initial is None:
+        rom_orbits = finder_for(params, n_modes, rom_orbits)
+        initial = rom_state_of(rom_orbits.rom, start_state(rom_orbits, freq_hz, v_ac, start))
+    else:
+        start = "initial"
     t0 = time.perf_counter()
     fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
-    z0 = fmap.vector_from_state(rom_state_of(rom, x_rom))
-    res, periods, _ = solve_fem_orbit(fmap, z0, tol, max_periods)
+    z0 = fmap.vector_from_state(initial)
+    res, periods, restarted = solve_fem_orbit(fmap, z0, tol, max_periods)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
-    if res.outcome == "converged":
+    if res.outcome == "converged" and end_state:
         fem_state = fmap(res.state).fem_state
     outcome = solver_outcome(res.outcome)
     wall = time.perf_counter() - t0
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
                         float(res.residual), periods, res.newton_steps, wall, start, n_el,
-                        res.message, fem_state)
+                        res.message, fem_state, int(res.newton_periods), restarted)

@@ -7,6 +7,8 @@ the frequencies and the periodic orbit need one V_DC (UsageError naming both bia
 
 from __future__ import annotations
 
+import math
+
 from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.errors import UsageError
 from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient, legacy_params,
@@ -15,10 +17,10 @@ from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Static
 from gyroval.rom.simulate import start_state
 
 from .eigen import modes
-from .orbit import periodic_orbit
+from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, periodic_orbit
 from .ringdown import ringdown
 from .settings import STEPS_PER_PERIOD
-from .states import RomState
+from .states import FemState, RomState
 from .statics import static_equilibrium, static_pullin
 from .transient import simulate
 
@@ -31,28 +33,40 @@ class FemProtocolModel:
     name = "fem"
 
     def __init__(self, device: Device, elements: int = 8, steps_per_period: int = STEPS_PER_PERIOD,
-                 start_modes: int = 1):
+                 start_modes: int = 1, period_correction: bool = True):
+        """``period_correction``: the transients' correction of the integrator's period error
+        (fem.transient.simulate; False reproduces uncorrected runs)."""
         if isinstance(elements, bool) or not isinstance(elements, int) or not 1 <= elements <= 256:
             raise UsageError(f"elements = {elements!r}: must be an integer in [1, 256]")
         self.device, self.elements, self.steps_per_period = device, elements, steps_per_period
-        self.start_modes = start_modes
+        self.start_modes, self.period_correction = start_modes, bool(period_correction)
 
-    def statics(self, op: OperatingPoint) -> Statics:
-        """Static state under op's biases and the common-bias static pull-in (Omega = 0)."""
+    #: the transient runs any number of whole periods
+    fewest_periods = 1
+
+    @property
+    def settings(self) -> dict[str, int]:
+        return {"elements": self.elements}
+
+    def statics(self, op: OperatingPoint, *, pullin: bool = True) -> Statics:
+        """Static state under op's biases and (``pullin``) the common-bias static pull-in by
+        bisection (Omega = 0); without it the pull-in fields are nan / None."""
         params, n = legacy_params(self.device, op), self.elements
         st = static_equilibrium(params, n_elements=n, v_dc_drive_v=op.v_dc_drive_v)
-        pi = static_pullin(params, n_elements=n)
-        details = {"pullin_voltage_v": pi.pullin_voltage_v, "pullin_bracket_v": pi.bracket_v,
+        pi = static_pullin(params, n_elements=n) if pullin else None
+        v_pi = pi.pullin_voltage_v if pi else math.nan
+        details = {"pullin_voltage_v": v_pi, "pullin_bracket_v": pi.bracket_v if pi else None,
                    "v_dc_v": op.v_dc_sense_v, "has_equilibrium": st.has_equilibrium,
                    "sense_deflection_m": st.sense_deflection_m if st.has_equilibrium else None,
                    "drive_deflection_m": st.drive_deflection_m if st.has_equilibrium else None,
-                   "message": st.reason, "model": "fem", "elements": n, "has_pullin": pi.has_pullin,
-                   "pullin_message": pi.message}
+                   "message": st.reason, "model": "fem", "elements": n, "has_pullin": bool(pi and pi.has_pullin),
+                   "pullin_message": pi.message if pi else "pull-in not searched"}
         if not op.equal_biases:
             details["v_dc_drive_v"] = op.v_dc_drive_v
         outcome = Outcome.CONVERGED if st.has_equilibrium else Outcome.NO_EQUILIBRIUM
-        return Statics(outcome, st.p, st.q, st.sense_deflection_m, st.drive_deflection_m, pi.pullin_voltage_v,
-                       st.reason, details)
+        bracket = None if pi is None else (pi.bracket_v[0], pi.bracket_v[1] if math.isfinite(pi.bracket_v[1]) else None)
+        return Statics(outcome, st.p, st.q, st.sense_deflection_m, st.drive_deflection_m, v_pi, st.reason, details,
+                       bracket, details["pullin_message"] if pi is None or not pi.has_pullin else "")
 
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
@@ -76,23 +90,24 @@ class FemProtocolModel:
         details |= {"model": "fem", "elements": n, "omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_v}
         return Frequencies(details["sense_hz"], details["drive_hz"], details)
 
-    def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear",
-                  max_periods: int = 2000) -> Transient:
-        """From rest, or (``start = 'linear'``) from the ROM's linear response mapped onto the
-        beam (rest if that orbit nears the gap: rom.simulate.start_state)."""
+    def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear", max_periods: int = 2000, *,
+                  initial: RomState | FemState | None = None, min_periods: int | None = None,
+                  steady_rtol: float | None = None, steady_estimate: str | None = None) -> Transient:
+        """From ``initial`` (a ROM state mapped onto the beam, or a FemState), else from rest or
+        (``start = 'linear'``) from the ROM's linear response mapped onto the beam (rest if that
+        orbit nears the gap: rom.simulate.start_state). Steady state: fem.transient.simulate's
+        rule (``min_periods``, ``steady_rtol``, ``steady_estimate``; None: its defaults)."""
         params = legacy_params(self.device, op)  # V_DC = the sense bias; the drive one below
-        initial, begin = None, None
-        if start == "linear":
-            rom_model = RomModel(self.device, self.start_modes)
-            rom = rom_model.rom(op)
-            begin = start_state(rom, rom_model.par(op, freq_hz), "linear")
-            x, nd = begin.x, rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
-            initial = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
-        elif start != "rest":
+        begin = None
+        if initial is None and start == "linear":
+            begin, initial = self._linear_start(op, freq_hz)
+        elif initial is None and start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
+        given = {"min_periods": min_periods, "steady_rtol": steady_rtol, "steady_estimate": steady_estimate}
         res = simulate(params, freq_hz, n_elements=self.elements, initial=initial, max_periods=max_periods,
-                       steps_per_period=self.steps_per_period,
-                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v)
+                       steps_per_period=self.steps_per_period, period_correction=self.period_correction,
+                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v,
+                       **{k: v for k, v in given.items() if v is not None})
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
         outcome = outcome_of(res.outcome)
         details = {"outcome": outcome.value, "freq_hz": freq_hz, "periods": res.periods, "p_max": res.p_max,
@@ -101,10 +116,24 @@ class FemProtocolModel:
                    "message": message, "v_ac_v": op.v_ac_v, "model": "fem", "elements": self.elements,
                    "start_replaced": begin.replaced if begin is not None else ""}
         return Transient(outcome, freq_hz, res.periods, res.p_max, res.p_min, res.q_max, res.q_min, message,
-                         details)
+                         details, res.wall_s, res.excitation_hz, res.history[:, :4] if len(res.history) else None,
+                         res.final_state)
 
-    def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper") -> Orbit:
+    def _linear_start(self, op: OperatingPoint, freq_hz: float):
+        """(the ROM's StartState, it on the beam): the ROM's linear response at freq_hz."""
+        rom_model = RomModel(self.device, self.start_modes)
+        rom = rom_model.rom(op)
+        begin = start_state(rom, rom_model.par(op, freq_hz), "linear")
+        x, nd = begin.x, rom.n_dof  # x = (p, q, higher modes..., p', q', ...)
+        return begin, RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
+
+    def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper", *,
+                       initial: RomState | FemState | None = None, tol: float = ORBIT_TOL,
+                       max_periods: int = ORBIT_MAX_PERIODS, end_state: bool = True) -> Orbit:
+        """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
+        from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
         params = legacy_params(self.device, op, "the FEM periodic orbit")
         res = periodic_orbit(params, freq_hz, model="fem", n_elements=self.elements, start=start,
-                             steps_per_period=self.steps_per_period, n_modes=self.start_modes)
-        return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements})
+                             steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
+                             n_modes=self.start_modes, initial=initial, end_state=end_state)
+        return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)

@@ -57,6 +57,9 @@ class OrbitSummary:
     n_elements: int = 0
     message: str = ""
     fem_state: object | None = field(default=None, repr=False)  # the FEM's converged FemState (fem.orbit)
+    newton_periods: int = 0        # period-map evaluations of the Newton iterations (the rest: multipliers)
+    full_newton: bool = False      # finished on the FEM's full-Newton map (fem.orbit.solve_fem_orbit)
+    state: np.ndarray | None = field(default=None, repr=False)  # the ROM's converged x (4N,)
 
     @property
     def stable(self) -> bool | None:
@@ -136,13 +139,17 @@ def solver_outcome(outcome: str) -> str:
 
 def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | None = None, start: str = "rom-upper",
                        tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
-                       rom_orbits: RomOrbitFinder | None = None) -> OrbitSummary:
+                       rom_orbits: RomOrbitFinder | None = None, initial: np.ndarray | None = None) -> OrbitSummary:
     """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and v_ac (V; default the
-    device's), by Newton-Krylov on its one-period flow from ``start`` (see STARTS)."""
+    device's), by Newton-Krylov on its one-period flow from ``start`` (see STARTS) or from the
+    state ``initial`` (x (4N,); then ``start`` is reported as "initial")."""
     v_ac = params.v_ac_v if v_ac_v is None else float(v_ac_v)
     rom_orbits = finder_for(params, n_modes, rom_orbits)
     rom = rom_orbits.rom
-    x_rom = start_state(rom_orbits, freq_hz, v_ac, start)
+    if initial is None:
+        x_rom = start_state(rom_orbits, freq_hz, v_ac, start)
+    else:
+        x_rom, start = np.asarray(initial, dtype=float), "initial"
     t0 = time.perf_counter()
     par = rom.par(freq_hz, v_ac)
     problem = gyroscope_problem(rom)
@@ -156,7 +163,8 @@ def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float | Non
     wall = time.perf_counter() - t0
     return OrbitSummary("rom", float(freq_hz), v_ac, solver_outcome(res.outcome), *[float(v) for v in extrema],
                         res.multipliers, float(res.residual), res.periods_integrated, res.newton_steps, wall, start,
-                        0, res.message, None)
+                        0, res.message, None, res.newton_periods, False,
+                        res.state if res.outcome == "converged" else None)
 
 
 def finder_for(params: DeviceParams, n_modes: int, rom_orbits: RomOrbitFinder | None) -> RomOrbitFinder:

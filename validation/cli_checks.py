@@ -86,11 +86,10 @@ def _source(option: str, given: bool, field: str, params_file: str | None) -> st
 
 
 def pullin_voltage_v(params: DeviceParams) -> float:
-    """The ROM's static pull-in voltage (closed form, V) of the device."""
-    from gyroval.rom.model import GyroscopeROM
-    from gyroval.rom.statics import static_equilibrium
+    """The ROM's static pull-in voltage (closed form, V) of the device (the ROM model's statics)."""
+    from .models import model_for
 
-    return static_equilibrium(GyroscopeROM(params), 0.0).pullin_voltage_v
+    return model_for("rom", params.device).statics(params.operating.replace(v_dc_v=0.0)).pullin_voltage_v
 
 
 def check_voltage(value: float, name: str, v_pullin: float) -> None:
@@ -160,13 +159,11 @@ def check_count(value: int, option: str, lo: int, hi: int) -> int:
 
 def need_equilibrium(params: DeviceParams, what: str) -> None:
     """Linear frequencies exist only about a static equilibrium: V_DC below pull-in, a usage range."""
-    from gyroval.rom.model import GyroscopeROM
-    from gyroval.rom.statics import static_equilibrium
+    from .models import model_for
 
-    st = static_equilibrium(GyroscopeROM(params))
+    st = model_for("rom", params.device).statics(params.operating)
     if not st.has_equilibrium:
-        reason = "; ".join(r for r in (st.sense.reason, st.drive.reason) if r)
-        raise CliError(f"--vdc = {params.v_dc_v:g}: {reason}; {what} need V_DC below the static pull-in "
+        raise CliError(f"--vdc = {params.v_dc_v:g}: {st.message}; {what} need V_DC below the static pull-in "
                        f"voltage {st.pullin_voltage_v:.6g} V")
 
 

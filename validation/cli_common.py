@@ -65,15 +65,15 @@ def rom_of(args: argparse.Namespace, params: DeviceParams):
 def model_of(args: argparse.Namespace, params: DeviceParams):
     """The ``--model`` behind the model protocol (gyroval.rom.interface): the ROM with
     ``--modes`` modes, or the FEM with ``--elements`` elements (its linear start: that ROM)."""
-    from gyroval.rom.interface import RomModel
     from gyroval.rom.model import MAX_MODES
+
+    from .models import model_for
 
     if not 1 <= args.modes <= MAX_MODES:
         raise CliError(f"--modes = {args.modes}: must be an integer in [1, {MAX_MODES}]")
-    if args.model == "fem":
-        from gyroval.fem.protocol_model import FemProtocolModel
-        return FemProtocolModel(params.device, elements=check_elements(args), start_modes=args.modes)
-    return RomModel(params.device, n_modes=args.modes)
+    settings = {"rom": lambda: {"n_modes": args.modes},   # each model's settings from the CLI options
+                "fem": lambda: {"elements": check_elements(args), "start_modes": args.modes}}
+    return model_for(args.model, params.device, **settings[args.model]())
 
 
 def progress_note(args: argparse.Namespace, text: str, long: bool = True) -> None:

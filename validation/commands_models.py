@@ -15,22 +15,27 @@ def cmd_params(args: argparse.Namespace) -> None:
     args.outputs.append(_device(args).to_toml())
 
 
+def _mesh_note(d: dict, *more: str) -> str:
+    """' (exudyn, N elements, ...)' for a result computed on a beam mesh (its details name the
+    mesh), '' otherwise: the text says what the result holds, whichever model gave it."""
+    return f" (exudyn, {', '.join((str(d['elements']) + ' elements', *more))})" if "elements" in d else ""
+
+
+def _frequency_line(d: dict, axis: str) -> str:
+    note = (f"   (uncoupled {d[f'{axis}_uncoupled_hz']:.6f} Hz, mechanical {d[f'{axis}_mechanical_hz']:.6f} Hz)"
+            if f"{axis}_uncoupled_hz" in d else "")
+    return f"{axis}  {d[f'{axis}_hz']:.6f} Hz{note}"
+
+
 def cmd_modes(args: argparse.Namespace) -> None:
     params = _device(args)
     checks.need_equilibrium(params, "modes")
     model = _model(args, params)
-    res = model.frequencies(params.operating)
-    if model.name == "fem":
-        d = res.details
-        text = (f"sense  {d['sense_hz']:.6f} Hz\ndrive  {d['drive_hz']:.6f} Hz"
-                f"   (exudyn, {d['elements']} elements, {d['method']})"
-                + (f"\n{d['fit_quality']}: {d['fit_message']}" if d.get("fit_message") else ""))
-        return _emit(args, d, text)
-    d = res.details | {"modes": args.modes}
-    text = (f"sense  {d['sense_hz']:.6f} Hz   (uncoupled {d['sense_uncoupled_hz']:.6f} Hz,"
-            f" mechanical {d['sense_mechanical_hz']:.6f} Hz)\n"
-            f"drive  {d['drive_hz']:.6f} Hz   (uncoupled {d['drive_uncoupled_hz']:.6f} Hz,"
-            f" mechanical {d['drive_mechanical_hz']:.6f} Hz)")
+    d = model.frequencies(params.operating).details | model.settings
+    text = "\n".join(_frequency_line(d, ax) for ax in ("sense", "drive"))
+    text += "  " + _mesh_note(d, d["method"]) if "elements" in d else ""
+    if d.get("fit_message"):
+        text += f"\n{d['fit_quality']}: {d['fit_message']}"
     _emit(args, d, text)
 
 
@@ -38,41 +43,28 @@ def cmd_static(args: argparse.Namespace) -> None:
     params = _device(args)
     model = _model(args, params)
     st = model.statics(params.operating)
-    fem = model.name == "fem"
-    data = st.details if fem else st.details | {"modes": args.modes}
+    data = st.details | model.settings
     state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
              f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.message)
-    if fem:
-        head = (f"static pull-in voltage {st.pullin_voltage_v:.6f} V" if data["has_pullin"]
-                else data["pullin_message"]) + f" (exudyn, {data['elements']} elements)"
-    else:
-        head = f"static pull-in voltage {st.pullin_voltage_v:.6f} V"
+    head = (st.pullin_message or f"static pull-in voltage {st.pullin_voltage_v:.6f} V") + _mesh_note(data)
     _emit(args, data, f"{head}\n{state}")
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    from gyroval.rom.simulate import SimulationOptions
-
     params = _device(args)
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
-    min_periods = 1 if args.model == "fem" else SimulationOptions.min_periods
-    checks.check_count(args.max_periods, "--max-periods", min_periods, checks.MAX_PERIODS_LIMIT)
     model = _model(args, params)
-    if model.name == "fem":
-        where = f"exudyn transient ({model.elements} elements)"
-        _progress_note(args, f"{where} at {args.freq_hz:g} Hz, up to {args.max_periods} periods")
-    else:
-        where = "ROM transient (scipy solve_ivp)"
-        _progress_note(args, f"ROM transient at {args.freq_hz:g} Hz, up to {args.max_periods} periods",
-                       args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000)
+    checks.check_count(args.max_periods, "--max-periods", model.fewest_periods, checks.MAX_PERIODS_LIMIT)
+    mesh = "elements" in model.settings   # a beam mesh: an exudyn run (always long), its step counts
+    where = f"exudyn transient ({model.settings['elements']} elements)" if mesh else "ROM transient (scipy solve_ivp)"
+    long = mesh or args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000
+    _progress_note(args, f"{where if mesh else 'ROM transient'} at {args.freq_hz:g} Hz, up to {args.max_periods} "
+                         "periods", long)
     res = model.transient(params.operating, args.freq_hz, start=args.start, max_periods=args.max_periods)
-    data = res.details if model.name == "fem" else res.details | {"modes": args.modes}
-    if model.name == "fem":
-        head = (f"{data['outcome']} after {res.periods} periods at {args.freq_hz:.6f} Hz (exudyn, "
-                f"{model.elements} elements, {data['steps']} steps in {data['wall_s']:.1f} s)")
-    else:
-        head = (f"{data['outcome']} after {res.periods} periods at {res.freq_hz:.6f} Hz"
-                f" (v_ac = {params.v_ac_v:g} V)")
+    data = res.details | model.settings
+    run = (_mesh_note(data, f"{data['steps']} steps in {data['wall_s']:.1f} s") if mesh
+           else f" (v_ac = {params.v_ac_v:g} V)")
+    head = f"{data['outcome']} after {res.periods} periods at {res.freq_hz:.6f} Hz{run}"
     _emit(args, data, f"{head}\np in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]"
                       + (f"\n{res.message}" if res.message else ""))
     _raise_if_failed(data, where)

@@ -1,7 +1,9 @@
 """Every ROM and FEM call of `gyroval envelope` (docs/validation.md, "Envelope"): per grid
 point and mode count N, the ROM values (a cached task), the FEM tasks they need, and the
 relative errors ROM against FEM. The rest of the envelope (grid, scheduling, outputs) only
-passes these dicts around, so a new model interface changes this module alone.
+passes these dicts around. Statics and linear frequencies come from the model protocol
+(validation.models.model_for; the FEM's in validation.fem_tasks), the FRC, folds, cusp and
+the probe orbits from the ROM's continuation (gyroval.rom.frc).
 
 Quantities (SI; amplitudes are peak-to-peak / g):
 * linear frequencies (sense, drive) about the static state under V_DC at Omega = 0 (FEM: eigen);
@@ -23,13 +25,12 @@ import numpy as np
 
 from gyroval.rom.continuation import Shooting, periodic_orbit
 from gyroval.rom.frc import FrcOptions, fold_map, frequency_response, gyroscope_problem, NoFoldError
-from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
-from gyroval.rom.statics import static_equilibrium
 
 from . import compare
+from .models import model_for
 from .tasks import Task, task_result
 from .compare import rel_diff
 
@@ -82,15 +83,16 @@ def at_fold(q_pp, p_pp, q_star: float | None) -> float | None:
 
 
 def _statics_values(params: DeviceParams, n_modes: int) -> dict:
-    rom = GyroscopeROM(params, n_modes=n_modes)
-    st = static_equilibrium(rom, params.v_dc_v)
+    """The ROM's statics at the point, its linear frequencies at Omega = 0 and at the point's
+    Omega (drive), through the model protocol."""
+    model, op = model_for("rom", params.device, n_modes=n_modes), params.operating
+    st = model.statics(op)
     out = {"pullin_v": st.pullin_voltage_v, "has_equilibrium": st.has_equilibrium}
     if not st.has_equilibrium:
         return out
-    p0 = params.replace(omega_rad_s=0.0)
-    f0 = linear_frequencies(p0, GyroscopeROM(p0, n_modes=n_modes))
-    out.update(sense_deflection_m=st.sense.deflection_m, sense_hz=f0["sense_hz"], drive_hz=f0["drive_hz"],
-               drive_hz_at_omega=linear_frequencies(params, rom)["drive_hz"])
+    f0 = model.frequencies(op.replace(omega_rad_s=0.0))
+    out.update(sense_deflection_m=st.sense_deflection_m, sense_hz=f0.sense_hz, drive_hz=f0.drive_hz,
+               drive_hz_at_omega=model.frequencies(op).drive_hz)
     return out
 
 

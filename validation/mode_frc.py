@@ -21,14 +21,13 @@ import numpy as np
 
 from gyroval.rom.continuation import periodic_orbit
 from gyroval.rom.frc import frequency_response, gyroscope_problem
-from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
-from gyroval.rom.statics import static_equilibrium
 
 from . import compare
 from .compare import rel_diff
+from .models import model_for
 
 _DONE = ("steady", "converged")
 
@@ -55,19 +54,18 @@ def _row(quantity: str, n: int, error, floor=None, **where) -> dict:
 def _linear_static_rows(params: DeviceParams, n: int, lin: dict, stat: dict) -> list[dict]:
     """Per-N first frequencies (every FEM row of the report's linear section) and statics."""
     rows = []
+    model, op = model_for("rom", params.device, n_modes=n), params.operating
     for r in lin["rows"]:
-        p = params.replace(omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"])
-        f = linear_frequencies(p, GyroscopeROM(p, n_modes=n))
+        f = model.frequencies(op.replace(omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"]))
         for ax in ("sense", "drive"):
-            rows.append(_row(f"linear.{ax}_rel_diff", n, rel_diff(f[f"{ax}_hz"], r[f"fem_{ax}_hz"]),
+            rows.append(_row(f"linear.{ax}_rel_diff", n, rel_diff(getattr(f, f"{ax}_hz"), r[f"fem_{ax}_hz"]),
                              omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"]))
-    rom = GyroscopeROM(params, n_modes=n)
     for r in stat["rows"]:
-        st = static_equilibrium(rom, r["v_dc_v"])
-        d = st.sense.deflection_m if st.has_equilibrium else None
+        st = model.statics(op.replace(v_dc_v=r["v_dc_v"]))
+        d = st.sense_deflection_m if st.has_equilibrium else None
         rows.append(_row("static.sense_deflection_rel_diff", n, rel_diff(d, r["fem_sense_deflection_m"]) if d else None,
                          v_dc_v=r["v_dc_v"]))
-    rows.append(_row("static.pullin_rel_diff", n, rel_diff(static_equilibrium(rom).pullin_voltage_v, stat["fem_pullin_v"])))
+    rows.append(_row("static.pullin_rel_diff", n, rel_diff(model.statics(op).pullin_voltage_v, stat["fem_pullin_v"])))
     return rows
 
 
@@ -136,8 +134,9 @@ def per_mode(params: DeviceParams, modes, lin: dict, stat: dict, frc: dict) -> d
     of N = modes[0] (the report's ROM) come from frc["curves"] where they are there."""
     rows = []
     for n in modes:
-        rom = GyroscopeROM(params, n_modes=n)
-        ratio = linear_frequencies(params, rom)["drive_hz"] / frc["fem_linear_drive_hz"]
+        rom = GyroscopeROM(params, n_modes=n)   # the continuation's equations (orbits at the checks)
+        ratio = model_for("rom", params.device, n_modes=n).frequencies(params.operating).drive_hz / \
+            frc["fem_linear_drive_hz"]
         rows += _linear_static_rows(params, n, lin, stat)
         rows += _frc_rows(rom, frc, ratio, n == modes[0])
     return {"modes": list(modes), "rows": rows}

@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.modes import first_frequencies_hz, sense_plane, static_flexibility
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
+from gyroval.rom.statics import beam_pullin_voltage_v
 from gyroval.validation.compare import rel_diff
+from gyroval.validation.models import model_for
 
 
 @dataclass(frozen=True)
@@ -55,15 +55,14 @@ def exact_com_deflection_m(params: DeviceParams, v_dc_v: float) -> float:
 
 
 def _fem_values(params: DeviceParams, s: ModeStudySettings) -> dict:
-    from gyroval.fem import modes, static_equilibrium as fem_static, static_pullin
-
-    n = s.elements
-    out = {"pullin_voltage_v": static_pullin(params, n_elements=n).pullin_voltage_v}
+    """The FEM's pull-in, deflections and frequencies (the FEM model's statics and frequencies)."""
+    fem, op = model_for("fem", params.device, elements=s.elements), params.operating
+    out = {"pullin_voltage_v": fem.statics(op).pullin_voltage_v}
     for v in s.deflection_vdc_v:
-        st = fem_static(params, n_elements=n, v_dc_v=v)
+        st = fem.statics(op.replace(v_dc_v=v), pullin=False)
         out[("deflection", v)] = st.sense_deflection_m if st.has_equilibrium else float("nan")
     for v in s.frequency_vdc_v:
-        out[("frequency", v)] = modes(params, n_elements=n, v_dc_v=v).sense_hz
+        out[("frequency", v)] = fem.frequencies(op.replace(v_dc_v=v)).sense_hz
     return out
 
 
@@ -73,15 +72,16 @@ def run_study(params: DeviceParams, settings: ModeStudySettings = ModeStudySetti
     ref = _fem_values(params, settings) if fem else {}
     exact_f = float(first_frequencies_hz(params, 1)["sense"][0])
     rows = []
+    op = params.operating
     for n in settings.modes:
-        rom = GyroscopeROM(params, n_modes=n)
-        cases = [("pullin_voltage_v", None, static_equilibrium(rom).sense.pullin_voltage_v,
+        rom = model_for("rom", params.device, n_modes=n)
+        cases = [("pullin_voltage_v", None, rom.statics(op).details["sense_pullin_voltage_v"],
                   beam_pullin_voltage_v(params, "sense"), ref.get("pullin_voltage_v", np.nan))]
         for v in settings.deflection_vdc_v:
-            cases.append(("sense_com_deflection_m", v, static_equilibrium(rom, v).sense.deflection_m,
+            cases.append(("sense_com_deflection_m", v, rom.statics(op.replace(v_dc_v=v)).sense_deflection_m,
                           exact_com_deflection_m(params, v), ref.get(("deflection", v), np.nan)))
         for v in settings.frequency_vdc_v:
-            f = linear_frequencies(params.replace(v_dc_v=v), rom.at_operating_point(v_dc_v=v))["sense_hz"]
+            f = rom.frequencies(op.replace(v_dc_v=v)).sense_hz
             cases.append(("sense_hz", v, f, exact_f if v == 0.0 else np.nan, ref.get(("frequency", v), np.nan)))
         for quantity, v, value, exact, fem_value in cases:
             rows.append({"quantity": quantity, "v_dc_v": v, "modes": n, "rom": float(value),

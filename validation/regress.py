@@ -23,11 +23,10 @@ import jsonschema
 
 from gyroval.rom.errors import UsageError
 
-from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.frc import gyroscope_problem
 from gyroval.rom.model import MAX_MODES, GyroscopeROM
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.statics import static_equilibrium
+from gyroval.rom.interface import RomModel
 from gyroval.rom.continuation import periodic_orbit
 from gyroval.rom.simulate import orbit_extrema
 
@@ -218,23 +217,23 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
     params = params or DeviceParams.from_dict(baseline["device"])
     modes = list(baseline.get("modes") or [1])
     rom = rom or GyroscopeROM(params, n_modes=modes[0])
+    model, op = RomModel.of_rom(rom), params.operating   # its statics and frequencies: the protocol's
     ref = copy.deepcopy(baseline["reference"])
     lin = ref["linear"]
     for row in lin["rows"]:
-        p = params.replace(omega_rad_s=row["omega_rad_s"], v_dc_v=row["v_dc_v"])
-        f = linear_frequencies(p, rom.at_operating_point(omega_rad_s=p.omega_rad_s, v_dc_v=p.v_dc_v))
+        f = model.frequencies(op.replace(omega_rad_s=row["omega_rad_s"], v_dc_v=row["v_dc_v"]))
         for ax in ("sense", "drive"):
-            row[f"rom_{ax}_hz"] = f[f"{ax}_hz"]
-            row[f"{ax}_rel_diff"] = (f[f"{ax}_hz"] / row[f"fem_{ax}_hz"] - 1) if row[f"fem_{ax}_hz"] else None
+            row[f"rom_{ax}_hz"] = getattr(f, f"{ax}_hz")
+            row[f"{ax}_rel_diff"] = (row[f"rom_{ax}_hz"] / row[f"fem_{ax}_hz"] - 1) if row[f"fem_{ax}_hz"] else None
     stat = ref["static"]
     for row in stat["rows"]:
-        st = static_equilibrium(rom, row["v_dc_v"])
-        d = st.sense.deflection_m if st.has_equilibrium else None
+        st = model.statics(op.replace(v_dc_v=row["v_dc_v"]))
+        d = st.sense_deflection_m if st.has_equilibrium else None
         row["rom_sense_deflection_m"] = d
         row["rel_diff"] = (d / row["fem_sense_deflection_m"] - 1) if d and row["fem_sense_deflection_m"] else None
-    stat["rom_pullin_v"] = static_equilibrium(rom).pullin_voltage_v
+    stat["rom_pullin_v"] = model.statics(op).pullin_voltage_v
     stat["pullin_rel_diff"] = stat["rom_pullin_v"] / stat["fem_pullin_v"] - 1 if stat.get("fem_pullin_v") else None
-    ratio = linear_frequencies(params, rom)["drive_hz"] / ref["fem_linear_drive_hz"]
+    ratio = model.frequencies(op).drive_hz / ref["fem_linear_drive_hz"]
     problem = gyroscope_problem(rom)
     checks = []
     for row in ref["frc_checks"]:

@@ -3,7 +3,10 @@ FRC checks and the frequency sweeps.
 
 Each section computes the ROM side in process, schedules every FEM run as a cached task
 (validation.tasks) and returns a plain dict that validation.report_metrics turns into
-metrics and validation.report_render into tables and figures. The physics decisions (which
+metrics and validation.report_render into tables and figures. Both models are reached
+through the model protocol (validation.models.model_for: the ROM's statics and linear
+frequencies here, the FEM's in validation.fem_tasks); the ROM's FRC, the orbits re-solved
+from its points and their multipliers are its continuation (gyroval.rom.frc). The physics decisions (which
 points are checked, for how long, how a FEM run is scored against the ROM) live here;
 definitions in docs/validation.md.
 """
@@ -20,14 +23,13 @@ import numpy as np
 
 from gyroval.rom.continuation import periodic_orbit
 from gyroval.rom.frc import FrcOptions, frequency_response, gyroscope_problem
-from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
-from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
-from gyroval.rom.interface import Frequencies, pair_sense_drive
+from gyroval.rom.statics import beam_pullin_voltage_v
 
 from . import compare
+from .models import model_for
 from .tasks import Task, TaskCache, run_tasks
 
 if TYPE_CHECKING:
@@ -58,7 +60,9 @@ class ReportSections:
         self.envelope_doc = envelope_doc  # a `gyroval envelope` run's envelope.json (report --envelope)
         self.cache = TaskCache(self.out / "cache")
         self.modes = tuple(int(n) for n in modes)
-        self.rom = GyroscopeROM(params, n_modes=self.modes[0])
+        self.rom = GyroscopeROM(params, n_modes=self.modes[0])    # the continuation's equations
+        self.rom_model = model_for("rom", params.device, n_modes=self.modes[0])
+        self.op = params.operating
         self.device = params.to_dict()
         self.timings: dict[str, float] = {}
         self.rom_curves: dict = {}  # v_ac -> rom.frc.FrcCurve, filled by frc()
@@ -93,9 +97,8 @@ class ReportSections:
         from gyroval.rom.modes import first_frequencies_hz
         exact = first_frequencies_hz(self.params)
         for v, r in zip(s.modes_vdcs, fem):
-            p = self.params.replace(omega_rad_s=0.0, v_dc_v=v)
-            rom = linear_frequencies(p, GyroscopeROM(p, n_modes=self.rom.n_modes))
-            row = {"omega_rad_s": 0.0, "v_dc_v": v, "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
+            rom = self.rom_model.frequencies(self.op.replace(omega_rad_s=0.0, v_dc_v=v))
+            row = {"omega_rad_s": 0.0, "v_dc_v": v, "rom_sense_hz": rom.sense_hz, "rom_drive_hz": rom.drive_hz,
                    "fem_sense_hz": r.get("sense_hz"), "fem_drive_hz": r.get("drive_hz"),
                    "exact_sense_hz": float(exact["sense"][0]) if v == 0 else None,
                    "exact_drive_hz": float(exact["drive"][0]) if v == 0 else None, "method": "eigen"}
@@ -104,12 +107,11 @@ class ReportSections:
             r = self._run([Task("gyroval.validation.fem_tasks:fem_modes", {"device": self.device,
                                                                    "n_elements": s.elements}, "ring-down")],
                           "FEM ring-down")[0]
-            rom = linear_frequencies(self.params, self.rom)
-            if r.get("outcome") == "ok":
-                sense, drive = pair_sense_drive(r["low_hz"], r["high_hz"], Frequencies(rom["sense_hz"], rom["drive_hz"]))
+            rom = self.rom_model.frequencies(self.op)
+            if r.get("outcome") == "ok":   # sense and drive paired as the ROM's (the FEM model's frequencies)
                 rows.append({"omega_rad_s": self.params.omega_rad_s, "v_dc_v": self.params.v_dc_v,
-                             "rom_sense_hz": rom["sense_hz"], "rom_drive_hz": rom["drive_hz"],
-                             "fem_sense_hz": sense, "fem_drive_hz": drive, "exact_sense_hz": None,
+                             "rom_sense_hz": rom.sense_hz, "rom_drive_hz": rom.drive_hz,
+                             "fem_sense_hz": r["sense_hz"], "fem_drive_hz": r["drive_hz"], "exact_sense_hz": None,
                              "exact_drive_hz": None, "method": "ring-down",
                              "fem_quality_factors": r["quality_factors"]})
         for row in rows:
@@ -127,13 +129,13 @@ class ReportSections:
         res = self._run(tasks, "FEM statics")
         rows = []
         for v, r in zip(s.static_vdcs, res[:-1]):
-            st = static_equilibrium(self.rom, v)
-            rom_d = st.sense.deflection_m if st.has_equilibrium else None
+            st = self.rom_model.statics(self.op.replace(v_dc_v=v))
+            rom_d = st.sense_deflection_m if st.has_equilibrium else None
             fem_d = r.get("sense_deflection_m")
             rows.append({"v_dc_v": v, "rom_sense_deflection_m": rom_d, "fem_sense_deflection_m": fem_d,
                          "rel_diff": (rom_d / fem_d - 1) if rom_d and fem_d else None})
         pull = res[-1]
-        rom_pi = static_equilibrium(self.rom).pullin_voltage_v
+        rom_pi = self.rom_model.statics(self.op).pullin_voltage_v
         return {"rows": rows, "rom_pullin_v": rom_pi, "fem_pullin_v": pull.get("pullin_voltage_v"),
                 "beam_pullin_v": beam_pullin_voltage_v(self.params),
                 "pullin_rel_diff": rom_pi / pull["pullin_voltage_v"] - 1 if pull.get("pullin_voltage_v") else None}
@@ -161,7 +163,7 @@ class ReportSections:
         rom = self.rom
         problem = gyroscope_problem(rom)
         rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
-        rom_lin = linear_frequencies(self.params, rom)["drive_hz"]
+        rom_lin = self.rom_model.frequencies(self.op).drive_hz
         fem_lin = rd[0]["fem_drive_hz"] if rd else None
         if fem_lin is None:  # no ring-down: FEM's frequency at Omega = 0 about the same V_DC
             z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]

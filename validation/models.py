@@ -1,0 +1,52 @@
+"""The one place where validation/ builds a model (docs/layout.md, "How validation reaches the
+models"): :func:`model_for` gives the ROM or the FEM behind the model protocol
+(gyroval.rom.interface); the CLI's ``--model``, the report's and the envelope's cached tasks
+all call it and then only the protocol's methods, never a model's own analysis functions.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+from gyroval.rom.device import Device, OperatingPoint
+from gyroval.rom.errors import UsageError
+from gyroval.rom.interface import Model, RomModel
+from gyroval.rom.params import DeviceParams
+
+
+def _fem(device: Device, **settings: Any) -> Model:
+    from gyroval.fem.protocol_model import FemProtocolModel  # exudyn loads only for a FEM
+
+    return FemProtocolModel(device, **settings)
+
+
+def _fem_settings() -> tuple[str, ...]:
+    from gyroval.fem.protocol_model import FemProtocolModel
+
+    return tuple(inspect.signature(FemProtocolModel).parameters)[1:]
+
+
+#: model name -> (constructor, its settings' names); ROM: n_modes; FEM: elements,
+#: steps_per_period, start_modes (the ROM that starts its transients and orbits), period_correction
+MODELS = {"rom": (RomModel, lambda: tuple(inspect.signature(RomModel).parameters)[1:]),
+          "fem": (_fem, _fem_settings)}
+
+
+def model_for(name: str, device: Device, **settings: Any) -> Model:
+    """The model ``name`` ('rom' or 'fem') of ``device`` with its ``settings`` (UsageError
+    naming an unknown name or setting)."""
+    if name not in MODELS:
+        raise UsageError(f"model = {name!r}: must be one of {', '.join(MODELS)}")
+    build, allowed = MODELS[name]
+    unknown = sorted(set(settings) - set(allowed()))
+    if unknown:
+        raise UsageError(f"{name} model settings {unknown}: must be among {', '.join(allowed())}")
+    return build(device, **settings)
+
+
+def task_model(name: str, device: dict, **settings: Any) -> tuple[Model, OperatingPoint]:
+    """(model, operating point) of a task's ``device`` (a ``DeviceParams.to_dict()``: device
+    and operating point in one dict, the form in which tasks carry it)."""
+    params = DeviceParams.from_dict(device)
+    return model_for(name, params.device, **settings), params.operating
