@@ -21,13 +21,13 @@ import numpy as np
 
 from gyroval.rom.continuation import periodic_orbit
 from gyroval.rom.frc import frequency_response, gyroscope_problem
+from gyroval.rom.interface import RomModel
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
 
 from . import compare
 from .compare import rel_diff
-from .models import model_for
 
 _DONE = ("steady", "converged")
 
@@ -51,10 +51,11 @@ def _row(quantity: str, n: int, error, floor=None, **where) -> dict:
     return {"quantity": quantity, "modes": n, **where, "error": error, "floor": floor}
 
 
-def _linear_static_rows(params: DeviceParams, n: int, lin: dict, stat: dict) -> list[dict]:
-    """Per-N first frequencies (every FEM row of the report's linear section) and statics."""
-    rows = []
-    model, op = model_for("rom", params.device, n_modes=n), params.operating
+def _linear_static_rows(params: DeviceParams, rom: GyroscopeROM, lin: dict, stat: dict) -> list[dict]:
+    """Per-N first frequencies (every FEM row of the report's linear section) and statics of
+    ``rom`` (the N-mode ROM, through the model protocol: RomModel.of_rom)."""
+    rows, n = [], rom.n_modes
+    model, op = RomModel.of_rom(rom), params.operating
     for r in lin["rows"]:
         f = model.frequencies(op.replace(omega_rad_s=r["omega_rad_s"], v_dc_v=r["v_dc_v"]))
         for ax in ("sense", "drive"):
@@ -134,10 +135,9 @@ def per_mode(params: DeviceParams, modes, lin: dict, stat: dict, frc: dict) -> d
     of N = modes[0] (the report's ROM) come from frc["curves"] where they are there."""
     rows = []
     for n in modes:
-        rom = GyroscopeROM(params, n_modes=n)   # the continuation's equations (orbits at the checks)
-        ratio = model_for("rom", params.device, n_modes=n).frequencies(params.operating).drive_hz / \
-            frc["fem_linear_drive_hz"]
-        rows += _linear_static_rows(params, n, lin, stat)
+        rom = GyroscopeROM(params, n_modes=n)   # its statics, frequencies (protocol) and orbits at the checks
+        ratio = RomModel.of_rom(rom).frequencies(params.operating).drive_hz / frc["fem_linear_drive_hz"]
+        rows += _linear_static_rows(params, rom, lin, stat)
         rows += _frc_rows(rom, frc, ratio, n == modes[0])
     return {"modes": list(modes), "rows": rows}
 
