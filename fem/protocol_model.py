@@ -1,8 +1,8 @@
 """The exudyn FEM behind the model protocol (gyroval.rom.interface): a thin wrapper of
 gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions.
 
-Operating points with two different electrode biases reach the statics and the transient;
-the frequencies and the periodic orbit need one V_DC (UsageError naming both biases otherwise).
+Operating points with two different electrode biases reach every analysis (statics,
+frequencies, transient, periodic orbit) through the combined DeviceParams (legacy_params).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class FemProtocolModel:
         """Static state under op's biases and (``pullin``) the common-bias static pull-in by
         bisection (Omega = 0); without it the pull-in fields are nan / None."""
         params, n = legacy_params(self.device, op), self.elements
-        st = static_equilibrium(params, n_elements=n, v_dc_drive_v=op.v_dc_drive_v)
+        st = static_equilibrium(params, n_elements=n)
         pi = static_pullin(params, n_elements=n) if pullin else None
         v_pi = pi.pullin_voltage_v if pi else math.nan
         details = {"pullin_voltage_v": v_pi, "pullin_bracket_v": pi.bracket_v if pi else None,
@@ -71,14 +71,14 @@ class FemProtocolModel:
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
         with sense and drive as the ROM's pair). UsageError without a static equilibrium."""
-        params, n = legacy_params(self.device, op, "the FEM frequencies"), self.elements
+        params, n = legacy_params(self.device, op), self.elements
         if op.omega_rad_s == 0.0:
             try:
                 res = modes(params, n_elements=n)
             except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
                 if not str(exc).startswith("no static equilibrium"):
                     raise
-                raise UsageError(f"v_dc_v = {op.v_dc_v:g}: {exc}; FEM modes need V_DC below it") from None
+                raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
             details = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
         else:
             rd = ringdown(params, n_elements=n)
@@ -87,7 +87,9 @@ class FemProtocolModel:
             details = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
                        "method": "ring-down fit (two damped modes, rotating frame)", "fit_rms": rd.fit_rms,
                        "wall_s": rd.wall_s, "fit_quality": rd.fit_quality, "fit_message": rd.fit_message}
-        details |= {"model": "fem", "elements": n, "omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_v}
+        details |= {"model": "fem", "elements": n, "omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_sense_v}
+        if not op.equal_biases:
+            details["v_dc_drive_v"] = op.v_dc_drive_v
         return Frequencies(details["sense_hz"], details["drive_hz"], details)
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear", max_periods: int = 2000, *,
@@ -97,17 +99,16 @@ class FemProtocolModel:
         (``start = 'linear'``) from the ROM's linear response mapped onto the beam (rest if that
         orbit nears the gap: rom.simulate.start_state). Steady state: fem.transient.simulate's
         rule (``min_periods``, ``steady_rtol``, ``steady_estimate``; None: its defaults)."""
-        params = legacy_params(self.device, op)  # V_DC = the sense bias; the drive one below
+        params = legacy_params(self.device, op)
         begin = None
         if initial is None and start == "linear":
             begin, initial = self._linear_start(op, freq_hz)
         elif initial is None and start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
         given = {"min_periods": min_periods, "steady_rtol": steady_rtol, "steady_estimate": steady_estimate}
-        res = simulate(params, freq_hz, n_elements=self.elements, initial=initial, max_periods=max_periods,
-                       steps_per_period=self.steps_per_period, period_correction=self.period_correction,
-                       v_dc_drive_v=None if op.equal_biases else op.v_dc_drive_v,
-                       **{k: v for k, v in given.items() if v is not None})
+        res = simulate(params, freq_hz, op.v_ac_v, n_elements=self.elements, initial=initial,
+                       max_periods=max_periods, steps_per_period=self.steps_per_period,
+                       period_correction=self.period_correction, **{k: v for k, v in given.items() if v is not None})
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
         outcome = outcome_of(res.outcome)
         details = {"outcome": outcome.value, "freq_hz": freq_hz, "periods": res.periods, "p_max": res.p_max,
@@ -132,8 +133,8 @@ class FemProtocolModel:
                        max_periods: int = ORBIT_MAX_PERIODS, end_state: bool = True) -> Orbit:
         """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
         from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
-        params = legacy_params(self.device, op, "the FEM periodic orbit")
-        res = periodic_orbit(params, freq_hz, model="fem", n_elements=self.elements, start=start,
+        params = legacy_params(self.device, op)
+        res = periodic_orbit(params, freq_hz, op.v_ac_v, model="fem", n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
                              n_modes=self.start_modes, initial=initial, end_state=end_state)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)

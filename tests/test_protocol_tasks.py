@@ -101,6 +101,6 @@ def test_fem_transient_task_and_its_state_for_the_next_step():
     assert first["excitation_hz"] == ref.excitation_hz < 30_000.0   # the period correction (ratio < 1)
     args["max_periods"] = 2
     second = fem_tasks.fem_transient(dev, 30_000.0, initial=None, initial_state=first["final_state"], **args)
-    ref2 = fem_simulate(PARAMS, 30_000.0, n_elements=2, initial=FemState.from_dict(first["final_state"]),
+    ref2 = fem_simulate(PARAMS, 30_000.0, PARAMS.v_ac_v, n_elements=2, initial=FemState.from_dict(first["final_state"]),
                         max_periods=2, min_periods=2, steps_per_period=300, steady_estimate="aitken")
     assert (second["q_max"], second["q_min"]) == (ref2.q_max, ref2.q_min)

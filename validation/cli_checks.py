@@ -125,6 +125,9 @@ def check_operating_point(params: DeviceParams, given: dict[str, bool], params_f
                        f"(spin softening cancels the mechanical stiffness at {lim:.6g} rad/s)")
     v_pi = pullin_voltage_v(params)
     check_voltage(params.v_dc_v, _source("--vdc", given.get("vdc", False), "v_dc_v", params_file), v_pi)
+    if not params.equal_biases:
+        check_voltage(params.v_dc_drive_v, _source("--vdc-drive", given.get("vdc_drive", False), "v_dc_drive_v",
+                                                   params_file), v_pi)
     if vac:
         check_voltage(params.v_ac_v, _source("--vac", given.get("vac", False), "v_ac_v", params_file), v_pi)
 
@@ -163,7 +166,9 @@ def need_equilibrium(params: DeviceParams, what: str) -> None:
 
     st = model_for("rom", params.device).statics(params.operating)
     if not st.has_equilibrium:
-        raise CliError(f"--vdc = {params.v_dc_v:g}: {st.message}; {what} need V_DC below the static pull-in "
+        biases = f"--vdc = {params.v_dc_v:g}" + ("" if params.equal_biases else
+                                                 f", --vdc-drive = {params.v_dc_drive_v:g}")
+        raise CliError(f"{biases}: {st.message}; {what} need V_DC below the static pull-in "
                        f"voltage {st.pullin_voltage_v:.6g} V")
 
 

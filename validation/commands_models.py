@@ -7,7 +7,7 @@ import argparse
 
 from gyroval.validation import cli_checks as checks
 from gyroval.validation.cli_common import (
-    device_params as _device, emit as _emit, model_of as _model, progress_note as _progress_note,
+    bias_keys as _bias_keys, device_params as _device, emit as _emit, model_of as _model, progress_note as _progress_note,
     raise_if_failed as _raise_if_failed)
 
 
@@ -45,7 +45,9 @@ def cmd_static(args: argparse.Namespace) -> None:
     st = model.statics(params.operating)
     data = st.details | model.settings
     state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "
-             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V" if st.has_equilibrium else st.message)
+             f"{st.drive_deflection_m:.6e} m at V_DC = {params.v_dc_v:g} V"
+             + ("" if params.equal_biases else f" (drive electrode {params.v_dc_drive_v:g} V)")
+             if st.has_equilibrium else st.message)
     head = (st.pullin_message or f"static pull-in voltage {st.pullin_voltage_v:.6f} V") + _mesh_note(data)
     _emit(args, data, f"{head}\n{state}")
 
@@ -61,7 +63,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     _progress_note(args, f"{where if mesh else 'ROM transient'} at {args.freq_hz:g} Hz, up to {args.max_periods} "
                          "periods", long)
     res = model.transient(params.operating, args.freq_hz, start=args.start, max_periods=args.max_periods)
-    data = res.details | model.settings
+    data = res.details | model.settings | _bias_keys(params)
     run = (_mesh_note(data, f"{data['steps']} steps in {data['wall_s']:.1f} s") if mesh
            else f" (v_ac = {params.v_ac_v:g} V)")
     head = f"{data['outcome']} after {res.periods} periods at {res.freq_hz:.6f} Hz{run}"
@@ -76,7 +78,7 @@ def cmd_orbit(args: argparse.Namespace) -> None:
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     model = _model(args, params)
     res = model.periodic_orbit(params.operating, args.freq_hz, start=args.start)
-    d = res.details | {"modes": args.modes}
+    d = res.details | {"modes": args.modes} | _bias_keys(params)
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])
     _emit(args, d, f"{d['outcome']}: {d['model']} orbit at {res.freq_hz:.6f} Hz (v_ac = {d['v_ac_v']:g} V, start "
                    f"{d['start']}), residual {res.residual:.3g} after {res.periods_integrated} periods\n"
