@@ -110,8 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--envelope", metavar="DIR", help="add the section of a `gyroval envelope --out DIR` run")
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
-    p.add_argument("--fold-continuation", action="store_true", help="also the FEM folds by Newton-Picard "
-                   "continuation at the folding v_ac (~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
+    p.add_argument("--fold-continuation", action=argparse.BooleanOptionalAction, default=None,
+                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: on; "
+                        "~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
     p.add_argument("--rate", action="store_true", help="also the rate response against FEM periodic orbits at 3 "
                    "rates per v_ac (off by default: 6 more FEM orbits, metrics rate.*)")
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",

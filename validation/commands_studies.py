@@ -115,7 +115,7 @@ def cmd_report(args: argparse.Namespace) -> None:
           "elements": args.elements, "steps_per_period": args.steps_per_period, "max_periods": args.max_periods,
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
-          "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation or None,
+          "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation,
           "rate": args.rate or None}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))

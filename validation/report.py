@@ -41,9 +41,10 @@ class ReportSettings:
     # and the Newton budget in one-period integrations (measured: 24-41 suffice from the ROM start)
     orbit_tol: float = 1e-8
     orbit_max_periods: int = 60
-    # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold) beside the orbit-fit ones
-    # (--fold-continuation; off by default: ~300-400 periods per fold, ~15-21 s CPU each at 8 elements)
-    fold_continuation: bool = False
+    # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold event)
+    # beside the orbit-fit ones (--no-fold-continuation leaves them out: ~300-400 periods per fold,
+    # 15-21 s CPU each at 8 elements, run in parallel with the orbit tasks)
+    fold_continuation: bool = True
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
     # departure ln(1000)/ln(mu) + 500 periods (1 V, mu = 1.00464: left 1100, settled ~1700)
