@@ -33,13 +33,17 @@ class FemProtocolModel:
     name = "fem"
 
     def __init__(self, device: Device, elements: int = 8, steps_per_period: int = STEPS_PER_PERIOD,
-                 start_modes: int = 1, period_correction: bool = True):
+                 start_modes: int = 1, period_correction: bool = True, ringdown_periods: int = 120):
         """``period_correction``: the transients' correction of the integrator's period error
-        (fem.transient.simulate; False reproduces uncorrected runs)."""
+        (fem.transient.simulate; False reproduces uncorrected runs). ``ringdown_periods``: the
+        length of the ring-down that gives the frequencies at Omega != 0 (fem.ringdown)."""
         if isinstance(elements, bool) or not isinstance(elements, int) or not 1 <= elements <= 256:
             raise UsageError(f"elements = {elements!r}: must be an integer in [1, 256]")
         self.device, self.elements, self.steps_per_period = device, elements, steps_per_period
         self.start_modes, self.period_correction = start_modes, bool(period_correction)
+        if isinstance(ringdown_periods, bool) or not isinstance(ringdown_periods, int) or ringdown_periods < 20:
+            raise UsageError(f"ringdown_periods = {ringdown_periods!r}: must be an integer >= 20")
+        self.ringdown_periods = ringdown_periods
 
     #: the transient runs any number of whole periods
     fewest_periods = 1
@@ -81,7 +85,7 @@ class FemProtocolModel:
                 raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
             details = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
         else:
-            rd = ringdown(params, n_elements=n)
+            rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
             lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
             sense, drive = pair_sense_drive(lo, hi, RomModel(self.device).frequencies(op))
             details = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,

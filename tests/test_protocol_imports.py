@@ -85,13 +85,7 @@ ALLOWED = {
 }
 
 #: not through the protocol yet, and why (each entry is a known gap, reported, not a reason)
-PENDING = {
-    ("tune_check.py", "gyroval.fem.eigen", "modes"):
-        "the FEM's frequencies under two electrode biases (the protocol's FEM frequencies take one bias "
-        "until the per-electrode bias work lands)",
-    ("tune_check.py", "gyroval.fem.ringdown", "ringdown"):
-        "the ring-down under two electrode biases with its own length (as above)",
-}
+PENDING: dict = {}  # every analysis of validation/ goes through the protocol (tune_check since session 5)
 
 
 def imports_of(source: str) -> list[tuple[str, str]]:

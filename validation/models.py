@@ -28,7 +28,8 @@ def _fem_settings() -> tuple[str, ...]:
 
 
 #: model name -> (constructor, its settings' names); ROM: n_modes; FEM: elements,
-#: steps_per_period, start_modes (the ROM that starts its transients and orbits), period_correction
+#: steps_per_period, start_modes (the ROM that starts its transients and orbits), period_correction,
+#: ringdown_periods
 MODELS = {"rom": (RomModel, lambda: tuple(inspect.signature(RomModel).parameters)[1:]),
           "fem": (_fem, _fem_settings)}
 
