@@ -165,6 +165,8 @@ class Model(Protocol):
                        initial: Any = None, tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS,
                        end_state: bool = True) -> Orbit: ...
 
+    def frequency_response(self, op: OperatingPoint, options: Any = None) -> Any: ...
+
 
 def legacy_params(device: Device, op: OperatingPoint) -> DeviceParams:
     """The combined DeviceParams of (device, op) for functions that take it (both biases)."""
@@ -290,3 +292,10 @@ class RomModel:
         res = rom_periodic_orbit(legacy_params(self.device, op), freq_hz, op.v_ac_v, start=start,
                                  tol=tol, max_periods=max_periods, n_modes=self.n_modes, initial=initial)
         return orbit_from_summary(res, orbit_details(res), res.state if end_state else None)
+
+    def frequency_response(self, op: OperatingPoint, options=None):
+        """The FRC at op (v_ac, biases, spin) by pseudo-arclength continuation of ROM orbits
+        (rom.frc.frequency_response; ``options`` a FrcOptions: range, discretisation): a FrcCurve."""
+        from .frc import FrcOptions, frequency_response
+
+        return frequency_response(self.rom(op), op.v_ac_v, options or FrcOptions())

@@ -70,9 +70,10 @@ def rom_of(args: argparse.Namespace, params: DeviceParams):
     return GyroscopeROM(params, n_modes=n)
 
 
-def model_of(args: argparse.Namespace, params: DeviceParams):
+def model_of(args: argparse.Namespace, params: DeviceParams, fem_steps_per_period: int | None = None):
     """The ``--model`` behind the model protocol (gyroval.rom.interface): the ROM with
-    ``--modes`` modes, or the FEM with ``--elements`` elements (its linear start: that ROM)."""
+    ``--modes`` modes, or the FEM with ``--elements`` elements (its linear start: that ROM) and
+    ``fem_steps_per_period`` time steps per period (None: the FEM's default)."""
     from gyroval.rom.model import MAX_MODES
 
     from .models import model_for
@@ -80,7 +81,8 @@ def model_of(args: argparse.Namespace, params: DeviceParams):
     if not 1 <= args.modes <= MAX_MODES:
         raise CliError(f"--modes = {args.modes}: must be an integer in [1, {MAX_MODES}]")
     settings = {"rom": lambda: {"n_modes": args.modes},   # each model's settings from the CLI options
-                "fem": lambda: {"elements": check_elements(args), "start_modes": args.modes}}
+                "fem": lambda: {"elements": check_elements(args), "start_modes": args.modes,
+                                **({} if fem_steps_per_period is None else {"steps_per_period": fem_steps_per_period})}}
     return model_for(args.model, params.device, **settings[args.model]())
 
 

@@ -12,7 +12,8 @@ from gyroval.validation import cli_checks as checks
 from gyroval.validation.cli_checks import CliError
 from gyroval.validation.jsonutil import jsonable
 from gyroval.validation.cli_common import (
-    device_params as _device, emit as _emit, rom_of as _rom, progress_note as _progress_note)
+    device_params as _device, emit as _emit, model_of as _model, rom_of as _rom,
+    progress_note as _progress_note)
 
 
 def _frc_options(args: argparse.Namespace, params: DeviceParams):
@@ -23,8 +24,13 @@ def _frc_options(args: argparse.Namespace, params: DeviceParams):
                       discretisation=args.discretisation)
 
 
+#: time steps per drive period of `gyroval frc --model fem` (the FEM FRC's documented setting:
+#: 4 elements, 300 steps: +-3 % in 107 s on 2 cores, docs/fem-model.md)
+FEM_FRC_STEPS_PER_PERIOD = 300
+
+
 def cmd_frc(args: argparse.Namespace) -> None:
-    from gyroval.rom.frc import frequency_response
+    from gyroval.validation.models import model_for
     from gyroval.validation.plots import plot_frc
     from gyroval.validation.tasks import atomic_write_text
 
@@ -33,29 +39,28 @@ def cmd_frc(args: argparse.Namespace) -> None:
     vacs = checks.check_vac_list(args.vac_list, params) or [params.v_ac_v]
     opts = _frc_options(args, params)
     checks.make_out_dir(out)
-    rom = _rom(args, params)
     if args.model == "fem" and not 1 <= args.elements <= 64:
         raise CliError(f"--elements = {args.elements}: must be an integer in [1, 64]")
+    model = _model(args, params, fem_steps_per_period=FEM_FRC_STEPS_PER_PERIOD)
+    # a model other than the ROM is drawn over the ROM with the same modes (the reference curve)
+    reference = None if model.name == "rom" else model_for("rom", params.device, n_modes=args.modes)
     curves, rom_curves = [], []
     for vac in vacs:
-        if args.model == "fem":   # FEM orbits continued by Newton-Picard; the ROM curve for the figure
-            from gyroval.fem.frc import fem_frequency_response
-            curve = fem_frequency_response(params, vac, n_elements=args.elements, freq_min_hz=opts.freq_min_hz,
-                                           freq_max_hz=opts.freq_max_hz)
-            rom_curves.append(frequency_response(rom, vac, opts).to_dict())
-        else:
-            curve = frequency_response(rom, vac, opts)
-            if curve.branch is not None:  # None: no orbit reachable (stop_reason)
-                curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
+        op = params.operating.replace(v_ac_v=vac)
+        curve = model.frequency_response(op, opts)
+        if reference is not None:
+            rom_curves.append(reference.frequency_response(op, opts).to_dict())
+        elif curve.branch is not None:  # None: no orbit reachable (stop_reason)
+            curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
         curves.append(curve.to_dict())
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
     data = {"device": params.to_dict(), "curves": curves, "modes": args.modes, "model": args.model}
-    if args.model == "fem":
+    if reference is not None:
         data.update(elements=args.elements, rom_curves=rom_curves)
     atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
-    if args.model == "fem":
+    if reference is not None:
         from gyroval.validation.plots import plot_frc_models
         plot_frc_models(curves, rom_curves, out / "frc.png")
     else:
