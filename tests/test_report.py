@@ -212,3 +212,33 @@ def test_report_near_static_pullin_is_a_result(tmp_path):
     assert m["frc.max_rel_err.abs_freq.vac1"]["value"] is None
     assert "* v_ac = 1 V: 0 ROM points" in (out / "report.md").read_text()
     assert "no orbit reachable" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_fem_folds_lie_in_the_fem_sweeps_jump_intervals(tmp_path):
+    # issue 10's independent check of the FEM folds: a stepwise FEM sweep (transients, each step
+    # from the previous state) cannot leave a branch before the branch ends, so its jump interval
+    # [from_hz, to_hz] going up ends at or beyond the upper fold, and going down at or below the
+    # lower fold; the fold continuation (fem.frc.fem_fold, the report's default) and the sweeps
+    # run on the same mesh and steps (4 elements, 300 steps per period: --quick's). The sweep can
+    # also jump late: a step just past the fold lingers near its ghost for ~1/sqrt(detuning)
+    # periods, more than its 600-period budget within ~LATE_HZ of the fold (measured: the jump
+    # interval starts 0.32 Hz past the upper fold and 0.89 Hz past the lower one).
+    LATE_HZ = 1.5
+    s = ReportSettings.quick_settings(vacs=(1.0,), points=2, sweep=True, sweep_elements=4, sweep_steps_per_period=300,
+                                      sweep_step_hz=5.0, sweep_refine_hz=0.5, sweep_margin_hz=10.0,
+                                      sweep_max_periods=600)
+    metrics = Report(DeviceParams(), s, tmp_path, workers=2, progress=False).run()
+    m, sw = metrics["metrics"], metrics["reference"]["sweeps"]["fem"]
+    lower, upper = (m[f"frc.fem_fold{i}_continuation_hz.vac1"]["value"] for i in (1, 2))
+    # the first jump of each sweep leaves the fold's branch; a later one is the same transit still
+    # under way after a 600-step budget (down: 0.82 -> 0.50 at the fold, then 0.50 -> 0.33 g, the
+    # lower branch), never a jump back
+    up, down = sw["up"]["jumps"][0], sw["down"]["jumps"][0]
+    for j in sw["down"]["jumps"][1:]:
+        assert j["amplitude_after"] < j["amplitude_before"] <= down["amplitude_after"] * (1 + 1e-9)
+    for j in sw["up"]["jumps"][1:]:
+        assert j["amplitude_after"] > j["amplitude_before"] >= up["amplitude_after"] * (1 - 1e-9)
+    assert up["to_hz"] - up["from_hz"] <= 0.5 and abs(down["to_hz"] - down["from_hz"]) <= 0.5
+    assert up["from_hz"] - LATE_HZ <= upper <= up["to_hz"]
+    assert down["to_hz"] <= lower <= down["from_hz"] + LATE_HZ
