@@ -83,6 +83,9 @@ def test_fold_vertex_recovers_a_parabolic_fold_and_refuses_an_extrapolated_one()
     # orbits on one side only, vertex beyond them: no fold rather than an extrapolated number
     assert compare.fold_vertex(a[:3], f_star - c * (a[:3] - 0.2) ** 2) is None
     assert compare.fold_vertex(a[:2], f_star - c * (a[:2] - a_star) ** 2) is None
+    # non-finite orbits (a failed solve) are dropped, never fitted: two finite ones left, no fold
+    f = f_star - c * (a - a_star) ** 2
+    assert compare.fold_vertex([a[0], np.nan, a[2], a[3]], [f[0], f[1], np.inf, f[3]]) is None
 
 
 def test_fold_vertex_uses_no_multipliers():
@@ -121,3 +124,5 @@ def test_corrected_fold_cancels_the_fits_cubic_error():
     fold = corrected_fold(a_f, f_f, probes, {"freq_hz": 25931.82, "q_pp": 0.1138})
     assert fold["freq_hz"] == pytest.approx(25932.32, abs=1e-7)
     assert fold["q_pp"] == pytest.approx(0.1138 * 1.001, rel=1e-9)
+    # the ROM's own fit undefined (two probes): no corrected fold rather than the raw vertex
+    assert corrected_fold(a_f, f_f, probes[:2], {"freq_hz": 25931.82, "q_pp": 0.1138}) is None

@@ -254,10 +254,11 @@ def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
     for role, rows in amp.items():
         f, q, p, _ = zip(*rows)
         j, rom_folds = int(role[4:]) - 1, rom_ref.get("folds") or []
+        # a reference without its folds (an older baseline): the fold is missing, never a number
         fold = corrected_fold(q, f, [pr for pr, _ in pairs if pr["role"] == role], rom_folds[j]) \
-            if j < len(rom_folds) else None  # a reference without its folds: the fold is missing
-        out["folds"][role] = {"freq_hz": fold and fold["freq_hz"], "q_pp": fold and fold["q_pp"],
-                              "p_pp": at_fold(q, p, fold and fold["q_pp"])}
+            if j < len(rom_folds) else None
+        fold = fold or {"freq_hz": None, "q_pp": None}
+        out["folds"][role] = {**fold, "p_pp": at_fold(q, p, fold["q_pp"])}
     return out
 
 

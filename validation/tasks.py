@@ -39,8 +39,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-import numpy  # noqa: F401  (loaded here so that threadpool_limits sees numpy's and scipy's BLAS:
-import scipy.linalg  # noqa: F401  it limits only the libraries loaded when it is entered)
+# loads numpy's and scipy's BLAS here: threadpool_limits limits only the libraries loaded when it is entered
+import scipy.linalg  # noqa: F401
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
