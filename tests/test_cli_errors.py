@@ -195,7 +195,7 @@ def test_extreme_valid_inputs_are_results_without_warnings():
 def test_folds_honours_vac(monkeypatch, tmp_path):
     # the (f, V_DC) fold map is computed at the given --vac (it was 1 V whatever --vac said);
     # the continuation itself is tests/test_cli.py::test_folds_map's, stopped here before it runs
-    from gyroval.validation import commands_continuation
+    from gyroval.validation.cli import folds as commands_continuation
 
     class Stop(Exception):
         pass
@@ -218,7 +218,7 @@ def test_folds_honours_vac(monkeypatch, tmp_path):
 def test_a_runtime_error_outside_the_models_is_a_bug(monkeypatch):
     # the models' solvers raise NumericalFailure for "did not converge" (exit 1); a plain
     # RuntimeError is a bug and keeps its traceback
-    from gyroval.validation import cli_checks
+    from gyroval.validation.cli import inputs as cli_checks
 
     def bug(*a, **k):
         raise RuntimeError("dictionary changed size during iteration")

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gyroval.validation.compare import LEFT_REL, departure_periods, unstable_departure
+from gyroval.validation.scoring.errors import LEFT_REL, departure_periods, unstable_departure
 
 A_ROM = 0.7135
 

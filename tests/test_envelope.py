@@ -9,8 +9,8 @@ import pytest
 from gyroval.rom.errors import UsageError
 from gyroval.rom.modes import first_frequencies_hz
 from gyroval.rom.params import default_params
-from gyroval.validation import tasks as tasks_module
 from gyroval.validation.cli import main
+from gyroval.validation.tasks import executors as tasks_module
 
 #: the miniature: V_DC = 10 V (the device's) and 39.3 V (0.5 % below the FEM's static pull-in
 #: 39.503 V, where the report test finds no orbit inside the gap), v_ac below and above the cusp
@@ -72,8 +72,8 @@ def test_cli_json_keys_files_and_outcomes(mini):
 def test_errors_equal_the_reports_at_the_same_operating_point(mini, tmp_path):
     # one code path: the report's linear and static sections at V_DC = 10 V on the same mesh give
     # the same relative errors as the envelope point (to rounding)
-    from gyroval.validation.report import ReportSettings
-    from gyroval.validation.report_sections import ReportSections
+    from gyroval.validation.report.settings import ReportSettings
+    from gyroval.validation.report.run import Report as ReportSections
 
     _, doc = mini
     rs = ReportSections(default_params(), ReportSettings(elements=2, modes_vdcs=(10.0,), static_vdcs=(10.0,),
@@ -104,8 +104,8 @@ def test_frequency_error_at_zero_bias_is_the_fem_mesh_error():
     # (docs/validation.md, mode-count study), so its error against the FEM is exactly minus the FEM's
     # mesh error: f_exact / f_FEM - 1, with f_FEM from the FEM eigen solve called here directly
     from gyroval.fem import modes
-    from gyroval.validation.envelope_points import point_errors, rom_point
-    from gyroval.validation.fem_tasks import fem_modes
+    from gyroval.validation.envelope.points import point_errors, rom_point
+    from gyroval.validation.tasks.fem import fem_modes
 
     p0 = default_params().replace(v_dc_v=0.0, v_ac_v=0.1)
     rom = rom_point(p0.to_dict(), 1, False)
@@ -141,10 +141,10 @@ def test_regress_baseline_from_the_envelope(mini, tmp_path, capsys):
 def test_report_section_from_the_envelope(mini, tmp_path):
     # gyroval report --envelope DIR: the section's table counts the points per N, its figures are copied
     # and embedded in the HTML
-    from gyroval.validation.envelope_report import load_for_report
-    from gyroval.validation.report_render import render_html
-    from gyroval.validation.report_sections import ReportSections
-    from gyroval.validation.report import ReportSettings
+    from gyroval.validation.report.envelope import load_for_report
+    from gyroval.validation.report.page import render_html
+    from gyroval.validation.report.run import Report as ReportSections
+    from gyroval.validation.report.settings import ReportSettings
 
     out, doc = mini
     rs = ReportSections(default_params(), ReportSettings(), tmp_path, envelope_doc=load_for_report(str(out)))
@@ -164,7 +164,8 @@ def test_report_section_from_the_envelope(mini, tmp_path):
 def test_dask_local_cluster_gives_the_same_point(mini, tmp_path):
     # the same point (10 V, 0.1 V, N = 1) through a Dask LocalCluster: the same errors as in process
     distributed = pytest.importorskip("dask.distributed")
-    from gyroval.validation.envelope import EnvelopeSettings, run_envelope
+    from gyroval.validation.envelope.settings import EnvelopeSettings
+    from gyroval.validation.envelope.run import run_envelope
 
     _, doc = mini
     s = EnvelopeSettings(vdcs=(10.0,), vacs=(0.1,), omegas=(100.0,), modes=(1,), elements=2)

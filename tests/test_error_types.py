@@ -11,7 +11,7 @@ from gyroval.rom.frc import FrcOptions, NoFoldError, fold_map, frequency_respons
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import SimulationOptions, simulate_steady
-from gyroval.validation import console
+from gyroval.validation.cli import console
 
 P = DeviceParams()
 

@@ -10,7 +10,7 @@ from gyroval.fem.period_map import FemPeriodMap
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-from gyroval.validation.fem_tasks import fem_orbit
+from gyroval.validation.tasks.fem import fem_orbit
 
 #: a 0.1 V check point of the default report (arclength point below resonance) where the
 #: modified-Newton map stalled at 1.2e-8 (8 elements, 600 steps; measured)

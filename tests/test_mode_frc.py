@@ -13,9 +13,12 @@ from gyroval.rom.params import DeviceParams, default_params
 from gyroval.rom.simulate import orbit_extrema
 from gyroval.rom.statics import static_equilibrium
 from gyroval.validation.cli import main
-from gyroval.validation.mode_frc import embed_state, metric_name, per_mode
-from gyroval.validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
-from gyroval.validation.report_metrics import mode_metrics
+from gyroval.validation.scoring.rom_orbits import embed_state
+from gyroval.validation.report.mode_counts import metric_name, per_mode
+from gyroval.validation.baseline import compare_to_baseline
+from gyroval.validation.report.metrics_file import load_json
+from gyroval.validation.report.rescore import rom_metrics_against_baseline
+from gyroval.validation.report.mode_counts import mode_metrics
 
 P = default_params()
 
@@ -108,7 +111,7 @@ def test_shipped_modes_baseline_passes_and_guards_every_mode_count():
 def test_a_regressed_higher_mode_rom_fails_its_per_n_metrics(monkeypatch):
     # the drive stiffness of the N >= 2 ROMs +0.1 % (their frequencies move 5e-4, 100x the N = 3
     # error): the per-N frequency metrics of N = 2, 3 must regress, N = 1's must not
-    import gyroval.validation.mode_frc as mf
+    import gyroval.validation.report.mode_counts as mf
 
     base = load_json(str(MODES_BASELINE), "--baseline")
     real = mf.GyroscopeROM
@@ -128,7 +131,7 @@ def test_a_regressed_higher_mode_rom_fails_its_per_n_metrics(monkeypatch):
 def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
     # `report --modes 2` on the miniature settings of tests/test_report.py (2 elements): the FEM
     # runs start from the 2-mode ROM orbits (their higher modal coordinates in the task input)
-    from gyroval.validation.report import Report
+    from gyroval.validation.report.run import Report
     from test_report import MINI
 
     metrics = Report(DeviceParams(), MINI, tmp_path, workers=1, progress=False, modes=(2,)).run()
@@ -148,7 +151,7 @@ def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
     import json
 
     from gyroval.validation.jsonutil import jsonable
-    from gyroval.validation.regress import make_baseline
+    from gyroval.validation.baseline import make_baseline
 
     base = make_baseline(json.loads(json.dumps(jsonable(metrics))))   # as read from metrics.json
     again = compare_to_baseline(rom_metrics_against_baseline(base), base)
@@ -158,7 +161,7 @@ def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
 def test_report_markdown_has_the_per_mode_table():
     # render_modes lays out validation.mode_frc.per_mode's rows as quantity x N; a synthetic
     # two-quantity input checks names, signs and the floor column without a report run
-    from gyroval.validation.report_render import render_modes
+    from gyroval.validation.report.mode_counts import render_modes
 
     per = {"modes": [1, 3], "rows": [
         {"quantity": "frc.max_rel_err.detuning", "modes": 1, "vac_v": 0.1, "error": 4.37e-4, "floor": 4.8e-8},

@@ -6,7 +6,7 @@ import pytest
 
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import main
-from gyroval.validation.mode_study import ModeStudySettings, run_study
+from gyroval.validation.studies.mode_study import ModeStudySettings, run_study
 
 
 def _pick(rows, quantity, v, n, key):

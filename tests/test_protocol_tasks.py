@@ -15,7 +15,7 @@ from gyroval.rom.interface import Outcome
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import SimulationOptions, simulate_steady
-from gyroval.validation import fem_tasks, rom_tasks
+from gyroval.validation.tasks import fem as fem_tasks, rom as rom_tasks
 from gyroval.validation.models import model_for, task_model
 
 PARAMS = DeviceParams()

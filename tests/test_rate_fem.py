@@ -5,7 +5,7 @@ import pytest
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.rate import RateOptions, rate_response
-from gyroval.validation.rate_check import fem_rate_checks
+from gyroval.validation.checks.rate import fem_rate_checks
 
 P = DeviceParams()
 

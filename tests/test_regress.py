@@ -13,7 +13,7 @@ import pytest
 
 from gyroval.rom.errors import EXIT_FAILURE, EXIT_USAGE
 from gyroval.validation.cli import main
-from gyroval.validation.regress import compare_to_baseline, make_baseline
+from gyroval.validation.baseline import compare_to_baseline, make_baseline
 
 BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "default.json"
 BASE = json.loads(BASELINE.read_text())
@@ -170,7 +170,7 @@ def test_malformed_baseline_via_the_cli_has_no_traceback(tmp_path):
 
 
 def test_extrema_max_never_drops_a_missing_or_nan_extremum():
-    from gyroval.validation.compare import extrema_errors, max_abs
+    from gyroval.validation.scoring.errors import extrema_errors, max_abs
 
     rom = {"p_max": 0.1, "p_min": -0.1, "q_max": 0.5, "q_min": -0.5}
     fem = {"p_max": 0.1001, "p_min": -0.1, "q_max": 0.5, "q_min": -0.5}
@@ -182,7 +182,7 @@ def test_extrema_max_never_drops_a_missing_or_nan_extremum():
 
 def test_a_missing_fem_number_at_a_check_point_makes_the_metric_missing():
     # before: the point was dropped from the max over the points and the metric passed
-    from gyroval.validation.regress import rom_metrics_against_baseline
+    from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
     base = copy.deepcopy(BASE)
     row = next(r for r in base["reference"]["frc_checks"]

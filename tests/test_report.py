@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from gyroval.rom.params import DeviceParams
-from gyroval.validation.report import Report, ReportSettings
+from gyroval.validation.report.run import Report
+from gyroval.validation.report.settings import ReportSettings
 
 # Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes.
 MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
@@ -126,7 +127,9 @@ QUICK_BASELINE = BASELINES / "quick.json"
 @pytest.mark.parametrize("baseline", [BASELINE, QUICK_BASELINE], ids=["default", "quick"])
 def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline):
     from gyroval.rom.model import GyroscopeROM
-    from gyroval.validation.regress import compare_to_baseline, load_json, rom_metrics_against_baseline
+    from gyroval.validation.baseline import compare_to_baseline
+    from gyroval.validation.report.metrics_file import load_json
+    from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
     base = load_json(str(baseline), "--baseline")
     ok = compare_to_baseline(rom_metrics_against_baseline(base), base)

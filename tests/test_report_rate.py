@@ -8,8 +8,9 @@ import math
 import pytest
 
 from gyroval.rom.params import DeviceParams
-from gyroval.validation import fem_tasks
-from gyroval.validation.report import Report, ReportSettings
+from gyroval.validation.tasks import fem as fem_tasks
+from gyroval.validation.report.run import Report
+from gyroval.validation.report.settings import ReportSettings
 
 # 2 elements, 120 steps per period, one drive level: seconds (the miniature of tests/test_report.py)
 MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
@@ -74,8 +75,8 @@ def test_resumed_report_reuses_every_rate_orbit_and_without_rate_has_no_rate_met
 
 
 def test_report_cli_passes_rate_to_the_settings(tmp_path, monkeypatch, capsys):
-    from gyroval.validation import report
     from gyroval.validation.cli import main
+    from gyroval.validation.report import run as report
 
     seen = []
 
@@ -103,7 +104,8 @@ def test_rate_settings_are_checked():
 def test_regress_guards_the_rate_metrics(rate_run):
     import copy
 
-    from gyroval.validation.regress import compare_to_baseline, make_baseline, rom_metrics_against_baseline
+    from gyroval.validation.baseline import compare_to_baseline, make_baseline
+    from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
     _, metrics = rate_run
     base = make_baseline(json.loads(json.dumps(metrics)))

@@ -7,8 +7,9 @@ import pytest
 
 from gyroval.rom.continuation import Collocation, ContinuationOptions, continuation, periodic_orbit
 from gyroval.rom.continuation.examples import duffing
-from gyroval.validation.sweep import SweepPlan, hysteresis, jumped, run_chains, sweep_chain
-from gyroval.validation.tasks import Task, TaskCache
+from gyroval.validation.checks.sweep import SweepPlan, hysteresis, jumped, run_chains, sweep_chain
+from gyroval.validation.tasks.task import Task
+from gyroval.validation.tasks.cache import TaskCache
 
 ZETA, ALPHA, F = 0.03, 0.5, 0.1   # hardening Duffing with a bistable window (tests/test_continuation_duffing.py)
 

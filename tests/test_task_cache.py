@@ -13,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from gyroval.validation.tasks import Task, TaskCache, execute, run_tasks
+from gyroval.validation.tasks.task import Task
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import execute, run_tasks
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
@@ -130,9 +132,9 @@ def test_invalid_fresh_result_is_a_named_failure():
 
 def test_gyroval_task_functions_declare_their_nullable_fields():
     # a FEM pull-in has no extrema (null allowed); a steady run without them is invalid
-    from gyroval.validation.tasks import result_problem
+    from gyroval.validation.tasks.task import result_problem
 
-    f = "gyroval.validation.fem_tasks:fem_transient"
+    f = "gyroval.validation.tasks.fem:fem_transient"
     base = {"periods": 3, "wall_s": 0.1, "steps": 10, "message": "", "excitation_hz": None, "history_q_pp": [0.1, None]}
     assert result_problem(f, {"outcome": "pull-in", "p_max": None, "p_min": None, "q_max": None, "q_min": None,
                               **base}) is None
@@ -144,7 +146,7 @@ def test_gyroval_task_functions_declare_their_nullable_fields():
     # an FEM solver failure is a result of its own (outcome "failed" with a message, no extrema)
     assert result_problem(f, {"outcome": "failed", "p_max": None, "p_min": None, "q_max": None, "q_min": None,
                               **base}) is None
-    g = "gyroval.validation.fem_tasks:fem_static"
+    g = "gyroval.validation.tasks.fem:fem_static"
     assert "sense_deflection_m is null for outcome 'ok'" in result_problem(
         g, {"outcome": "ok", "sense_deflection_m": None, "drive_deflection_m": 1e-9, "reason": ""})
 
@@ -168,7 +170,9 @@ def test_deterministic_failure_is_cached(tmp_path):
 RESUME = """
 import sys
 sys.path.insert(0, {tests!r})
-from gyroval.validation.tasks import Task, TaskCache, code_version, run_tasks
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import run_tasks
+from gyroval.validation.tasks.task import Task, code_version
 import gyroval.validation.tasks as tasks_module
 assert tasks_module.__file__.startswith({copy!r}), tasks_module.__file__
 tasks = [Task("reference.toy_tasks:square", {{"x": float(i), "marker_dir": {marker!r}}}) for i in range(3)]
@@ -205,8 +209,8 @@ def test_changing_a_task_module_makes_a_resumed_run_recompute(tmp_path):
 
 def test_fem_pullin_result_without_pullin_is_an_outcome_not_a_nan():
     """fem_pullin's ResultSpec: 'no-pullin' carries a null voltage; 'ok' needs a finite one."""
-    from gyroval.validation.tasks import result_problem
-    f = "gyroval.validation.fem_tasks:fem_pullin"
+    from gyroval.validation.tasks.task import result_problem
+    f = "gyroval.validation.tasks.fem:fem_pullin"
     assert result_problem(f, {"outcome": "no-pullin", "pullin_voltage_v": None, "bracket_v": [1e6, None],
                               "message": "no pull-in below 1e+06 V"}) is None
     assert "null" in result_problem(f, {"outcome": "ok", "pullin_voltage_v": None, "bracket_v": [1.0, 2.0]})

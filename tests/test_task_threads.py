@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from gyroval.validation.tasks import TASK_BLAS_THREADS, Task, TaskCache, run_tasks
+from gyroval.validation.tasks.executors import TASK_BLAS_THREADS, run_tasks
+from gyroval.validation.tasks.task import Task
+from gyroval.validation.tasks.cache import TaskCache
 
 sys.path.insert(0, str(Path(__file__).parent))
 

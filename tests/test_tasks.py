@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from gyroval.validation.tasks import Task, TaskCache, atomic_write_text, run_tasks
+from gyroval.validation.tasks.task import Task, atomic_write_text
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import run_tasks
 
 HERE = Path(__file__).parent
 
@@ -58,7 +60,9 @@ def test_sigkill_then_resume_loses_no_finished_task(tmp_path):
     marker.mkdir()
     script = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from gyroval.validation.tasks import Task, TaskCache, run_tasks\n"
+        "from gyroval.validation.tasks.cache import TaskCache\n"
+        "from gyroval.validation.tasks.executors import run_tasks\n"
+        "from gyroval.validation.tasks.task import Task\n"
         "tasks = [Task('reference.toy_tasks:square', {'x': float(i), 'delay_s': 0.3, 'marker_dir': %r})"
         " for i in range(12)]\n"
         "run_tasks(tasks, TaskCache(%r), workers=1, progress=False)\n"

@@ -11,7 +11,7 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.tune import frequencies_at, tune
 from gyroval.validation.cli import main
-from gyroval.validation.tune_check import fem_matching_check
+from gyroval.validation.checks.tune import fem_matching_check
 
 ROM0 = GyroscopeROM(DeviceParams(omega_rad_s=0.0))
 
@@ -79,7 +79,7 @@ def test_smallest_split_when_spinning_rom_against_fem_ringdown():
     # frequencies; measured split -1.4e-4 (-4.3 mHz: 1.2e-7 of the frequencies, the ring-down
     # fit's level; each frequency -1.3e-6 as at equal biases); bound 1e-3 of the 31.8 Hz split
     from gyroval.fem.settings import Quiet
-    from gyroval.validation.tune_check import fem_split_check
+    from gyroval.validation.checks.tune import fem_split_check
 
     with Quiet():
         c = fem_split_check(DeviceParams(), "drive", 4)

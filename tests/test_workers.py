@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 
 from gyroval.rom.errors import UsageError
-from gyroval.validation.tasks import Task, TaskCache, run_tasks
+from gyroval.validation.tasks.task import Task
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import run_tasks
 
 HERE = Path(__file__).parent
 
@@ -31,7 +33,9 @@ def _alive(pid: int) -> bool:
 ORPHANS = """
 import sys
 sys.path.insert(0, {tests!r})
-from gyroval.validation.tasks import Task, TaskCache, run_tasks
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import run_tasks
+from gyroval.validation.tasks.task import Task
 tasks = [Task("reference.toy_tasks:sleep_and_record_pid", {{"seconds": 120.0, "pid_dir": {pids!r}, "i": i}})
          for i in range(2)]
 run_tasks(tasks, TaskCache({cache!r}), workers=2, progress=False)
@@ -89,7 +93,7 @@ def test_a_worker_that_dies_twice_is_reported_in_one_line_and_not_cached(tmp_pat
 
 def test_unreachable_scheduler_is_a_usage_error_within_seconds():
     pytest.importorskip("dask.distributed")
-    from gyroval.validation.tasks import dask_executor
+    from gyroval.validation.tasks.executors import dask_executor
 
     t0 = time.perf_counter()
     with pytest.raises(UsageError, match=r"--scheduler tcp://127\.0\.0\.1:1: no Dask scheduler reachable"):
@@ -132,7 +136,7 @@ def test_scheduler_address_of_a_non_dask_server_is_a_usage_error():
                 time.sleep(0.5)
 
     threading.Thread(target=serve, daemon=True).start()
-    from gyroval.validation.tasks import dask_executor
+    from gyroval.validation.tasks.executors import dask_executor
     try:
         with pytest.raises(UsageError, match="not a Dask scheduler"):
             dask_executor(f"tcp://127.0.0.1:{srv.getsockname()[1]}", timeout_s=3)

@@ -15,6 +15,11 @@ from gyroval.rom.interface import Model, RomModel
 from gyroval.rom.params import DeviceParams
 
 
+#: the keys of an orbit's (or a transient's last period's) extrema in every result: p = v(L)/g,
+#: q = w(L)/g (rom.interface.Orbit, Transient)
+EXTREMA = ("p_max", "p_min", "q_max", "q_min")
+
+
 def _fem(device: Device, **settings: Any) -> Model:
     from gyroval.fem.protocol_model import FemProtocolModel  # exudyn loads only for a FEM
 
@@ -51,3 +56,8 @@ def task_model(name: str, device: dict, **settings: Any) -> tuple[Model, Operati
     and operating point in one dict, the form in which tasks carry it)."""
     params = DeviceParams.from_dict(device)
     return model_for(name, params.device, **settings), params.operating
+
+
+def rom_pullin_voltage_v(params: DeviceParams) -> float:
+    """The ROM's static pull-in voltage (closed form, V) of the device (the ROM model's statics)."""
+    return model_for("rom", params.device).statics(params.operating.replace(v_dc_v=0.0)).pullin_voltage_v

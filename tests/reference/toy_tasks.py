@@ -3,7 +3,7 @@
 import os
 import time
 
-from gyroval.validation.tasks import task_result
+from gyroval.validation.tasks.task import task_result
 
 
 def square(x: float, delay_s: float = 0.0, marker_dir: str = "") -> dict:

@@ -83,6 +83,7 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 __all__ = [
     "AUTO_MISSING_MESSAGE",
@@ -547,7 +548,6 @@ def start_from_time_series(system: ForcedODE, t, x, parameters: Mapping[str, flo
     """A start from a simulated (or measured) time series x(t) of the forced system, e.g. a
     converged transient (t in the system's time, forcing cos(omega t)): its last full
     forcing period is resampled (cubic interpolation) at ``samples`` points."""
-    from scipy.interpolate import CubicSpline  # noqa: PLC0415
 
     p = system.params(**(parameters or {}))
     t = np.asarray(t, dtype=float)

@@ -18,7 +18,7 @@ from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import default_range_hz
 from gyroval.rom.model import GyroscopeROM
 
-from .auto07p import ForcedODE
+from gyroval.validation.adapters.auto07p import ForcedODE
 
 
 def coordinate_names(n_modes: int) -> list[str]:

@@ -1,0 +1,158 @@
+"""Regression against a stored baseline (docs/validation.md, "Regression"): the file checks, the
+baseline made from a metrics file, the comparison. Knows no producer of metrics: the report's
+and the envelope's file formats pass their own schema and part checks.
+
+A baseline is a metrics file plus per-metric tolerances. Error metrics (kind
+"error") regress when |value| > |baseline| + max(abs, rel |baseline|); count metrics
+(kind "count", e.g. points where FEM settled) regress when they drop. A value that is not
+finite (NaN, inf) in the run or in the baseline is a regression, a missing one is listed as
+missing: neither ever passes. Because the baseline stores the FEM reference results, the ROM
+side can be recomputed alone in seconds (no FEM run): `gyroval regress --baseline FILE`.
+
+Files are checked against a JSON schema before use (:func:`check_document`): a malformed file is
+a one-line :class:`UsageError` naming the file, the place in it and what is wrong.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+from typing import Callable
+
+import jsonschema
+
+from gyroval.rom.errors import UsageError
+
+
+#: Default tolerances for a new baseline: an error may grow by 5 % of itself or by 1e-8,
+#: whichever is larger (run-to-run scatter of the FEM transients' steady state is < 1e-6
+#: relative, but the baseline's FEM numbers are fixed, so only the ROM side moves).
+DEFAULT_TOLERANCE = {"rel": 0.05, "abs": 1e-8}
+
+
+NUMBER_OR_NULL = {"type": ["number", "null"]}
+
+
+_TOLERANCE = {"type": "object", "minProperties": 1, "additionalProperties": False,
+              "properties": {"rel": {"type": "number", "minimum": 0}, "abs": {"type": "number", "minimum": 0}}}
+
+
+METRIC_SCHEMA = {"type": "object", "required": ["value", "kind"],
+           "properties": {"value": NUMBER_OR_NULL, "kind": {"enum": ["error", "count", "value", "cost"]},
+                          "unit": {"type": "string"}, "definition": {"type": "string"}, "tolerance": _TOLERANCE}}
+
+
+def read_json(path: str, option: str):
+    """The JSON document at ``path`` (``option`` names it in errors: "--metrics", "--baseline");
+    an unreadable file or invalid JSON is a UsageError naming ``option`` and the file."""
+    try:
+        return json.loads(Path(path).read_text())
+    except IsADirectoryError:
+        raise UsageError(f"{option} {path}: is a directory, not a file") from None
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"{option} {path}: not a text file") from None
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{option} {path}: not valid JSON ({exc})") from None
+
+
+def check_document(doc, schema: dict, name: str, parts: dict[str, Callable[[dict], object]] | None = None) -> None:
+    """Raise a one-line UsageError ``"<name>: <where>: <what>"`` unless ``doc`` fits ``schema``,
+    its tolerances are finite and each of its ``parts`` present (``{"device": DeviceParams.from_dict}``)
+    builds without a ValueError."""
+    err = jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(schema).iter_errors(doc))
+    if err is not None:
+        where = "/".join(str(p) for p in err.absolute_path) or "top level"
+        if err.validator == "type":
+            want = err.validator_value if isinstance(err.validator_value, str) else " or ".join(err.validator_value)
+            what = f"expected {want}, got {_json_type(err.instance)}"
+        else:
+            what = err.message if len(err.message) <= 200 else err.message[:200] + " ..."
+        raise UsageError(f"{name}: {where}: {what}")
+    for key, m in doc["metrics"].items():
+        for k, v in m.get("tolerance", {}).items():
+            if not math.isfinite(v):
+                raise UsageError(f"{name}: metrics/{key}/tolerance/{k}: {v} is not finite")
+    for part, build in (parts or {}).items():
+        if part in doc:
+            try:
+                build(doc[part])
+            except ValueError as exc:  # ParameterError (a UsageError) or a ReportSettings range check
+                raise UsageError(f"{name}: {part}: {exc}") from None
+
+
+def _json_type(obj) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean", type(None): "null",
+            int: "a number", float: "a number"}.get(type(obj), type(obj).__name__)
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def make_baseline(metrics: dict, tolerance: dict = DEFAULT_TOLERANCE) -> dict:
+    """A baseline from a full metrics file (checked by its producer's schema first): every
+    error/count metric with a finite value gets a tolerance (one that is undefined in the run,
+    e.g. a relative deflection at V_DC = 0, cannot be checked and gets none)."""
+    base = copy.deepcopy(metrics)
+    for m in base["metrics"].values():
+        if m["kind"] in ("error", "count") and _finite(m["value"]):
+            m["tolerance"] = dict(tolerance)
+    return base
+
+
+def compare_to_baseline(run: dict, baseline: dict) -> dict:
+    """{"checked": [...], "worse": [{metric, value, baseline, allowed, reason}], "missing": [...]}.
+
+    Every baseline metric with a tolerance is checked; ``reason`` is "worse", "not finite" (the
+    run's value is NaN or inf) or "baseline not finite" (the baseline's value is null, NaN or inf).
+    """
+    checked, worse, missing = [], [], []
+    for name, b in baseline["metrics"].items():
+        if "tolerance" not in b:
+            continue
+        r = run["metrics"].get(name)
+        value = None if r is None else r["value"]
+        if not _finite(b["value"]):
+            worse.append({"metric": name, "value": value, "baseline": b["value"], "allowed": None,
+                          "reason": "baseline not finite"})
+            continue
+        if value is None:
+            missing.append(name)
+            continue
+        checked.append(name)
+        if not _finite(value):
+            worse.append({"metric": name, "value": value, "baseline": b["value"], "allowed": None,
+                          "reason": "not finite"})
+            continue
+        tol = b["tolerance"]
+        if b["kind"] == "error":
+            allowed = abs(b["value"]) + max(tol.get("abs", 0.0), tol.get("rel", 0.0) * abs(b["value"]))
+            if abs(value) > allowed:
+                worse.append({"metric": name, "value": value, "baseline": b["value"], "allowed": allowed,
+                              "reason": "worse"})
+        elif b["kind"] == "count" and value < b["value"]:
+            worse.append({"metric": name, "value": value, "baseline": b["value"], "allowed": b["value"],
+                          "reason": "worse"})
+    return {"checked": checked, "worse": worse, "missing": missing}
+
+
+def summary_lines(result: dict) -> list[str]:
+    """The text of `gyroval regress`: a count, then one line per worse or missing metric."""
+    def g(v) -> str:
+        return "null" if v is None else f"{v:.6g}"
+
+    lines = [f"{len(result['checked'])} metrics checked, {len(result['worse'])} worse than the baseline"]
+    for w in result["worse"]:
+        if w["reason"] == "worse":
+            lines.append(f"WORSE {w['metric']}: {g(w['value'])} vs baseline {g(w['baseline'])} "
+                         f"(allowed {g(w['allowed'])})")
+        elif w["reason"] == "not finite":
+            lines.append(f"WORSE {w['metric']}: {g(w['value'])} is not finite (baseline {g(w['baseline'])})")
+        else:
+            lines.append(f"WORSE {w['metric']}: the baseline's value {g(w['baseline'])} is not finite "
+                         f"(a baseline must hold a number for every metric with a tolerance)")
+    return lines + [f"missing {k}" for k in result["missing"]]

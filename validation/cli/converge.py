@@ -1,0 +1,91 @@
+"""`gyroval converge`: the beam-element convergence study of the exudyn model against exact values
+(gyroval.fem.convergence), optionally the FEM folds and peak amplitude against elements."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+
+from gyroval.validation.cli import inputs as checks
+from gyroval.validation.cli.common import (
+    add_device_options, add_json_option, check_range, device_params, emit, progress_note)
+from gyroval.validation.cli.inputs import CliError
+
+NAME = "converge"
+HELP = "beam-element convergence study of the exudyn model vs exact values"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_device_options(p)
+    add_json_option(p)
+    p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
+                   metavar="N", help="meshes (default 2 4 8 16 32 64)")
+    p.add_argument("--formulations", nargs="+", choices=("cable", "cable2d", "ancf_beam", "ge_beam"),
+                   help="exudyn beam formulations (default: all)")
+    p.add_argument("--nonlinear", action="store_true", help="also the FEM folds and peak drive amplitude at "
+                   "--vac (default the device's) vs elements (slow: ~20 min at 2 4 8 16)")
+    p.add_argument("--nonlinear-elements", type=int, nargs="+", metavar="N",
+                   help="meshes of --nonlinear (default 2 4 8 16; errors against the finest)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+
+def run(args: argparse.Namespace) -> None:
+    from gyroval.validation.ranges import ELEMENTS
+
+    from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs  # exudyn loads here
+
+    unused = [opt for opt, v in (("--vdc", args.vdc), ("--vdc-drive", args.vdc_drive), ("--vac", args.vac),
+                                 ("--omega", args.omega), ("--q", args.q))
+              if v is not None and not (args.nonlinear and opt == "--vac")]
+    if unused:
+        raise CliError(f"{unused[0]} = {getattr(args, unused[0][2:].replace('-', '_'))!r}: not used by converge (the study "
+                       f"compares the beam's first frequencies and static deflection at Omega = 0 without "
+                       f"electrostatics or damping with their exact values); drop it")
+    nl_elements = args.nonlinear_elements or [2, 4, 8, 16]
+    if args.nonlinear and (len(set(nl_elements)) != len(nl_elements) or len(nl_elements) < 3
+                           or not all(ELEMENTS.contains(n) for n in nl_elements)):
+        raise CliError(f"--nonlinear-elements = {' '.join(map(str, nl_elements))}: give at least three different "
+                       f"meshes in {ELEMENTS.text()} (errors against the finest, a rate across the others)")
+    params = device_params(args)
+    out = checks.check_out_dir(args.out)
+    for n in args.elements_list:
+        check_range(ELEMENTS, n, "--elements")
+    if len(set(args.elements_list)) < len(args.elements_list) or len(args.elements_list) < 2:
+        raise CliError(f"--elements = {' '.join(map(str, args.elements_list))}: give at least two different "
+                       f"meshes, each once (a convergence rate is fitted across meshes)")
+    forms = args.formulations or list(FORMULATIONS)
+    checks.make_out_dir(out)
+    progress_note(args, f"{len(forms) * len(args.elements_list)} exudyn linear and static analyses")
+    rows = run_study(params, elements=tuple(args.elements_list), formulations=tuple(forms))
+    paths = write_outputs(rows, out)
+    rt = rates(rows)
+    data = {"rates": rt, "rows": [r.__dict__ for r in rows], "files": {k: str(v) for k, v in paths.items()}}
+    lines = [f"{'formulation':<10} {'elements':>8} {'sense rel err':>14} {'drive rel err':>14} {'static y':>12}"]
+    lines += [f"{r.formulation:<10} {r.n_elements:>8} {r.sense_rel_error:>14.3e} {r.drive_rel_error:>14.3e} "
+              f"{r.static_y_rel_error:>12.3e}" for r in rows]
+    lines += [f"observed rate ({f}): frequency {rt[f]['sense_rel_error']:.2f}" for f in rt]
+    if args.nonlinear:
+        data["nonlinear"] = _converge_nonlinear(args, params, nl_elements, out, lines)
+    lines.append(f"wrote {', '.join(str(p) for p in paths.values())}")
+    emit(args, data, "\n".join(lines))
+
+
+def _converge_nonlinear(args, params, elements: list[int], out, lines: list[str]) -> dict:
+    """--nonlinear: FEM folds and peak drive amplitude vs elements (gyroval.fem.fold_convergence)."""
+    from gyroval.fem.fold_convergence import fold_rates, fold_study  # exudyn loads here
+
+    vac = params.v_ac_v if args.vac is None else float(args.vac)
+    progress_note(args, f"FEM fold continuations and peak orbits at v_ac = {vac:g} V on {len(elements)} meshes")
+    rows = fold_study(params, vac, tuple(elements))
+    res = {"v_ac_v": vac, "rows": [asdict(r) for r in rows], "rates": fold_rates(rows)}
+    (out / "convergence_nonlinear.json").write_text(json.dumps(res, indent=1))
+    lines.append(f"{'elements':>8} {'fold1 (Hz)':>14} {'fold2 (Hz)':>14} {'peak drive amp':>15}")
+    lines += [f"{r.n_elements:>8} {_nz(r.fold1_hz, '.4f'):>14} {_nz(r.fold2_hz, '.4f'):>14} "
+              f"{_nz(r.peak_drive_amplitude, '.6f'):>15}" for r in rows]
+    lines += [f"observed rate ({k}): {_nz(v['rate'], '.2f')}" for k, v in res["rates"].items()]
+    return res
+
+
+def _nz(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)

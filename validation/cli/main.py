@@ -1,0 +1,56 @@
+"""`gyroval` command line: parses, calls, prints; no physics here.
+
+Every command takes ``--params FILE`` and the overrides ``--vdc --vdc-drive --vac --omega --q``.
+Inputs (ranges, files, output directories) are checked before any computation
+(validation.cli.inputs, ranges from validation.ranges); exit codes and the clean stdout are
+validation.cli.console's: 0 result, 1 numerical failure or regression, 2 usage error (one line),
+130 interrupted.
+
+Each command is one module of validation.cli with ``NAME``, ``HELP``, ``add_arguments(parser)``
+and ``run(args)``; :data:`COMMANDS` lists them in the order of ``gyroval --help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from gyroval.rom.errors import EXIT_USAGE
+from gyroval.validation.cli import (
+    converge, envelope, folds, frc, modes, modes_study, orbit, params, rate, regress, report, simulate, static, tune)
+from gyroval.validation.cli.console import run as run_command
+
+#: the commands, in the order of `gyroval --help`
+COMMANDS = (params, modes, static, simulate, orbit, frc, folds, modes_study, report, regress, rate, tune, envelope,
+            converge)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit code 2, no usage dump)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="gyroval", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for command in COMMANDS:
+        p = sub.add_parser(command.NAME, help=command.HELP, description=command.HELP)
+        command.add_arguments(p)
+        p.set_defaults(func=command.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line usage error
+        return int(exc.code or 0)
+    args.outputs = []  # what the command prints on stdout, written after it (console.run)
+    return run_command(args.command, lambda: args.func(args), args.outputs)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,307 @@
+"""Every ROM and FEM call of `gyroval envelope` (docs/validation.md, "Envelope"): per grid
+point and mode count N, the ROM values (a cached task), the FEM tasks they need, and the
+relative errors ROM against FEM. The rest of the envelope (grid, scheduling, outputs) only
+passes these dicts around. Statics and linear frequencies come from the model protocol
+(validation.models.model_for; the FEM's in validation.fem_tasks), the FRC, folds, cusp and
+the probe orbits from the ROM's continuation (gyroval.rom.frc).
+
+Quantities (SI; amplitudes are peak-to-peak / g):
+* linear frequencies (sense, drive) about the static state under V_DC at Omega = 0 (FEM: eigen);
+* static CoM deflection (sense) and static pull-in margin 1 - V_DC / V_pi;
+* FRC peak drive (q) and sense (p) amplitude: without folds the vertex of the parabola through
+  three orbits at the ROM peak and +-h (h = f / (40 Q), the same fit for ROM and FEM); with
+  folds the amplitudes at the larger-amplitude fold;
+* fold frequencies, as the fold's detuning from the linear drive resonance (FEM folds from FEM
+  orbits on both sides of each ROM fold: fold_probes, and the fit's vertex corrected by
+  its error on the reference ROM, corrected_fold);
+* stability labels of the FEM orbits (largest |mu| < 1) against the ROM orbits they were
+  started from (the probes of the ROM with the most modes of the run, the reference ROM).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gyroval.rom.continuation import Shooting, periodic_orbit
+from gyroval.rom.frc import FrcOptions, fold_map, frequency_response, gyroscope_problem, NoFoldError
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import orbit_extrema
+
+from gyroval.validation.models import model_for
+from gyroval.validation.tasks.fem import beam_initial, orbit_task
+from gyroval.validation.tasks.task import Task, task_result
+from gyroval.validation.scoring.errors import rel_diff
+from gyroval.validation.scoring.folds import FOLD_PROBE_OFFSETS_HZ, fold_probes, fold_vertex
+
+#: half-spacing of the peak probes as a fraction of f / Q (a Lorentzian peak's parabola fit
+#: error at x = h / half-width = 0.05 is ~1e-6 relative)
+PEAK_PROBE_FRACTION = 1.0 / 40.0
+#: error names of a point (docs/validation.md, "Envelope")
+STATIC_ERRORS = ("sense_freq", "drive_freq", "static_deflection", "pullin_margin")
+FRC_ERRORS = ("peak_drive_amplitude", "peak_sense_amplitude")
+
+
+def _shooting(rom: GyroscopeROM) -> Shooting | None:
+    # as rom.frc.start_orbit: fixed-step RK8 for N > 1 (adaptive shooting with the higher modes is slow)
+    return None if rom.n_modes == 1 else Shooting(nseg=10, method="rk8", nsteps=12 * rom.n_modes)
+
+
+def _orbit(rom: GyroscopeROM, problem, freq_hz: float, v_ac: float, guess) -> dict | None:
+    """The ROM orbit at ``freq_hz`` by Newton from ``guess``: state, extrema (peak-to-peak / g)."""
+    par = rom.par(freq_hz, v_ac)
+    try:
+        x = periodic_orbit(problem, par, x_guess=np.asarray(guess), shooting=_shooting(rom))
+    except (RuntimeError, FloatingPointError):
+        return None
+    e = orbit_extrema(rom, x, par)
+    return {"freq_hz": float(freq_hz), "x": [float(v) for v in x], "q_pp": e["q_max"] - e["q_min"],
+            "p_pp": e["p_max"] - e["p_min"]}
+
+
+def peak_from_orbits(freq_hz, q_pp, p_pp) -> tuple[float | None, float | None]:
+    """(q, p) peak-to-peak at the vertex of the parabola q_pp(f) through the orbits, p from the
+    parabola p_pp(f) at the same frequency; (None, None) unless q's parabola opens downward with
+    its vertex inside the probes' span (no resonance peak there)."""
+    f, q, p = (np.asarray(v, float) for v in (freq_hz, q_pp, p_pp))
+    if f.size < 3 or not (np.all(np.isfinite(q)) and np.all(np.isfinite(p))):
+        return None, None
+    x = f - f.mean()
+    c2, c1, c0 = np.polyfit(x, q, 2)
+    xv = -c1 / (2 * c2) if c2 < 0 else math.inf
+    if not x.min() <= xv <= x.max():
+        return None, None
+    return float(np.polyval([c2, c1, c0], xv)), float(np.polyval(np.polyfit(x, p, 2), xv))
+
+
+def at_fold(q_pp, p_pp, q_star: float | None) -> float | None:
+    """p peak-to-peak at the fold amplitude ``q_star`` (least-squares parabola p(q) through the orbits)."""
+    if q_star is None or len(q_pp) < 3:
+        return None
+    c = np.polyfit(np.asarray(q_pp) - q_star, np.asarray(p_pp), 2)
+    return float(c[-1])
+
+
+def _statics_values(params: DeviceParams, n_modes: int) -> dict:
+    """The ROM's statics at the point, its linear frequencies at Omega = 0 and at the point's
+    Omega (drive), through the model protocol."""
+    model, op = model_for("rom", params.device, n_modes=n_modes), params.operating
+    st = model.statics(op)
+    out = {"pullin_v": st.pullin_voltage_v, "has_equilibrium": st.has_equilibrium}
+    if not st.has_equilibrium:
+        return out
+    f0 = model.frequencies(op.replace(omega_rad_s=0.0))
+    out.update(sense_deflection_m=st.sense_deflection_m, sense_hz=f0.sense_hz, drive_hz=f0.drive_hz,
+               drive_hz_at_omega=model.frequencies(op).drive_hz)
+    return out
+
+
+def _peak_probes(rom, problem, curve, v_ac: float) -> list[dict]:
+    """ROM orbits at f_c and f_c +- h, f_c the vertex of the parabola through the curve's largest
+    q amplitude and its neighbours; [] when that point ends the curve (no peak in the range)."""
+    f, q = curve.array("freq_hz"), curve.array("q_max") - curve.array("q_min")
+    i = int(np.argmax(q))
+    if i == 0 or i == len(q) - 1:
+        return []
+    c2, c1, _ = np.polyfit(f[i - 1:i + 2] - f[i], q[i - 1:i + 2], 2)
+    centre = f[i] - c1 / (2 * c2) if c2 < 0 else f[i]
+    h = f[i] * PEAK_PROBE_FRACTION / rom.params.quality_factor
+    out = []
+    for fp in centre + h * np.array([-1.0, 0.0, 1.0]):
+        o = _orbit(rom, problem, fp, v_ac, curve.branch.x0[i])
+        if o is not None:
+            out.append({**o, "role": "peak", "rom_stable": bool(curve.points[i].stable), "check_label": True})
+    return out
+
+
+#: fold probes, Hz into the ROM's band: the report's two (FOLD_PROBE_OFFSETS_HZ) and one
+#: further out, so that a FEM fold shifted past the inner probe is still bracketed by converged
+#: orbits (at V_DC = 30 V the inner FEM orbits sat at |mu| = 0.99998 and did not converge)
+FOLD_OFFSETS_HZ = (*FOLD_PROBE_OFFSETS_HZ, 1.2)
+#: stability labels are compared at the probes this far into the band or further (a probe 0.2 Hz
+#: inside the ROM's band is outside the FEM's once the folds differ by 0.2 Hz, ~3e-4 of the detuning)
+LABEL_MIN_OFFSET_HZ = 0.6
+
+
+def _fold_probes(rom, problem, curve, v_ac: float) -> list[dict]:
+    """ROM orbits on both sides of each fold (fold_probes; stable side first), labelled by
+    side; a side whose Newton solve lands on the other side's orbit is dropped."""
+    f = sorted(sp["freq_hz"] for sp in curve.folds())
+    width = f[-1] - f[0] if len(f) > 1 else math.inf
+    scale = min(1.0, width / (3 * FOLD_OFFSETS_HZ[-1]))  # a narrow band (near the cusp): offsets scaled
+    offsets = tuple(o * scale for o in FOLD_OFFSETS_HZ)
+    out = []
+    for j, fp in enumerate(sorted(fold_probes(curve, offsets), key=lambda d: d["fold"]["freq_hz"])):
+        for off, (fq, guesses) in zip(offsets, fp["probes"]):
+            pair = [_orbit(rom, problem, fq, v_ac, g) for g in guesses]
+            if all(pair) and abs(pair[0]["q_pp"] - pair[1]["q_pp"]) <= 1e-6 * pair[0]["q_pp"]:
+                pair[1] = None
+            for stable, o in zip((True, False), pair):
+                if o is not None:
+                    out.append({**o, "role": f"fold{j + 1}", "rom_stable": stable,
+                                "check_label": off >= LABEL_MIN_OFFSET_HZ * scale})
+    return out
+
+
+@task_result(nullable=("statics.*", "peak.*", "folds.*", "message"),
+             required={"ok": ("statics", "probes")})
+def rom_point(device: dict, n_modes: int, probes: bool) -> dict:
+    """The ROM at one grid point (device's V_DC, v_ac, Omega) with ``n_modes`` per plane: statics,
+    Omega = 0 linear frequencies, FRC peak and folds; with ``probes`` also the orbits at which the
+    FEM is checked (their start states for fem_tasks.fem_orbit). Outcomes: ok, no-equilibrium,
+    dynamic-pull-in (no orbit within the gap, or the FRC reaches the gap limit)."""
+    params = DeviceParams.from_dict(device)
+    statics = _statics_values(params, n_modes)
+    if not statics["has_equilibrium"]:
+        return {"outcome": "no-equilibrium", "statics": statics, "message": "no static equilibrium at V_DC"}
+    rom = GyroscopeROM(params, n_modes=n_modes)
+    curve = frequency_response(rom, params.v_ac_v, FrcOptions())
+    if not curve.points or curve.stop_reason.startswith("pull-in"):
+        return {"outcome": "dynamic-pull-in", "statics": statics, "message": curve.stop_reason}
+    problem = gyroscope_problem(rom)
+    folds = sorted(curve.folds(), key=lambda sp: sp["freq_hz"])
+    if folds:
+        top = max(folds, key=lambda sp: sp["q_max"] - sp["q_min"])
+        peak = {"q_pp": top["q_max"] - top["q_min"], "p_pp": top["p_max"] - top["p_min"], "at": "fold"}
+    else:
+        pk = _peak_probes(rom, problem, curve, params.v_ac_v)
+        q_pp, p_pp = peak_from_orbits(*([o[k] for o in pk] for k in ("freq_hz", "q_pp", "p_pp")))
+        peak = {"q_pp": q_pp, "p_pp": p_pp, "at": "vertex"}
+    plan = []
+    if probes:
+        plan = _fold_probes(rom, problem, curve, params.v_ac_v) if folds else \
+            _peak_probes(rom, problem, curve, params.v_ac_v)
+    return {"outcome": "ok", "statics": statics, "peak": peak, "bistable": bool(folds),
+            "folds": [{"freq_hz": sp["freq_hz"], "q_pp": sp["q_max"] - sp["q_min"]} for sp in folds],
+            "probes": plan, "message": curve.stop_reason}
+
+
+@task_result(nullable=("cusp_v_ac_v", "message"))
+def rom_cusp(device: dict, n_modes: int, start_v_ac: list[float], v_ac_max: float) -> dict:
+    """The cusp of the fold map in (f, v_ac) at the device's V_DC: below it the FRC has no fold.
+    Starts at the first of ``start_v_ac`` whose FRC folds; none folds: cusp null (above the grid)."""
+    rom = GyroscopeROM(DeviceParams.from_dict(device), n_modes=n_modes)
+    msg = []
+    for v in start_v_ac:
+        try:
+            fm = fold_map(rom, "v_ac", start_v=v, bounds_v=(0.0, max(v_ac_max, v)))
+        except NoFoldError as exc:
+            msg.append(str(exc))
+            continue
+        if fm.cusp is not None:
+            return {"outcome": "ok", "cusp_v_ac_v": fm.cusp["v_ac_v"], "message": None}
+        msg.append(f"fold map from {v:g} V found no cusp")
+    return {"outcome": "ok", "cusp_v_ac_v": None, "message": "; ".join(msg)[:500]}
+
+
+# --- FEM tasks ---------------------------------------------------------------------------
+FEM = "gyroval.validation.tasks.fem"
+
+
+def fem_static_tasks(device: dict, n_elements: int) -> list[Task]:
+    """FEM eigen frequencies (Omega = 0) and static deflection at the device's V_DC."""
+    dev0 = DeviceParams.from_dict(device).replace(omega_rad_s=0.0, v_ac_v=0.0).to_dict()
+    return [Task(f"{FEM}:fem_modes", {"device": dev0, "n_elements": n_elements}, f"FEM modes V_DC={device['v_dc_v']:g}"),
+            Task(f"{FEM}:fem_static", {"device": dev0, "n_elements": n_elements}, f"FEM static V_DC={device['v_dc_v']:g}")]
+
+
+def fem_pullin_task(device: dict, n_elements: int) -> Task:
+    dev0 = DeviceParams.from_dict(device).replace(omega_rad_s=0.0, v_ac_v=0.0, v_dc_v=10.0).to_dict()
+    return Task(f"{FEM}:fem_pullin", {"device": dev0, "n_elements": n_elements}, "FEM pull-in")
+
+
+def freq_ratio(rom_statics: dict, fem_modes: dict) -> float | None:
+    """f_lin,ROM / f_lin,FEM of the drive axis at Omega = 0 about V_DC (equal detuning = f x ratio)."""
+    f = fem_modes.get("drive_hz")
+    return rom_statics["drive_hz"] / f if f and rom_statics.get("drive_hz") else None
+
+
+def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, steps_per_period: int,
+                    tol: float, max_periods: int) -> list[Task]:
+    """FEM periodic orbits at the probes of ``rom_ref`` (the ROM with the most modes), at equal
+    detuning (f_ROM / ratio), each started from its ROM orbit mapped onto the beam (all its modes:
+    tasks.fem.beam_initial)."""
+    params = DeviceParams.from_dict(device)
+    k = GyroscopeROM(params).kappa_s
+    tasks = []
+    for pr in rom_ref.get("probes") or []:
+        f = pr["freq_hz"] / ratio
+        tasks.append(orbit_task(device, f, params.v_ac_v, n_elements, beam_initial(pr["x"], k), steps_per_period, tol,
+                                max_periods, f"orbit V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} f={f:.3f} {pr['role']}"))
+    return tasks
+
+
+# --- errors ------------------------------------------------------------------------------
+def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
+    """FEM peak amplitudes and fold frequencies (FEM Hz) from its orbits at the N = 1 probes."""
+    pairs = [(pr, o) for pr, o in zip(rom_ref.get("probes") or [], orbits) if o.get("outcome") == "converged"]
+    amp = {pr_o[0]["role"]: [] for pr_o in pairs}
+    out = {"folds": {}, "agree": [pr["rom_stable"] == (o["mu_max"] < 1.0) for pr, o in pairs
+                                  if o.get("mu_max") is not None and pr.get("check_label", True)],
+           "converged": len(pairs), "orbits": len(orbits),
+           "pull_in": any(o.get("outcome") == "pull-in" for o in orbits)}
+    for pr, o in pairs:
+        amp[pr["role"]].append((o["freq_hz"], o["q_max"] - o["q_min"], o["p_max"] - o["p_min"], o["mu_max"]))
+    if not rom_ref.get("bistable"):
+        f, q, p, _ = zip(*amp["peak"]) if len(amp.get("peak", [])) == 3 else ((), (), (), ())
+        out["q_pp"], out["p_pp"] = peak_from_orbits(f, q, p)
+        return out
+    for role, rows in amp.items():
+        f, q, p, _ = zip(*rows)
+        j, rom_folds = int(role[4:]) - 1, rom_ref.get("folds") or []
+        # a reference without its folds (an older baseline): the fold is missing, never a number
+        fold = corrected_fold(q, f, [pr for pr, _ in pairs if pr["role"] == role], rom_folds[j]) \
+            if j < len(rom_folds) else None
+        fold = fold or {"freq_hz": None, "q_pp": None}
+        out["folds"][role] = {**fold, "p_pp": at_fold(q, p, fold["q_pp"])}
+    return out
+
+
+def corrected_fold(q_pp, freq_hz, rom_probes: list[dict], rom_fold: dict) -> dict | None:
+    """The FEM fold from its orbits at one fold's probes: the vertex of f(q_pp)
+    (fold_vertex), corrected by the same fit's own error on the reference ROM's orbits at
+    the same probes (its continuation fold ``rom_fold`` minus its vertex: the two curves have the
+    same shape to ~1e-3, so the fit's cubic-term error, up to 8e-4 in q_pp and 0.04 Hz in narrow
+    bands, cancels to first order). None where either fit is undefined."""
+    fem = fold_vertex(q_pp, freq_hz)
+    rom = fold_vertex([pr["q_pp"] for pr in rom_probes], [pr["freq_hz"] for pr in rom_probes])
+    if fem is None or rom is None:
+        return None
+    return {"freq_hz": fem["freq_hz"] + (rom_fold["freq_hz"] - rom["freq_hz"]),
+            "q_pp": fem["q_pp"] + (rom_fold["q_pp"] - rom["q_pp"])}
+
+
+def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v: float | None,
+                 orbits: list[dict], v_dc_v: float) -> dict:
+    """Relative errors ROM (``rom``, N modes) against FEM at one point (docs/validation.md,
+    "Envelope"): name -> ROM/FEM - 1 (None where undefined or the FEM result is missing)."""
+    s = rom["statics"]
+    e = {"sense_freq": rel_diff(s.get("sense_hz"), fem_modes.get("sense_hz")),
+         "drive_freq": rel_diff(s.get("drive_hz"), fem_modes.get("drive_hz")),
+         "static_deflection": rel_diff(s.get("sense_deflection_m"), fem_static.get("sense_deflection_m"))
+         if v_dc_v > 0 else None,
+         "pullin_margin": rel_diff(1 - v_dc_v / s["pullin_v"], 1 - v_dc_v / fem_pullin_v) if fem_pullin_v else None}
+    fem = _fem_peak_and_folds(rom_ref, orbits)
+    ratio = freq_ratio(s, fem_modes)
+    if rom["bistable"]:
+        top = max(range(len(rom["folds"])), key=lambda i: rom["folds"][i]["q_pp"])
+        ftop = fem["folds"].get(f"fold{top + 1}", {})
+        e["peak_drive_amplitude"] = rel_diff(rom["peak"]["q_pp"], ftop.get("q_pp"))
+        e["peak_sense_amplitude"] = rel_diff(rom["peak"]["p_pp"], ftop.get("p_pp"))
+        for i, fd in enumerate(rom["folds"]):
+            f_fem = fem["folds"].get(f"fold{i + 1}", {}).get("freq_hz")
+            shift = fd["freq_hz"] - s["drive_hz_at_omega"]
+            e[f"fold{i + 1}_freq"] = (None if f_fem is None or ratio is None
+                                      else float((fd["freq_hz"] - f_fem * ratio) / shift))
+    else:
+        e["peak_drive_amplitude"] = rel_diff(rom["peak"]["q_pp"], fem.get("q_pp"))
+        e["peak_sense_amplitude"] = rel_diff(rom["peak"]["p_pp"], fem.get("p_pp"))
+    e["stability"] = (1.0 - sum(fem["agree"]) / len(fem["agree"])) if fem["agree"] else None
+    # undefined (not missing) at V_DC = 0: no static deflection, and the force (v_ac cos)^2 has no
+    # component at the excitation frequency, so the FRC has no resonance peak in its range (and no
+    # FEM orbits whose stability could be compared)
+    undefined = ["static_deflection", *FRC_ERRORS, "stability"] if v_dc_v == 0 else []
+    return {"errors": e, "undefined": undefined, "fem_orbits_converged": fem["converged"], "fem_orbits": fem["orbits"],
+            "fem_pull_in": fem["pull_in"]}

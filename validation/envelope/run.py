@@ -1,0 +1,194 @@
+"""`gyroval envelope`: the trust map, ROM against FEM over the operating envelope .
+
+A grid over (V_DC, v_ac, Omega) and mode counts N; per point and N the relative errors of
+validation.envelope_points (definitions: docs/validation.md, "Envelope"), the worst of them
+and whether it is within the tolerance. Every ROM and FEM computation is a cached task of
+validation.tasks: first all ROM points (and the FEM statics, which need no ROM), then the FEM
+orbits at the probes of the ROM with the most modes, so no ROM part waits for a FEM part. Outputs:
+envelope.json (stable keys: points[], tolerance, settings), envelope.csv, figures
+(validation.envelope_plots) and envelope_metrics.json in the baseline format of
+validation.regress (validation.envelope_regress).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from gyroval.rom.params import DeviceParams
+from gyroval.validation.envelope import points as ep
+from gyroval.validation.envelope.metrics import envelope_metrics, trim_orbit
+from gyroval.validation.envelope.plots import plot_all
+from gyroval.validation.envelope.settings import EnvelopeSettings
+from gyroval.validation.jsonutil import jsonable
+from gyroval.validation.tasks.cache import TaskCache
+from gyroval.validation.tasks.executors import run_tasks
+from gyroval.validation.tasks.task import Task, atomic_write_text, code_version
+
+
+def _device(params: DeviceParams, vdc: float, vac: float, omega: float) -> dict:
+    return params.replace(v_dc_v=float(vdc), v_ac_v=float(vac), omega_rad_s=float(omega)).to_dict()
+
+
+class _Batch:
+    """Tasks by name, each run once (equal inputs: one task), results by name."""
+
+    def __init__(self) -> None:
+        self.tasks: dict[str, Task] = {}
+        self.names: dict[object, str] = {}
+
+    def add(self, name, task: Task) -> None:
+        self.names[name] = task.key
+        self.tasks.setdefault(task.key, task)
+
+    def run(self, cache: TaskCache, desc: str, **kw) -> dict:
+        keys = list(self.tasks)
+        res = dict(zip(keys, run_tasks([self.tasks[k] for k in keys], cache, desc=desc, **kw)))
+        return {name: res[key] for name, key in self.names.items()}
+
+
+def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, workers: int = 1,
+                 executor=None, progress: bool = True) -> dict:
+    """Compute the envelope (cached in ``out``/cache) and write its outputs; returns envelope.json."""
+    out = Path(out)
+    cache = TaskCache(out / "cache")
+    kw = {"workers": workers, "executor": executor, "progress": progress}
+    s = settings
+    t0 = time.perf_counter()
+    grid = [(vdc, vac, om) for om in s.omegas for vdc in s.vdcs for vac in s.vacs]
+    first = _Batch()
+    n_ref = max(s.modes)  # the FEM is checked at this ROM's probes
+    # the longest tasks first (cusp continuations: up to ~30 s, ROM points <= ~10 s, FEM statics
+    # < 1 s), so that no long task is left running alone at the end of the batch
+    for vdc in s.vdcs:
+        for om in s.omegas:
+            for n in s.modes:
+                first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope.points:rom_cusp", {
+                    "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
+                    "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)}, f"cusp V_DC={vdc:g} N={n}"))
+    for vdc, vac, om in grid:
+        for n in s.modes:
+            first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point", {
+                "device": _device(params, vdc, vac, om), "n_modes": n, "probes": n == n_ref},
+                f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
+    for vdc in s.vdcs:
+        modes, static = ep.fem_static_tasks(_device(params, vdc, 0.0, 0.0), s.elements)
+        first.add(("fem_modes", vdc), modes)
+        first.add(("fem_static", vdc), static)
+    first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
+    r1 = first.run(cache, "ROM points, FEM statics", **kw)
+    t_rom = time.perf_counter() - t0
+    second, n_orbits = _Batch(), {}
+    for vdc, vac, om in grid:
+        ref = r1[("rom", vdc, vac, om, n_ref)]
+        ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+        tasks = ep.fem_orbit_tasks(_device(params, vdc, vac, om), ref, ratio, s.elements, s.steps_per_period,
+                                   s.orbit_tol, s.orbit_max_periods) if ref["outcome"] == "ok" and ratio else []
+        n_orbits[(vdc, vac, om)] = len(tasks)
+        for i, t in enumerate(tasks):
+            second.add(("orbit", vdc, vac, om, i), t)
+    r2 = second.run(cache, "FEM orbits", **kw)
+    pullin = r1["fem_pullin"].get("pullin_voltage_v")
+    points, orbits_by_point = [], {}
+    for vdc, vac, om in grid:
+        orbits = [{**r2[("orbit", vdc, vac, om, i)], "freq_hz": second.tasks[second.names[("orbit", vdc, vac, om, i)]]
+                   .inputs["freq_hz"]} for i in range(n_orbits[(vdc, vac, om)])]
+        orbits_by_point[(vdc, vac, om)] = orbits
+        for n in s.modes:
+            points.append(score_point(r1[("rom", vdc, vac, om, n)], r1[("rom", vdc, vac, om, n_ref)],
+                                      r1[("fem_modes", vdc)], r1[("fem_static", vdc)], pullin, orbits,
+                                      (vdc, vac, om, n), s.tolerance))
+    doc = {"points": points, "tolerance": s.tolerance, "settings": asdict(s), "device": params.to_dict(),
+           "code_version": code_version(),
+           "static_pullin_v": {"fem": pullin, **{f"rom_N{n}": (r1[("rom", s.vdcs[0], s.vacs[0], s.omegas[0], n)]
+                                                               .get("statics") or {}).get("pullin_v") for n in s.modes}},
+           "cusps": [{"v_dc_v": vdc, "omega_rad_s": om, "modes": n, "cusp_v_ac_v": r1[("cusp", vdc, om, n)].get("cusp_v_ac_v")}
+                     for vdc in s.vdcs for om in s.omegas for n in s.modes],
+           "default_point": {"v_dc_v": params.v_dc_v, "v_ac_v": params.v_ac_v, "omega_rad_s": params.omega_rad_s},
+           "smallest_modes": smallest_modes(points),
+           "cost_s": {"rom_and_statics": t_rom, "total": time.perf_counter() - t0},
+           "tasks": {"rom_and_statics": len(first.tasks), "fem_orbits": len(second.tasks)}}
+    reference = {"fem_pullin_v": pullin,
+                 "fem_by_vdc": {f"{vdc:g}": {"modes": r1[("fem_modes", vdc)], "static": r1[("fem_static", vdc)]}
+                                for vdc in s.vdcs},
+                 "points": [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
+                             "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k)
+                                         for k in ("outcome", "bistable", "probes", "folds")},
+                             "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]}
+                            for vdc, vac, om in grid]}
+    doc["files"] = write_outputs(doc, reference, out)
+    return doc
+
+
+def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v, orbits: list[dict],
+                where: tuple, tolerance: float) -> dict:
+    """One envelope point (JSON keys of issue 13): its outcome, errors, worst and verdict."""
+    vdc, vac, om, n = where
+    rec = {"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om, "modes": n, "errors": {}, "worst_rel_error": None,
+           "within_tolerance": False, "bistable": bool(rom.get("bistable")), "outcome": "ok", "missing": [],
+           "message": rom.get("message") or rom.get("error")}
+    fem_fail = [r for r in (fem_modes, fem_static) if r.get("outcome") == "failed"]
+    if rom["outcome"] == "failed" or fem_fail:
+        rec.update(outcome="failed", message=(fem_fail[0] if fem_fail else rom).get("error"))
+        return rec
+    if rom["outcome"] == "no-equilibrium" or fem_static.get("outcome") == "no-equilibrium":
+        rec["outcome"] = "no-equilibrium"
+        return rec
+    if rom["outcome"] == "dynamic-pull-in":
+        rec["outcome"] = "dynamic-pull-in"
+        return rec
+    sc = ep.point_errors(rom, rom_ref, fem_modes, fem_static, fem_pullin_v, orbits, vdc)
+    if sc["fem_pull_in"]:
+        rec.update(outcome="dynamic-pull-in", message="a FEM orbit reached the electrode")
+        return rec
+    errs = sc["errors"]
+    rec["errors"] = errs
+    rec["missing"] = [k for k, v in errs.items() if v is None and k not in sc["undefined"]]
+    vals = [abs(v) for v in errs.values() if v is not None]
+    rec["worst_rel_error"] = max(vals) if vals else None
+    rec["within_tolerance"] = bool(vals) and max(vals) <= tolerance and not rec["missing"]
+    if "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
+        rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
+                          "the FRC errors are missing, the point is not within tolerance")
+    rec["fem_orbits_converged"], rec["fem_orbits"] = sc["fem_orbits_converged"], sc["fem_orbits"]
+    return rec
+
+
+def smallest_modes(points: list[dict]) -> list[dict]:
+    """Per (V_DC, v_ac, Omega): the smallest N within tolerance (None: no N is)."""
+    best: dict[tuple, int | None] = {}
+    for p in points:
+        k = (p["v_dc_v"], p["v_ac_v"], p["omega_rad_s"])
+        best.setdefault(k, None)
+        if p["within_tolerance"] and (best[k] is None or p["modes"] < best[k]):
+            best[k] = p["modes"]
+    return [{"v_dc_v": k[0], "v_ac_v": k[1], "omega_rad_s": k[2], "modes": n} for k, n in best.items()]
+
+
+def csv_rows(points: list[dict]) -> list[dict]:
+    names = list(dict.fromkeys(k for p in points for k in p["errors"]))
+    return [{**{k: v for k, v in p.items() if k not in ("errors", "missing")}, "missing": " ".join(p["missing"]),
+             **{f"err_{k}": p["errors"].get(k) for k in names}} for p in points]
+
+
+def write_outputs(doc: dict, reference: dict, out: Path) -> dict[str, str]:
+    """envelope.json, envelope.csv, envelope_metrics.json and the figures; returns their paths."""
+
+
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"json": out / "envelope.json", "csv": out / "envelope.csv", "metrics": out / "envelope_metrics.json"}
+    rows = csv_rows(doc["points"])
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(files["csv"], buf.getvalue())
+    files.update(plot_all(doc, out))
+    names = {k: str(v) for k, v in files.items()}
+    atomic_write_text(files["metrics"], json.dumps(jsonable(envelope_metrics(doc, reference)), indent=1))
+    atomic_write_text(files["json"], json.dumps(jsonable({**doc, "files": names}), indent=1))
+    return names

@@ -1,0 +1,63 @@
+"""The trust map's settings: the (V_DC, v_ac, Omega) grid, the mode counts, the tolerance and the
+FEM's discretisation, and the outcomes a grid point can have."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gyroval.rom.errors import UsageError
+from gyroval.rom.params import DeviceParams
+from gyroval.validation.models import rom_pullin_voltage_v
+from gyroval.validation.ranges import ELEMENTS, MODES
+
+
+OUTCOMES = ("ok", "dynamic-pull-in", "no-equilibrium", "failed")
+
+
+@dataclass(frozen=True)
+class EnvelopeSettings:
+    """The grid (V, V, rad/s), mode counts, tolerance and the FEM's discretisation."""
+
+    vdcs: tuple[float, ...]
+    vacs: tuple[float, ...]
+    omegas: tuple[float, ...]
+    modes: tuple[int, ...] = (1, 3)
+    tolerance: float = 1e-3
+    elements: int = 4
+    steps_per_period: int = 300       # 4 elements, 300 steps: the report's quick settings
+    orbit_tol: float = 5e-8           # the period map's noise floor there (validation.report)
+    orbit_max_periods: int = 60
+
+    def __post_init__(self) -> None:
+        def bad(option: str, value, text: str) -> UsageError:
+            return UsageError(f"{option} = {value}: {text}")
+
+        for option, vals in (("--vdc", self.vdcs), ("--vac", self.vacs), ("--omega", self.omegas)):
+            if not vals or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals):
+                raise bad(option, list(vals), "give finite values")
+            if len(set(vals)) != len(vals):
+                raise bad(option, list(vals), "each value at most once")
+        if min(self.vdcs) < 0:
+            raise bad("--vdc", min(self.vdcs), "must be >= 0 V")
+        if min(self.vacs) <= 0:
+            raise bad("--vac", min(self.vacs), "must be > 0 V")
+        if not self.modes or not all(MODES.contains(n) for n in self.modes) or len(set(self.modes)) != len(self.modes):
+            raise bad("--modes", list(self.modes), f"each an integer in {MODES.text()}, at most once")
+        if not (math.isfinite(self.tolerance) and 0 < self.tolerance < 1):
+            raise bad("--tolerance", self.tolerance, "must be in (0, 1)")
+        if not ELEMENTS.contains(self.elements):
+            raise bad("--elements", self.elements, f"allowed {ELEMENTS.text()}")
+
+
+def default_settings(params: DeviceParams, **changes) -> EnvelopeSettings:
+    """V_DC 0 .. 90 % of the single-mode ROM's static pull-in (6 values), v_ac 0.05 .. 2 V
+    (6 logarithmic), the device's Omega, N = 1 and 3, tolerance 1e-3, 4 elements."""
+    v_pi = rom_pullin_voltage_v(params)
+    base = {"vdcs": tuple(round(float(v), 3) for v in np.linspace(0.0, 0.9 * v_pi, 6)),
+            "vacs": tuple(float(f"{v:.3g}") for v in np.geomspace(0.05, 2.0, 6)),
+            "omegas": (params.omega_rad_s,)}
+    base.update({k: tuple(v) if isinstance(v, list) else v for k, v in changes.items() if v is not None})
+    return EnvelopeSettings(**base)

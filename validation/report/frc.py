@@ -1,0 +1,342 @@
+"""Section 3 of the report, the frequency response point by point: the ROM's FRCs; at chosen
+points the FEM periodic orbit (Newton-Krylov on the FEM period map from the ROM orbit mapped onto
+the beam) with its Floquet multipliers, scored at equal frequency and equal detuning; plain FEM
+transients at a few of them (the independent check); its metrics (``frc.*`` of the checks) and
+its tables (docs/validation.md, section 3). The FEM folds are validation.report.folds."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from gyroval.rom.frc import FrcOptions, frequency_response, gyroscope_problem
+from gyroval.validation.report.base import fmt
+from gyroval.validation.report.folds import FoldSection
+from gyroval.validation.report.linear import FEM_TASKS
+from gyroval.validation.scoring.errors import (
+    EXTREMA, SETTLED, departure_periods, extrema_errors, max_abs, settled_branch, unstable_departure)
+from gyroval.validation.scoring.folds import beyond_fem_fold
+from gyroval.validation.scoring.metric import metric
+from gyroval.validation.scoring.points import select_points
+from gyroval.validation.scoring.rom_orbits import score_check
+from gyroval.validation.tasks.fem import orbit_task
+from gyroval.validation.tasks.task import Task
+
+
+#: check-point roles that also get a plain FEM transient (the independent check of the orbits):
+#: one stable point per branch of the bistable band and the middle of the unstable branch
+TRANSIENT_ROLES = ("bistable-lower", "bistable-upper", "unstable")
+
+
+class FrcSection(FoldSection):
+    """The point-by-point FRC section (its FEM folds: FoldSection)."""
+
+    def frc(self, linear: dict) -> dict:
+        """ROM FRCs; at selected points the FEM periodic orbit (Newton-Krylov on the FEM period map,
+        started from the ROM orbit mapped onto the beam) with its Floquet multipliers; plain FEM
+        transients at a few of them (the independent check); FEM folds from orbits next to the
+        ROM folds (docs/validation.md, section 3)."""
+        s = self.settings
+        rom = self.rom
+        problem = gyroscope_problem(rom)
+        rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
+        rom_lin = self.rom_model.frequencies(self.op).drive_hz
+        fem_lin = rd[0]["fem_drive_hz"] if rd else None
+        if fem_lin is None:  # no ring-down: FEM's frequency at Omega = 0 about the same V_DC
+            z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
+            fem_lin = z[0]["fem_drive_hz"] * (rom_lin / z[0]["rom_drive_hz"]) if z else rom_lin
+        ratio = rom_lin / fem_lin  # ROM frequency at the FEM's detuning = f * ratio
+        curves, checks, orbit_tasks, transients = [], [], [], {}
+        t0 = time.perf_counter()
+        for vac in s.vacs:
+            curve = frequency_response(rom, vac, FrcOptions())
+            curves.append(curve)
+            self.rom_curves[vac] = curve
+            for cp in select_points(curve, s.points):
+                label = f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"
+                orbit_tasks.append(self._orbit_task(vac, cp.freq_hz, cp.x0, f"orbit {label}"))
+                if cp.role in TRANSIENT_ROLES:
+                    transients[len(checks)] = self._transient_task(vac, cp, f"transient {label}")
+                checks.append((vac, curve, cp))
+        fold_plan = self._fold_plan(problem, ratio)
+        self.timings["ROM continuation"] = time.perf_counter() - t0
+        fold_tasks = [self._orbit_task(pl["vac_v"], f / ratio, x, f"fold orbit f={f / ratio:.3f}")
+                      for pl in fold_plan for f, x in pl["probes"]]
+        np_tasks, np_meta = self._fold_continuation_tasks(ratio)
+        # longest runs (fold continuations, then the transients) first: the pool's last task is a short one
+        order = sorted(transients, key=lambda i: -transients[i].inputs["max_periods"])
+        done = self._run(np_tasks + [transients[i] for i in order] + orbit_tasks + fold_tasks,
+                         "FEM orbits and transients")
+        np_res, done = done[:len(np_tasks)], done[len(np_tasks):]
+        tr = dict(zip(order, done[:len(order)]))
+        orbits = done[len(order):len(order) + len(orbit_tasks)]
+        fold_orbits = done[len(order) + len(orbit_tasks):]
+        folds = self._fem_folds(fold_plan, fold_orbits, ratio)
+        self._attach_fold_continuations(folds, np_meta, np_res, ratio, fem_lin)
+        rows = []
+        for i, ((vac, curve, cp), o) in enumerate(zip(checks, orbits)):
+            row = self._check_row(vac, curve, cp, o)
+            beyond = beyond_fem_fold(row["freq_hz"], vac, folds)
+            if row["fem_outcome"] == "not-converged" and beyond is not None:
+                row["fem_outcome"] = "beyond-fem-fold"
+                row["fem_beyond_fold_hz"] = beyond
+            if i in tr:
+                self._transient_check(row, curve, cp, tr[i], transients[i])
+            rows.append(score_check(rom, problem, row, ratio))
+        self._beyond_fold_at_detuning([r for r in rows if r["fem_outcome"] == "beyond-fem-fold"], ratio)
+        return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
+                "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
+                "folds": folds, "modes": list(self.modes)}
+
+    def _orbit_task(self, vac: float, freq_hz: float, x0, label: str) -> Task:
+        s = self.settings
+        return orbit_task(self._device_at(v_ac_v=vac), freq_hz, vac, s.elements, self._beam_initial(x0),
+                          s.steps_per_period, s.orbit_tol, s.orbit_max_periods, label)
+
+    def _beyond_fold_at_detuning(self, rows: list[dict], ratio: float) -> None:
+        """A check point past a FEM fold has no FEM orbit on its branch at the same frequency (a
+        result, docs/validation.md): its FEM orbit is solved at equal detuning instead (FEM
+        frequency f / ratio, from the same ROM orbit) and compared with the ROM orbit at f there
+        (``detuning``; ``fem_detuned``: that orbit's outcome, extrema, residual, multiplier)."""
+        if not rows:
+            return
+        tasks = [self._orbit_task(r["vac_v"], r["freq_hz"] / ratio, r["rom_x0"],
+                                  f"orbit at equal detuning v_ac={r['vac_v']:g} f={r['freq_hz'] / ratio:.3f}")
+                 for r in rows]
+        for row, o in zip(rows, self._run(tasks, "FEM orbits and transients")):
+            row["fem_detuned"] = {"freq_hz": row["freq_hz"] / ratio, "outcome": o.get("outcome"),
+                                  "residual": o.get("residual"), "mu_max": o.get("mu_max"),
+                                  "periods": o.get("periods"), **{k: o.get(k) for k in EXTREMA}}
+            rom_ext = {k: row[f"rom_{k}"] for k in EXTREMA}
+            if o.get("outcome") == "converged" and all(np.isfinite(v) for v in rom_ext.values()):
+                row["detuning"] = extrema_errors(o, rom_ext)
+
+    def _transient_task(self, vac: float, cp, label: str) -> Task:
+        s = self.settings
+        lo, hi = self.check_periods(cp)
+        return Task(f"{FEM_TASKS}:fem_transient",
+                    {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
+                     "n_elements": s.elements, "initial": self._beam_initial(cp.x0), "max_periods": hi,
+                     "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol, "min_periods": lo},
+                    label)
+
+    def _check_row(self, vac: float, curve, cp, o: dict) -> dict:
+        """A check row from the ROM point ``cp`` and the FEM orbit result ``o`` (fem_tasks.fem_orbit)."""
+        mu_fem = o.get("mu_max")
+        fem_stable = (mu_fem < 1.0) if o.get("outcome") == "converged" and mu_fem is not None else None
+        row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
+               "rom_x0": list(cp.x0), **{f"rom_{k}": v for k, v in cp.rom.items()},
+               "rom_multiplier": cp.multiplier,
+               "rom_multipliers": [list(m) for m in curve.points[cp.index].multipliers],
+               "fem_outcome": o.get("outcome"), "fem_periods": o.get("periods"), "fem_wall_s": o.get("wall_s"),
+               **{f"fem_{k}": o.get(k) for k in EXTREMA},
+               "fem_residual": o.get("residual"), "fem_multiplier": mu_fem,
+               "fem_multipliers": o.get("multipliers") or [], "fem_stable": fem_stable,
+               "stability_agrees": fem_stable is not None and fem_stable == cp.stable,
+               "fem_branch": ("unstable" if fem_stable is False
+                              else settled_branch(curve, cp.freq_hz, o))}
+        if o.get("outcome") == "failed":
+            row["fem_error"] = o.get("error") or o.get("message")
+        return row
+
+    def _transient_check(self, row: dict, curve, cp, r: dict, task: Task) -> None:
+        """The plain transient at a check point against the orbit: a stable one must settle on it;
+        from an unstable one it leaves at the rate of the FEM multiplier (docs/validation.md)."""
+        t = {"outcome": r.get("outcome"), "periods": r.get("periods"), "wall_s": r.get("wall_s"),
+             "max_periods": task.inputs["max_periods"], **{k: r.get(k) for k in EXTREMA}}
+        orbit = {k: row[f"fem_{k}"] for k in EXTREMA}
+        t["branch"] = settled_branch(curve, cp.freq_hz, r)
+        if cp.stable and row["fem_outcome"] == "converged" and all(v is not None for v in orbit.values()):
+            t["vs_orbit"] = extrema_errors(r, orbit)
+        row["transient"] = t
+        if not cp.stable:
+            row["departure_periods_rom"] = departure_periods(cp.multiplier)
+            dep = unstable_departure(r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"],
+                                             cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz)
+            mu = row["fem_multiplier"]
+            dep["fem_multiplier"] = mu
+            dep["growth_vs_fem_rel_diff"] = ((dep["growth_per_period"] - 1) / (mu - 1) - 1
+                                             if dep["growth_per_period"] and mu and mu > 1 else None)
+            row["departure"] = dep
+
+    def check_periods(self, cp) -> tuple[int, int]:
+        """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
+        Unstable: at least unstable_min_periods; as long as the ROM's multiplier needs to leave
+        (departure_periods) and settle (+500), if that fits in unstable_max_periods."""
+        s = self.settings
+        if cp.stable:
+            return 20, s.max_periods
+        lo = min(s.unstable_min_periods, s.max_periods)
+        need = departure_periods(cp.multiplier) + 500
+        return lo, (int(math.ceil(need)) if need <= s.unstable_max_periods else s.max_periods)
+
+
+#: a transient "ends on the orbit" within this relative distance (docs/validation.md)
+ON_ORBIT_REL = 1e-4   # a settled FEM result: transient (older baselines) or periodic orbit
+
+
+def frc_metrics(frc: dict, vacs) -> dict[str, dict]:
+    """The ROM folds (``frc.rom_fold<i>_hz``) and the point-by-point metrics of every v_ac in ``vacs``."""
+    m: dict[str, dict] = {}
+    for c in frc["curves"]:
+        for i, sp in enumerate(sorted((sp for sp in c["special_points"] if sp["type"] == "fold"),
+                                      key=lambda s: s["freq_hz"])):
+            m[f"frc.rom_fold{i + 1}_hz.vac{c['vac_v']:g}"] = metric(sp["freq_hz"], "Hz", "ROM fold frequency")
+    for vac in vacs:
+        rows = [r for r in frc["checks"] if r["vac_v"] == vac]
+        m.update(_check_metrics(vac, rows))
+    return m
+
+
+def _check_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
+    """The point-by-point metrics of one drive level (docs/validation.md, section 3)."""
+    m: dict[str, dict] = {}
+    for mode in ("abs_freq", "detuning"):
+        # every stable point whose FEM orbit converged counts; one without its error makes the max missing
+        errs = [(r.get(mode) or {}).get("max_rel") for r in rows if r["rom_stable"] and r["fem_outcome"] in SETTLED]
+        m[f"frc.max_rel_err.{mode}.vac{vac:g}"] = metric(
+            max_abs(errs), "1",
+            f"largest |FEM - ROM| / orbit scale over the stable checked points where the FEM periodic orbit "
+            f"converged, v_ac = {vac:g} V "
+            f"({'equal excitation frequency' if mode == 'abs_freq' else 'equal detuning'})", "error")
+        unst = [(r.get(mode) or {}).get("max_rel") for r in rows if not r["rom_stable"] and r["fem_outcome"] in SETTLED]
+        if unst:
+            m[f"frc.max_rel_err_unstable.{mode}.vac{vac:g}"] = metric(
+                max_abs(unst), "1", f"as frc.max_rel_err.{mode}, over the unstable checked points", "error")
+    stable_rows = [r for r in rows if r["rom_stable"]]
+    m[f"frc.stable_points_steady.vac{vac:g}"] = metric(
+        sum(r["fem_outcome"] in SETTLED for r in stable_rows), "count",
+        "stable ROM points where the FEM periodic orbit converged", "count")
+    m[f"frc.points_checked.vac{vac:g}"] = metric(len(rows), "count", "ROM points checked by FEM periodic orbits",
+                                                  "count")
+    m[f"frc.fem_orbits_not_converged.vac{vac:g}"] = metric(
+        sum(r["fem_outcome"] == "not-converged" for r in rows), "count",
+        "checked points whose FEM orbit solve did not converge (target 0; a point past the FEM's fold, where "
+        "the orbit does not exist, is 'beyond-fem-fold' instead)", "value")
+    m[f"frc.fem_orbits_beyond_fold.vac{vac:g}"] = metric(
+        sum(r["fem_outcome"] == "beyond-fem-fold" for r in rows), "count",
+        "checked points past a FEM fold (the ROM's orbit there has no FEM counterpart)", "value")
+    m[f"frc.fem_orbits_beyond_fold_detuned_converged.vac{vac:g}"] = metric(
+        sum((r.get("fem_detuned") or {}).get("outcome") == "converged" for r in rows), "count",
+        "of the points past a FEM fold: those whose FEM orbit at equal detuning (FEM frequency f / ratio) "
+        "converged (compared in the table's equal-detuning columns)", "value")
+    m[f"frc.fem_orbits_converged.vac{vac:g}"] = metric(
+        sum(r["fem_outcome"] in SETTLED for r in rows), "count",
+        "checked points (stable and unstable) where the FEM periodic orbit converged", "count")
+    m[f"frc.rom_orbits_found.vac{vac:g}"] = metric(
+        sum(all(math.isfinite(r[f"rom_{k}"]) for k in EXTREMA) for r in rows), "count",
+        "checked points at which the ROM has its orbit (a regressed ROM may lose some)", "count")
+    orb = [r for r in rows if r.get("fem_multiplier") is not None and r["fem_outcome"] in SETTLED]
+    if orb:
+        m[f"frc.stability_agreement.vac{vac:g}"] = metric(
+            sum(bool(r.get("stability_agrees")) for r in orb), "count",
+            "checked points where the FEM orbit's stability (largest |mu| < 1) equals the ROM's", "count")
+        m[f"frc.max_multiplier_diff.vac{vac:g}"] = metric(
+            max_abs(r["fem_multiplier"] - r["rom_multiplier"] for r in orb), "1",
+            "largest |max|mu_FEM| - max|mu_ROM|| (largest Floquet multiplier modulus) over the converged "
+            "orbits (not recomputed by gyroval regress)", "error")
+        m[f"frc.max_orbit_residual.vac{vac:g}"] = metric(
+            max(r["fem_residual"] for r in orb), "1", "largest relative residual ||P(z) - z|| / ||z|| of the "
+            "converged FEM orbits")
+        m[f"frc.fem_orbit_periods.vac{vac:g}"] = metric(
+            sum(r.get("fem_periods") or 0 for r in rows), "count",
+            "one-period FEM integrations of all orbit solves (Newton + multipliers)", "cost")
+    m.update(_transient_metrics(vac, rows))
+    both = {r["fem_branch"] for r in rows if r["role"].startswith("bistable")}
+    m[f"frc.bistable_branches_reached.vac{vac:g}"] = metric(
+        len(both & {"lower", "upper"}), "count", "stable branches of the bistable band on which FEM settled",
+        "count")
+    return m
+
+
+def _transient_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
+    """The plain transients at a few check points against the FEM orbits."""
+    m: dict[str, dict] = {}
+    tr = [r for r in rows if r.get("transient") and r["rom_stable"]]
+    if tr:
+        m[f"frc.transient_vs_orbit_max_rel.vac{vac:g}"] = metric(
+            max_abs(((r["transient"].get("vs_orbit") or {}).get("max_rel")) for r in tr), "1",
+            "largest |transient - FEM orbit| / orbit scale of the extrema at the stable points with a plain "
+            "transient (its last period; not recomputed by gyroval regress)", "error")
+        m[f"frc.transients_on_orbit.vac{vac:g}"] = metric(
+            sum(((r["transient"].get("vs_orbit") or {}).get("max_rel") or 1.0) <= ON_ORBIT_REL for r in tr), "count",
+            f"stable points whose plain transient ended within {ON_ORBIT_REL:g} of the orbit scale of the FEM orbit "
+            "(FEM-ROM differences are ~1e-4 .. 1e-3)", "count")
+    unst = [r for r in rows if not r["rom_stable"] and r.get("departure")]
+    if unst:
+        m[f"frc.unstable_starts_left.vac{vac:g}"] = metric(
+            sum(r["departure"]["verdict"].startswith("left to") for r in unst), "count",
+            "FEM runs started on unstable ROM orbits that left them and settled on a stable branch", "count")
+    for r in unst:
+        if r["role"] == "unstable" and r["departure"]["growth_per_period"]:
+            m[f"frc.unstable_growth_rel_diff.vac{vac:g}"] = metric(
+                (r["departure"]["growth_per_period"] - 1) / (r["rom_multiplier"] - 1) - 1, "1",
+                "FEM growth rate per period of the departure from the mid-branch unstable ROM orbit "
+                "relative to the ROM's (mu - 1), minus 1 (not recomputed by gyroval regress)")
+            m[f"frc.unstable_growth_vs_fem_multiplier_rel_diff.vac{vac:g}"] = metric(
+                r["departure"].get("growth_vs_fem_rel_diff"), "1",
+                "the same growth rate relative to the FEM orbit's (mu_FEM - 1), minus 1 (not recomputed by "
+                "gyroval regress)")
+    return m
+
+
+def render_frc(metrics: dict, lin: dict, mesh: dict, frc: dict) -> list[str]:
+    """The section's Markdown: the FRCs, the check-point table, the plain transients."""
+    L = ["## 3. Frequency response, point by point", "",
+          f"ROM linear drive frequency {frc['rom_linear_drive_hz']:.4f} Hz, FEM {frc['fem_linear_drive_hz']:.4f} Hz; "
+          f"equal-detuning comparisons evaluate the ROM at f x {frc['freq_ratio_rom_over_fem']:.9f}.", ""]
+    L += _residuals_note(metrics, lin, mesh)
+    for c in frc["curves"]:
+        folds = sorted(sp["freq_hz"] for sp in c["special_points"] if sp["type"] == "fold")
+        L.append(f"* v_ac = {c['vac_v']:g} V: {len(c['points'])} ROM points, {len(folds)} folds"
+                 + (f" at {', '.join(f'{f:.3f}' for f in folds)} Hz" if folds else "")
+                 + ("" if c["points"] else f" (no orbit reachable: {c.get('stop_reason', '')}; not scored)"))
+    L += ["", "Every point: the FEM periodic orbit (Newton-Krylov on the FEM one-period map from the ROM "
+              "orbit mapped onto the beam; residual ||P(z) - z|| / ||z||; periods = one-period integrations, "
+              "Newton + Arnoldi multipliers) and its largest Floquet multiplier modulus beside the ROM's.", "",
+          "| v_ac (V) | f (Hz) | role | FEM outcome | residual | periods | ROM max abs(mu) | FEM max abs(mu) | "
+          "stable ROM / FEM | FEM branch | max rel err (same f) | max rel err (same detuning) |",
+          "|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|---:|"]
+    yn = {True: "yes", False: "no", None: "-"}
+    for r in frc["checks"]:
+        a = r["abs_freq"]["max_rel"] if r.get("abs_freq") else None
+        d = r["detuning"].get("max_rel") if isinstance(r.get("detuning"), dict) else None
+        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {r['fem_outcome']} | "
+                 f"{fmt(r.get('fem_residual'), '.1e')} | {r['fem_periods']} | {fmt(r['rom_multiplier'], '.6f')} | "
+                 f"{fmt(r.get('fem_multiplier'), '.6f')} | {yn[r['rom_stable']]} / {yn[r.get('fem_stable')]} | "
+                 f"{r['fem_branch']} | {fmt(a, '.2e')} | {fmt(d, '.2e')} |")
+    return L + _render_transients(frc["checks"])
+
+
+def _residuals_note(metrics: dict, lin: dict, mesh: dict) -> list[str]:
+    """The FEM's own errors, to read next to the ROM-vs-FEM differences (docs/validation.md)."""
+    q = metrics["device"]["quality_factor"]
+    out = []
+    res = mesh.get("residual_rel_error")
+    if res is not None:
+        out.append(f"FEM residuals: mesh error {res:.1e} in the first frequency; a frequency error e moves an "
+                   f"orbit by at most ~2 Q e = {2 * q * res:.1e} of its amplitude (at resonance).")
+    out.append("Per-period extrema are refined between time steps by the parabola vertex (error < (2 pi/N)^4/24 "
+               "at N steps per period); the integrator's period error is corrected in the excitation.")
+    return out + [""]
+
+
+def _render_transients(checks: list[dict]) -> list[str]:
+    """The plain transients (the independent check of the orbits)."""
+    tr = [r for r in checks if r.get("transient")]
+    if not tr:
+        return []
+    L = ["", "Plain FEM transients from the ROM orbit (independent check): a stable one must settle on the FEM "
+             "orbit; from an unstable one the departure grows per period at the FEM multiplier.", "",
+         "| v_ac (V) | f (Hz) | role | outcome | periods (max) | branch | max rel diff to orbit | "
+         "growth / FEM mu / ROM mu | verdict |", "|---:|---:|---|---|---:|---|---:|---|---|"]
+    for r in tr:
+        t, dep = r["transient"], r.get("departure") or {}
+        vs = (t.get("vs_orbit") or {}).get("max_rel")
+        growth = (f"{fmt(dep.get('growth_per_period'), '.5f')} / {fmt(dep.get('fem_multiplier'), '.5f')} / "
+                  f"{fmt(r['rom_multiplier'], '.5f')}") if dep else "-"
+        L.append(f"| {r['vac_v']:g} | {r['freq_hz']:.3f} | {r['role']} | {t['outcome']} | {t['periods']} "
+                 f"({t['max_periods']}) | {t['branch']} | {fmt(vs, '.2e')} | {growth} | {dep.get('verdict', '-')} |")
+    return L

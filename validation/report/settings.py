@@ -1,0 +1,127 @@
+"""`gyroval report`: the ROM checked against the exudyn model, point by point.
+
+Orchestration only: the settings, the order of the sections (validation.report_sections:
+ROM results in process, every FEM run a cached task of validation.tasks), the metrics
+(validation.report_metrics) and the outputs (validation.report_render: metrics.json, CSV
+tables, figures, report.md and a self-contained report.html). Metric definitions:
+docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gyroval.rom.errors import UsageError
+from gyroval.validation.ranges import ELEMENTS, FEM_CHECK_RATES
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """What the report computes. Defaults: the full run (<= 10 min on 2 cores)."""
+
+    vacs: tuple[float, ...] = (0.1, 1.0)
+    points: int = 10                  # FRC check points per curve spread by arclength (+ fold extras)
+    elements: int = 8
+    steps_per_period: int = 600
+    steady_rtol: float = 1e-5
+    # cost cap per FEM transient (now only the independent check at TRANSIENT_ROLES points):
+    # warm starts settle in 130-320 periods
+    max_periods: int = 600
+    # FEM periodic orbits (validation.fem_tasks.fem_orbit): relative residual ||P(z) - z|| / ||z||
+    # and the Newton budget in one-period integrations (measured: 24-41 suffice from the ROM start)
+    orbit_tol: float = 1e-8
+    orbit_max_periods: int = 60
+    # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold event)
+    # beside the orbit-fit ones (--no-fold-continuation leaves them out: ~300-400 periods per fold,
+    # 15-21 s CPU each at 8 elements, run in parallel with the orbit tasks)
+    fold_continuation: bool = True
+    unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
+    # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
+    # departure ln(1000)/ln(mu) + 500 periods (1 V, mu = 1.00464: left 1100, settled ~1700)
+    unstable_max_periods: int = 2000
+    static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
+    modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
+    convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
+    ringdown: bool = True             # FEM gyroscopic frequencies at the device's Omega
+    quick: bool = False
+    # FEM (and ROM) stepwise sweeps up and down through the bistable band (--sweep): jumps vs
+    # the ROM folds. The sweep's own mesh and step: 4 elements (mesh error 1.6e-6, 0.06 Hz),
+    # 300 steps per period (period error corrected in the excitation); the jump is bisected to
+    # sweep_refine_hz; each step runs to the Aitken estimate sweep_rtol or sweep_max_periods
+    sweep: bool = False
+    sweep_vac: float | None = None    # default: the largest v_ac whose ROM curve folds
+    sweep_step_hz: float = 5.0
+    sweep_refine_hz: float = 0.5
+    sweep_margin_hz: float = 25.0     # grid from fold_low - margin to fold_high + margin
+    sweep_elements: int = 4
+    sweep_steps_per_period: int = 300
+    sweep_max_periods: int = 1000
+    sweep_rtol: float = 1e-4
+    # the rate response against FEM periodic orbits (--rate; off by default): per v_ac the ROM's
+    # continuation in Omega over 0..rate_omega_max_rad_s at the drive resonance, FEM orbits at
+    # rate_points of its rates on the report's mesh, steps and orbit tolerance (validation.report_rate)
+    rate: bool = False
+    rate_points: int = 3
+    rate_omega_max_rad_s: float = 100.0
+
+    def __post_init__(self) -> None:
+        # each message names the field and its `gyroval report` option (a UsageError: exit 2)
+        def bad(name: str, text: str) -> UsageError:
+            opt = _OPTION.get(name)
+            return UsageError(f"{name} = {getattr(self, name)!r}: {text}{f' (option {opt})' if opt else ''}")
+
+        if self.points < 2:
+            raise bad("points", "must be >= 2")
+        if not ELEMENTS.contains(self.elements):
+            raise bad("elements", f"must be in {ELEMENTS.text()}")
+        if not self.vacs:
+            raise bad("vacs", "give at least one drive amplitude")
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.vacs):
+            raise bad("vacs", "each drive amplitude must be a finite voltage > 0")
+        if self.steps_per_period < 20:
+            raise bad("steps_per_period", "must be >= 20")
+        if not (math.isfinite(self.orbit_tol) and 0 < self.orbit_tol < 1e-3):
+            raise bad("orbit_tol", "must be in (0, 1e-3)")
+        if self.orbit_max_periods < 5:
+            raise bad("orbit_max_periods", "must be >= 5")
+        if self.max_periods < 20:
+            raise bad("max_periods", "must be >= 20 (the FEM's minimum run)")
+        for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise bad(name, "must be > 0")
+        if self.sweep_refine_hz > self.sweep_step_hz:
+            raise bad("sweep_refine_hz", f"must be <= sweep_step_hz = {self.sweep_step_hz!r}")
+        if self.sweep_vac is not None and self.sweep_vac not in self.vacs:
+            raise bad("sweep_vac", f"must be one of vacs {list(self.vacs)}")
+        if not ELEMENTS.contains(self.sweep_elements):
+            raise bad("sweep_elements", f"must be in {ELEMENTS.text()}")
+        if self.sweep_max_periods < 20:
+            raise bad("sweep_max_periods", "must be >= 20")
+        if not 1 <= self.rate_points <= FEM_CHECK_RATES.hi:
+            raise bad("rate_points", f"must be in [1, {FEM_CHECK_RATES.hi}]")
+        if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
+            raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
+
+    @classmethod
+    def quick_settings(cls, **kw) -> "ReportSettings":
+        """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
+        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down."""
+        # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps is above 1e-8 off resonance (a
+        # Newton-Krylov solve and its restart stalled at 1.9e-8 / 2.3e-8 at 35 900.7 Hz, measured)
+        base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
+                    unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
+                    modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
+                    sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
+                    sweep_rtol=1e-3)
+        base.update({k: v for k, v in kw.items() if v is not None})
+        return cls(**base)
+
+
+
+#: the `gyroval report` option of each settings field, for error messages
+_OPTION = {"points": "--points", "elements": "--elements", "vacs": "--vac", "steps_per_period": "--steps-per-period",
+           "max_periods": "--max-periods", "sweep_vac": "--sweep-vac", "sweep_step_hz": "--sweep-step-hz",
+           "sweep_refine_hz": "--sweep-refine-hz", "sweep_elements": "--sweep-elements",
+           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate"}

@@ -1,0 +1,1 @@
+"""Studies over many runs: ROM accuracy against mode count (``mode_study``)."""
