@@ -17,7 +17,8 @@ import tempfile
 from pathlib import Path
 
 from gyroval.rom.params import default_params
-from gyroval.validation.envelope import default_settings, run_envelope
+from gyroval.validation.envelope.run import run_envelope
+from gyroval.validation.envelope.settings import default_settings
 
 sys.path.insert(0, str(Path(__file__).parent))
 from timing import timed  # noqa: E402

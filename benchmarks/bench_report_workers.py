@@ -10,7 +10,8 @@ import tempfile
 from pathlib import Path
 
 from gyroval.rom.params import DeviceParams
-from gyroval.validation.report import Report, ReportSettings
+from gyroval.validation.report.run import Report
+from gyroval.validation.report.settings import ReportSettings
 
 
 def main() -> None:

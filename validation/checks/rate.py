@@ -5,7 +5,7 @@ ROM branch: sense and drive half peak-to-peak beam-end amplitudes (p_max - p_min
 The measure is the one both models give directly (the FEM orbit's per-period extrema); the
 ROM's value at each checked rate is its branch point's, so the FEM runs at exactly that Omega.
 One code path for `gyroval rate --fem-check` and `gyroval report --rate`: :func:`rate_check_tasks`
-plans the FEM orbits as tasks (validation.fem_tasks.fem_orbit, started from the ROM's upper
+plans the FEM orbits as tasks (validation.tasks.fem.fem_orbit, started from the ROM's upper
 orbit at that rate mapped onto the beam), :func:`score_rate_checks` compares their results;
 :func:`fem_rate_checks` runs both, in process or through a task runner (the report's cache).
 """

@@ -1,4 +1,4 @@
-"""Stepwise frequency sweeps, up and down, with the jump located by bisection (issue 5, item 4).
+"""Stepwise frequency sweeps, up and down, with the jump located by bisection.
 
 A sweep is a chain of transient runs: each step starts from the previous step's final state
 (``final_state`` of the task result) at the next frequency of a uniform grid. A *jump* is a

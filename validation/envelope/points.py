@@ -2,7 +2,7 @@
 point and mode count N, the ROM values (a cached task), the FEM tasks they need, and the
 relative errors ROM against FEM. The rest of the envelope (grid, scheduling, outputs) only
 passes these dicts around. Statics and linear frequencies come from the model protocol
-(validation.models.model_for; the FEM's in validation.fem_tasks), the FRC, folds, cusp and
+(validation.models.model_for; the FEM's in validation.tasks.fem), the FRC, folds, cusp and
 the probe orbits from the ROM's continuation (gyroval.rom.frc).
 
 Quantities (SI; amplitudes are peak-to-peak / g):
@@ -150,7 +150,7 @@ def _fold_probes(rom, problem, curve, v_ac: float) -> list[dict]:
 def rom_point(device: dict, n_modes: int, probes: bool) -> dict:
     """The ROM at one grid point (device's V_DC, v_ac, Omega) with ``n_modes`` per plane: statics,
     Omega = 0 linear frequencies, FRC peak and folds; with ``probes`` also the orbits at which the
-    FEM is checked (their start states for fem_tasks.fem_orbit). Outcomes: ok, no-equilibrium,
+    FEM is checked (their start states for tasks.fem.fem_orbit). Outcomes: ok, no-equilibrium,
     dynamic-pull-in (no orbit within the gap, or the FRC reaches the gap limit)."""
     params = DeviceParams.from_dict(device)
     statics = _statics_values(params, n_modes)

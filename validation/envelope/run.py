@@ -1,13 +1,13 @@
 """`gyroval envelope`: the trust map, ROM against FEM over the operating envelope .
 
 A grid over (V_DC, v_ac, Omega) and mode counts N; per point and N the relative errors of
-validation.envelope_points (definitions: docs/validation.md, "Envelope"), the worst of them
+validation.envelope.points (definitions: docs/validation.md, "Envelope"), the worst of them
 and whether it is within the tolerance. Every ROM and FEM computation is a cached task of
 validation.tasks: first all ROM points (and the FEM statics, which need no ROM), then the FEM
 orbits at the probes of the ROM with the most modes, so no ROM part waits for a FEM part. Outputs:
 envelope.json (stable keys: points[], tolerance, settings), envelope.csv, figures
-(validation.envelope_plots) and envelope_metrics.json in the baseline format of
-validation.regress (validation.envelope_regress).
+(validation.envelope.plots) and envelope_metrics.json in the baseline format of
+validation.baseline (validation.envelope.metrics).
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
 
 def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v, orbits: list[dict],
                 where: tuple, tolerance: float) -> dict:
-    """One envelope point (JSON keys of issue 13): its outcome, errors, worst and verdict."""
+    """One envelope point (the keys of envelope.json): its outcome, errors, worst and verdict."""
     vdc, vac, om, n = where
     rec = {"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om, "modes": n, "errors": {}, "worst_rel_error": None,
            "within_tolerance": False, "bistable": bool(rom.get("bistable")), "outcome": "ok", "missing": [],

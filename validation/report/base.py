@@ -31,7 +31,7 @@ class ReportBase:
         """``device_source`` names where the device came from in the report ("built-in Table 1",
         or a TOML file's path and content hash); default: Table 1 if ``params`` is it, else
         "given in code". ``modes``: ROM modes per plane; the report's ROM has modes[0], the
-        others are re-scored against the same FEM results (validation.mode_frc)."""
+        others are re-scored against the same FEM results (validation.report.mode_counts)."""
         self.params, self.settings, self.out = params, settings, Path(out)
         self.device_source = device_source or _default_source(params)
         self.workers, self.executor, self.progress = workers, executor, progress

@@ -61,6 +61,6 @@ class EnvelopeSection(ReportBase):
 
     # --- sections ------------------------------------------------------------------------
     def envelope(self, doc: dict | None) -> tuple[list[str], list[str]] | None:
-        """The envelope section (validation.envelope_report) from a `gyroval envelope` run's
+        """The envelope section (validation.report.envelope) from a `gyroval envelope` run's
         envelope.json (``doc``, None: no section): Markdown lines and the figures copied to out."""
         return section(doc, self.out) if doc else None

@@ -123,7 +123,7 @@ class FrcSection(FoldSection):
                     label)
 
     def _check_row(self, vac: float, curve, cp, o: dict) -> dict:
-        """A check row from the ROM point ``cp`` and the FEM orbit result ``o`` (fem_tasks.fem_orbit)."""
+        """A check row from the ROM point ``cp`` and the FEM orbit result ``o`` (tasks.fem.fem_orbit)."""
         mu_fem = o.get("mu_max")
         fem_stable = (mu_fem < 1.0) if o.get("outcome") == "converged" and mu_fem is not None else None
         row = {"vac_v": vac, "freq_hz": cp.freq_hz, "role": cp.role, "rom_stable": cp.stable,
@@ -174,7 +174,7 @@ class FrcSection(FoldSection):
 
 
 #: a transient "ends on the orbit" within this relative distance (docs/validation.md)
-ON_ORBIT_REL = 1e-4   # a settled FEM result: transient (older baselines) or periodic orbit
+ON_ORBIT_REL = 1e-4
 
 
 def frc_metrics(frc: dict, vacs) -> dict[str, dict]:

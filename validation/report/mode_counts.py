@@ -126,7 +126,7 @@ def metric_name(row: dict) -> str:
 
 
 def mode_metrics(per: dict | None) -> dict[str, dict]:
-    """Per-N errors (validation.mode_frc.per_mode) as metrics modes.N<n>.<report metric name>."""
+    """Per-N errors (validation.report.mode_counts.per_mode) as metrics modes.N<n>.<report metric name>."""
     return {metric_name(r): metric(r["error"], "1", f"ROM with {r['modes']} modes per plane / FEM - 1 of "
                                     f"{r['quantity']} (docs/validation.md, ROM accuracy against mode count)", "error")
             for r in (per or {}).get("rows", [])}

@@ -44,7 +44,7 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
     """Everything into ``out``; ``device_source`` names the device in the report ("built-in
     Table 1", or a TOML file's path and content hash); ``envelope``: the envelope section's
     Markdown lines and figure names (ReportSections.envelope), appended; ``rate``: the --rate
-    section (validation.report_rate)."""
+    section (validation.report.rate)."""
     atomic_write_text(out / "metrics.json", json.dumps(jsonable(metrics), indent=1))
     _csv(out / "linear.csv", lin["rows"])
     _csv(out / "static.csv", stat["rows"])

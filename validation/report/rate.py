@@ -1,6 +1,6 @@
 """The report's "Rate response" section (`gyroval report --rate`, docs/validation.md "Rate
 response"): per report v_ac the ROM's rate response (rom.rate) at the drive resonance and
-FEM periodic orbits at a few of its rates (validation.rate_check, each orbit a cached task),
+FEM periodic orbits at a few of its rates (validation.checks.rate, each orbit a cached task),
 its metrics (``rate.*``) and its Markdown table."""
 
 from __future__ import annotations
@@ -113,6 +113,6 @@ class RateSection(ReportBase):
     """The --rate section."""
 
     def rate_response(self, mesh: dict) -> dict:
-        """The --rate section (validation.report_rate): every FEM orbit a cached task."""
+        """The --rate section (validation.report.rate): every FEM orbit a cached task."""
         return rate_section(self.params, self.settings, self.rom, lambda tasks: self._run(tasks, "FEM rate orbits"),
                             mesh.get("residual_rel_error"), self.timings)

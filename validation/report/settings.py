@@ -1,11 +1,5 @@
-"""`gyroval report`: the ROM checked against the exudyn model, point by point.
-
-Orchestration only: the settings, the order of the sections (validation.report_sections:
-ROM results in process, every FEM run a cached task of validation.tasks), the metrics
-(validation.report_metrics) and the outputs (validation.report_render: metrics.json, CSV
-tables, figures, report.md and a self-contained report.html). Metric definitions:
-docs/validation.md.
-"""
+"""What `gyroval report` computes: :class:`ReportSettings` (the full run and the quick one), each
+field's range checked with the report option that sets it. Definitions: docs/validation.md."""
 
 from __future__ import annotations
 
@@ -25,20 +19,19 @@ class ReportSettings:
     elements: int = 8
     steps_per_period: int = 600
     steady_rtol: float = 1e-5
-    # cost cap per FEM transient (now only the independent check at TRANSIENT_ROLES points):
-    # warm starts settle in 130-320 periods
+    # cost cap per FEM transient (the independent check at the TRANSIENT_ROLES points)
     max_periods: int = 600
-    # FEM periodic orbits (validation.fem_tasks.fem_orbit): relative residual ||P(z) - z|| / ||z||
-    # and the Newton budget in one-period integrations (measured: 24-41 suffice from the ROM start)
+    # FEM periodic orbits (validation.tasks.fem.fem_orbit): relative residual ||P(z) - z|| / ||z||
+    # and the Newton budget in one-period integrations
     orbit_tol: float = 1e-8
     orbit_max_periods: int = 60
     # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold event)
-    # beside the orbit-fit ones (--no-fold-continuation leaves them out: ~300-400 periods per fold,
-    # 15-21 s CPU each at 8 elements, run in parallel with the orbit tasks)
+    # beside the orbit-fit ones (--no-fold-continuation leaves them out; they run in parallel with
+    # the orbit tasks)
     fold_continuation: bool = True
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
-    # departure ln(1000)/ln(mu) + 500 periods (1 V, mu = 1.00464: left 1100, settled ~1700)
+    # departure ln(1000)/ln(mu) + 500 periods (docs/validation.md, "Transients")
     unstable_max_periods: int = 2000
     static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
@@ -60,7 +53,7 @@ class ReportSettings:
     sweep_rtol: float = 1e-4
     # the rate response against FEM periodic orbits (--rate; off by default): per v_ac the ROM's
     # continuation in Omega over 0..rate_omega_max_rad_s at the drive resonance, FEM orbits at
-    # rate_points of its rates on the report's mesh, steps and orbit tolerance (validation.report_rate)
+    # rate_points of its rates on the report's mesh, steps and orbit tolerance (validation.report.rate)
     rate: bool = False
     rate_points: int = 3
     rate_omega_max_rad_s: float = 100.0
@@ -108,8 +101,7 @@ class ReportSettings:
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
         1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down."""
-        # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps is above 1e-8 off resonance (a
-        # Newton-Krylov solve and its restart stalled at 1.9e-8 / 2.3e-8 at 35 900.7 Hz, measured)
+        # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps lies above 1e-8 off resonance
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
                     unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,

@@ -25,7 +25,7 @@ class SweepSection(ReportBase):
         """Stepwise FEM and ROM sweeps up and down through the ROM's bistable band (validation.sweep);
         every step a cached task; jumps bisected; compared with the ROM's fold frequencies."""
         s = self.settings
-        if self.rom.n_modes > 1:   # rom_tasks.rom_transient integrates the single-mode ROM
+        if self.rom.n_modes > 1:   # tasks.rom.rom_transient integrates the single-mode ROM
             return {"vac_v": None, "skipped": "the ROM sweeps are single-mode: run them without --modes"}
         folded = [v for v, c in self.rom_curves.items() if len(c.folds()) >= 2]
         vac = s.sweep_vac if s.sweep_vac is not None else (max(folded) if folded else None)

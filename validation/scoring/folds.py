@@ -11,8 +11,8 @@ import numpy as np
 
 #: frequencies (Hz, into the bistable band) at which orbits on both sides of a fold locate it:
 #: the fold's multiplier mu - 1 grows as sqrt(distance), ~1e-3 at 0.2 Hz at 1 V (ROM), where
-#: Newton at fixed frequency is still well conditioned (at 0.03 Hz, mu = 1.00035, the FEM
-#: Newton-Krylov orbit stalled at residual 1.5e-5, measured). The fit's own error, the same fit
+#: Newton at fixed frequency is still well conditioned (closer to the fold it stalls:
+#: docs/validation.md, "FEM folds"). The fit's own error, the same fit
 #: on ROM orbits at the same probes against the ROM's continuation fold, is a report metric
 #: (frc.fold<i>_fit_method_error_hz).
 FOLD_PROBE_OFFSETS_HZ = (0.2, 0.6)
@@ -99,7 +99,7 @@ def fold_vertex(amp: Iterable[float], freq: Iterable[float]) -> dict | None:
 
 
 #: a check point this close (Hz) outside a FEM fold, on the side where its branch pair has ended,
-#: has no FEM orbit there to converge to (the fold estimates' own error: <= 0.02 Hz, measured)
+#: has no FEM orbit there to converge to (well above the fold estimates' own error)
 BEYOND_FOLD_MAX_HZ = 1.0
 
 

@@ -1,7 +1,7 @@
-"""ROM accuracy against mode count (issue 12, item 3): the N-mode ROM for N = 1, 2, 3 side by
+"""ROM accuracy against mode count: the N-mode ROM for N = 1, 2, 3 side by
 side with the exudyn FEM and, where one exists, the closed form (Euler-Bernoulli beam + rigid
 tip body under the CoM force); the FRC check points per N (:func:`run_frc_study`: one quick
-report's FEM results, every error re-scored per N by validation.mode_frc).
+report's FEM results, every error re-scored per N by validation.report.mode_counts).
 
 Quantities (Omega = 0, as the FEM's statics and eigen solve; sense axis):
 * static CoM deflection at several V_DC (closed form: u (1-u)^2 = nu h V^2, h = the exact CoM
@@ -160,7 +160,7 @@ def write_outputs(rows: list[dict], out: Path) -> dict[str, Path]:
     return paths
 
 
-# --- FRC check points per N (validation.mode_frc on one report run's FEM results) ----------
+# --- FRC check points per N (validation.report.mode_counts on one report run's FEM results) ----------
 #: FEM mesh of the study's FRC part: 4 elements (mesh residual 1.6e-6 in the first frequencies)
 FRC_ELEMENTS = 4
 
@@ -168,7 +168,7 @@ FRC_ELEMENTS = 4
 def run_frc_study(params: DeviceParams, modes: tuple[int, ...], out: Path, elements: int = FRC_ELEMENTS,
                   workers: int = 2, progress: bool = False) -> dict:
     """The quick report (validation.report: 0.1 V and 1 V check points, FEM folds; ``elements``)
-    with every error repeated per N (validation.mode_frc); writes it to ``out``/report. Returns
+    with every error repeated per N (validation.report.mode_counts); writes it to ``out``/report. Returns
     its metrics.json document (per-N rows in reference.modes, metrics modes.N<n>.*)."""
 
     if len(modes) < 2:

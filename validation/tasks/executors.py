@@ -25,10 +25,8 @@ from gyroval.rom.errors import UsageError
 from gyroval.validation.tasks.cache import TaskCache
 from gyroval.validation.tasks.task import Task, _resolve, result_problem
 
-#: BLAS/OpenMP threads of one task: parallelism is across tasks (one per worker), and numpy's and
-#: scipy's OpenBLAS pools (2 threads each by default) only spin on the ROM's small matrices: a
-#: cusp task took 36.5 s wall / 42.6 s CPU with them, 33.8 s / 33.8 s with one thread, a ROM
-#: point 10.1 s / 15.2 s against 9.9 s / 9.9 s (docs/validation.md, "Envelope")
+#: BLAS/OpenMP threads of one task: parallelism is across tasks (one per worker); more BLAS threads
+#: only spin on the ROM's small matrices (docs/validation.md, "Workers")
 TASK_BLAS_THREADS = 1
 
 

@@ -1,4 +1,4 @@
-"""ROM runs as task functions (JSON in, JSON out), the counterparts of validation.fem_tasks:
+"""ROM runs as task functions (JSON in, JSON out), the counterparts of validation.tasks.fem:
 each builds the ROM behind the model protocol (validation.models.task_model) and calls it."""
 
 from __future__ import annotations
