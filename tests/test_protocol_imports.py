@@ -45,6 +45,7 @@ ALLOWED = {
     ("gyroval.rom.device", "Device"): _TYPES,
     ("gyroval.rom.device", "OperatingPoint"): _TYPES,
     ("gyroval.rom.interface", "Model"): "the protocol itself",
+    ("gyroval.rom.interface", "Frequencies"): _TYPES,
     ("gyroval.rom.interface", "RomModel"): "the protocol's ROM (RomModel.of_rom: regress and mode_frc put it over their own GyroscopeROM)",
     ("gyroval.rom.model", "GyroscopeROM"): "the ROM's equations: the continuation's problem, units (kappa), coefficients",
     ("gyroval.rom.model", "MAX_MODES"): _TYPES,

@@ -45,12 +45,13 @@ def _fold_map(fold_map, what: str, *a, **kw):
 
 def run(args: argparse.Namespace) -> None:
     from gyroval.rom.frc import fold_map
+    from gyroval.validation.models import rom_pullin_voltage_v
 
     from gyroval.validation.plots import plot_fold_map  # matplotlib loads only when a figure is drawn
 
     params = device_params(args)
     out = checks.check_out_dir(args.out)
-    v_pi = checks.rom_pullin_voltage_v(params)
+    v_pi = rom_pullin_voltage_v(params)
     if not (np.isfinite(args.vac_max) and 0 < args.vac_max <= checks.VOLTAGE_LIMIT_PULLINS * v_pi):
         raise CliError(f"--vac-max = {args.vac_max}: out of range, allowed (0, "
                        f"{checks.VOLTAGE_LIMIT_PULLINS * v_pi:.6g}] V")
