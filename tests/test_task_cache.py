@@ -184,7 +184,7 @@ print(code_version())
 def test_changing_a_task_module_makes_a_resumed_run_recompute(tmp_path):
     # gyroval's sources copied (rom/, fem/, validation/ as the gyroval package), run, resumed
     # unchanged (nothing recomputed), then one task module edited (a comment in
-    # validation/rom_tasks.py): the code version changes and the resumed run recomputes all.
+    # validation/tasks/rom.py): the code version changes and the resumed run recomputes all.
     pkg = tmp_path / "src" / "gyroval"
     for sub in ("rom", "fem", "validation"):
         shutil.copytree(REPO / sub, pkg / sub, ignore=shutil.ignore_patterns("__pycache__"))
@@ -201,7 +201,7 @@ def test_changing_a_task_module_makes_a_resumed_run_recompute(tmp_path):
     v1 = run()
     assert _runs(marker) == 3
     assert run() == v1 and _runs(marker) == 3  # resumed unchanged: all from the cache
-    mod = pkg / "validation" / "rom_tasks.py"
+    mod = pkg / "validation" / "tasks" / "rom.py"
     mod.write_text(mod.read_text() + "\n# a changed steady-state rule would go here\n")
     v2 = run()
     assert v2 != v1 and _runs(marker) == 6  # every task recomputed
