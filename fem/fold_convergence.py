@@ -1,4 +1,4 @@
-"""Beam-element convergence of the nonlinear response (issue 10, item 7): the FEM fold
+"""Beam-element convergence of the nonlinear response: the FEM fold
 frequencies and the peak drive amplitude at a drive level against the number of elements.
 
 Per mesh n (same steps per period for all, so the integrator's error is common to them):

@@ -1,5 +1,5 @@
 """FEM frequency-response curve: periodic orbits of the exudyn model continued in the drive
-frequency (issue 10, item 4; docs/fem-model.md, "FEM frequency continuation").
+frequency (docs/fem-model.md, "FEM frequency continuation").
 
 The continuation is the engine's: rom.continuation.newton_picard.map_continuation (the one
 pseudo-arclength driver, Newton-Picard on the dominant Floquet directions). This module only
@@ -34,8 +34,8 @@ __all__ = ["fem_frequency_response", "fem_fold", "rom_fold_starts", "FemMapInFre
 #: Dominant Floquet directions carried by Newton: the four first-mode multipliers near the
 #: unit circle and the four at |mu| ~ 0.33 (two pairs, one per plane); the rest are ~0 (higher
 #: modes, algorithmic modes of generalized alpha), handled by Picard. With 6 (one of the two
-#: 0.33 pairs left to Picard) the corrector contracted by only 0.33-0.46 per iteration (2
-#: elements, measured; docs/fem-model.md, "FEM frequency continuation").
+#: 0.33 pairs left to Picard) the corrector converges only linearly (docs/fem-model.md,
+#: "Why p = 8").
 N_DOMINANT = 8
 #: Monodromy products: central differences with step 1e-4 of the state norm (forward ones moved
 #: the multiplier next to the fold by 2e-3, docs/fem-model.md "Perturbations and constraints").
@@ -191,7 +191,7 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     goes down in frequency; -1: up), until the first unstable point past the fold or ``span_hz``.
     ``full_newton``: the maps' steps by full Newton (noise 2-7e-9 instead of up to 5e-8 where
     the absolute Newton tolerance ends them, fem.period_map; at 1 V the modified-Newton map's
-    noise, 0.5-1.6e-9 at 8 elements, is below the corrector tolerance NEWTON_TOL: measured, the
+    noise, 0.5-1.6e-9 at 8 elements, is below the corrector tolerance NEWTON_TOL: the
     same 2-element fold to 5e-5 Hz with either). A run on the modified-Newton map that ends
     without a fold is repeated once on the full-Newton map (``full_newton`` in the result says
     which one located it). ``options``: ContinuationOptions fields to override.
@@ -204,7 +204,7 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     out = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
                         span_hz, full_newton, options)
     if out["outcome"] != "fold" and not full_newton:
-        # measured (2 elements, 600 steps, upper fold): the corrector diverged at the start on the
+        # at 2 elements, 600 steps (upper fold) the corrector diverges at the start on the
         # modified-Newton map's noise; the full-Newton map (noise 2-7e-9) is the remedy, as for orbits
         again = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period,
                               max_step_hz, span_hz, True, options)
@@ -234,12 +234,10 @@ def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, s
                              full_newton=full_newton)
     step, span = max_step_hz / start_freq_hz, span_hz / start_freq_hz
     lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)
-    # ds starts at ds_max, capped by max_dpar through the tangent (driver.StepSize.capped): starting
-    # at ds = step took 21 points to the 2-element upper fold instead of 9 (1115 / 695 periods, the
-    # same fold to 1e-6 Hz; measured). Event tolerance 1e-2 of the step (of its arclength): at a
-    # fold lam(sigma) is quadratic in sigma, so the frequency error is ~1e-4 of the step's 0.1 Hz
-    # at most; measured at 2 elements against 1e-6: the same folds to 2e-5 Hz, 405 / 355 periods
-    # instead of 695 / 661 (upper / lower fold)
+    # ds starts at ds_max, capped by max_dpar through the tangent (driver.StepSize.capped). Event
+    # tolerance 1e-2 of the step (of its arclength): at a fold lam(sigma) is quadratic in sigma, so
+    # the frequency error is ~1e-4 of the step's 0.1 Hz at most (docs/fem-model.md, "FEM folds by
+    # a short continuation")
     opts = ContinuationOptions(**{**dict(ds=0.05, ds_max=0.05, ds_min=1e-9, direction=-int(band_side), par_min=lo,
                                          par_max=hi, max_dpar=step, max_steps=60, newton_tol=NEWTON_TOL,
                                          event_newton_tol=NEWTON_TOL, event_tol=FOLD_EVENT_TOL, newton_maxit=12,

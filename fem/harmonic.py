@@ -8,7 +8,7 @@ with M, K, D from exudyn's ComputeLinearizedSystem projected into the constraint
 linearised in v_ac: the first harmonic of eps0 A (V_DC + v_ac cos w t)^2 / (2 (g - d_z)^2) at the
 CoM, 2 k V_DC v_ac / (g - d_z)^2 along the drive axis, V_DC the drive electrode's bias (the
 v_ac^2 terms, a static shift and a second harmonic, are v_ac / (4 V_DC) of it). The reference of the periodic orbit in the linear
-limit (issue 10); at Omega != 0 the base frame turns and a linearisation about a static state
+limit; at Omega != 0 the base frame turns and a linearisation about a static state
 does not apply.
 """
 

@@ -87,7 +87,7 @@ class FemOptions:
     rotary_inertia: bool | None = None
     tip_force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)  # at the CoM, base frame
     # cable Gauss orders 7/3 instead of 9/5: order 3 integrates the bending energy of a cubic
-    # exactly in the linear range (frequencies unchanged to 1e-10, measured 2..16 elements)
+    # exactly in the linear range (frequencies unchanged to 1e-10 at 2..16 elements)
     reduced_integration: bool = True
 
     def __post_init__(self) -> None:
@@ -277,8 +277,8 @@ class FemModel:
         if self.rotary_inertia:
             # one 12x12 mass-only object per element: exudyn differentiates an ObjectGenericODE2
             # without jacobianUserFunction numerically over all its coordinates, and a single
-            # object over all nodes (with zero K, D) made each Jacobian ~2x as expensive and
-            # the per-residual mass-matrix assembly ~20 % of a step (measured, docs/fem-model.md)
+            # object over all nodes (with zero K, D) makes each Jacobian ~2x as expensive and
+            # the per-residual mass-matrix assembly ~20 % of a step (docs/fem-model.md)
             me = hermite_slope_mass(1, h, rho * I)
             for i in range(n):
                 mbs.AddObject(ObjectGenericODE2(nodeNumbers=self.beam_nodes[i:i + 2], massMatrix=me))

@@ -1,4 +1,4 @@
-"""Periodic orbits at one drive frequency, FEM and ROM, with Floquet multipliers (issue 10).
+"""Periodic orbits at one drive frequency, FEM and ROM, with Floquet multipliers.
 
 * :func:`periodic_orbit` - the orbit of the FEM (fem.period_map.FemPeriodMap, started from a
   ROM orbit mapped onto the beam or from rest) or of the ROM (rom.orbit.rom_periodic_orbit), by
@@ -39,8 +39,8 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
 
 #: solve_fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last
 #: iterate when it stopped this close (relative residual) to the tolerance: a stall at the map's
-#: noise (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton;
-#: measured), not a missing orbit
+#: noise (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton),
+#: not a missing orbit
 RESTART_BELOW = 1e-6
 
 

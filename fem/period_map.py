@@ -1,5 +1,5 @@
 """The one-drive-period map of the exudyn gyroscope model, consistent with a continuous run
-(issue 10; docs/fem-model.md, "The one-period map").
+(docs/fem-model.md, "The one-period map").
 
 One exudyn system is built once and integrated over one drive period per evaluation. The
 map acts on the full state of exudyn's generalized-alpha integrator at a period boundary,
@@ -20,10 +20,10 @@ so that iterating it reproduces a continuous transient step for step:
   units). Each block is weighted by its effect on the next positions (q1 changes by h v0 and
   by ~h^2 w), so that ||P(z) - z|| measures position-size defects; the accelerations
   themselves carry the Newton noise amplified by 1/(beta h^2) and would dominate an
-  unweighted norm (measured: 1e-8 relative against 1e-12 weighted).
+  unweighted norm (1e-8 relative against 1e-12 weighted).
 * The twist angle psi0 of the tip body is constrained only at velocity level (psi0' = Omega,
-  fem.model), so an offset of psi0 would be a neutral direction (a spurious multiplier 1,
-  measured): the map sets psi0 = Omega t exactly (0 after the rotation back) at each period end,
+  fem.model), so an offset of psi0 would be a neutral direction (a spurious multiplier 1):
+  the map sets psi0 = Omega t exactly (0 after the rotation back) at each period end,
   the position-level form of that constraint.
 
 Each evaluation re-expresses the end state at base angle 0 and drive phase 0 (rotation about
@@ -50,12 +50,12 @@ from .settings import (DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, STEPS_PER_PERIO
 from .states import FemState, RomState, rotated_about_spin_axis, set_initial_from_fem, set_initial_from_rom
 
 #: Newton relative tolerance of the period map's steps (the transient's is 1e-8): with it the
-#: map's noise is <= 1e-10 relative of the state (measured, docs/fem-model.md), well below the
+#: map's noise is <= 1e-10 relative of the state (docs/fem-model.md), well below the
 #: 1e-8 the orbit solver asks for.
 MAP_NEWTON_RTOL = 1e-10
 #: Where the absolute Newton tolerance ends the steps' iterations (small forces: 0.1 V) the
 #: modified Newton method's last iterate is only just inside it, and the map's noise reaches
-#: 1-5e-8 of the state (second differences, 8 elements, 0.1 V, measured; docs/fem-model.md);
+#: 1-5e-8 of the state (second differences, 8 elements, 0.1 V; docs/fem-model.md);
 #: full Newton (a fresh Jacobian every iteration, quadratic convergence) lowers it to 2-7e-9 at
 #: ~4x the cost per period. ``FemPeriodMap.full_newton`` switches between the two.
 

@@ -24,7 +24,7 @@ from .model import FemModel
 STEPS_PER_PERIOD = 600
 #: Generalized-alpha spectral radius at infinity: < 1 is required with index-3
 #: constraints; 0.9 damps the axial modes (w h ~ 1.6) and adds < 1e-6 to the first
-#: modes' damping ratio at 600 steps per period (measured: docs/fem-model.md).
+#: modes' damping ratio at 600 steps per period.
 SPECTRAL_RADIUS = 0.9
 #: Newton absolute residual tolerance, model force units (uN). The residual floor of
 #: the cable (round-off of E A times the axial strain) is 2e-8 .. 3e-7 uN for 2 .. 64
@@ -41,8 +41,8 @@ DYNAMIC_PULLIN_FRACTION = 0.9
 PULLIN_REGION_FRACTION = 1.0 / 3.0
 #: Time steps per period of the stiffer first mechanical mode at least. At a low drive
 #: frequency 600 steps per drive period leave the first modes under-resolved (100 Hz: 1.7
-#: steps per 35 kHz period, w h = 3.7) and Newton jumped from 0.0097 g to 0.91 g in one
-#: step from a converged start (measured, 8 elements): a "pull-in after 0 periods".
+#: steps per 35 kHz period, w h = 3.7) and Newton jumps from 0.0097 g to 0.91 g in one
+#: step from a converged start (8 elements): a false "pull-in after 0 periods".
 STEPS_PER_MODE_PERIOD = 20
 #: Cap on the time steps of one transient (about 5 to 10 minutes at 8 elements); a run that
 #: reaches it ends 'max-periods' with a message naming the cap.
@@ -86,12 +86,11 @@ def dynamic_settings(n_elements: int, step_model: float, n_steps: int, start_mod
     # the third on) contracts the residual by less than 100x (default 2x); the refresh
     # between steps that keeps spinning, loaded runs at 2 iterations per step is the
     # post-step rule JacobianRefresh, which simulate() and ringdown() install (other
-    # callers: install_jacobian_refresh); measured in docs/fem-model.md
+    # callers: install_jacobian_refresh); docs/fem-model.md, "Newton convergence and speed"
     ti.newton.modifiedNewtonContractivity = 0.01
     ti.newton.absoluteTolerance = newton_abs_tol(n_elements)
-    # linear solver, steps/s measured with electrostatics (EigenDense / EigenSparse /
-    # EXUdense): 8 elements 7448 / 6657 / 7505, 16: 4569 / 4404 / 4094, 32: 1827 / 2638 / 1612;
-    # Eigen's dense LU also factorises ~1.5x faster than EXUdense (full Newton at 8 elements)
+    # linear solver: Eigen's dense LU up to 16 elements, sparse above (steps/s of each:
+    # docs/fem-model.md, "Newton convergence and speed")
     ss.linearSolver.solverType = (exu.LinearSolverType.EigenDense if n_elements <= 16
                                   else exu.LinearSolverType.EigenSparse)
     ss.solution.file.write = False
@@ -104,7 +103,7 @@ def dynamic_settings(n_elements: int, step_model: float, n_steps: int, start_mod
 #: is requested once the steps since the last one have needed this many Newton iterations
 #: beyond two in total. A Jacobian (assembly + factorisation) costs about as much as 5-10
 #: iterations at 8 elements; refreshing on the first excess iteration costs more Jacobians
-#: than it saves iterations at high spin (measured at Omega = 6283 rad/s).
+#: than it saves iterations at high spin (Omega = 6283 rad/s, docs/fem-model.md).
 JACOBIAN_REFRESH_EXCESS = 10
 
 

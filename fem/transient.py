@@ -93,10 +93,9 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
     steps per period, -0.32 Hz at 34.8 kHz). With True, the beam is driven at
     freq_hz * ratio(steps_per_period), the frequency at which the discrete model sees the
     detuning that the continuous model has at freq_hz (to O(detuning x 9e-6)); the result
-    is then the continuous FEM's response at freq_hz. Measured on the default device
-    (docs/fem-model.md): FEM - ROM extrema 3.1e-4 -> 0.9e-4 of the amplitude at 1 V,
-    34.70 kHz, and 2.9e-4 -> 0.75e-4 at 0.1 V at resonance. False reproduces the
-    uncorrected runs. ``TransientResult.excitation_hz`` is the frequency actually applied.
+    is then the continuous FEM's response at freq_hz (on the default device FEM - ROM
+    extrema 0.9e-4 of the amplitude at 1 V, 34.70 kHz, against 3.1e-4 uncorrected;
+    docs/fem-model.md, "Integrator period error"). False runs uncorrected. ``TransientResult.excitation_hz`` is the frequency actually applied.
 
     Work bound: ``steps_per_period`` is raised to resolve the stiffer first mode with
     STEPS_PER_MODE_PERIOD steps (:func:`first_mode_hz`; it matters below ~1.2 kHz on the
@@ -141,7 +140,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
         # are h long unless Newton fails and the adaptive step cuts one (then extra calls come
         # between grid times): the grid step done is k = round(t / h), and period j ends at the
         # call on the grid point k = j * steps_per_period. exudyn's accumulated time drifts
-        # from k h by round-off (1e-6 h after 2e5 steps, measured), a cut step by >= h/2
+        # from k h by round-off (1e-6 h after 2e5 steps), a cut step by >= h/2
         k = round(t / h)
         on_grid = abs(t - k * h) <= 0.1 * h
         state["t"] = t

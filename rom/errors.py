@@ -1,4 +1,4 @@
-"""The three kinds of failure every gyroval layer raises (issue 9, item 6; README "Errors").
+"""The three kinds of failure every gyroval layer raises (docs/cli.md, "Exit codes").
 
 * :class:`UsageError` - bad input: the message names the field (CLI option or TOML key), the
   value and the allowed range. The CLI prints it as one line and exits with code 2.

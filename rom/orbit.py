@@ -1,4 +1,4 @@
-"""Periodic orbits of the ROM at one drive frequency, with Floquet multipliers (issue 10).
+"""Periodic orbits of the ROM at one drive frequency, with Floquet multipliers.
 
 * :class:`RomOrbitFinder` / :func:`rom_orbits_at` - the ROM's periodic orbits at freq_hz (lower,
   unstable, upper branch), from its frequency-response curve (rom.frc) corrected by shooting.
@@ -27,7 +27,7 @@ from .params import DeviceParams
 
 #: Start choices: a ROM branch at the frequency, or rest (straight beam, voltages on).
 STARTS = ("rom-upper", "rom-lower", "rom-unstable", "rest")
-#: Newton-Krylov settings of the orbit (issue 10 target: residual <= 1e-8 in <= 30 periods).
+#: Newton-Krylov settings of the orbit: relative residual, one-period integrations at most.
 ORBIT_TOL = 1e-8
 ORBIT_MAX_PERIODS = 60
 #: change of the per-period extrema between the last two Newton iterates, / their spread: the

@@ -108,7 +108,7 @@ _FIELD_NAMES = tuple(f.name for f in fields(DeviceParams))
 
 
 #: Smallest length a parameter file may give (m): below it the device is no MEMS device and the
-#: electrostatic and modal formulas over- or underflow (issue 11). Code may build smaller ones
+#: electrostatic and modal formulas over- or underflow. Code may build smaller ones
 #: (tests take the bare-beam limit with a 1e-15 m tip body); files and the CLI may not.
 MIN_FILE_LENGTH_M = 1e-9
 

@@ -46,7 +46,7 @@ class SimulationOptions:
     # floor of the Aitken ratio; None: the first modes' free decay per forcing period
     # (free_decay_per_period), the slowest contraction the linear ROM has. Without it,
     # fast-decaying components make the ratio small and the estimate optimistic: a sweep
-    # step started on an orbit that no longer exists was declared steady after 10 periods.
+    # step started on an orbit that has ended (past a fold) looks steady after 10 periods.
     # 0 gives the plain estimate
     min_ratio: float | None = None
 

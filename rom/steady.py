@@ -11,8 +11,8 @@ slowest contraction the system has (the first modes' free decay per period,
 rom.simulate.free_decay_per_period). The floor of A: without a drive (v_ac = 0) the orbit's
 amplitude is zero and "relative to the amplitude" has no meaning; 1e-3 of the mean
 deflection is far below every forced amplitude the report checks (the 0.1 V curve's
-peak-to-peak drive amplitude is >= 0.66 of its mean at the ends of the +-3 % range,
-measured), so forced orbits keep their amplitude-relative test.
+peak-to-peak drive amplitude is >= 0.66 of its mean at the ends of the +-3 % range on
+the default device), so forced orbits keep their amplitude-relative test.
 """
 
 from __future__ import annotations
@@ -55,8 +55,8 @@ def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
 
     ``r_min`` matters: without it, fast-decaying components at the start of a run (higher
     modes, the mapping error of a warm start) make the ratios small and the estimate far too
-    optimistic (measured on a FEM warm start at 0.1 V at resonance: below 1e-5 after 9 periods
-    while the extrema were still 2.9e-4 from their limit).
+    optimistic (a FEM warm start at 0.1 V at resonance: below 1e-5 after 9 periods
+    with the extrema still 2.9e-4 from their limit).
     """
     a = np.asarray(history, dtype=float)
     out = np.full(len(a), np.nan)

@@ -183,8 +183,8 @@ def floquet_multipliers_arnoldi(fmap: Callable[[np.ndarray], MapValue], x: np.nd
     Central differences (default; 2 evaluations per product) with step 1e-4 of the state norm:
     truncation O(step^2) and noise / step both ~1e-8 .. 1e-5 for a map with noise ~1e-9. Near a
     fold two real multipliers come from a complex pair that has just split, and such a pair is
-    sensitive to errors of the operator: measured on the FEM at 2 elements next to the fold,
-    forward differences moved the larger one by 2e-3 between steps 1e-4 and 1e-6."""
+    sensitive to errors of the operator: on the FEM at 2 elements next to the fold,
+    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6."""
     P = fmap if isinstance(fmap, _Counter) else _Counter(fmap)
     c0 = P.count
     x = np.asarray(x, dtype=float)

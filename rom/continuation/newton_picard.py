@@ -14,7 +14,7 @@ accepted point (V <- orth(M V), Lust et al. sec. 3), so span V is not invariant:
 keeps the coupling Q M V = M V - V S (free: M V is in hand) in the complement's equation, and
 the driver starts each step's chord from the previous point's linearisation
 (``reuse_jacobian``); ``coupled=False`` gives the 1998 scheme with Q M V neglected (linear
-convergence at the rate of the invariance defect; docs/fem-model.md, measured side by side).
+convergence at the rate of the invariance defect; docs/fem-model.md, "Why p = 8").
 A residual costs one period, a linearisation 2 p + 4 with central products (p + 3 forward),
 a corrector solve one more (a forward product). Jp = dP/dlam by a forward difference; the
 initial V is the dominant eigenspace from ARPACK (scipy.sparse.linalg.eigs) on the difference
