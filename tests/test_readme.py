@@ -61,5 +61,37 @@ def test_readme_numbers_are_the_codes():
 
 @pytest.mark.parametrize("key", ["sense_hz", "drive_hz", "pullin_voltage_v", "sense_deflection_m",
                                  "p_max", "q_min", "outcome"])
-def test_readme_documents_json_keys(key):
-    assert f"`{key}`" in README
+def test_cli_reference_documents_json_keys(key):
+    # the JSON keys are the CLI reference's (README points to it)
+    assert f"`{key}`" in (ROOT / "docs" / "cli.md").read_text()
+
+
+def test_readme_findings_are_the_shipped_default_report():
+    # README's findings quote the default report's metrics as shipped in validation/baselines/default.json
+    import json
+
+    m = json.loads((ROOT / "validation" / "baselines" / "default.json").read_text())["metrics"]
+    v = {k: e["value"] for k, e in m.items()}
+
+    def e1(x):
+        return f"{x:.1e}".replace("e-0", "e-")
+
+    quoted = {
+        e1(v['linear.sense_rel_diff.omega0_vdc10']): "1.0e-6",
+        e1(v['mesh.residual_rel_error']): "1.0e-7",
+        e1(v['frc.max_rel_err.abs_freq.vac0.1']): "4.4e-4",
+        f"{v['frc.max_rel_err.abs_freq.vac1']:.3g}": "0.00105",
+        f"{100 * v['static.pullin_rel_diff']:.2f} %": "0.11 %",
+        f"{v['static.fem_pullin_v']:.3f} V": "39.503 V",
+        f"{v['frc.fem_fold1_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.127 Hz",
+        f"{v['frc.fem_fold2_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.021 Hz",
+    }
+    for code, text in quoted.items():
+        assert code == text, (code, text)
+    for text in ("1.0e-6 at 10 V", "1.0e-7", "4.4e-4 (0.1 V)", "1.05e-3 (1 V", "pull-in 0.11 %", "39.503 V",
+                 "−0.127 Hz and −0.021 Hz"):
+        assert text in README, text
+    converged = v["frc.fem_orbits_converged.vac0.1"] + v["frc.fem_orbits_converged.vac1"]
+    agree = v["frc.stability_agreement.vac0.1"] + v["frc.stability_agreement.vac1"]
+    checked = v["frc.points_checked.vac0.1"] + v["frc.points_checked.vac1"]
+    assert converged == agree == 24 and checked == 25 and "25 check points" in README and "all 24" in README
