@@ -15,7 +15,7 @@ without the pull-in search. Results carry the end state for the next start (``fi
 ``state``) and the solver's counts.
 
 Results share one :class:`Outcome` vocabulary (its values are the CLI's JSON strings) and
-carry ``details``: the model's own keys, exactly today's CLI JSON of that analysis.
+carry ``details``: the model's own keys, exactly the CLI JSON of that analysis.
 :class:`RomModel` is the ROM's implementation; ``gyroval.fem.protocol_model`` the FEM's.
 """
 
@@ -186,7 +186,7 @@ def orbit_from_summary(res, details: dict[str, Any], state: Any = None) -> Orbit
 
 
 def orbit_details(res) -> dict[str, Any]:
-    """Today's `gyroval orbit --json` keys of an OrbitSummary (without 'elements')."""
+    """The `gyroval orbit --json` keys of an OrbitSummary (without 'elements')."""
     return {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
             "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
             "stable": res.stable, "multipliers": [[float(m.real), float(m.imag)] for m in res.multipliers],

@@ -90,7 +90,7 @@ class DeviceParams(Device):
 
     def to_dict(self) -> dict[str, Any]:
         """The fields in their historical order; ``v_dc_drive_v`` (last) only when the
-        drive bias differs from v_dc_v (equal biases: exactly today's keys)."""
+        drive bias differs from v_dc_v (equal biases: the single-bias keys only)."""
         out = {name: getattr(self, name) for name in _LEGACY_ORDER}
         return out if self.equal_biases else out | {"v_dc_drive_v": self.v_dc_drive_v}
 
@@ -150,7 +150,7 @@ def default_params() -> DeviceParams:
 
 
 def load_params(path: str | Path | Any, **overrides: Any) -> DeviceParams:
-    """Read a TOML file (``[device]`` and ``[operating]`` tables, or today's one ``[device]``
+    """Read a TOML file (``[device]`` and ``[operating]`` tables, or the single ``[device]``
     table holding the operating point too), apply overrides (None: keep), validate. The
     combined view of :func:`load_device` (both electrode biases)."""
     device, op = load_device(path, **overrides)
@@ -209,7 +209,7 @@ def _tables(path: str | Path | Any) -> tuple[dict[str, Any], dict[str, Any]]:
         if not isinstance(data[name], dict):
             raise ParameterError(f"parameter file '{path}': '{name}' must be a table [{name}]")
     dev = dict(data["device"])
-    if "operating" not in data:  # today's single table: the operating point inside [device]
+    if "operating" not in data:  # the single-table form: the operating point inside [device]
         check_known(dev, _FIELD_NAMES)
         return {k: v for k, v in dev.items() if k in DEVICE_FIELDS}, {k: v for k, v in dev.items()
                                                                     if k in OPERATING_KEYS}
