@@ -50,7 +50,8 @@ def test_every_command_and_option_is_documented():
             assert re.search(rf"`{re.escape(option)}[ `]", section.group(1)), (name, option)
 
 
-@pytest.mark.parametrize("doc", ["docs/cli.md", "README.md"])
+@pytest.mark.parametrize("doc", ["docs/cli.md", "README.md", "docs/validation.md", "docs/fem-model.md",
+                                 "docs/rom-derivation.md"])
 def test_nothing_documented_is_absent_from_the_parser(doc):
     text = (ROOT / doc).read_text()
     commands = _commands()
@@ -59,12 +60,16 @@ def test_nothing_documented_is_absent_from_the_parser(doc):
                                                                                       text, flags=re.M))
     assert named - set(commands) == set(), f"{doc} names commands the parser lacks"
     # every `--option` in a code span, and every option of a `gyroval CMD ...` command line in it
-    spans = re.findall(r"`([^`\n]+)`", text) + re.findall(r"```sh\n(.*?)```", text, flags=re.S)
+    fenced = re.findall(r"```sh\n(.*?)```", text, flags=re.S)
+    inline = re.findall(r"`([^`]+)`", re.sub(r"```.*?```", "", text, flags=re.S))
+    spans = [" ".join(span.split()) for span in inline] + fenced
     for span in spans:
         for line in span.splitlines():
             cmd = re.search(r"gyroval ([a-z][a-z-]*)(.*)", line)
             if cmd and cmd.group(1) in commands:
                 for option in re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*)", cmd.group(2)):
                     assert option in _options(commands[cmd.group(1)]), (doc, line, option)
+            if re.search(r"\.py\b", line) and not cmd:
+                continue  # a script's own options (benchmarks/*.py)
             for option in re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*)", line):
                 assert option in every_option or option == "--help", (doc, span, option)
