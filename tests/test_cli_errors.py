@@ -91,11 +91,15 @@ def test_a_bug_keeps_its_traceback(monkeypatch):
 
 
 def test_ctrl_c_is_one_line_and_130():
-    # a ROM transient far from steady state (3.6 kHz, 1e5 periods at most), interrupted 1 s after
-    # its progress line says the computation started (a fixed sleep raced the imports under load)
+    # a ROM transient (3.6 kHz from rest: steady after 130 periods, several seconds of solve_ivp),
+    # interrupted 1 s after its progress line says the computation started (a fixed sleep raced
+    # the imports under load). The child gets the default SIGINT disposition: a test run started
+    # in the background of a shell without job control inherits SIGINT ignored, which Python keeps
+    # (no KeyboardInterrupt at all: the transient runs to its end and exits 0)
     proc = subprocess.Popen([sys.executable, "-m", "gyroval.validation.cli", "simulate", "--freq-hz", "3600",
                              "--max-periods", "100000", "--start", "rest"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     first = proc.stderr.readline()
     assert first.startswith("gyroval simulate: ROM transient"), first
     time.sleep(1.0)

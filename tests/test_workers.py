@@ -47,7 +47,9 @@ def test_killing_the_main_process_stops_its_workers(tmp_path, sig):
     pids = tmp_path / "pids"
     pids.mkdir()
     script = ORPHANS.format(tests=str(HERE), pids=str(pids), cache=str(tmp_path / "cache"))
-    main = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    # default SIGINT disposition in the child (a background test run may inherit it ignored)
+    main = subprocess.Popen([sys.executable, "-c", script], start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.time() + 60
         while time.time() < deadline and len(list(pids.glob("*.pid"))) < 2:
