@@ -1,11 +1,14 @@
 """Flexible multibody (exudyn) model of the beam + tip-body gyroscope (layer 2).
 
-Imports ``rom.params``, ``rom.modes`` and ``rom.simulate`` only. See docs/fem-model.md.
-The public API is flat (``from gyroval.fem import simulate, FemState``); modules, one job each:
+Imports gyroval.rom only (device, exact modes, the ROM as start and reference, the
+continuation engine). See docs/fem-model.md. The public API is flat (``from gyroval.fem import
+simulate, FemState``); modules, one job each:
 
 * ``model``     - the exudyn system (beam, tip body, clamp, electrostatics, damping);
 * ``anisotropic`` - the drive-plane bending correction of a rectangular beam (a != b);
+* ``units``     - the scaled internal units (um, us, ng) and their SI conversions;
 * ``settings``  - solver settings, Newton tolerances, Jacobian-refresh rule, integrator period error;
+* ``interrupt`` - SIGINT / SIGTERM during an exudyn call re-raised as themselves, never a result;
 * ``statics``   - static equilibrium and pull-in under V_DC;
 * ``eigen``     - natural frequencies about the static equilibrium;
 * ``states``    - ROM and FEM states, the ROM -> beam map, rotation about the spin axis;
@@ -14,8 +17,11 @@ The public API is flat (``from gyroval.fem import simulate, FemState``); modules
 * ``ringdown``  - free decay and the matrix-pencil fit;
 * ``period_map`` - the one-drive-period map (integrator state carried across periods);
 * ``harmonic``  - linear harmonic response about the static state (Omega = 0);
-* ``orbit``     - periodic orbits (FEM or ROM) by Newton-Krylov shooting, Floquet multipliers;
-* ``convergence`` - the beam-element convergence study (import it as ``gyroval.fem.convergence``).
+* ``orbit``     - FEM periodic orbits by Newton-Krylov shooting, Floquet multipliers;
+* ``frc``       - the FEM frequency response and folds by continuation on the period map;
+* ``protocol_model`` - the FEM behind the model protocol (gyroval.rom.interface);
+* ``convergence``, ``fold_convergence`` - the beam-element convergence studies (linear and of
+  the folds; import them as ``gyroval.fem.convergence`` / ``gyroval.fem.fold_convergence``).
 """
 
 from .eigen import ModalResult, modes

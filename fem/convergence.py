@@ -43,6 +43,7 @@ from gyroval.rom import modes as rom_modes
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model, hermite_slope_mass
 
 FORMULATIONS = ("cable", "cable2d", "ancf_beam", "ge_beam")
@@ -82,8 +83,9 @@ def exact_reference(params: DeviceParams) -> dict[str, float]:
 # --- generic linear analysis ------------------------------------------------------------
 def _linear(mbs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ss = exu.SimulationSettings()
-    mm, kk, _, _, nn = mbs.ComputeLinearizedSystem(ss, projectIntoConstraintNullspace=True,
-                                                   returnConstraintJacobian=True, returnConstraintNullspace=True)
+    with Interruptible():
+        mm, kk, _, _, nn = mbs.ComputeLinearizedSystem(ss, projectIntoConstraintNullspace=True,
+                                                       returnConstraintJacobian=True, returnConstraintNullspace=True)
     return mm, 0.5 * (kk + kk.T), nn
 
 

@@ -22,6 +22,7 @@ import exudyn as exu
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .settings import static_settings
 from .statics import initial_to_current, march_voltage
@@ -43,9 +44,10 @@ def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, 
     if not reached:
         raise ValueError(f"v_dc_v = {params.v_dc_v!r}: no static equilibrium (stable branch ends near {v_last:.6g} V)")
     initial_to_current(model)
-    mm, kk, dd, _, nn = model.mbs.ComputeLinearizedSystem(
-        static_settings(n_elements), projectIntoConstraintNullspace=True, returnConstraintJacobian=True,
-        returnConstraintNullspace=True)
+    with Interruptible():
+        mm, kk, dd, _, nn = model.mbs.ComputeLinearizedSystem(
+            static_settings(n_elements), projectIntoConstraintNullspace=True, returnConstraintJacobian=True,
+            returnConstraintNullspace=True)
     sd = model.mbs.systemData
     com = model.com_displacement_m()
     k_el = 0.5 * params.permittivity_f_m * params.electrode_area_m2

@@ -43,6 +43,7 @@ import exudyn as exu
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
 from .settings import (DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, STEPS_PER_PERIOD, JacobianRefresh, Quiet,
@@ -172,7 +173,7 @@ class FemPeriodMap:
         # EXUdense: the only solver with which exudyn adds the (C_q v)_q v term of moving constraints
         ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
         solver = exu.MainSolverImplicitSecondOrder()
-        with Quiet():
+        with Quiet(), Interruptible():
             solver.InitializeSolver(self.model.mbs, ss)
             acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))
             solver.FinalizeSolver(self.model.mbs, ss)
@@ -230,7 +231,7 @@ class FemPeriodMap:
         t0 = time.perf_counter()
         message = ""
         try:
-            with Quiet():
+            with Quiet(), Interruptible():
                 ok = self.solver.SolveSystem(mbs, self.settings)
         except exu.ExudynError as exc:
             ok, message = False, (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)

@@ -16,6 +16,7 @@ from gyroval.rom import modes as rom_modes
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor
 from .settings import STEPS_PER_PERIOD, JacobianRefresh, dynamic_settings, integrator_frequency_ratio
@@ -82,7 +83,8 @@ def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
 
     model.mbs.SetPostStepUserFunction(post_step)
     t0 = time.perf_counter()
-    model.mbs.SolveDynamic(dynamic_settings(n_elements, h, periods * steps_per_period))
+    with Interruptible():
+        model.mbs.SolveDynamic(dynamic_settings(n_elements, h, periods * steps_per_period))
     wall = time.perf_counter() - t0
     data = np.array(rec)
     dt = U.to_si(h * every, "time")

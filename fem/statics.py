@@ -18,6 +18,7 @@ import exudyn as exu
 from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
 
+from .interrupt import Interruptible
 from .model import FemModel, FemOptions, build_model
 from .settings import Quiet, static_settings
 
@@ -25,7 +26,7 @@ from .settings import Quiet, static_settings
 def solve_static(model: FemModel) -> bool:
     """Static solve from the initial state; on success the result becomes the initial state."""
     try:
-        with Quiet():
+        with Quiet(), Interruptible():
             ok = model.mbs.SolveStatic(static_settings(model.n_elements), updateInitialValues=True)
     except exu.ExudynError:
         return False
@@ -34,9 +35,10 @@ def solve_static(model: FemModel) -> bool:
 
 def linearized_system(model: FemModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, K, N): mass and stiffness in the constraint null space, N maps them back (rows)."""
-    mm, kk, _, _, nn = model.mbs.ComputeLinearizedSystem(
-        static_settings(model.n_elements), projectIntoConstraintNullspace=True,
-        returnConstraintJacobian=True, returnConstraintNullspace=True)
+    with Interruptible():
+        mm, kk, _, _, nn = model.mbs.ComputeLinearizedSystem(
+            static_settings(model.n_elements), projectIntoConstraintNullspace=True,
+            returnConstraintJacobian=True, returnConstraintNullspace=True)
     return mm, 0.5 * (kk + kk.T), nn
 
 

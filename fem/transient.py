@@ -19,6 +19,7 @@ from gyroval.rom.simulate import free_decay_per_period
 from gyroval.rom.steady import orbit_scale, remaining_estimate  # the one steady-state rule
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
 from gyroval.rom.errors import UsageError
@@ -169,7 +170,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
     t0 = time.perf_counter()
     message = ""
     try:
-        with Quiet():
+        with Quiet(), Interruptible():
             model.mbs.SolveDynamic(ss)
     except exu.ExudynError as exc:
         if not mon.stop_reason:

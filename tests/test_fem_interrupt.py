@@ -1,0 +1,137 @@
+"""Ctrl-C inside an exudyn solve reaches the caller as KeyboardInterrupt (fem.interrupt), never
+as a result: each FEM analysis is interrupted in process by SIGINT (sent from inside an exudyn
+user function once a timer has run out) while it runs, the KeyboardInterrupt must arrive within
+2 s of the signal, and the same call afterwards gives the clean result (exudyn turns an exception raised in a Python user function into its own
+ModelError, which the analyses would otherwise report as pull-in or solver failure).
+2 elements, 300 steps per period (4 for the statics, 8 for the eigen solve): ~20 s in all."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from gyroval.fem import model as fem_model
+from gyroval.fem.eigen import modes
+from gyroval.fem.frc import fem_frequency_response
+from gyroval.fem.interrupt import Interruptible
+from gyroval.fem.orbit import periodic_orbit
+from gyroval.fem.period_map import FemPeriodMap
+from gyroval.fem.states import RomState
+from gyroval.fem.statics import static_pullin
+from gyroval.fem.transient import simulate
+from gyroval.rom.params import DeviceParams
+
+P = DeviceParams()
+F_HZ, VAC = 34338.849, 0.1      # below resonance: the FEM orbit converges from the ROM's
+LATE_S = 2.0                    # the interrupt must reach the caller within this after the signal
+
+
+class Trigger:
+    """SIGINT to this process from the first exudyn user-function call (the tip body's
+    orientation constraint and its Jacobian, fem.model, run in every Newton residual) after
+    ``arm`` was called by a timer: the interrupt lands inside exudyn's solver, where exudyn
+    catches the KeyboardInterrupt (a plain timer may land in numpy or in Python between solves)."""
+
+    def __init__(self):
+        self.armed = False
+        self.sent_at = None
+
+    def arm(self) -> None:
+        self.armed = True
+
+    def wrap(self, func):
+        def user_function(*args):
+            if self.armed and self.sent_at is None:
+                self.sent_at = time.perf_counter()
+                os.kill(os.getpid(), signal.SIGINT)
+            return func(*args)
+        return user_function
+
+
+@pytest.fixture
+def trigger(monkeypatch):
+    t = Trigger()
+    monkeypatch.setattr(fem_model, "_orientation_constraint", t.wrap(fem_model._orientation_constraint))
+    monkeypatch.setattr(fem_model, "_orientation_jacobian", t.wrap(fem_model._orientation_jacobian))
+    return t
+
+
+def interrupted_after(trigger: Trigger, delay_s: float, call) -> float:
+    """Run ``call`` (models built inside it) with SIGINT sent from within exudyn ``delay_s``
+    after the start (the default Python handler installed for the duration); assert it raises
+    KeyboardInterrupt; return the time from the signal to the exception (s)."""
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(delay_s, trigger.arm)
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            call()
+        caught = time.perf_counter()
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, saved)
+    assert trigger.sent_at is not None, "KeyboardInterrupt without the interrupt"
+    return caught - trigger.sent_at
+
+
+def test_statics_pullin(trigger):
+    clean = static_pullin(P, n_elements=4)
+    assert interrupted_after(trigger, 0.2, lambda: static_pullin(P, n_elements=4)) < LATE_S
+    again = static_pullin(P, n_elements=4)
+    assert again.pullin_voltage_v == clean.pullin_voltage_v and again.bracket_v == clean.bracket_v
+
+
+def test_eigen_modes(trigger):
+    p0 = P.replace(omega_rad_s=0.0)
+    clean = modes(p0, n_elements=8)
+    assert interrupted_after(trigger, 0.01, lambda: modes(p0, n_elements=8)) < LATE_S
+    again = modes(p0, n_elements=8)
+    np.testing.assert_array_equal(again.frequencies_hz, clean.frequencies_hz)
+
+
+def test_transient(trigger):
+    def run():
+        return simulate(P, F_HZ, VAC, n_elements=2, steps_per_period=300, max_periods=10, min_periods=10)
+    clean = run()
+    assert interrupted_after(trigger, 0.2, run) < LATE_S
+    again = run()
+    assert (again.outcome, again.periods) == (clean.outcome, clean.periods)
+    np.testing.assert_array_equal(again.history, clean.history)
+
+
+def test_period_map_reused_after_an_interrupt(trigger):
+    m = FemPeriodMap(P, F_HZ, VAC, n_elements=2, steps_per_period=300)
+    z = m.vector_from_state(RomState(0.01, 0.01))
+    clean = m(z)
+    assert clean.outcome == "ok"
+    assert interrupted_after(trigger, 0.3, lambda: m.continuous(z, 60)) < LATE_S
+    again = m(z)          # the same map object (its exudyn solver) after the interrupt
+    assert again.outcome == "ok"
+    np.testing.assert_array_equal(again.state, clean.state)
+
+
+def test_orbit(trigger):
+    """Interrupted in its Newton-Krylov iterations (the clean solve takes ~10 s: the clean
+    result after an interrupt is the period map's test above, the orbit builds a new map)."""
+    run = lambda: periodic_orbit(P, F_HZ, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
+    assert interrupted_after(trigger, 1.5, run) < LATE_S
+
+
+def test_frc_continuation(trigger):
+    """Interrupted after its start orbit, in the continuation's corrector / fold location."""
+    run = lambda: fem_frequency_response(P, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
+    assert interrupted_after(trigger, 4.0, run) < LATE_S
+
+
+def test_guard_restores_the_handlers_and_passes_other_errors():
+    saved = signal.getsignal(signal.SIGINT)
+    with pytest.raises(ZeroDivisionError):
+        with Interruptible():
+            assert signal.getsignal(signal.SIGINT) is not saved
+            1 / 0
+    assert signal.getsignal(signal.SIGINT) is saved
