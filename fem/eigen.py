@@ -11,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 
-from gyroval.rom.errors import NumericalFailure, UsageError
+from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
-from .statics import StaticResult, linearized_system, march_voltage, static_equilibrium, static_model, static_result
+from .statics import StaticResult, equilibrium_model, linearized_system
 
 
 @dataclass(frozen=True)
@@ -32,19 +32,11 @@ class ModalResult:
 
 def modes(params: DeviceParams, n_elements: int = 8, n_modes: int = 6) -> ModalResult:
     """Eigenfrequencies linearised about the static equilibrium at Omega = 0 under params'
-    biases (v_dc_v on the sense electrode, v_dc_drive_v on the drive one)."""
-    v, vd = params.v_dc_v, params.v_dc_drive_v
-    top = max(abs(v), abs(vd))
-    model = static_model(params, n_elements)
-    st = (static_equilibrium(params, n_elements) if top != 0.0
-          else static_result(model, 0.0, True))
+    biases (v_dc_v on the sense electrode, v_dc_drive_v on the drive one). UsageError
+    without a static equilibrium there."""
+    model, st = equilibrium_model(params, n_elements)   # one static model, marched to the biases
     if not st.has_equilibrium:
         raise UsageError(st.reason)
-    if top != 0.0:
-        reached, _ = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(vd) / top))
-        if not reached:
-            raise NumericalFailure(f"fem.eigen.modes: voltage stepping to V_DC = {v:g} V failed on a model "
-                                   "whose static equilibrium was just found")
     mm, kk, nn = linearized_system(model)
     w2, vec = sl.eigh(kk, mm)
     full = nn.T @ vec                       # mode shapes in ODE2 coordinates

@@ -99,30 +99,9 @@ class FemOptions:
             raise FemModelError(f"drive_freq_hz = {self.drive_freq_hz!r}: must be >= 0")
 
 
-def rxyz_matrix(psi: np.ndarray) -> np.ndarray:
-    """Rotation matrix Rx(psi0) Ry(psi1) Rz(psi2) of NodeRigidBodyRxyz; shape (3, 3)."""
-    c0, s0 = math.cos(psi[0]), math.sin(psi[0])
-    c1, s1 = math.cos(psi[1]), math.sin(psi[1])
-    c2, s2 = math.cos(psi[2]), math.sin(psi[2])
-    rx = np.array([[1, 0, 0], [0, c0, -s0], [0, s0, c0]])
-    ry = np.array([[c1, 0, s1], [0, 1, 0], [-s1, 0, c1]])
-    rz = np.array([[c2, -s2, 0], [s2, c2, 0], [0, 0, 1]])
-    return rx @ ry @ rz
-
-
-def _axis_and_derivatives(p0: float, p1: float, p2: float):
-    """t = R e_x and dt/dpsi_k (k = 0, 1, 2) for R = Rx Ry Rz."""
-    c0, s0, c1, s1, c2, s2 = math.cos(p0), math.sin(p0), math.cos(p1), math.sin(p1), math.cos(p2), math.sin(p2)
-    t = (c1 * c2, c0 * s2 + s0 * s1 * c2, s0 * s2 - c0 * s1 * c2)
-    dt = ((0.0, -s1 * c2, -c1 * s2),
-          (-s0 * s2 + c0 * s1 * c2, s0 * c1 * c2, c0 * c2 - s0 * s1 * s2),
-          (c0 * s2 + s0 * s1 * c2, -c0 * c1 * c2, s0 * c2 + c0 * s1 * s2))
-    return t, dt
-
-
 # The two functions below run in Python once per Newton residual (constraint and, for the
 # reaction forces C_q^T lambda, its Jacobian), so they are written out flat (no helper
-# calls, no unused derivatives): ~2x faster than via _axis_and_derivatives, +10 % steps/s.
+# calls, no unused derivatives).
 # They stay Python because exudyn 1.13 offers no C++ form (docs/fem-model.md: a symbolic
 # vector argument of >= 8 entries crashes on indexing, CreateSymbolicUserFunction rejects
 # the bool argument of this user function, ObjectJointSliding's rotation constraints are

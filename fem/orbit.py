@@ -1,8 +1,8 @@
-"""Periodic orbits at one drive frequency, FEM and ROM, with Floquet multipliers (issue 10).
+"""Periodic orbits of the FEM at one drive frequency, with Floquet multipliers (issue 10).
 
 * :func:`periodic_orbit` - the orbit of the FEM (fem.period_map.FemPeriodMap, started from a
-  ROM orbit mapped onto the beam or from rest) or of the ROM (rom.orbit.rom_periodic_orbit), by
-  the generic Newton-Krylov solver (rom.continuation.newton_krylov).
+  ROM orbit mapped onto the beam or from rest) by the generic Newton-Krylov solver
+  (rom.continuation.newton_krylov); the ROM's is rom.orbit.rom_periodic_orbit.
 * :func:`rom_state_of` - a ROM orbit state on the beam (fem.states.RomState).
 The ROM side (RomOrbitFinder, rom_orbits_at, OrbitSummary, STARTS and the solver settings) lives
 in rom.orbit and is re-exported here. Outcomes: "converged", "not-converged", "pull-in",
@@ -17,10 +17,9 @@ import time
 import numpy as np
 
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
-from gyroval.rom.errors import UsageError
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import (EXTREMA_TOL, ORBIT_MAX_PERIODS, ORBIT_TOL, STARTS, OrbitSummary, RomOrbitFinder,
-                               finder_for, rom_orbits_at, rom_periodic_orbit, solver_outcome, start_state)
+                               finder_for, rom_orbits_at, solver_outcome, start_state)
 from gyroval.rom.params import DeviceParams
 
 from .period_map import FemPeriodMap
@@ -62,25 +61,19 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
     return res, periods, restarted
 
 
-def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: str = "fem",
-                   n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
+def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                    rom_orbits: RomOrbitFinder | None = None, initial: RomState | FemState | None = None,
                    end_state: bool = True) -> OrbitSummary:
-    """The periodic orbit at ``freq_hz`` (Hz) and ``v_ac_v`` (V), at params' two biases and
-    spin, of the FEM
-    (``n_elements``, ``steps_per_period``) or the ``n_modes``-mode ROM, started from ``start``
-    (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
+    """The FEM's (``n_elements``, ``steps_per_period``) periodic orbit at ``freq_hz`` (Hz) and
+    ``v_ac_v`` (V), at params' two biases and spin, started from ``start`` (see STARTS: the
+    ``n_modes``-mode ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
     over calls (default: a new one). The FEM's converged state is returned as ``fem_state`` (the
     period end state after one more period from the fixed point; None unless converged, or with
     ``end_state`` False, which saves that period). ``initial``: the FEM's start state instead of
     ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
-    if model not in ("fem", "rom"):
-        raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
-    if model == "rom":
-        return rom_periodic_orbit(params, freq_hz, v_ac_v, start, tol, max_periods, n_modes, rom_orbits, initial)
     v_ac = float(v_ac_v)
     if initial is None:
         rom_orbits = finder_for(params, n_modes, rom_orbits)

@@ -179,13 +179,6 @@ class FemPeriodMap:
             solver.FinalizeSolver(self.model.mbs, ss)
         return self._pack(q, v, acc)
 
-    def physical_state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) of the restart vector, model units: exact only where the restart equals the
-        integrator state (x''0 = a0, e.g. a vector from :meth:`vector_from_state`); the period
-        end states of :meth:`__call__` are exact (``PeriodMapValue.fem_state``)."""
-        q, v, _ = self._unpack(z)
-        return q, v
-
     # --- one period -------------------------------------------------------------------------
     def _post_step(self, mbs, t) -> bool:
         r = self._run

@@ -138,7 +138,7 @@ class FemProtocolModel:
         """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
         from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
         params = legacy_params(self.device, op)
-        res = periodic_orbit(params, freq_hz, op.v_ac_v, model="fem", n_elements=self.elements, start=start,
+        res = periodic_orbit(params, freq_hz, op.v_ac_v, n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
                              n_modes=self.start_modes, initial=initial, end_state=end_state)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)

@@ -120,6 +120,12 @@ def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResul
     """Stable static equilibrium under params' biases: v_dc_v on the sense electrode,
     v_dc_drive_v on the drive one (another bias: ``params.replace(v_dc_v=...)``). Unequal
     biases are marched together (both scaled by one load factor)."""
+    return equilibrium_model(params, n_elements)[1]
+
+
+def equilibrium_model(params: DeviceParams, n_elements: int = 8) -> tuple[FemModel, StaticResult]:
+    """(the static model marched to params' biases, its :func:`static_equilibrium`): with an
+    equilibrium the model's initial state is it (the linearisation point of fem.eigen)."""
     v, v_d = params.v_dc_v, params.v_dc_drive_v
     model = static_model(params, n_elements)
     if v_d == v:
@@ -129,9 +135,9 @@ def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResul
         reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(v_d) / top))
         v_last *= abs(v) / top  # the sense bias reached
     if not reached:
-        return static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable branch ends "
-                                        f"between {v_last:.6g} V and {v:g} V (static pull-in)")
-    return static_result(model, v, True)
+        return model, static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable "
+                                                     f"branch ends between {v_last:.6g} V and {v:g} V (static pull-in)")
+    return model, static_result(model, v, True)
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,7 @@ N = 1 this is (R1-R2). The parameter vector ``par``, in the order ``PAR_NAMES`` 
     dv_drive  drive-electrode bias offset, V: V_d = v_dc + dv_drive (+ v_ac cos)
 
 Equal biases are dv_sense = dv_drive = 0; ``par`` and ``par_at`` build v_dc = the sense bias,
-dv_sense = 0, dv_drive = V_d - V_s. A legacy 3-entry vector
-(om_e, v_ac, v_dc) is still accepted: it means the device's Om and equal biases.
+dv_sense = 0, dv_drive = V_d - V_s.
 """
 
 from __future__ import annotations
@@ -190,12 +189,9 @@ class GyroscopeROM:
 
     def unpack(self, par: np.ndarray) -> tuple:
         """(om_e, v_ac, V_s, V_d0, Om) from ``par``: V_s the sense bias, V_d0 the drive bias
-        (without v_ac), Om = kappa Omega. A 3-entry par means the device's Om, equal biases."""
-        if len(par) == 3:
-            om_e, v_ac, v_dc = par
-            return om_e, v_ac, v_dc, v_dc, self.coeffs.omega
+        (without v_ac), Om = kappa Omega."""
         if len(par) != len(PAR_NAMES):
-            raise UsageError(f"par has {len(par)} entries: must be {len(PAR_NAMES)} {PAR_NAMES} (or 3)")
+            raise UsageError(f"par has {len(par)} entries: must be {len(PAR_NAMES)} {PAR_NAMES}")
         om_e, v_ac, v_dc, om, dv_s, dv_d = par
         return om_e, v_ac, v_dc + dv_s, v_dc + dv_d, om
 
@@ -248,7 +244,7 @@ class GyroscopeROM:
 
     def jac_par(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
         """df/dpar at fixed t_hat, columns PAR_NAMES (om_e, v_ac, v_dc, om, dv_sense, dv_drive);
-        shape (4N, 6) or (4N, 6, k); for a legacy 3-entry par the first three columns."""
+        shape (4N, 6) or (4N, 6, k)."""
         s, nu, n = self.system, self.coeffs.nu, self.n_dof
         x = np.asarray(x, dtype=float)
         t = np.asarray(t)
@@ -266,7 +262,7 @@ class GyroscopeROM:
         out[n:, 3] = _matvec(2.0 * om * s.acc_cent, x[:n]) + _matvec(s.acc_gyro, x[n:])
         out[n:, 4] = dfs
         out[n:, 5] = dfd
-        return out if len(par) == len(PAR_NAMES) else out[:, :3]
+        return out
 
     def jac_t(self, t, x: np.ndarray, par: np.ndarray) -> np.ndarray:
         """df/dt_hat (explicit time dependence of the drive), shape (4N,) or (4N, k)."""

@@ -117,14 +117,6 @@ def static_equilibrium_at(rom: GyroscopeROM, par: np.ndarray) -> tuple[Gyroscope
     return rom, static_state(rom, float(v_s), float(v_d))
 
 
-def static_residual(rom: GyroscopeROM, p: float, q: float, v_dc_v: float, higher=()) -> np.ndarray:
-    """Static residual of (R5) at rest at z = (p, q, *higher) (higher: a_2..a_N, b_2..b_N),
-    shape (2N,): used by tests as a second method."""
-    z = np.concatenate([[p, q], np.asarray(higher, dtype=float)])
-    x = np.concatenate([z, np.zeros(rom.n_dof)])
-    return rom.rhs(0.0, x, np.array([0.0, 0.0, v_dc_v]))[rom.n_dof:]
-
-
 def beam_pullin_voltage_v(params: DeviceParams, axis: str = "sense") -> float:
     """Static pull-in of the exact Euler-Bernoulli beam + rigid tip body at Omega = 0, V.
 

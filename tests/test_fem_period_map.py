@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from gyroval.fem import RomState
-from gyroval.fem.orbit import periodic_orbit, rom_orbits_at, rom_state_of
+from gyroval.fem.orbit import rom_orbits_at, rom_state_of
+from gyroval.rom.orbit import rom_periodic_orbit
 from gyroval.fem.period_map import FemPeriodMap
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
@@ -81,7 +82,7 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(fmap_and_st
     m, z0 = fmap_and_start
     nk = newton_krylov_orbit(m, z0, tol=1e-9)
     assert nk.outcome == "converged" and nk.residual <= 1e-9
-    rom = periodic_orbit(DeviceParams(), F_STABLE, 1.0, model="rom", start="rom-lower")
+    rom = rom_periodic_orbit(DeviceParams(), F_STABLE, 1.0, start="rom-lower")
     # 2-element FEM vs ROM: same branch, q amplitude within 3 % (2 elements: docs/fem-model.md)
     assert nk.extrema[2] == pytest.approx(rom.q_max, rel=0.03)
     assert nk.stable is True and rom.stable is True

@@ -13,6 +13,7 @@ from gyroval import fem as an
 from gyroval.fem import convergence as cv
 from gyroval.fem.anisotropic import DrivePlaneCorrection, hermite_scalar_matrices
 from gyroval.fem.orbit import periodic_orbit
+from gyroval.rom.orbit import rom_periodic_orbit
 from gyroval.fem.settings import Quiet, dynamic_settings
 from gyroval.rom import modes
 from gyroval.rom.frequencies import linear_frequencies
@@ -172,9 +173,9 @@ def test_frc_point_fem_orbit_matches_rom(ratio):
     # modulus: measured 3e-6 apart, bound 2e-5.
     p = _device(ratio)
     f = linear_frequencies(p)["drive_hz"]
-    rom = periodic_orbit(p, f, 0.1, model="rom", start="rom-upper")
+    rom = rom_periodic_orbit(p, f, 0.1, start="rom-upper")
     with Quiet():
-        fem = periodic_orbit(p, f, 0.1, model="fem", n_elements=2, start="rom-upper", steps_per_period=300)
+        fem = periodic_orbit(p, f, 0.1, n_elements=2, start="rom-upper", steps_per_period=300)
     assert fem.outcome == "converged" and fem.residual < 1e-8
     for key in ("p_max", "p_min", "q_max", "q_min"):
         assert getattr(fem, key) == pytest.approx(getattr(rom, key), rel=1e-3)

@@ -99,7 +99,7 @@ def test_coupled_frequencies_match_eigenvalues_of_linearised_system():
     from gyroval.rom.statics import static_equilibrium
     st = static_equilibrium(rom)
     x = np.array([st.sense.coordinate, st.drive.coordinate, 0, 0])
-    ev = np.linalg.eigvals(rom.jac_x(0.0, x, np.array([0.0, 0.0, p.v_dc_v])))
+    ev = np.linalg.eigvals(rom.jac_x(0.0, x, rom.par(0.0, 0.0)))
     hz = np.sort(np.unique(np.round(np.abs(ev.imag), 12))) / (2 * np.pi * rom.kappa_s)
     np.testing.assert_allclose(sorted([f["sense_hz"], f["drive_hz"]]), hz, rtol=1e-10)
 

@@ -5,7 +5,6 @@ import pytest
 
 from gyroval.fem import RomState
 from gyroval.fem import simulate as fem_simulate
-from gyroval.fem.orbit import periodic_orbit as summary_orbit
 from gyroval.fem.protocol_model import FemProtocolModel
 from gyroval.fem.statics import static_equilibrium as fem_static
 from gyroval.rom.device import OperatingPoint
@@ -13,6 +12,7 @@ from gyroval.rom.errors import UsageError
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.interface import Model, Outcome, RomModel, outcome_of
 from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.orbit import rom_periodic_orbit
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import SimulationOptions, simulate_steady, start_state
 from gyroval.rom.statics import static_equilibrium
@@ -69,7 +69,7 @@ def test_rom_operating_point_is_passed_at_evaluation():
 
 def test_rom_orbit_through_the_protocol():
     res = RomModel(DEVICE).periodic_orbit(OP.replace(v_ac_v=1.0), 34_669.114, "rom-unstable")
-    old = summary_orbit(PARAMS.replace(v_ac_v=1.0), 34_669.114, 1.0, model="rom", start="rom-unstable")
+    old = rom_periodic_orbit(PARAMS.replace(v_ac_v=1.0), 34_669.114, 1.0, start="rom-unstable")
     assert res.outcome is Outcome.CONVERGED and res.stable is False  # the middle branch: unstable
     assert res.q_max == old.q_max and res.residual == old.residual
     np.testing.assert_array_equal(res.multipliers, old.multipliers)

@@ -9,7 +9,7 @@ from gyroval.rom.frequencies import gyroscopic_frequencies_om, linear_frequencie
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.modes import first_frequencies_hz, sense_plane, drive_plane, static_flexibility
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium, static_residual
+from gyroval.rom.statics import beam_pullin_voltage_v, static_equilibrium
 
 DEFAULT = DeviceParams(omega_rad_s=0.0)
 #: a second device with another tip body (longer, wider, CoM 40 um beyond the beam end)
@@ -101,7 +101,8 @@ def test_n_mode_static_state_solves_the_equations_and_folds_at_one_third():
     rom = GyroscopeROM(DeviceParams(), n_modes=3)
     st = static_equilibrium(rom.at_operating_point(v_dc_v=30.0))
     z = st.coordinates()
-    res = static_residual(rom, z[0], z[1], 30.0, z[2:])
+    rom30 = rom.at_operating_point(v_dc_v=30.0)   # the equations of motion at rest (R5, rom.rhs)
+    res = rom30.rhs(0.0, np.concatenate([z, np.zeros(rom.n_dof)]), rom30.par(0.0, 0.0))[rom.n_dof:]
     assert np.max(np.abs(res)) < 1e-12 * np.max(np.abs(rom.system.acc_disp @ z))  # rounding
     assert st.sense.coordinate == pytest.approx(sum(st.sense.modal), rel=1e-15)   # p = sum of modes
     # fold: the tangent stiffness of the 2N-dimensional static problem becomes singular at V_PI

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from gyroval.rom.device import OperatingPoint
+from gyroval.rom.errors import UsageError
 from gyroval.rom.model import PAR_INDEX, PAR_NAMES, GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
@@ -51,16 +52,11 @@ def test_jacobians_at_unequal_biases_and_other_spin(rom, t):
     np.testing.assert_allclose(rom.jac_par(ts, xs, par)[:, :, 0], rom.jac_par(t, x, par), rtol=1e-14, atol=1e-18)
 
 
-def test_equal_biases_reproduce_the_legacy_parameter_vector():
-    # dv = 0 and the device's Om: the same arithmetic as the 3-entry (om_e, v_ac, v_dc) vector
+def test_a_parameter_vector_of_another_length_is_refused():
     x = np.array([0.12, -0.31, 0.05, -0.2])
-    par = ROM1.at_operating_point(v_dc_v=11.0).par(35_000.0, 0.8)
-    legacy = par[:3]
-    assert par[PAR_INDEX["om"]] == ROM1.coeffs.omega and par[4] == par[5] == 0.0
-    for t in (0.0, 0.37):
-        np.testing.assert_array_equal(ROM1.rhs(t, x, par), ROM1.rhs(t, x, legacy))
-        np.testing.assert_array_equal(ROM1.jac_x(t, x, par), ROM1.jac_x(t, x, legacy))
-        np.testing.assert_array_equal(ROM1.jac_par(t, x, par)[:, :3], ROM1.jac_par(t, x, legacy))
+    for par in (ROM1.par(35_000.0, 0.8)[:3], np.zeros(7)):
+        with pytest.raises(UsageError, match="par has"):
+            ROM1.rhs(0.0, x, par)
 
 
 @pytest.mark.parametrize("rom", [ROM1, ROM3], ids=["N1", "N3"])

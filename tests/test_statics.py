@@ -4,17 +4,26 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.model import PAR_INDEX, GyroscopeROM
 from gyroval.rom.modes import sense_plane, static_flexibility
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.statics import static_equilibrium, static_residual
+from gyroval.rom.statics import static_equilibrium
 
 ROM = GyroscopeROM(DeviceParams())
 
 
+def static_residual(rom: GyroscopeROM, z, v_dc_v: float) -> np.ndarray:
+    """Accelerations of the equations of motion (R5, rom.rhs) at rest at z (2N,), v_ac = 0, both
+    electrodes at v_dc_v: the static residual by the product's right-hand side (second method)."""
+    x = np.concatenate([np.asarray(z, dtype=float), np.zeros(rom.n_dof)])
+    par = rom.par(0.0, 0.0)
+    par[PAR_INDEX["v_dc"]], par[PAR_INDEX["dv_drive"]] = v_dc_v, 0.0
+    return rom.rhs(0.0, x, par)[rom.n_dof:]
+
+
 def test_equilibrium_satisfies_the_equations_of_motion():
     st = static_equilibrium(ROM)
-    res = static_residual(ROM, st.sense.coordinate, st.drive.coordinate, 10.0)
+    res = static_residual(ROM, [st.sense.coordinate, st.drive.coordinate], 10.0)
     assert np.max(np.abs(res)) < 1e-13  # residual of (R1-R2) at rest, O(1) terms cancel to rounding
     assert st.sense.deflection_m == pytest.approx(st.sense.coordinate * ROM.coeffs.phi_com * 2e-6, rel=1e-14)
 
@@ -26,9 +35,9 @@ def test_pullin_is_the_fold_of_the_static_branch():
     v_pi = static_equilibrium(ROM).sense.pullin_voltage_v
 
     def solvable(v):
-        p, info, ier, _ = fsolve(lambda p: static_residual(ROM, p[0], 0.0, v)[:1], [0.05], full_output=True)
+        p, info, ier, _ = fsolve(lambda p: static_residual(ROM, [p[0], 0.0], v)[:1], [0.05], full_output=True)
         u = c.phi_com * p[0]
-        return ier == 1 and 0 <= u < 1 / 3 + 1e-9 and abs(static_residual(ROM, p[0], 0.0, v)[0]) < 1e-12
+        return ier == 1 and 0 <= u < 1 / 3 + 1e-9 and abs(static_residual(ROM, [p[0], 0.0], v)[0]) < 1e-12
     lo, hi = 30.0, 45.0
     assert solvable(lo) and not solvable(hi)
     for _ in range(40):

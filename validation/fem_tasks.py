@@ -127,7 +127,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
            "residual": _finite(res.residual), "multipliers": mu,
            "mu_max": float(np.max(np.abs(res.multipliers))) if mu else None,
            "periods": int(res.periods_integrated), "newton_periods": int(res.newton_periods),
-           "restarted": res.full_newton, "full_newton": res.full_newton,
+           "full_newton": res.full_newton,
            "newton_steps": int(res.newton_steps), "message": res.message, "wall_s": res.wall_s}
     if outcome == "failed":
         out["error"] = res.message or "exudyn solver failed in the period map"
