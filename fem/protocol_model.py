@@ -74,18 +74,21 @@ class FemProtocolModel:
 
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
-        with sense and drive as the ROM's pair). UsageError without a static equilibrium."""
+        with sense and drive as the ROM's pair). UsageError without a static equilibrium
+        (V_DC past the FEM's static pull-in, which may lie below the ROM's)."""
         params, n = legacy_params(self.device, op), self.elements
-        if op.omega_rad_s == 0.0:
-            try:
+        try:
+            if op.omega_rad_s == 0.0:
                 res = modes(params, n_elements=n)
-            except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
-                if not str(exc).startswith("no static equilibrium"):
-                    raise
-                raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
+            else:
+                rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
+        except UsageError as exc:
+            if not str(exc).startswith("no static equilibrium"):
+                raise
+            raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
+        if op.omega_rad_s == 0.0:
             details = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
         else:
-            rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
             lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
             sense, drive = pair_sense_drive(lo, hi, RomModel(self.device).frequencies(op))
             details = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,

@@ -1,6 +1,7 @@
-"""Ring-down of the exudyn gyroscope model: free decay at any Omega; the two (gyroscopically
-split) frequencies and damping ratios by a two-channel matrix-pencil fit of damped sinusoids
-(Hua & Sarkar, IEEE Trans. ASSP 38 (1990) 814-824) to p(t), q(t)."""
+"""Ring-down of the exudyn gyroscope model: free decay at any Omega about the static
+equilibrium under V_DC; the two (gyroscopically split) frequencies and damping ratios by a
+two-channel matrix-pencil fit of damped sinusoids (Hua & Sarkar, IEEE Trans. ASSP 38 (1990)
+814-824) to p(t), q(t)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sl
+import exudyn as exu
 
-from gyroval.rom.errors import NumericalFailure
+from gyroval.rom.errors import NumericalFailure, UsageError
 from gyroval.rom import modes as rom_modes
 from gyroval.rom.params import DeviceParams
 
@@ -19,8 +21,9 @@ from . import units as U
 from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor
-from .settings import STEPS_PER_PERIOD, JacobianRefresh, dynamic_settings, integrator_frequency_ratio
+from .settings import STEPS_PER_PERIOD, JacobianRefresh, Quiet, dynamic_settings, integrator_frequency_ratio
 from .states import RomState, set_initial_from_rom
+from .statics import equilibrium_model
 
 
 @dataclass(frozen=True)
@@ -54,9 +57,13 @@ class RingdownResult:
 def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
              steps_per_period: int = STEPS_PER_PERIOD, kick: RomState = RomState(0.0, 0.0, 1.0, 1.0),
              samples_per_period: int = 12, damping: bool = True) -> RingdownResult:
-    """Free decay from the straight beam with initial velocities ``kick`` (dp/dt, dq/dt in 1/s,
-    scaled to ~1e-3 g amplitude) at params' spin and biases (v_dc_v sense, v_dc_drive_v drive;
-    another: ``params.replace(...)``); fits 2 damped sinusoids + offsets to p(t), q(t).
+    """Free decay from the static equilibrium under params' biases (v_dc_v sense, v_dc_drive_v
+    drive; another: ``params.replace(...)``) with initial velocities ``kick`` (dp/dt, dq/dt in
+    1/s, scaled to ~1e-3 g amplitude) at params' spin; fits 2 damped sinusoids + offsets to
+    p(t), q(t). UsageError without a static equilibrium (the static pull-in is passed). The
+    start is the equilibrium, not the straight beam: V_DC switched on at rest is a step load,
+    which overshoots to twice the static deflection (dynamic pull-in already at ~0.92 of the
+    static one) and rings at the amplitude of the static deflection, not about it.
     ``fit_quality`` says whether the record was long and undamped enough (:func:`fit_quality`)."""
     v, vd = params.v_dc_v, params.v_dc_drive_v
     f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
@@ -64,6 +71,8 @@ def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
     model = build_model(params.replace(v_ac_v=0.0), FemOptions(n_elements=n_elements, damping=damping,
                                                                electrostatics=v != 0.0 or vd != 0.0))
     set_initial_from_rom(model, RomState(kick.p, kick.q, kick.dp_dt * scale, kick.dq_dt * scale))
+    if v != 0.0 or vd != 0.0:
+        _add_static_state(model, params, n_elements)
     period = U.to_model(1.0 / f_ref, "time")
     h = period / steps_per_period
     every = max(1, steps_per_period // samples_per_period)
@@ -83,8 +92,13 @@ def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
 
     model.mbs.SetPostStepUserFunction(post_step)
     t0 = time.perf_counter()
-    with Interruptible():
-        model.mbs.SolveDynamic(dynamic_settings(n_elements, h, periods * steps_per_period))
+    try:
+        with Quiet(), Interruptible():
+            model.mbs.SolveDynamic(dynamic_settings(n_elements, h, periods * steps_per_period))
+    except exu.ExudynError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise NumericalFailure(f"fem.ringdown: the exudyn solver failed after {state['step']} of "
+                               f"{periods * steps_per_period} steps at V_DC = {v:g} V: {first}") from None
     wall = time.perf_counter() - t0
     data = np.array(rec)
     dt = U.to_si(h * every, "time")
@@ -95,6 +109,28 @@ def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
     quality, message = fit_quality(freqs[order], zeta[order], periods / f_ref)
     return RingdownResult(freqs[order], zeta[order], params.omega_rad_s, v, rms, n_elements, steps_per_period,
                           wall, quality, message)
+
+
+def _add_static_state(model, params: DeviceParams, n_elements: int) -> None:
+    """Add to the model's initial state the static equilibrium under params' biases (Omega = 0,
+    fem.statics; the spin's centrifugal shift is ~2e-7 of it, docs/fem-model.md) and the
+    velocities Omega e_x x r of that deflection turning with the base: beam-node positions and
+    slopes, the tip body's position (its angle rates are the base's, already set)."""
+    static, st = equilibrium_model(params, n_elements)
+    if not st.has_equilibrium:
+        raise UsageError(st.reason)
+    sd, initial = model.mbs.systemData, exu.ConfigurationType.Initial
+    qs = np.array(static.mbs.systemData.GetODE2Coordinates(initial))
+    q = np.array(sd.GetODE2Coordinates(initial)) + qs
+    u = np.array(sd.GetODE2Coordinates_t(initial))
+    om = U.to_model(model.omega_rad_s, "rate")
+    for node, offsets in [(b, (1, 4)) for b in model.beam_nodes] + [(model.tip_node, (1,))]:
+        j = model.mbs.GetNodeODE2Index(node)
+        for k in (j + o for o in offsets):     # (y, z) of a position or a slope
+            u[k] -= om * qs[k + 1]
+            u[k + 1] += om * qs[k]
+    sd.SetODE2Coordinates(list(q), initial)
+    sd.SetODE2Coordinates_t(list(u), initial)
 
 
 #: Amplitude ratio (signal / kick) below which a decaying record carries no information for

@@ -24,9 +24,12 @@ class ParameterError(UsageError):
 
 
 def field_spec(doc: str, kind: str, lo: float | None = None, lo_open: bool = True,
-               hi: float | None = None) -> dict[str, Any]:
-    """Field metadata: description, kind ('float' or 'bool'), allowed range (lo, hi)."""
-    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi}
+               hi: float | None = None, physical: tuple[float, float, str] | None = None) -> dict[str, Any]:
+    """Field metadata: description, kind ('float' or 'bool'), allowed range (lo, hi) of any
+    value code may build (limits such as a vanishing tip body included) and ``physical``:
+    (lo, hi, why), the closed range of a physical device, which parameter files and the CLI
+    are held to (:func:`check_physical`)."""
+    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi, "physical": physical}
 
 
 def range_text(meta: dict[str, Any]) -> str:
@@ -52,6 +55,25 @@ def check_field(f: dataclasses.Field, value: Any) -> None:
     lo, hi = meta["lo"], meta["hi"]
     if (lo is not None and (value <= lo if meta["lo_open"] else value < lo)) or (hi is not None and value > hi):
         raise ParameterError(f"{f.name} = {value!r}: out of range, allowed {range_text(meta)}")
+
+
+def physical_range_text(meta: dict[str, Any]) -> str:
+    """The physical range of a field as text, e.g. '[1e-09, 1] (a MEMS device: ...)'."""
+    lo, hi, why = meta["physical"]
+    return f"[{lo:g}, {hi:g}] ({why})"
+
+
+def check_physical(obj: Any, where: str = "") -> None:
+    """ParameterError for the first field outside its physical range (field_spec), naming the
+    field, its value (``where``: e.g. " in 'device.toml'"), the range and its reason."""
+    for f in fields(obj):
+        meta = f.metadata
+        if meta.get("physical") is None:
+            continue
+        lo, hi, _ = meta["physical"]
+        value = getattr(obj, f.name)
+        if not lo <= value <= hi:
+            raise ParameterError(f"{f.name} = {value!r}{where}: out of range, allowed {physical_range_text(meta)}")
 
 
 def validate_fields(obj: Any) -> None:
@@ -135,24 +157,41 @@ class DeviceGeometry:
 
 _S = field_spec
 
+#: physical ranges (field_spec): every derived quantity (modes, kappa, nu, pull-in voltage, the
+#: FEM's internal um/us/ng units) stays finite and non-zero in float64 over them
+_LENGTH = (1e-9, 1.0, "a MEMS device: from 1 nm to 1 m")
+_ECCENTRICITY = (1e-9, 1.0, "from 1 nm to 1 m, and > 0: the electrode area is e*h")
+_MODULUS = (1e3, 1e13, "solids from soft gels, ~1 kPa, to beyond diamond, 1.2 TPa")
+_DENSITY = (0.1, 1e5, "solids from aerogels, ~0.2 kg/m^3, to beyond osmium, 22 600 kg/m^3")
+_PERMITTIVITY = (8.8e-12, 1e-9, "a gap medium: relative permittivity from 1 (vacuum, gas) to ~110 (liquids)")
+
 
 @dataclass(frozen=True)
 class Device(DeviceGeometry):
     """What is built: geometry, material, Q and the rotary-inertia switch (SI)."""
 
-    beam_length_m: float = field(default=300e-6, metadata=_S("beam length L", "float", 0.0))
-    beam_width_m: float = field(default=5e-6, metadata=_S("beam width a (along y, sense)", "float", 0.0))
-    beam_thickness_m: float = field(default=5e-6, metadata=_S("beam thickness b (along z, drive)", "float", 0.0))
-    tip_length_m: float = field(default=50e-6, metadata=_S("tip body length L_M (along x)", "float", 0.0))
-    tip_width_m: float = field(default=20e-6, metadata=_S("tip body width a_M (along y)", "float", 0.0))
-    tip_thickness_m: float = field(default=5e-6, metadata=_S("tip body thickness b_M (along z)", "float", 0.0))
-    electrode_height_m: float = field(default=5e-6, metadata=_S("electrode height h (area = e*h)", "float", 0.0))
-    gap_m: float = field(default=2e-6, metadata=_S("electrode gap g at the tip-body CoM", "float", 0.0))
+    beam_length_m: float = field(default=300e-6, metadata=_S("beam length L", "float", 0.0, physical=_LENGTH))
+    beam_width_m: float = field(default=5e-6, metadata=_S("beam width a (along y, sense)", "float", 0.0,
+                                                          physical=_LENGTH))
+    beam_thickness_m: float = field(default=5e-6, metadata=_S("beam thickness b (along z, drive)", "float", 0.0,
+                                                              physical=_LENGTH))
+    tip_length_m: float = field(default=50e-6, metadata=_S("tip body length L_M (along x)", "float", 0.0,
+                                                           physical=_LENGTH))
+    tip_width_m: float = field(default=20e-6, metadata=_S("tip body width a_M (along y)", "float", 0.0,
+                                                          physical=_LENGTH))
+    tip_thickness_m: float = field(default=5e-6, metadata=_S("tip body thickness b_M (along z)", "float", 0.0,
+                                                             physical=_LENGTH))
+    electrode_height_m: float = field(default=5e-6, metadata=_S("electrode height h (area = e*h)", "float", 0.0,
+                                                                physical=_LENGTH))
+    gap_m: float = field(default=2e-6, metadata=_S("electrode gap g at the tip-body CoM", "float", 0.0,
+                                                   physical=_LENGTH))
     eccentricity_m: float = field(default=25e-6, metadata=_S("beam end to tip-body CoM distance e", "float", 0.0,
-                                                             lo_open=False))
-    youngs_modulus_pa: float = field(default=160e9, metadata=_S("Young's modulus E", "float", 0.0))
-    density_kg_m3: float = field(default=2330.0, metadata=_S("density rho", "float", 0.0))
-    permittivity_f_m: float = field(default=8.854e-12, metadata=_S("permittivity eps0", "float", 0.0))
+                                                             lo_open=False, physical=_ECCENTRICITY))
+    youngs_modulus_pa: float = field(default=160e9, metadata=_S("Young's modulus E", "float", 0.0,
+                                                                physical=_MODULUS))
+    density_kg_m3: float = field(default=2330.0, metadata=_S("density rho", "float", 0.0, physical=_DENSITY))
+    permittivity_f_m: float = field(default=8.854e-12, metadata=_S("permittivity eps0", "float", 0.0,
+                                                                   physical=_PERMITTIVITY))
     quality_factor: float = field(default=200.0, metadata=_S("mechanical Q of each first mode", "float", 0.0))
     rotary_inertia: bool = field(default=True, metadata=_S("include beam rotary inertia (Rayleigh beam)", "bool"))
 

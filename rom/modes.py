@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import NumericalFailure
-from .params import DeviceParams
+from .device import Device
 
 #: Gauss-Legendre order for modal integrals; with 96 nodes the integrals of the
 #: first modes are exact to rounding (tests compare with 192 nodes).
@@ -169,31 +169,31 @@ def hybrid_inner(a: ModeShape, b: ModeShape) -> float:
 
 
 # --- the device's two planes ----------------------------------------------------------
-def sense_plane(params: DeviceParams) -> PlaneBeam:
+def sense_plane(params: Device) -> PlaneBeam:
     """Bending in y (v, sense): I_z = b a^3/12, tip inertia J33 (about z)."""
     return _plane(params, params.second_moment_z_m4, params.tip_inertia_kg_m2[2])
 
 
-def drive_plane(params: DeviceParams) -> PlaneBeam:
+def drive_plane(params: Device) -> PlaneBeam:
     """Bending in z (w, drive): I_y = a b^3/12, tip inertia J22 (about y)."""
     return _plane(params, params.second_moment_y_m4, params.tip_inertia_kg_m2[1])
 
 
-def _plane(params: DeviceParams, second_moment: float, inertia: float) -> PlaneBeam:
+def _plane(params: Device, second_moment: float, inertia: float) -> PlaneBeam:
     L, A, rho = params.beam_length_m, params.beam_area_m2, params.density_kg_m3
     alpha = second_moment / (A * L**2) if params.rotary_inertia else 0.0
     return PlaneBeam(alpha=alpha, mass=params.tip_mass_kg / (rho * A * L),
                      ecc=params.eccentricity_m / L, inertia=inertia / (rho * A * L**3))
 
 
-def natural_frequency_hz(params: DeviceParams, lam: float, second_moment: float) -> float:
+def natural_frequency_hz(params: Device, lam: float, second_moment: float) -> float:
     """f = lam^2 sqrt(E I / (rho A L^4)) / (2 pi)."""
     L = params.beam_length_m
     return lam**2 * np.sqrt(params.youngs_modulus_pa * second_moment
                             / (params.beam_mass_per_length_kg_m * L**4)) / (2 * np.pi)
 
 
-def first_frequencies_hz(params: DeviceParams, n_modes: int = 1) -> dict[str, np.ndarray]:
+def first_frequencies_hz(params: Device, n_modes: int = 1) -> dict[str, np.ndarray]:
     """Exact natural frequencies (Omega = 0, V = 0) of each plane, Hz."""
     return {
         "sense": np.array([natural_frequency_hz(params, lam, params.second_moment_z_m4)

@@ -11,6 +11,7 @@ along z; tip body a box L_M x a_M x b_M with its CoM at x = L + e.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -20,10 +21,12 @@ from typing import Any
 import tomli_w
 
 from .device import (DEVICE_FIELDS, OPERATING_KEYS, Device, OperatingPoint, ParameterError, check_known,
-                     field_spec as _spec)
+                     check_physical, field_spec as _spec)
+from .errors import NumericalFailure
+from .modes import drive_plane, first_frequencies_hz, sense_plane, static_flexibility
 
 __all__ = ["DeviceParams", "Device", "OperatingPoint", "ParameterError", "default_params", "load_params",
-           "load_device", "device_toml", "MIN_FILE_LENGTH_M", "GEOMETRY_FIELDS"]
+           "load_device", "device_toml", "check_derived"]
 
 
 #: DeviceParams' fields in their historical order (to_dict, TOML, JSON "device")
@@ -107,25 +110,6 @@ class DeviceParams(Device):
 _FIELD_NAMES = tuple(f.name for f in fields(DeviceParams))
 
 
-#: Smallest length a parameter file may give (m): below it the device is no MEMS device and the
-#: electrostatic and modal formulas over- or underflow (issue 11). Code may build smaller ones
-#: (tests take the bare-beam limit with a 1e-15 m tip body); files and the CLI may not.
-MIN_FILE_LENGTH_M = 1e-9
-
-
-#: the geometry fields held to MIN_FILE_LENGTH_M (the eccentricity may be 0: CoM at the beam end)
-GEOMETRY_FIELDS = ("beam_length_m", "beam_width_m", "beam_thickness_m", "tip_length_m", "tip_width_m",
-                   "tip_thickness_m", "electrode_height_m", "gap_m")
-
-
-def _check_file_lengths(device: Device, path: Any) -> None:
-    for name in GEOMETRY_FIELDS:
-        value = getattr(device, name)
-        if value < MIN_FILE_LENGTH_M:
-            raise ParameterError(f"{name} = {value!r} in '{path}': out of range, allowed "
-                                 f"[{MIN_FILE_LENGTH_M:g}, inf) m")
-
-
 def _read_text(path: str | Path | Any) -> str:
     """The file's text; only regular files (a FIFO or device would block or never end)."""
     if hasattr(path, "read_text") and not isinstance(path, Path):
@@ -171,8 +155,39 @@ def load_device(path: str | Path | Any, **overrides: Any) -> tuple[Device, Opera
         if key != "v_dc_v":
             (op if key in OPERATING_KEYS else dev)[key] = value
     device = Device.from_dict(dev)
-    _check_file_lengths(device, path)
+    # a file (and the CLI) describes a physical device: every field in its physical range
+    # (rom.device.field_spec); code may build limits outside it (a vanishing tip body)
+    check_physical(device, f" in '{path}'")
+    check_derived(device, f" in '{path}'")
     return device, OperatingPoint.from_dict(_one_bias(op))
+
+
+def check_derived(device: Device, where: str = "") -> None:
+    """ParameterError unless the quantities every model is built from are finite and positive:
+    the first exact frequency of each plane (rom.modes), each plane's parallel-plate static
+    pull-in voltage sqrt(8 k g^3 / (27 eps A)) with k = E I / (L^3 f) (rom.statics), the tip
+    mass. Fields each in their physical range can still combine into no device (a tip body
+    10^9 times heavier than the beam: no beam mode with a moving end)."""
+    ratio = device.tip_mass_kg / (device.density_kg_m3 * device.beam_area_m2 * device.beam_length_m)
+    why = (f"tip-body to beam mass ratio {ratio:.3g}, beam length / width {device.beam_length_m / device.beam_width_m:.3g}"
+           f", gap / length {device.gap_m / device.beam_length_m:.3g}")
+    values = {"tip_mass_kg": device.tip_mass_kg}
+    try:
+        freqs = first_frequencies_hz(device, 1)
+        for plane in (sense_plane(device), drive_plane(device)):
+            plane.modes(1)      # the mode shape, normalised to a moving beam end (phi(1) = 1)
+    except (ValueError, NumericalFailure) as exc:
+        raise ParameterError(f"device{where}: no first beam mode ({exc}; {why}): not a physical device") from None
+    for axis, plane, second_moment in (("sense", sense_plane(device), device.second_moment_z_m4),
+                                       ("drive", drive_plane(device), device.second_moment_y_m4)):
+        k = device.youngs_modulus_pa * second_moment / (device.beam_length_m**3 * static_flexibility(plane))
+        values[f"{axis}_hz"] = float(freqs[axis][0])
+        values[f"{axis}_pullin_v"] = math.sqrt(8 * k * device.gap_m**3 / (27 * device.permittivity_f_m
+                                                                          * device.electrode_area_m2))
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"device{where}: {name} = {value!r}, must be finite and > 0 ({why}): not a "
+                                 "physical device")
 
 
 def _per_electrode(op: dict[str, Any], path: Any) -> dict[str, Any]:

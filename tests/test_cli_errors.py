@@ -175,6 +175,8 @@ def test_ranges_name_the_option(tmp_path, args, fragment):
     ("gap_m = 1e-12", "gap_m = 1e-12 in"),
     ("beam_length_m = 1e-300", "beam_length_m = 1e-300 in"),
     ("eccentricity_m = 60e-6", "eccentricity_m = 6e-05: out of range, allowed [0, tip_length_m = 5e-05]"),
+    ("beam_length_m = 1e300", "beam_length_m = 1e+300 in"),          # was an OverflowError traceback
+    ("eccentricity_m = 0.0", "the electrode area is e*h"),           # was exit 0 with null pull-in
 ])
 def test_toml_geometry_ranges(tmp_path, line, fragment):
     f = tmp_path / "dev.toml"

@@ -139,6 +139,28 @@ def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
     assert short.fit_quality == "too-short"
 
 
+def test_ringdown_rings_about_the_static_state_up_to_the_fem_pullin():
+    """38 V (0.96 of the FEM's static pull-in): V_DC switched on at rest is a step load whose
+    dynamic pull-in is ~0.92 of the static one, so the ring-down starts at the static
+    equilibrium. Its frequencies at Omega = 0 are the eigen solve's about the same state (second
+    method, same 2-element mesh): measured 6e-5 apart for two modes 8 Hz apart (matrix-pencil
+    fit over 60 periods), bound 2e-4. Past the FEM's pull-in (2 elements: 39.50344 V) the FEM's
+    frequencies are a one-line UsageError naming the missing equilibrium, at any spin."""
+    from gyroval.fem import modes, ringdown
+    from gyroval.fem.protocol_model import FemProtocolModel
+    from gyroval.rom.errors import UsageError
+
+    p = P.replace(omega_rad_s=0.0, v_dc_v=38.0)
+    rd = ringdown(p, 2, periods=60, steps_per_period=300)
+    eig = modes(p, n_elements=2)
+    assert rd.fit_quality == "ok"
+    np.testing.assert_allclose(rd.natural_frequencies_hz, [eig.sense_hz, eig.drive_hz], rtol=2e-4)
+    fem = FemProtocolModel(P.device, elements=2)
+    for omega in (0.0, 100.0):
+        with pytest.raises(UsageError, match="v_dc_v = 39.51: no static equilibrium"):
+            fem.frequencies(P.operating.replace(v_dc_v=39.51, omega_rad_s=omega))
+
+
 def test_cli_simulate_vac_zero_is_steady_at_once():
     # was 'not-converged' after 5000 periods: the static equilibrium is the steady result
     import json
