@@ -34,9 +34,13 @@ from .model import GyroscopeROM
 #: samples per period of the orbit for its first harmonic (collocation polynomials of degree 5 on
 #: 40 intervals: the harmonic is exact to the discretisation with 8 samples per interval)
 RATE_SAMPLES = 320
-#: sense / drive amplitude ratio below which the sense phase is not defined (nan): at Omega = 0
-#: the sense first harmonic is round-off, ~1e-17 of the drive's
-PHASE_FLOOR = 1e-12
+#: The sense phase is defined (else nan) only where the orbit solve resolves the sense first
+#: harmonic: |X_1(u_s)| above the continuation's relative Newton tolerance (newton_tol,
+#: ContinuationOptions: the corrector stops once its step is below newton_tol |u|) times the
+#: orbit's largest coordinate |z|_max (gap units, the static offset at small drive). A smaller
+#: harmonic is not a computed value. At Omega = 0 the sense plane is unforced (the planes couple
+#: through Omega only, R5): its harmonic is round-off, 7e-19 .. 7e-16 g of a 1e-2 g state
+#: depending on the BLAS, 1e-16 .. 7e-14 of |z|_max, far below the 1e-10 floor.
 #: continuation points at least per fit range (the step in Omega is at most range / this)
 POINTS_PER_RANGE = 40
 
@@ -125,12 +129,26 @@ def first_harmonics(rom: GyroscopeROM, disc, problem, u: np.ndarray, par: np.nda
     return {k: complex(2.0 * np.mean(v * e)) for k, v in series.items()}
 
 
-def _point(rom: GyroscopeROM, h: dict[str, complex], om: float, xmax, xmin, stable: bool) -> RatePoint:
+def sense_phase(h: dict[str, complex], floor: float) -> float:
+    """Phase (rad) of the sense CoM harmonic h["u_s"] against the drive CoM displacement's
+    h["u_d"]; nan where |h["u_s"]| <= ``floor`` (gap units: not resolved, see PHASE rule above)."""
+    ref = h["u_d"] / abs(h["u_d"]) if h["u_d"] != 0 else 1.0
+    rel = h["u_s"] / ref
+    return float(np.angle(rel)) if abs(rel) > floor else float("nan")
+
+
+def resolution_floor(rom: GyroscopeROM, xmax, xmin, newton_tol: float) -> float:
+    """newton_tol |z|_max (gap units): the smallest harmonic the orbit solve resolves."""
+    nd = rom.n_dof
+    return float(newton_tol * max(np.max(np.abs(xmax[:nd])), np.max(np.abs(xmin[:nd]))))
+
+
+def _point(rom: GyroscopeROM, h: dict[str, complex], om: float, xmax, xmin, stable: bool,
+           newton_tol: float) -> RatePoint:
     g = rom.params.gap_m
     ref = h["u_d"] / abs(h["u_d"]) if h["u_d"] != 0 else 1.0
     rel = h["u_s"] / ref                                    # sense against the drive displacement
-    # no sense motion (Omega = 0: round-off only): no phase
-    phase = float(np.angle(rel)) if abs(rel) > PHASE_FLOOR * abs(h["u_d"]) else float("nan")
+    phase = sense_phase(h, resolution_floor(rom, xmax, xmin, newton_tol))
     return RatePoint(float(om / rom.kappa_s), abs(h["u_s"]) * g, abs(h["u_s"]), abs(h["p"]) * g, abs(h["p"]),
                      phase, float(rel.imag) * g, float(rel.real) * g, abs(h["u_d"]) * g,
                      abs(h["u_d"]), abs(h["q"]) * g, float(xmax[0]), float(xmin[0]), float(xmax[1]),
@@ -167,7 +185,7 @@ def rate_response(rom: GyroscopeROM, options: RateOptions) -> RateResponse:
                                par_max=om_max, max_dpar=step, max_steps=20 * POINTS_PER_RANGE)
     br = continuation(problem, u0, par0, "om", disc, opts)
     points = [_point(rom, first_harmonics(rom, disc, problem, br.u[k], br.params[k]), br.par[k], br.xmax[k],
-                     br.xmin[k], br.stable[k]) for k in range(len(br))]
+                     br.xmin[k], br.stable[k], opts.newton_tol) for k in range(len(br))]
     res = _fitted(f, v_ac, fit_max, points, br.stop_reason, time.perf_counter() - t0)
     res.special_points = [{"type": sp.type, "omega_rad_s": float(sp.par / rom.kappa_s)} for sp in br.special_points]
     return res

@@ -9,7 +9,8 @@ import pytest
 from gyroval.rom.errors import UsageError
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-from gyroval.rom.rate import RateOptions, line_through_zero, nonlinearity_ppm, rate_response
+from gyroval.rom.continuation import ContinuationOptions
+from gyroval.rom.rate import RateOptions, line_through_zero, nonlinearity_ppm, rate_response, sense_phase
 from gyroval.rom.statics import static_equilibrium
 from gyroval.validation.cli import main
 
@@ -56,7 +57,16 @@ def test_linear_limit_phase_and_drive_match_closed_form(linear_limit):
         s, d = closed_form(ROM, r.freq_hz, 1e-4, pt.omega_rad_s)
         assert pt.sense_phase_rad == pytest.approx(np.angle(s / (d / abs(d))), abs=1e-5)
         assert pt.drive_amplitude_gap == pytest.approx(abs(d), rel=1e-8)   # measured 1.1e-10
-    assert np.isnan(r.points[0].sense_phase_rad)        # Omega = 0: no sense motion, no phase
+    # the phase is defined where the orbit solve resolves the sense harmonic: above newton_tol
+    # |z|_max (rom.rate); Omega = 0 (no sense forcing: round-off, 7e-19 here, 7e-16 g on another
+    # machine's BLAS) lies below it, the first rate 1.6e-9 g (measured) far above it
+    first, zero = r.points[1], r.points[0]
+    floor = ContinuationOptions().newton_tol * max(abs(v) for v in (zero.p_max, zero.p_min, zero.q_max, zero.q_min))
+    assert zero.omega_rad_s == 0.0 and zero.sense_amplitude_gap <= floor and np.isnan(zero.sense_phase_rad)
+    assert first.sense_amplitude_gap > 100 * floor
+    d = zero.drive_amplitude_gap
+    assert np.isnan(sense_phase({"u_s": 7e-16 * np.exp(-1.07j), "u_d": d}, floor))   # the other machine's
+    assert sense_phase({"u_s": 2 * floor * np.exp(-1.07j), "u_d": d}, floor) == pytest.approx(-1.07, abs=1e-12)
 
 
 def test_default_drive_and_nonlinearity_at_operating_levels():
