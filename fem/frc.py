@@ -21,6 +21,7 @@ from gyroval.rom.continuation import ContinuationOptions
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.continuation.newton_picard import map_continuation
 from gyroval.rom.continuation import periodic_orbit as rom_shooting_orbit
+from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
@@ -101,17 +102,18 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int 
     corrector of newton_picard.MapOrbitProblem (False: the 1998 scheme, to measure against)."""
     v_ac = float(v_ac_v)
     if not math.isfinite(v_ac):
-        raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
+        raise UsageError(f"v_ac_v = {v_ac!r}: must be finite")
     if int(n_elements) != n_elements or n_elements < 1:
-        raise ValueError(f"n_elements = {n_elements!r}: must be an integer >= 1")
+        raise UsageError(f"n_elements = {n_elements!r}: must be an integer >= 1")
     rom = GyroscopeROM(params)
     lo_def, hi_def = default_range_hz(rom)
     f_lo, f_hi = freq_min_hz or lo_def, freq_max_hz or hi_def
     if not (0 < f_lo < f_hi):
-        raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
+        raise UsageError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
     orbits = rom_orbits_at(rom, f_lo, v_ac)
-    if "rom-lower" not in orbits:
-        raise ValueError(f"freq_min_hz = {f_lo}: the ROM has no periodic orbit there to start from")
+    if "rom-lower" not in orbits:   # an outcome: the FEM curve starts from the ROM's orbit
+        return FrcCurve(v_ac, [], [], f"no ROM orbit at the start {f_lo:g} Hz to map onto the beam (the ROM FRC "
+                        f"at v_ac = {v_ac:g} V does not cross it)", "newton-picard", 0.0)
     fmap0 = FemPeriodMap(params, f_lo, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
     z0 = fmap0.vector_from_state(rom_state_of(rom, orbits["rom-lower"]))
     start = newton_krylov_orbit(fmap0, z0, tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS, multipliers=False)
@@ -200,7 +202,7 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     ``q_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
     ``wall_s``, ``n_elements``, ``steps_per_period``."""
     if band_side not in (1, -1):
-        raise ValueError(f"band_side = {band_side!r}: must be +1 or -1")
+        raise UsageError(f"band_side = {band_side!r}: must be +1 or -1")
     out = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
                         span_hz, full_newton, options)
     if out["outcome"] != "fold" and not full_newton:

@@ -161,6 +161,20 @@ def test_ringdown_rings_about_the_static_state_up_to_the_fem_pullin():
             fem.frequencies(P.operating.replace(v_dc_v=39.51, omega_rad_s=omega))
 
 
+def test_fem_frc_without_a_rom_orbit_to_start_from_is_an_outcome():
+    """The FEM curve starts from the ROM's orbit at freq_min_hz mapped onto the beam: 36 kHz lies
+    outside the ROM FRC at 0.1 V (+-3 % about 34.8 kHz), so there is none: an empty curve whose
+    stop_reason says so (a ValueError traceback in `gyroval frc --model fem` before); an empty
+    range is a UsageError naming it. No FEM step is taken."""
+    from gyroval.fem.frc import fem_frequency_response
+    from gyroval.rom.errors import UsageError
+
+    c = fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_000.0, freq_max_hz=36_100.0)
+    assert c.points == [] and c.stop_reason.startswith("no ROM orbit at the start 36000 Hz")
+    with pytest.raises(UsageError, match="frequency range"):
+        fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_100.0, freq_max_hz=36_000.0)
+
+
 def test_cli_simulate_vac_zero_is_steady_at_once():
     # was 'not-converged' after 5000 periods: the static equilibrium is the steady result
     import json
