@@ -22,7 +22,6 @@ import tomli_w
 
 from .device import (DEVICE_FIELDS, OPERATING_KEYS, Device, OperatingPoint, ParameterError, check_known,
                      check_physical, field_spec as _spec)
-from .errors import NumericalFailure
 from .modes import drive_plane, first_frequencies_hz, sense_plane, static_flexibility
 
 __all__ = ["DeviceParams", "Device", "OperatingPoint", "ParameterError", "default_params", "load_params",
@@ -176,7 +175,7 @@ def check_derived(device: Device, where: str = "") -> None:
         freqs = first_frequencies_hz(device, 1)
         for plane in (sense_plane(device), drive_plane(device)):
             plane.modes(1)      # the mode shape, normalised to a moving beam end (phi(1) = 1)
-    except (ValueError, NumericalFailure) as exc:
+    except ValueError as exc:   # a mode that cannot exist (a NumericalFailure of the root search is exit 1)
         raise ParameterError(f"device{where}: no first beam mode ({exc}; {why}): not a physical device") from None
     for axis, plane, second_moment in (("sense", sense_plane(device), device.second_moment_z_m4),
                                        ("drive", drive_plane(device), device.second_moment_y_m4)):

@@ -3,7 +3,7 @@ as a result: each FEM analysis is interrupted in process by SIGINT (sent from in
 user function once a timer has run out) while it runs, the KeyboardInterrupt must arrive within
 2 s of the signal, and the same call afterwards gives the clean result (exudyn turns an exception raised in a Python user function into its own
 ModelError, which the analyses would otherwise report as pull-in or solver failure).
-2 elements, 300 steps per period (4 for the statics, 8 for the eigen solve): ~20 s in all."""
+2 elements, 300 steps per period (4 for the statics, 16 for the eigen solve): ~20 s in all."""
 
 from __future__ import annotations
 
@@ -88,9 +88,9 @@ def test_statics_pullin(trigger):
 
 def test_eigen_modes(trigger):
     p0 = P.replace(omega_rad_s=0.0)
-    clean = modes(p0, n_elements=8)
-    assert interrupted_after(trigger, 0.01, lambda: modes(p0, n_elements=8)) < LATE_S
-    again = modes(p0, n_elements=8)
+    clean = modes(p0, n_elements=16)
+    assert interrupted_after(trigger, 0.05, lambda: modes(p0, n_elements=16)) < LATE_S
+    again = modes(p0, n_elements=16)
     np.testing.assert_array_equal(again.frequencies_hz, clean.frequencies_hz)
 
 
