@@ -40,6 +40,7 @@ class Trigger:
     def __init__(self):
         self.armed = False
         self.sent_at = None
+        self.signum = signal.SIGINT
 
     def arm(self) -> None:
         self.armed = True
@@ -48,7 +49,7 @@ class Trigger:
         def user_function(*args):
             if self.armed and self.sent_at is None:
                 self.sent_at = time.perf_counter()
-                os.kill(os.getpid(), signal.SIGINT)
+                os.kill(os.getpid(), self.signum)
             return func(*args)
         return user_function
 
@@ -126,6 +127,21 @@ def test_frc_continuation(trigger):
     """Interrupted after its start orbit, in the continuation's corrector / fold location."""
     run = lambda: fem_frequency_response(P, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
     assert interrupted_after(trigger, 4.0, run) < LATE_S
+
+
+def test_sigterm_handler_that_raises_reaches_the_caller(trigger):
+    """A SIGTERM handler raising KeyboardInterrupt (as a CLI installs to end with exit 130) is
+    recorded the same way: the period map's exudyn run ends in that exception, not an outcome."""
+    def terminate(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+    m = FemPeriodMap(P, F_HZ, VAC, n_elements=2, steps_per_period=300)
+    z = m.vector_from_state(RomState(0.01, 0.01))
+    saved = signal.signal(signal.SIGTERM, terminate)
+    trigger.signum = signal.SIGTERM
+    try:
+        assert interrupted_after(trigger, 0.05, lambda: m.continuous(z, 60)) < LATE_S
+    finally:
+        signal.signal(signal.SIGTERM, saved)
 
 
 def test_guard_restores_the_handlers_and_passes_other_errors():
