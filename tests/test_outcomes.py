@@ -139,6 +139,42 @@ def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
     assert short.fit_quality == "too-short"
 
 
+def test_ringdown_rings_about_the_static_state_up_to_the_fem_pullin():
+    """38 V (0.96 of the FEM's static pull-in): V_DC switched on at rest is a step load whose
+    dynamic pull-in is ~0.92 of the static one, so the ring-down starts at the static
+    equilibrium. Its frequencies at Omega = 0 are the eigen solve's about the same state (second
+    method, same 2-element mesh): measured 6e-5 apart for two modes 8 Hz apart (matrix-pencil
+    fit over 60 periods), bound 2e-4. Past the FEM's pull-in (2 elements: 39.50344 V) the FEM's
+    frequencies are a one-line UsageError naming the missing equilibrium, at any spin."""
+    from gyroval.fem import modes, ringdown
+    from gyroval.fem.protocol_model import FemProtocolModel
+    from gyroval.rom.errors import UsageError
+
+    p = P.replace(omega_rad_s=0.0, v_dc_v=38.0)
+    rd = ringdown(p, 2, periods=60, steps_per_period=300)
+    eig = modes(p, n_elements=2)
+    assert rd.fit_quality == "ok"
+    np.testing.assert_allclose(rd.natural_frequencies_hz, [eig.sense_hz, eig.drive_hz], rtol=2e-4)
+    fem = FemProtocolModel(P.device, elements=2)
+    for omega in (0.0, 100.0):
+        with pytest.raises(UsageError, match="v_dc_v = 39.51: no static equilibrium"):
+            fem.frequencies(P.operating.replace(v_dc_v=39.51, omega_rad_s=omega))
+
+
+def test_fem_frc_without_a_rom_orbit_to_start_from_is_an_outcome():
+    """The FEM curve starts from the ROM's orbit at freq_min_hz mapped onto the beam: 36 kHz lies
+    outside the ROM FRC at 0.1 V (+-3 % about 34.8 kHz), so there is none: an empty curve whose
+    stop_reason says so (a ValueError traceback in `gyroval frc --model fem` before); an empty
+    range is a UsageError naming it. No FEM step is taken."""
+    from gyroval.fem.frc import fem_frequency_response
+    from gyroval.rom.errors import UsageError
+
+    c = fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_000.0, freq_max_hz=36_100.0)
+    assert c.points == [] and c.stop_reason.startswith("no ROM orbit at the start 36000 Hz")
+    with pytest.raises(UsageError, match="frequency range"):
+        fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_100.0, freq_max_hz=36_000.0)
+
+
 def test_cli_simulate_vac_zero_is_steady_at_once():
     # was 'not-converged' after 5000 periods: the static equilibrium is the steady result
     import json
