@@ -24,9 +24,9 @@ class ParameterError(UsageError):
 
 
 def field_spec(doc: str, kind: str, lo: float | None = None, lo_open: bool = True,
-               hi: float | None = None) -> dict[str, Any]:
+               hi: float | None = None, hi_open: bool = False) -> dict[str, Any]:
     """Field metadata: description, kind ('float' or 'bool'), allowed range (lo, hi)."""
-    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi}
+    return {"doc": doc, "kind": kind, "lo": lo, "lo_open": lo_open, "hi": hi, "hi_open": hi_open}
 
 
 def range_text(meta: dict[str, Any]) -> str:
@@ -35,7 +35,8 @@ def range_text(meta: dict[str, Any]) -> str:
     if lo is None and hi is None:
         return "any finite value"
     left = "(" if meta["lo_open"] else "["
-    return f"{left}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'})"
+    right = ")" if hi is None or meta.get("hi_open") else "]"
+    return f"{left}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}{right}"
 
 
 def check_field(f: dataclasses.Field, value: Any) -> None:
@@ -50,7 +51,8 @@ def check_field(f: dataclasses.Field, value: Any) -> None:
     if not math.isfinite(value):
         raise ParameterError(f"{f.name} = {value!r}: must be finite ({range_text(meta)})")
     lo, hi = meta["lo"], meta["hi"]
-    if (lo is not None and (value <= lo if meta["lo_open"] else value < lo)) or (hi is not None and value > hi):
+    if (lo is not None and (value <= lo if meta["lo_open"] else value < lo)) or (
+            hi is not None and (value >= hi if meta.get("hi_open") else value > hi)):
         raise ParameterError(f"{f.name} = {value!r}: out of range, allowed {range_text(meta)}")
 
 
@@ -151,6 +153,8 @@ class Device(DeviceGeometry):
     eccentricity_m: float = field(default=25e-6, metadata=_S("beam end to tip-body CoM distance e", "float", 0.0,
                                                              lo_open=False))
     youngs_modulus_pa: float = field(default=160e9, metadata=_S("Young's modulus E", "float", 0.0))
+    poissons_ratio: float = field(default=0.22, metadata=_S("Poisson's ratio nu (isotropic stand-in for silicon; "
+                                                            "the 3D solid only)", "float", -1.0, hi=0.5, hi_open=True))
     density_kg_m3: float = field(default=2330.0, metadata=_S("density rho", "float", 0.0))
     permittivity_f_m: float = field(default=8.854e-12, metadata=_S("permittivity eps0", "float", 0.0))
     quality_factor: float = field(default=200.0, metadata=_S("mechanical Q of each first mode", "float", 0.0))

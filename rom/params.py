@@ -89,9 +89,12 @@ class DeviceParams(Device):
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields in their historical order; ``v_dc_drive_v`` (last) only when the
-        drive bias differs from v_dc_v (equal biases: exactly today's keys)."""
+        """The fields in their historical order; ``poissons_ratio`` only when not its default,
+        ``v_dc_drive_v`` (last) only when the drive bias differs from v_dc_v (equal biases,
+        default Poisson's ratio: exactly today's keys)."""
         out = {name: getattr(self, name) for name in _LEGACY_ORDER}
+        if self.poissons_ratio != _DEFAULT_POISSON:  # a key of the 3D solid only: today's keys at its default
+            out["poissons_ratio"] = self.poissons_ratio
         return out if self.equal_biases else out | {"v_dc_drive_v": self.v_dc_drive_v}
 
     def to_toml(self) -> str:
@@ -105,6 +108,7 @@ class DeviceParams(Device):
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(DeviceParams))
+_DEFAULT_POISSON = next(f.default for f in fields(Device) if f.name == "poissons_ratio")
 
 
 #: Smallest length a parameter file may give (m): below it the device is no MEMS device and the
