@@ -84,6 +84,12 @@ def test_statics_and_pull_in(fe):
     for defl in (st.sense_deflection_m, st.drive_deflection_m):
         u = defl / d.gap_m
         assert u == pytest.approx(f0 * 1.3725 / d.gap_m / (1 - u)**2, rel=3e-3)
+    # the condensed solution is the full one: K u = f(u) with the returned displacement
+    u = st.displacement
+    assert fe.com_deflection_m(u)[0] == pytest.approx(st.sense_deflection_m, rel=1e-9)
+    d_pts = np.concatenate([fe.patch_ops[p][0] @ u for p in ("sense", "drive")])
+    r = fe.K @ u - fe.patch_load(d_pts, 10.0, 10.0)
+    assert np.linalg.norm(r) <= 1e-7 * np.linalg.norm(fe.K @ u)
     pi = fe.pull_in()
     assert pi.voltage_v == pytest.approx(39.5027, rel=3e-3)
     assert pi.patch_mean_fraction == pytest.approx(1 / 3, rel=0.05)

@@ -52,7 +52,8 @@ class SolidModes:
 @dataclass(frozen=True)
 class SolidStatics:
     """Electrostatic equilibrium: CoM deflections toward each electrode (m, nan without one),
-    the largest patch deflection / g, Newton iterations and the final step / g."""
+    the largest patch deflection / g, Newton iterations, the final step / g and the displacement
+    on the free DOFs (m; None without an equilibrium)."""
 
     outcome: Outcome
     sense_deflection_m: float
@@ -61,6 +62,7 @@ class SolidStatics:
     iterations: int
     step: float
     message: str = ""
+    displacement: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -211,6 +213,13 @@ class SolidFE:
         gap = g - d
         return eps0 * v2 / (2 * gap**2), eps0 * v2 / gap**3
 
+    def patch_load(self, d: np.ndarray, vs: float, vd: float) -> np.ndarray:
+        """The generalised load B^T (w p(d)) on the free DOFs (N) for the patch-point
+        deflections d (sense points first, then drive; m)."""
+        B = sp.vstack([self.patch_ops[p][0] for p in PLANES]).tocsr()
+        _, w = self._split()
+        return B.T @ (w * self._pressure(d, vs, vd)[0])
+
     def _residual(self, z: np.ndarray, vs: float, vd: float, lam: float = 1.0):
         """R(z) = z - lam F Bc^T (w p(Bc z)), its Jacobian, the load term F Bc^T w p and p."""
         Bc, F, _ = self._flexibility()
@@ -243,7 +252,9 @@ class SolidFE:
                 if np.min(np.linalg.eigvals(J).real) <= 0.0:  # the unstable branch
                     break
                 cy, cz = CY @ (Bc.T @ (w * p))
-                return SolidStatics(Outcome.CONVERGED, float(cy), float(cz), float(np.max(d) / g), it, step)
+                u = self.solve(self.patch_load(d, vs, vd))
+                return SolidStatics(Outcome.CONVERGED, float(cy), float(cz), float(np.max(d) / g), it, step,
+                                    displacement=u)
         return SolidStatics(Outcome.NO_EQUILIBRIUM, np.nan, np.nan, np.nan, it, step,
                             message=f"no stable static equilibrium at V_s = {vs} V, V_d = {vd} V "
                                     "(Newton left the gap, stalled or reached the unstable branch)")
