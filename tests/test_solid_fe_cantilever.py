@@ -47,11 +47,24 @@ def test_slender_cantilever_matches_timoshenko_nu0():
 
 @pytest.mark.slow
 def test_slenderness_study_rates_and_400():
-    """L/h = 20 ... 400 (nu = 0, p = 6): fitted rate of the EB error 2 +- 0.02 for frequency and
+    """L/h = 20 ... 400 (nu = 0, p = 4): fitted rate of the EB error 2 +- 0.02 for frequency and
     deflection; at L/h = 400 both closed forms met to <= 1e-5."""
     s = np.array([20, 40, 80, 160, 400])
-    errs = np.array([_errors(x, 0.0, 6) for x in s])
+    errs = np.array([_errors(x, 0.0, 4) for x in s])
     for k in (0, 2):
         rate = -np.polyfit(np.log(s), np.log(np.abs(errs[:, k])), 1)[0]
         assert rate == pytest.approx(2.0, abs=0.02)
     assert np.all(np.abs(errs[-1]) <= 1e-5)
+
+
+@pytest.mark.slow
+def test_poisson_clamp_term_is_first_order():
+    """nu = 0.22 (p = 4): the solid exceeds Timoshenko by a clamp term of first order in h/L
+    (fitted rate 1 +- 0.05 over L/h = 20 ... 400: the root section's Poisson contraction is
+    held by the clamp), stiffer in frequency and in deflection."""
+    s = np.array([20, 40, 80, 160, 400])
+    errs = np.array([_errors(x, 0.22, 4) for x in s])
+    assert np.all(errs[:, 1] > 0) and np.all(errs[:, 3] < 0)
+    for k in (1, 3):
+        rate = -np.polyfit(np.log(s), np.log(np.abs(errs[:, k])), 1)[0]
+        assert rate == pytest.approx(1.0, abs=0.05)
