@@ -95,3 +95,17 @@ def test_statics_and_pull_in(fe):
     assert pi.patch_mean_fraction == pytest.approx(1 / 3, rel=0.05)
     assert fe.statics(OperatingPoint(0.999 * pi.voltage_v)).outcome is Outcome.CONVERGED
     assert fe.statics(OperatingPoint(1.001 * pi.voltage_v)).outcome is Outcome.NO_EQUILIBRIUM
+
+
+@pytest.mark.parametrize("direction", ["100", "110"])
+def test_cubic_silicon_scales_the_frequencies_by_the_axial_modulus(direction):
+    """Cubic silicon along <100>/<110>: bending is governed by the axial modulus E_x (130.13 /
+    169.10 GPa), so the first frequencies are the exact beam's times sqrt(E_x / 160 GPa), within
+    3e-3 (p = 2 discretisation, ~1e-3, plus shear and clamp terms of the anisotropic solid)."""
+    from gyroval.fem.solid.material import cubic_directional_modulus_pa, beam_frame
+    s = SolidSettings(mesh_size_m=5e-6, order=2, grading_levels=1, material="cubic", crystal_direction=direction)
+    m = SolidFE(Device(), s).modes(4)
+    ex = cubic_directional_modulus_pa(s.c11_pa, s.c12_pa, s.c44_pa, beam_frame(direction)[0])
+    exact = first_frequencies_hz(DeviceParams())
+    assert m.sense_hz == pytest.approx(exact["sense"][0] * np.sqrt(ex / 160e9), rel=3e-3)
+    assert m.drive_hz == pytest.approx(exact["drive"][0] * np.sqrt(ex / 160e9), rel=3e-3)
