@@ -95,6 +95,13 @@ def test_statics_and_pull_in(fe):
     assert pi.patch_mean_fraction == pytest.approx(1 / 3, rel=0.05)
     assert fe.statics(OperatingPoint(0.999 * pi.voltage_v)).outcome is Outcome.CONVERGED
     assert fe.statics(OperatingPoint(1.001 * pi.voltage_v)).outcome is Outcome.NO_EQUILIBRIUM
+    assert pi.sense_bias_v == pi.drive_bias_v == pi.voltage_v
+    # one electrode biased: that plane folds; the sense plane alone is the stiffer (higher V)
+    only_s = fe.pull_in(OperatingPoint(v_dc_sense_v=1.0, v_dc_drive_v=0.0))
+    only_d = fe.pull_in(OperatingPoint(v_dc_sense_v=0.0, v_dc_drive_v=1.0))
+    assert (only_s.plane, only_d.plane) == ("sense", "drive")
+    assert only_s.drive_bias_v == 0.0 and only_d.voltage_v == pytest.approx(pi.voltage_v, rel=1e-4)
+    assert only_s.voltage_v > only_d.voltage_v
 
 
 @pytest.mark.parametrize("direction", ["100", "110"])

@@ -67,13 +67,16 @@ class SolidStatics:
 
 @dataclass(frozen=True)
 class PullIn:
-    """Static pull-in along the ray of the operating point's biases: the sense bias at the fold
-    (V), the plane that folds, its mean patch deflection / g and CoM deflection (m) there."""
+    """Static pull-in along the ray of the operating point's biases: the larger bias at the fold
+    (V; the common bias for equal biases), the plane that folds, its mean patch deflection / g
+    and CoM deflection (m) there, and both electrode biases at the fold (V)."""
 
     voltage_v: float
     plane: str
     patch_mean_fraction: float
     com_deflection_m: float
+    sense_bias_v: float = float("nan")
+    drive_bias_v: float = float("nan")
 
 
 class SolidFE:
@@ -309,8 +312,10 @@ class SolidFE:
                 _, w = self._split()
                 cy, cz = lam * (CY @ (Bc.T @ (w * self._pressure(Bc @ z, ratio[0], ratio[1])[0])))
                 best_lam = lam
-                best = PullIn(voltage_v=float(np.sqrt(lam)) * ratio[0], plane=pl,
-                              patch_mean_fraction=float(res.x), com_deflection_m=float(cy if pl == "sense" else cz))
+                v = float(np.sqrt(lam))
+                best = PullIn(voltage_v=v, plane=pl, patch_mean_fraction=float(res.x),
+                              com_deflection_m=float(cy if pl == "sense" else cz),
+                              sense_bias_v=v * ratio[0], drive_bias_v=v * ratio[1])
         if best is None:
             raise NumericalFailure("solid pull-in: no plane's branch could be followed to its fold")
         return best
