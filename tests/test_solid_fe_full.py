@@ -116,3 +116,18 @@ def test_cubic_silicon_scales_the_frequencies_by_the_axial_modulus(direction):
     exact = first_frequencies_hz(DeviceParams())
     assert m.sense_hz == pytest.approx(exact["sense"][0] * np.sqrt(ex / 160e9), rel=3e-3)
     assert m.drive_hz == pytest.approx(exact["drive"][0] * np.sqrt(ex / 160e9), rel=3e-3)
+
+
+def test_export_dof_maps(fe):
+    """The exported maps describe the DOFs: a unit y translation set on the free y vertex DOFs
+    moves the tip CoM by (1, 0) and every sense-patch point by 1 (the hierarchical basis holds a
+    constant in its vertex DOFs), to rounding (1e-12)."""
+    ex = fe.export()
+    u = np.where((ex["component"] == 1) & (ex["vertex"] >= 0), 1.0, 0.0)
+    cy, cz = fe.com_deflection_m(u)
+    assert cy == pytest.approx(1.0, abs=1e-12) and abs(cz) < 1e-12
+    np.testing.assert_allclose(ex["patch_B"]["sense"] @ u, 1.0, atol=1e-12)
+    np.testing.assert_allclose(ex["patch_B"]["drive"] @ u, 0.0, atol=1e-12)
+    clamp_x = ex["vertex_xyz_m"][ex["vertex"][ex["vertex"] >= 0], 0]
+    assert clamp_x.min() > 0.0  # no free vertex DOF on the clamped face x = 0
+    assert ex["K"].shape == ex["M"].shape == (ex["free_dofs"].size,) * 2

@@ -323,8 +323,15 @@ class SolidFE:
     # --- export --------------------------------------------------------------------------
     def export(self) -> dict:
         """K, M (scipy CSR, free DOFs), the patch operators (B: points x free DOFs, w: weights,
-        m^2), the CoM functionals, the free-DOF indices into NGSolve's numbering and the
-        patch points' count per plane (what a reduced basis is built from)."""
+        m^2), the CoM functionals, the free-DOF indices into NGSolve's numbering, each free
+        DOF's displacement component (0, 1, 2 = x, y, z) and mesh vertex (-1: a higher-order
+        DOF) and the vertex coordinates (what a reduced basis is built from)."""
+        # VectorH1 numbering: three component blocks of ndof/3, each starting with the mesh's
+        # vertices in mesh.vertices order (hierarchical basis: the vertex DOFs are nodal values)
+        nb, nv = self.fes.ndof // 3, self.mesh.nv
+        comp, local = self.free_dofs // nb, self.free_dofs % nb
+        xyz = np.array([v.point for v in self.mesh.vertices])
         return {"K": self.K, "M": self.M, "com": self.com, "free_dofs": self.free_dofs,
+                "component": comp, "vertex": np.where(local < nv, local, -1), "vertex_xyz_m": xyz,
                 "patch_B": {p: self.patch_ops[p][0] for p in PLANES},
                 "patch_w": {p: self.patch_ops[p][1] for p in PLANES}, "ndof": self.fes.ndof}
