@@ -1,0 +1,216 @@
+"""One drive period of the reduced solid in exudyn, the map whose fixed point is a periodic
+orbit (docs/solid-model.md, "Transient and periodic orbits").
+
+The restart rule is the beam's (fem.period_map, module docstring): the map acts on
+z = (q0', v0' / w_e, h^2 w) of the modal coordinates, the start that reproduces exudyn's
+generalized-alpha step from the integrator state (q0, v0, x''0, a0) exactly. The frame
+coordinates are not part of z: they are prescribed (psi0 = Omega t), and every period starts at
+t = 0 with psi0 = 0, so the map is autonomous (the modal coordinates live in the base frame,
+which is the body's frame: no rotation of the end state is needed). A patch point reaching
+0.9 g is the outcome "pull-in", an exudyn failure "solver-failure".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import exudyn as exu
+
+from gyroval.fem import units as U
+from gyroval.fem.period_map import generalized_alpha_coefficients
+from gyroval.fem.settings import DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, Quiet
+
+from .body import SolidBody
+
+#: Newton tolerances of the map's steps (model units: uN; the modal forces are O(1e-2) uN).
+#: Modified Newton at rtol 1e-8 takes 2.0 iterations per step against 2.9 at 1e-10 and moves
+#: the period's end state by 5e-13 of its norm (measured at 1 V AC, 10 V DC): far below the
+#: orbit solver's 1e-8.
+NEWTON_RTOL = 1e-8
+NEWTON_ATOL = 1e-12
+
+
+@dataclass(frozen=True)
+class SolidMapValue:
+    """One period: ``state`` z (3 n,) or None; ``extrema`` p_max, p_min, q_max, q_min, CoM y
+    max/min, CoM z max/min (/ g), shape (8,); ``modal`` (q, v) at the period end (model
+    units); ``outcome`` "ok", "pull-in" or "solver-failure"."""
+
+    state: np.ndarray | None
+    extrema: np.ndarray
+    outcome: str
+    modal: tuple[np.ndarray, np.ndarray] | None = None
+    message: str = ""
+    wall_s: float = 0.0
+
+
+def dynamic_settings(step: float, n_steps: int, full_newton: bool = False) -> exu.SimulationSettings:
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.startTime, ti.numberOfSteps, ti.endTime = 0.0, int(n_steps), n_steps * step
+    ti.verboseMode = 0
+    ti.adaptiveStep = False
+    ti.generalizedAlpha.spectralRadius = SPECTRAL_RADIUS
+    ti.generalizedAlpha.computeInitialAccelerations = False
+    ti.generalizedAlpha.resetAccelerations = False
+    ti.newton.relativeTolerance = NEWTON_RTOL
+    ti.newton.absoluteTolerance = NEWTON_ATOL
+    ti.newton.useModifiedNewton = not full_newton
+    ti.newton.modifiedNewtonContractivity = 0.01
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenDense
+    ss.solution.file.write = False
+    ss.solution.sensors.active = False
+    ss.show.computationTime = False
+    return ss
+
+
+def extreme_points(points: np.ndarray) -> np.ndarray:
+    """Indices of the quadrature points extreme in each coordinate (where a tilted flat patch
+    comes closest to its electrode)."""
+    return np.unique(np.concatenate([np.argmax(points, axis=0), np.argmin(points, axis=0)]))
+
+
+def refined_extrema(samples: np.ndarray) -> np.ndarray:
+    """[max, min] per channel (flat, 2 k) of samples (N, k), each refined by the vertex of the
+    parabola through the extreme sample and its neighbours (fem.observe.PeriodExtrema's rule)."""
+    if len(samples) == 0:
+        return np.full(2 * samples.shape[1] if samples.ndim == 2 else 8, math.nan)
+    out = np.empty((samples.shape[1], 2))
+    for j, pick in enumerate((np.argmax, np.argmin)):
+        i = pick(samples, axis=0)
+        cols = np.arange(samples.shape[1])
+        best = samples[i, cols]
+        inner = (i > 0) & (i < len(samples) - 1)
+        a = samples[np.clip(i - 1, 0, None), cols]
+        c = samples[np.clip(i + 1, None, len(samples) - 1), cols]
+        curv = a - 2.0 * best + c
+        ok = inner & (curv != 0.0)
+        vert = best - np.where(ok, (c - a) ** 2 / (8.0 * np.where(ok, curv, 1.0)), 0.0)
+        out[:, j] = np.maximum(best, vert) if j == 0 else np.minimum(best, vert)
+    return out.reshape(-1)
+
+
+class SolidPeriodMap:
+    """P(z) over one period of ``excitation_hz`` with ``steps_per_period`` steps of the body
+    (a SolidBody built for that drive frequency). ``evaluations`` counts periods run."""
+
+    def __init__(self, body: SolidBody, excitation_hz: float, steps_per_period: int):
+        if not (math.isfinite(excitation_hz) and excitation_hz > 0):
+            raise ValueError(f"freq_hz = {excitation_hz!r}: must be finite and > 0")
+        self.body, self.steps_per_period = body, int(steps_per_period)
+        self.excitation_hz = float(excitation_hz)
+        self.period = U.to_model(1.0 / excitation_hz, "time")
+        self.h = self.period / self.steps_per_period
+        self.w_e = 2 * math.pi / self.period
+        self.n = body.n
+        self.dim = 3 * self.n
+        self.coefficients = generalized_alpha_coefficients()
+        self.settings = dynamic_settings(self.h, self.steps_per_period)
+        self.solver = exu.MainSolverImplicitSecondOrder()
+        self.evaluations = 0
+        self._run: dict = {}
+        sd = body.mbs.systemData
+        self.n_ode2 = len(sd.GetODE2Coordinates(exu.ConfigurationType.Initial))
+        self.mi = body.modal_index
+        shapes = body.point_shapes                     # (k, 3, n), per-unit displacement
+        names = body.point_names
+        # observed channels per unit zeta: p, q (beam end), CoM y, z (/ g), then the normal
+        # displacement / g of each patch's extreme points (the pull-in measure)
+        rows = [shapes[names.index("beam_end")][1:], shapes[names.index("com")][1:]]
+        if body.load is not None:
+            rows.append(body.load.phi[extreme_points(body.load.points)])
+        self._observe = np.vstack(rows) / body.gap
+        self._sl = slice(self.mi, self.mi + self.n)
+        body.mbs.SetPostStepUserFunction(self._post_step)
+
+    @property
+    def full_newton(self) -> bool:
+        return not self.settings.timeIntegration.newton.useModifiedNewton
+
+    @full_newton.setter
+    def full_newton(self, value: bool) -> None:
+        self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
+
+    # --- state <-> vector ---------------------------------------------------------------
+    def pack(self, q, v, w) -> np.ndarray:
+        return np.concatenate([q, v / self.w_e, w * self.h**2])
+
+    def unpack(self, z):
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.dim,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"period-map vector: shape {z.shape} (need ({self.dim},)) or not finite")
+        n = self.n
+        return z[:n], z[n:2 * n] * self.w_e, z[2 * n:] / self.h**2
+
+    def restart_vector(self, q0, v0, acc0, alg0) -> np.ndarray:
+        """z of the restart equivalent to the integrator state (fem.period_map)."""
+        am, af, gam, bet = self.coefficients
+        w = (af * acc0 - am * alg0) / (af - am)
+        d = alg0 - w
+        return self.pack(q0 + self.h**2 * (gam - bet - 0.5) * d, v0 + self.h * (1.0 - gam) * d, w)
+
+    def vector_from_state(self, q, v) -> np.ndarray:
+        """z of a start at modal (q, v) (model units, t = 0) with the consistent accelerations
+        exudyn computes at the start of a plain transient (x''0 = a0)."""
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        self._set_start(q, v, np.zeros(self.n))
+        ss = dynamic_settings(self.h, 1)
+        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        solver = exu.MainSolverImplicitSecondOrder()
+        sd = self.body.mbs.systemData
+        with Quiet():
+            solver.InitializeSolver(self.body.mbs, ss)
+            acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))[self.mi:self.mi + self.n]
+            solver.FinalizeSolver(self.body.mbs, ss)
+        return self.pack(q, v, acc)
+
+    # --- one period ---------------------------------------------------------------------
+    def _post_step(self, mbs, t) -> bool:
+        r = self._run
+        obs = self._observe @ mbs.systemData.GetODE2Coordinates()[self._sl]
+        r["samples"].append(obs[:4])
+        if obs[2:].max() >= DYNAMIC_PULLIN_FRACTION:
+            r["outcome"] = "pull-in"
+            return False
+        return True
+
+    def _set_start(self, q0, v0, w0) -> None:
+        sd = self.body.mbs.systemData
+        n, mi = self.n, self.mi
+        q, v, a = np.zeros(self.n_ode2), np.zeros(self.n_ode2), np.zeros(self.n_ode2)
+        q[mi:mi + n], v[mi:mi + n], a[mi:mi + n] = q0, v0, w0
+        v[self.body.rigid_index + 3] = self.body.omega_model
+        sd.SetODE2Coordinates(list(q), exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_t(list(v), exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_tt(list(a), exu.ConfigurationType.Initial)
+
+    def __call__(self, z: np.ndarray) -> SolidMapValue:
+        q0, v0, w0 = self.unpack(z)
+        self._set_start(q0, v0, w0)
+        self._run = {"samples": [], "outcome": ""}
+        t0 = time.perf_counter()
+        message = ""
+        try:
+            with Quiet():
+                ok = self.solver.SolveSystem(self.body.mbs, self.settings)
+        except exu.ExudynError as exc:
+            ok, message = False, (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        self.evaluations += 1
+        wall = time.perf_counter() - t0
+        s = np.array(self._run["samples"])
+        extrema = refined_extrema(s)
+        sd = self.body.mbs.systemData
+        t_end = sd.GetTime()
+        done = ok and not self._run["outcome"] and abs(t_end - self.period) <= 1e-6 * self.h
+        if not done:
+            outcome = self._run["outcome"] or "solver-failure"
+            return SolidMapValue(None, extrema, outcome, None, message or "period not completed", wall)
+        sl = slice(self.mi, self.mi + self.n)
+        q1 = np.array(sd.GetODE2Coordinates())[sl]
+        v1 = np.array(sd.GetODE2Coordinates_t())[sl]
+        a1 = np.array(sd.GetODE2Coordinates_tt())[sl]
+        g1 = np.array(self.solver.GetAAlgorithmic())[sl]
+        return SolidMapValue(self.restart_vector(q1, v1, a1, g1), extrema, "ok", (q1, v1), "", wall)
