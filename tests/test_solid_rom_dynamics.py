@@ -1,0 +1,121 @@
+"""Dynamics of the reduced solid in exudyn (fem/solid/body.py, period_map.py, dynamics.py,
+protocol_model.py; docs/solid-model.md): modal damping gives every reduced mode the device's
+Q, the one-period map restarts exactly, a small-drive periodic orbit equals the harmonic
+response of the reduced linearisation, and the protocol's results carry the beam model's keys."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gyroval.rom.device import Device, OperatingPoint
+from gyroval.fem.solid.settings import SolidSettings
+
+ngs = pytest.importorskip("ngsolve")
+
+from gyroval.fem.solid.body import SolidBody, modal_damping  # noqa: E402
+from gyroval.fem.solid.dynamics import orbit, start_vector  # noqa: E402
+from gyroval.fem.solid.geometry import PATCHES  # noqa: E402
+from gyroval.fem.solid.protocol_model import SolidProtocolModel  # noqa: E402
+
+DEVICE = Device()
+SETTINGS = SolidSettings(mesh_size_m=5e-6, order=2, grading_levels=0, solid_modes=2)
+
+
+@pytest.fixture(scope="module")
+def model():
+    m = SolidProtocolModel(DEVICE, SETTINGS, steps_per_period=300)
+    m.basis  # noqa: B018  build once
+    return m
+
+
+def test_modal_damping_gives_every_mode_q(model):
+    """(S2): the damped reduced system's eigenvalues -sigma +- i w_d have Q = w_n / (2 sigma)
+    = 200 for every mode to round-off (1e-9), and exudyn's linearised damping of the body at
+    Omega = 0 is that matrix (1e-12)."""
+    import exudyn as exu
+
+    b = model.basis
+    d = modal_damping(b.stiffness, b.mass, DEVICE.quality_factor)
+    n = b.size
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(b.mass, b.stiffness), -np.linalg.solve(b.mass, d)]])
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 0]
+    q = np.abs(lam) / (-2 * lam.real)
+    np.testing.assert_allclose(q, DEVICE.quality_factor, rtol=1e-9)
+    body = SolidBody(b, PATCHES, DEVICE.gap_m, DEVICE.permittivity_f_m, DEVICE.quality_factor, 0.0, 0.0, 0.0,
+                     electrostatics=False)
+    _, _, dx = (np.asarray(x) for x in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
+    s = slice(body.modal_index, body.modal_index + n)
+    np.testing.assert_allclose(dx[s, s], body.damping_model, rtol=0, atol=1e-12 * np.abs(body.damping_model).max())
+
+
+def test_period_map_restart_equals_a_continuous_run(model):
+    """Two one-period evaluations from z equal one continuous two-period exudyn run from z
+    (the beam map's restart rule, fem.period_map): 1e-9 of each block (Newton tolerance)."""
+    from gyroval.fem.solid.dynamics import SolidState
+
+    op = OperatingPoint(10.0, v_ac_v=1.0)
+    fmap = model._map(op, 34700.0)
+    z0 = start_vector(fmap, SolidState(tuple(np.full(fmap.n, 1e-8)), tuple(np.zeros(fmap.n))))
+    z2 = fmap(fmap(z0).state).state
+    fmap._set_start(*fmap.unpack(z0))
+    fmap._run = {"samples": [], "outcome": ""}
+    ti = fmap.settings.timeIntegration
+    ti.numberOfSteps, ti.endTime = 2 * fmap.steps_per_period, 2 * fmap.steps_per_period * fmap.h
+    fmap.solver.SolveSystem(fmap.body.mbs, fmap.settings)
+    sd, sl = fmap.body.mbs.systemData, fmap._sl
+    zc = fmap.restart_vector(np.array(sd.GetODE2Coordinates())[sl], np.array(sd.GetODE2Coordinates_t())[sl],
+                             np.array(sd.GetODE2Coordinates_tt())[sl], np.array(fmap.solver.GetAAlgorithmic())[sl])
+    n = fmap.n
+    for k in range(3):
+        blk = slice(k * n, (k + 1) * n)
+        assert np.linalg.norm(zc[blk] - z2[blk]) <= 1e-9 * np.linalg.norm(z2[blk])
+
+
+def test_small_drive_orbit_equals_the_harmonic_response(model):
+    """At v_ac = 1e-4 V, Omega = 0 the converged orbit's drive amplitude (q_max - q_min)/2
+    equals |(K_t - w^2 M + i w D)^-1 F| at the beam end (K_t the reduced tangent about the
+    10 V static state, F the first harmonic 2 V_DC v_ac of the drive patch's pressure on the
+    modal coordinates), at 0.99 of the drive resonance: 1e-5 (the orbit's extrema refinement
+    and the period correction; the nonlinear terms are O(v_ac / V_DC) = 1e-5 smaller)."""
+    from gyroval.fem.solid.statics import equilibrium
+
+    op = OperatingPoint(10.0, v_ac_v=1e-4, omega_rad_s=0.0)
+    b = model.basis
+    f_drive = model.frequencies(op).drive_hz
+    freq = 0.99 * f_drive
+    fmap = model._map(op, freq)
+    st = equilibrium(b, PATCHES, DEVICE.gap_m, DEVICE.permittivity_f_m, 10.0, 10.0)
+    from gyroval.fem.solid.dynamics import SolidState
+
+    res = orbit(fmap, start_vector(fmap, SolidState(tuple(st.zeta), tuple(np.zeros(b.size)))), 1e-10, 120)
+    assert res.outcome == "converged"
+    amp = 0.5 * (res.extrema[2] - res.extrema[3]) * DEVICE.gap_m
+    # harmonic response of the reduced linearisation (SI)
+    name = PATCHES["drive"]
+    phi, w = b.patch_shapes[name], b.patches[name].weights_m2
+    gap = DEVICE.gap_m - phi @ st.zeta
+    f1 = phi.T @ (DEVICE.permittivity_f_m * w * 10.0 * 1e-4 / gap**2)     # d/dV of eps0 w V^2/(2 gap^2) x v_ac
+    om = 2 * math.pi * freq
+    d = modal_damping(b.stiffness, b.mass, DEVICE.quality_factor)
+    x = np.linalg.solve(st.tangent - om**2 * b.mass + 1j * om * d, f1)
+    amp_h = abs((b.points["beam_end"] @ x)[2])
+    assert amp == pytest.approx(amp_h, rel=1e-5)
+
+
+def test_protocol_results_carry_the_beam_keys(model):
+    """statics / frequencies details hold the beam model's keys plus the settings echo; the
+    frequencies at Omega = 0 are the reduced eigen solve's and the gyroscopic pair at 100 rad/s
+    splits around them (sense below drive, as the ROM)."""
+    op = OperatingPoint(10.0)
+    st = model.statics(op, pullin=False)
+    for key in ("pullin_voltage_v", "pullin_bracket_v", "v_dc_v", "has_equilibrium", "sense_deflection_m",
+                "drive_deflection_m", "message", "model", "has_pullin", "pullin_message", "settings", "order",
+                "mesh_size_m", "solid_modes"):
+        assert key in st.details
+    assert st.details["model"] == "solid" and st.details["settings"]["solid_modes"] == 2
+    f0 = model.frequencies(op.replace(omega_rad_s=0.0))
+    f1 = model.frequencies(op)
+    assert f1.sense_hz < f0.sense_hz < f0.drive_hz < f1.drive_hz
+    assert f1.details["method"].startswith("eigen of the linearised floating frame")
