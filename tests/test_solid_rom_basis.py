@@ -93,7 +93,9 @@ def _full_static_and_frequencies(mesh, v):
         gfu.vec.data -= du
         if ngs.Norm(du) < 1e-12 * d.gap_m:
             break
-    com = np.array(gfu(mesh(d.beam_length_m + d.eccentricity_m, 0.0, 0.0)))
+    tip = mesh.Materials("tip")
+    com = np.array([ngs.Integrate(gfu[k], mesh, definedon=tip) for k in range(3)]) / ngs.Integrate(1.0, mesh,
+                                                                                                   definedon=tip)
     a.AssembleLinearization(gfu.vec)
     m = ngs.BilinearForm(d.density_kg_m3 * ngs.InnerProduct(fes.TrialFunction(), fes.TestFunction()) * ngs.dx)
     m.Assemble()
@@ -106,15 +108,21 @@ def _full_static_and_frequencies(mesh, v):
 
 def test_reduced_statics_and_frequencies_at_10v_equal_the_full_solid(mesh, basis):
     """At V_DC = 10 V on both electrodes the reduced model (4 clamped + 2 static modes, eq. S4)
-    and the full solid under the same pressure agree: CoM deflections to 1e-7 (measured
-    2-4e-9: the two surface quadratures and Newton tolerances), first frequencies about the
-    static state to 1e-7 (the target; measured 4e-10 / 9e-10)."""
+    and the full solid under the same pressure agree: CoM (tip-mean) deflections to 1e-7
+    against an NGSolve Newton solve and against fem.solid.full.SolidFE.statics (the surface
+    quadratures and Newton tolerances differ), first frequencies about the static state to
+    1e-7 (the target)."""
     import scipy.linalg as sl
 
     com, f_full = _full_static_and_frequencies(mesh, 10.0)
     st = equilibrium(basis, PATCHES, DEVICE.gap_m, DEVICE.permittivity_f_m, 10.0, 10.0)
     assert st.stable
     np.testing.assert_allclose(st.com_m[1:], com[1:], rtol=1e-7)
+    from gyroval.fem.solid.full import SolidFE
+    from gyroval.rom.device import OperatingPoint
+
+    fe = SolidFE(DEVICE, SETTINGS, mesh=mesh).statics(OperatingPoint(10.0))
+    np.testing.assert_allclose(st.com_m[1:], [fe.sense_deflection_m, fe.drive_deflection_m], rtol=1e-7)
     w2 = sl.eigh(st.tangent, basis.mass, eigvals_only=True)[:2]
     np.testing.assert_allclose(np.sqrt(w2) / (2 * math.pi), f_full, rtol=1e-7)
 
@@ -177,7 +185,7 @@ def test_exudyn_floating_frame_equals_the_rotating_frame_equations(mesh, basis):
     assert fes.ndof == basis.psi.shape[0]
     from gyroval.fem.solid.reduced import assemble
 
-    _, mass = assemble(fes.mesh, fes, stiffness_voigt(DEVICE, SETTINGS), DEVICE.density_kg_m3)
+    _, mass, _ = assemble(fes.mesh, fes, stiffness_voigt(DEVICE, SETTINGS), DEVICE.density_kg_m3)
     psi = basis.psi
     w_psi = -om * cross_columns(fes, psi)[:, 0::3]            # (Omega e_x) x psi
     ww_psi = -om * cross_columns(fes, w_psi)[:, 0::3]

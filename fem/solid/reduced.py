@@ -80,20 +80,69 @@ def patch_quadrature(mesh, region: str, normal, order: int = 6) -> PatchQuadratu
     return PatchQuadrature(region, np.concatenate(pts), np.concatenate(wts), n / np.linalg.norm(n))
 
 
-def assemble(mesh, fes, stiffness_voigt: np.ndarray, density_kg_m3: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """(K, M) of linear elasticity on ``fes`` (SI, all dofs): int gamma(v)^T C gamma(u) dx and
-    int rho u.v dx (material.energy_density); copies of NGSolve's matrices."""
+def assemble(mesh, fes, stiffness_voigt: np.ndarray, density_kg_m3: float):
+    """(K, M, solve) of linear elasticity on ``fes`` (SI): K, M copies of NGSolve's matrices on
+    all dofs (int gamma(v)^T C gamma(u) dx, int rho u.v dx; fem.solid.material), ``solve(rhs)``
+    K_ff^-1 rhs on the free dofs by NGSolve's sparse Cholesky with one refinement step (as
+    fem.solid.full.SolidFE.solve)."""
     import ngsolve as ngs
 
     from .material import energy_density
 
     u, v = fes.TnT()
-    a = ngs.BilinearForm(energy_density(stiffness_voigt, u, v) * ngs.dx)
-    m = ngs.BilinearForm(float(density_kg_m3) * ngs.InnerProduct(u, v) * ngs.dx)
+    a = ngs.BilinearForm(fes, symmetric=True)
+    a += energy_density(stiffness_voigt, u, v) * ngs.dx
+    m = ngs.BilinearForm(fes, symmetric=True)
+    m += float(density_kg_m3) * ngs.InnerProduct(u, v) * ngs.dx
     with ngs.TaskManager():
         a.Assemble()
         m.Assemble()
-    return sp.csr_matrix(a.mat.CSR(), copy=True), sp.csr_matrix(m.mat.CSR(), copy=True)
+    k_full = _symmetric_csr(a.mat, fes.ndof)
+    m_full = _symmetric_csr(m.mat, fes.ndof)
+    inv = a.mat.Inverse(fes.FreeDofs(), inverse="sparsecholesky")
+    idx = np.flatnonzero(_free_mask(fes))
+    kff = k_full[idx][:, idx].tocsr()
+    x, y = a.mat.CreateColVector(), a.mat.CreateColVector()
+
+    def chol(rhs):
+        full = np.zeros(fes.ndof)
+        full[idx] = rhs
+        x.FV().NumPy()[:] = full
+        y.data = inv * x
+        return y.FV().NumPy()[idx].copy()
+
+    def solve(rhs):
+        sol = chol(rhs)
+        return sol + chol(rhs - kff @ sol)
+
+    solve.keep = (a, m, inv, x, y)   # the NGSolve objects must outlive the function
+    return k_full, m_full, solve
+
+
+def _symmetric_csr(mat, n: int) -> sp.csr_matrix:
+    """A full scipy CSR copy of an NGSolve matrix assembled with symmetric=True (stored as its
+    lower triangle): L + L^T - diag."""
+    low = sp.csr_matrix(mat.CSR(), shape=(n, n), copy=True)
+    if sp.triu(low, 1).nnz:        # stored in full
+        return low
+    return (low + low.T - sp.diags(low.diagonal())).tocsr()
+
+
+def tip_mean_rows(mesh, fes, density_kg_m3: float) -> np.ndarray:
+    """(3, ndof): the tip body's mass-weighted mean displacement (x, y, z), its CoM's motion
+    (the definition of fem.solid.full.SolidFE.com)."""
+    import ngsolve as ngs
+
+    v = fes.TestFunction()
+    tip = mesh.Materials("tip")
+    mass = density_kg_m3 * ngs.Integrate(1.0, mesh, definedon=tip)
+    rows = []
+    for axis in range(3):
+        lf = ngs.LinearForm(fes)
+        lf += density_kg_m3 / mass * v[axis] * ngs.dx(definedon=tip)
+        lf.Assemble()
+        rows.append(lf.vec.FV().NumPy().copy())
+    return np.array(rows)
 
 
 def field_values(mesh, fes, vectors: np.ndarray, points_m: np.ndarray) -> np.ndarray:
@@ -190,21 +239,27 @@ def _free_mask(fes) -> np.ndarray:
 
 def reduced_basis(mesh, fes, stiffness: sp.spmatrix, mass: sp.spmatrix, n_modes: int,
                   patches: list[PatchQuadrature], points_m: dict[str, tuple[float, float, float]] | None = None,
-                  static_modes: bool = True) -> ReducedBasis:
+                  static_modes: bool = True, solve=None, functionals: dict[str, np.ndarray] | None = None
+                  ) -> ReducedBasis:
     """The basis of the module docstring from the full-solid K, M (SI, all dofs of ``fes``;
-    the free dofs are fes.FreeDofs(), the clamp its Dirichlet set)."""
+    the free dofs are fes.FreeDofs(), the clamp its Dirichlet set). ``solve``: K_ff^-1 on the
+    free dofs (default: scipy's sparse LU); ``functionals``: named (3, ndof) displacement
+    functionals (e.g. the tip's mean, tip_mean_rows) reported in ``points`` beside the
+    point evaluations of ``points_m``."""
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise ValueError(f"solid_modes = {n_modes!r}: must be an integer >= 1")
     free = _free_mask(fes)
     idx = np.flatnonzero(free)
     kff = sp.csc_matrix(stiffness)[idx][:, idx]
     mff = sp.csr_matrix(mass)[idx][:, idx]
-    lu = sla.splu(kff)
-    op = sla.LinearOperator(kff.shape, matvec=lu.solve, dtype=float)
+    if solve is None:
+        solve = sla.splu(kff).solve
+    op = sla.LinearOperator(kff.shape, matvec=solve, dtype=float)
     w2, vec = sla.eigsh(kff, k=int(n_modes), M=mff, sigma=0.0, OPinv=op, which="LM", tol=0.0)
     order = np.argsort(w2)
-    w2, vec = w2[order], vec[:, order]
+    vec = vec[:, order]
     kv = kff @ vec
+    w2 = np.einsum("ij,ij->j", vec, kv) / np.einsum("ij,ij->j", vec, mff @ vec)   # Rayleigh quotients
     resid = float(np.max(np.linalg.norm(kv - (mff @ vec) * w2, axis=0) / np.linalg.norm(kv, axis=0)))
     cols = [vec[:, j] for j in range(vec.shape[1])]
     dropped = []
@@ -216,7 +271,7 @@ def reduced_basis(mesh, fes, stiffness: sp.spmatrix, mass: sp.spmatrix, n_modes:
             lf = ngs.LinearForm(fes)
             lf += ngs.InnerProduct(ngs.CF(tuple(pq.normal)), v) * ngs.ds(pq.name)
             lf.Assemble()
-            s = lu.solve(lf.vec.FV().NumPy()[idx].copy())
+            s = solve(lf.vec.FV().NumPy()[idx].copy())
             norm0 = math.sqrt(s @ (mff @ s))
             for _ in range(2):                        # M-Gram-Schmidt, twice (round-off)
                 for c in cols:
@@ -240,6 +295,8 @@ def reduced_basis(mesh, fes, stiffness: sp.spmatrix, mass: sp.spmatrix, n_modes:
     pts = {}
     for name, p in (points_m or {}).items():
         pts[name] = field_values(mesh, fes, psi, np.array([p], dtype=float))[0]
+    for name, rows in (functionals or {}).items():
+        pts[name] = rows @ psi
     inv = ffrf_invariants(fes, mass, psi)
     return ReducedBasis(int(n_modes), psi, np.sqrt(w2) / (2 * math.pi), kr, mr, {p.name: p for p in patches},
                         shapes, pts, inv, tuple(dropped), resid,
@@ -247,7 +304,8 @@ def reduced_basis(mesh, fes, stiffness: sp.spmatrix, mass: sp.spmatrix, n_modes:
                          "point_positions_m": {k: tuple(map(float, p)) for k, p in (points_m or {}).items()}})
 
 
-#: named output points of the reduced solid: the beam end and the tip-body CoM on the axis
+#: named outputs of the reduced solid: the beam end's centre (a point) and the tip-body CoM
+#: (the tip's mass-weighted mean displacement, as fem.solid.full)
 POINTS = ("beam_end", "com")
 #: quadrature order on the electrode patches (triangle rule; the pressure is smooth on a patch)
 PATCH_ORDER = 6
@@ -265,10 +323,12 @@ def device_basis(device, settings, mesh=None) -> ReducedBasis:
     lay = solid_layout(device, settings)
     mesh = mesh if mesh is not None else solid_mesh(device, settings)
     fes = ngs.VectorH1(mesh, order=settings.order, dirichlet="clamp")
-    k, m = assemble(mesh, fes, stiffness_voigt(device, settings), device.density_kg_m3)
+    k, m, solve = assemble(mesh, fes, stiffness_voigt(device, settings), device.density_kg_m3)
     patches = [patch_quadrature(mesh, PATCHES["sense"], (0.0, 1.0, 0.0), PATCH_ORDER),
                patch_quadrature(mesh, PATCHES["drive"], (0.0, 0.0, 1.0), PATCH_ORDER)]
-    points = {"beam_end": (lay.beam_end_x_m, 0.0, 0.0), "com": (lay.com_x_m, 0.0, 0.0)}
-    basis = reduced_basis(mesh, fes, k, m, settings.solid_modes, patches, points)
+    points = {"beam_end": (lay.beam_end_x_m, 0.0, 0.0)}
+    basis = reduced_basis(mesh, fes, k, m, settings.solid_modes, patches, points, solve=solve,
+                          functionals={"com": tip_mean_rows(mesh, fes, device.density_kg_m3)})
+    basis.info["point_positions_m"]["com"] = (lay.com_x_m, 0.0, 0.0)
     basis.info.update({"mesh_elements": int(mesh.ne), "order": int(settings.order)})
     return basis
