@@ -152,7 +152,8 @@ def test_rigid_untilted_patch_force_equals_the_rom_force(basis):
 def test_real_patch_force_against_the_rom_force_at_10v(basis):
     """On the real static state at 10 V the patch is neither rigid nor untilted: the solid's
     resultant differs from the ROM's force at the CoM gap by the patch's bending and tilt
-    (second order in the gap variation over the patch), here below 1e-4."""
+    (second order in the gap variation over the patch: u_n varies by 1.1e-3 g over it), measured
+    +3.2e-7 (sense) and +1.8e-7 (drive); bound 2e-6."""
     d = DEVICE
     st = equilibrium(basis, PATCHES, d.gap_m, d.permittivity_f_m, 10.0, 10.0)
     for role, name in PATCHES.items():
@@ -163,7 +164,7 @@ def test_real_patch_force_against_the_rom_force_at_10v(basis):
         f_solid = load.point_forces(st.zeta, 0.0).sum()
         u_com = st.com_m[1 if role == "sense" else 2]
         f_rom = d.permittivity_f_m * d.electrode_area_m2 * 100.0 / (2 * (d.gap_m - u_com) ** 2)
-        assert abs(f_solid / f_rom - 1) < 1e-4
+        assert abs(f_solid / f_rom - 1) < 2e-6
 
 
 def test_exudyn_floating_frame_equals_the_rotating_frame_equations(mesh, basis):
