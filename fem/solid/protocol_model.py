@@ -248,5 +248,10 @@ class SolidProtocolModel:
         return orbit_from_summary(summary, details, end)
 
     def frequency_response(self, op: OperatingPoint, options=None):
-        """Not provided by the solid model yet: UsageError naming the option."""
-        raise UsageError("--model solid: frequency_response (gyroval frc) is not available for the solid model")
+        """The solid's FRC at op by Newton-Picard continuation of its orbits on this mesh and
+        step (fem.solid.frc) over ``options``' range (a rom.frc.FrcOptions; default the ROM's
+        +-3 %), started from the ROM's lower orbit at equal detuning: a FrcCurve."""
+        from .frc import solid_frequency_response
+
+        return solid_frequency_response(self, op, getattr(options, "freq_min_hz", None),
+                                        getattr(options, "freq_max_hz", None))
