@@ -119,3 +119,23 @@ def test_protocol_results_carry_the_beam_keys(model):
     f1 = model.frequencies(op)
     assert f1.sense_hz < f0.sense_hz < f0.drive_hz < f1.drive_hz
     assert f1.details["method"].startswith("eigen of the linearised floating frame")
+
+
+def test_transient_from_a_converged_orbit_stays_on_it(model):
+    """The protocol's transient started at a converged orbit's end state (SolidState) is steady
+    and its last period's extrema are the orbit's to 1e-6 of the drive amplitude: a SolidState
+    holds positions and velocities only, the restart recomputes consistent accelerations instead
+    of the integrator's algorithmic ones (as the beam's FemState hand-off), a perturbation of
+    ~2e-7 of the amplitude at 300 steps per period (measured); its final state is a SolidState."""
+    from gyroval.fem.solid.dynamics import SolidState
+
+    op = OperatingPoint(10.0, v_ac_v=0.1)
+    orb = model.periodic_orbit(op, 34800.0, "rest", initial=SolidState(tuple(np.zeros(model.basis.size)),
+                                                                        tuple(np.zeros(model.basis.size))),
+                               tol=1e-10, max_periods=200)
+    assert orb.outcome.value == "converged"
+    tr = model.transient(op, 34800.0, initial=orb.state, min_periods=6, steady_rtol=1e-7)
+    assert tr.outcome.value == "steady" and isinstance(tr.final_state, SolidState)
+    amp = orb.q_max - orb.q_min
+    for a, b in ((tr.q_max, orb.q_max), (tr.q_min, orb.q_min), (tr.p_max, orb.p_max), (tr.p_min, orb.p_min)):
+        assert abs(a - b) <= 1e-6 * amp
