@@ -73,8 +73,8 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: s
     (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
     over calls (default: a new one). The FEM's converged state is returned as ``fem_state`` (the
-    period end state after one more period from the fixed point; None unless converged, or with
-    ``end_state`` False, which saves that period). ``initial``: the FEM's start state instead of
+    period end state P(z) of the fixed point z, from the solver's last map evaluation: no extra
+    period; None unless converged or with ``end_state`` False). ``initial``: the FEM's start state instead of
     ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     if model not in ("fem", "rom"):
@@ -95,9 +95,11 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: s
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
     if res.outcome == "converged" and end_state:
-        fem_state = fmap(res.state).fem_state
+        fem_state = res.map_value.fem_state
     outcome = solver_outcome(res.outcome)
     wall = time.perf_counter() - t0
+    newton = periods - res.multiplier_periods
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
                         float(res.residual), periods, res.newton_steps, wall, start, n_el,
-                        res.message, fem_state, int(res.newton_periods), restarted)
+                        res.message, fem_state, int(newton), restarted, None, int(res.multiplier_periods),
+                        int(fmap.evaluations - periods), bool(res.multipliers_converged))

@@ -140,6 +140,8 @@ class Orbit:
     full_newton: bool = False    # the FEM solve was finished on the full-Newton map (fem.orbit.solve_fem_orbit)
     #: the orbit's state at a period start (ROM: x (4N,); FEM: FemState; None if not asked / not converged)
     state: Any = field(default=None, repr=False)
+    multiplier_periods: int = 0  # period-map evaluations refining the multipliers (0: the Newton steps' Krylov data)
+    other_periods: int = 0       # any other period-map evaluations of the solve
 
 
 @runtime_checkable
@@ -182,7 +184,8 @@ def orbit_from_summary(res, details: dict[str, Any], state: Any = None) -> Orbit
     """An Orbit from an OrbitSummary (rom.orbit: the result type of both models' orbit solves)."""
     return Orbit(outcome_of(res.outcome), res.freq_hz, res.p_max, res.p_min, res.q_max, res.q_min, res.stable,
                  res.multipliers, res.residual, res.periods_integrated, res.wall_s, res.message, details,
-                 res.newton_steps, res.newton_periods, res.full_newton, state)
+                 res.newton_steps, res.newton_periods, res.full_newton, state, res.multiplier_periods,
+                 res.other_periods)
 
 
 def orbit_details(res) -> dict[str, Any]:
@@ -191,7 +194,9 @@ def orbit_details(res) -> dict[str, Any]:
             "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
             "stable": res.stable, "multipliers": [[float(m.real), float(m.imag)] for m in res.multipliers],
             "residual": res.residual, "periods_integrated": res.periods_integrated,
-            "newton_steps": res.newton_steps, "wall_s": res.wall_s, "message": res.message}
+            "newton_steps": res.newton_steps, "wall_s": res.wall_s, "message": res.message,
+            "newton_periods": res.newton_periods, "multiplier_periods": res.multiplier_periods,
+            "other_periods": res.other_periods, "multipliers_converged": res.multipliers_converged}
 
 
 class RomModel:

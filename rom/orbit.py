@@ -60,6 +60,9 @@ class OrbitSummary:
     newton_periods: int = 0        # period-map evaluations of the Newton iterations (the rest: multipliers)
     full_newton: bool = False      # finished on the FEM's full-Newton map (fem.orbit.solve_fem_orbit)
     state: np.ndarray | None = field(default=None, repr=False)  # the ROM's converged x (4N,)
+    multiplier_periods: int = 0    # period-map evaluations spent on refining the multipliers (newton_krylov)
+    other_periods: int = 0         # any other period-map evaluations of the solve (e.g. an end state)
+    multipliers_converged: bool = False   # every multiplier's Ritz residual <= newton_krylov.RITZ_TOL
 
     @property
     def stable(self) -> bool | None:
@@ -165,7 +168,9 @@ def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, star
     return OrbitSummary("rom", float(freq_hz), v_ac, solver_outcome(res.outcome), *[float(v) for v in extrema],
                         res.multipliers, float(res.residual), res.periods_integrated, res.newton_steps, wall, start,
                         0, res.message, None, res.newton_periods, False,
-                        res.state if res.outcome == "converged" else None)
+                        res.state if res.outcome == "converged" else None, res.multiplier_periods,
+                        res.periods_integrated - res.newton_periods - res.multiplier_periods,
+                        res.multipliers_converged)
 
 
 def finder_for(params: DeviceParams, n_modes: int, rom_orbits: RomOrbitFinder | None) -> RomOrbitFinder:

@@ -40,3 +40,24 @@ def test_finder_of_another_device_is_a_usage_error():
     finder = RomOrbitFinder(GyroscopeROM(p.replace(v_dc_v=p.v_dc_v + 1.0)))
     with pytest.raises(UsageError, match="rom_orbits"):
         periodic_orbit(p, F_STABLE, 1.0, n_elements=2, rom_orbits=finder)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("freq_hz, branch", [(34669.114, "rom-unstable"), (F_STABLE, "rom-lower")])
+def test_eight_element_orbit_at_newton_cost_against_the_rom(freq_hz, branch):
+    """The report's orbit (8 elements, 600 steps) at the two check points: residual <= 1e-8 and
+    >= 4 multipliers in <= 30 one-period integrations, the multipliers from the Newton steps'
+    Arnoldi data, the end state without an extra period. Leading multiplier against the ROM's
+    at the same point (an independent model): measured 1.1e-5 (middle branch) and 1.0e-4 (next
+    to the fold, where the multiplier moves fastest with the FEM-ROM shift of the fold, ~0.07 Hz);
+    tolerance 3e-4; the same stability label (margins 4.6e-3 and 3.7e-3)."""
+    p = DeviceParams()
+    finder = RomOrbitFinder(GyroscopeROM(p))
+    o = periodic_orbit(p, freq_hz, 1.0, n_elements=8, start=branch, rom_orbits=finder)
+    r = periodic_orbit(p, freq_hz, 1.0, model="rom", start=branch, rom_orbits=finder)
+    assert o.outcome == "converged" and o.residual <= 1e-8
+    assert o.periods_integrated <= 30 and len(o.multipliers) >= 4 and o.multipliers_converged
+    assert o.periods_integrated == o.newton_periods + o.multiplier_periods and o.other_periods == 0
+    assert isinstance(o.fem_state, FemState)
+    assert abs(o.multipliers[0]) == pytest.approx(abs(r.multipliers[0]), abs=3e-4)
+    assert o.stable is r.stable is (branch == "rom-lower")

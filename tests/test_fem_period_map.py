@@ -8,11 +8,12 @@ import pytest
 from gyroval.fem import RomState
 from gyroval.fem.orbit import periodic_orbit, rom_orbits_at, rom_state_of
 from gyroval.fem.period_map import FemPeriodMap
-from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.continuation.newton_krylov import RITZ_TOL, newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
 F_STABLE = 34681.439     # issue 10: stable orbit next to the fold at 1 V (ROM multiplier 0.9962)
+F_UNSTABLE = 34669.114   # issue 10: unstable middle-branch orbit at 1 V (ROM multiplier 1.00464)
 TOL_MULT = 1e-4
 NOISE_REL = 1e-8         # issue 10: the period map's noise must be <= 1e-8 relative
 
@@ -74,17 +75,26 @@ def test_pull_in_is_an_outcome():
     assert v.outcome == "pull-in" and v.state is None
 
 
-def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(fmap_and_start):
-    """Newton-Krylov from the ROM orbit: residual <= 1e-8; the Arnoldi multipliers against the
-    eigenvalues of the full (72 x 72) finite-difference monodromy at the orbit; the orbit against
-    the ROM's on the same branch."""
-    m, z0 = fmap_and_start
-    nk = newton_krylov_orbit(m, z0, tol=1e-9)
-    assert nk.outcome == "converged" and nk.residual <= 1e-9
-    rom = periodic_orbit(DeviceParams(), F_STABLE, 1.0, model="rom", start="rom-lower")
+@pytest.mark.parametrize("freq_hz, branch", [(F_STABLE, "rom-lower"), (F_UNSTABLE, "rom-unstable")])
+def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(freq_hz, branch):
+    """Newton-Krylov from the ROM orbit: residual <= 1e-8; the multipliers, taken from the
+    Newton steps' Arnoldi data (refined only while a Ritz residual exceeds RITZ_TOL), against
+    the eigenvalues of the full (72 x 72) central-difference monodromy at the orbit (an
+    independent computation: every coordinate direction, no Krylov space); the stability label
+    the same; the orbit against the ROM's on the same branch."""
+    p = DeviceParams()
+    rom = GyroscopeROM(p)
+    m = FemPeriodMap(p, freq_hz, v_ac_v=1.0, n_elements=2)
+    z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, freq_hz, 1.0)[branch]))
+    nk = newton_krylov_orbit(m, z0, tol=1e-8, extrema_tol=1e-5)
+    assert nk.outcome == "converged" and nk.residual <= 1e-8
+    assert nk.multipliers_converged and max(nk.ritz_residuals) <= RITZ_TOL
+    # the multipliers cost at most the refinement budget on top of Newton (measured 0 and 1)
+    assert nk.multiplier_periods <= 16 and nk.periods_integrated == nk.newton_periods + nk.multiplier_periods
+    rom_o = periodic_orbit(p, freq_hz, 1.0, model="rom", start=branch)
     # 2-element FEM vs ROM: same branch, q amplitude within 3 % (2 elements: docs/fem-model.md)
-    assert nk.extrema[2] == pytest.approx(rom.q_max, rel=0.03)
-    assert nk.stable is True and rom.stable is True
+    assert nk.extrema[2] == pytest.approx(rom_o.q_max, rel=0.03)
+    assert nk.stable is rom_o.stable is (branch == "rom-lower")
     zs = nk.state
     h = 1e-4 * np.linalg.norm(zs)
     cols = []
@@ -94,11 +104,13 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(fmap_and_st
         cols.append((m(zs + e).state - m(zs - e).state) / (2 * h))
     mu = np.linalg.eigvals(np.array(cols).T)
     mu = mu[np.argsort(-np.abs(mu))]
-    # the four first-mode multipliers, both by central differences (step 1e-4 of the state norm);
-    # tolerance: the Arnoldi values moved by 2e-5 between steps 1e-4 and 1e-5 (the real pair next
-    # to the fold is the sensitive one, docs/fem-model.md), x 5
-    for m_ar in nk.multipliers[:4]:
-        assert np.min(np.abs(mu[:6] - m_ar)) <= TOL_MULT
+    assert bool(np.max(np.abs(mu)) < 1.0) is nk.stable
+    # the six leading multipliers: forward products (step 1e-5) in the Krylov space, central ones
+    # (step 1e-4) in the full monodromy, each good to ~1e-5 (noise / step; measured differences
+    # 1e-6 .. 3.4e-5, largest for the real multiplier 0.964 next to a just-split pair): x 3
+    assert len(nk.multipliers) >= 4
+    for m_kr in nk.multipliers:
+        assert np.min(np.abs(mu[:8] - m_kr)) <= TOL_MULT
 
 
 @pytest.mark.parametrize("frac", [0.98, 0.995])

@@ -11,10 +11,17 @@ M v ~ (P(x + eps v) - P(x)) / eps, eps = fd_step * ||x|| / ||v|| (Kelley, Solvin
 Equations with Newton's Method, SIAM 2003, ch. 3). GMRES is written out here (modified
 Gram-Schmidt Arnoldi) because its Arnoldi basis V and Hessenberg matrix H are needed
 afterwards: scipy's gmres does not return them. The Floquet multipliers are the Ritz values of
-M on that Krylov space, mu = 1 - eig(H_m) (the Krylov spaces of I - M and M coincide), computed
-at the converged orbit by a further Arnoldi run of ``n_arnoldi`` products started from the last
-Newton correction (Lust et al., Int. J. Bifurcation Chaos 8 (1998) 303: the dominant
-multipliers of a dissipative system are well separated, so a short Arnoldi finds them).
+M on that Krylov space, mu = 1 - eig(H_m) (the Krylov spaces of I - M and M coincide). They are
+taken from the last Newton step's GMRES, at no cost (Lust et al., Int. J. Bifurcation Chaos 8
+(1998) 303: the dominant multipliers of a dissipative system are well separated, so a short
+Arnoldi finds them); the basis was built at the iterate before the last correction dx, which
+moves M by O(||dx||), far below the products' own error. A Ritz pair (theta, y) of H_k is an
+exact eigenpair of A - r (V_k y)^T with ||r|| = rho = |h_{k+1,k}| |e_k^T y| (the Arnoldi
+relation, ||V_k y|| = 1), so a Ritz residual rho at or below the accuracy of the difference
+products (RITZ_TOL) adds no more error than the products already carry; when one of the
+``n_multipliers`` leading pairs has rho > RITZ_TOL the Arnoldi run is continued at the
+converged point (forward products, at most ``n_arnoldi`` more) until they all have
+(``multipliers_converged`` says whether they got there).
 
 Stopping (all outcomes are results, never exceptions):
 * "converged": ||P(x) - x|| <= tol ||x||  and the per-period extrema changed by <= extrema_tol
@@ -33,7 +40,12 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",
-           "flow_period_map"]
+           "flow_period_map", "RITZ_TOL", "ritz_pairs"]
+
+#: Ritz residual ||(I - M) v - theta v|| (unit v) below which a multiplier counts as converged in
+#: the Krylov space: the accuracy of one finite-difference product, ~1e-5 of its norm (noise
+#: ~1e-9 / step 1e-5 .. 1e-4 and truncation; docs/fem-model.md, "Multipliers")
+RITZ_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -50,7 +62,10 @@ class MapValue:
 class OrbitResult:
     """Fixed point of a period map. ``multipliers``: complex, largest modulus first (empty if
     not computed); ``residual``: ||P(x) - x|| / max(||x||, ||P(x)||) at ``state``; ``residuals``: after each
-    Newton step; ``periods_integrated``: map evaluations."""
+    Newton step; ``periods_integrated``: map evaluations; ``multiplier_periods``: those spent
+    on refining the multipliers (0 when the Newton steps' Krylov data sufficed);
+    ``ritz_residuals``: rho of each multiplier (see the module docstring);
+    ``map_value``: the map's value P(state) (its MapValue, e.g. the FEM's end state)."""
 
     state: np.ndarray
     residual: float
@@ -63,6 +78,10 @@ class OrbitResult:
     message: str = ""
     newton_periods: int = 0    # map evaluations of the Newton iteration (the rest: multipliers)
     periods_at_step: tuple = ()   # map evaluations done when each entry of ``residuals`` was reached
+    multiplier_periods: int = 0
+    ritz_residuals: tuple = ()
+    multipliers_converged: bool = False
+    map_value: object = field(default=None, repr=False, compare=False)
 
     @property
     def stable(self) -> bool | None:
@@ -100,33 +119,48 @@ def _arnoldi(matvec, b: np.ndarray, m: int, tol: float = 0.0):
     """Modified Gram-Schmidt Arnoldi: V (N, k+1), H (k+1, k) with A V_k = V_{k+1} H, k <= m;
     stops early at a (near) breakdown or once the GMRES residual estimate is <= tol ||b||."""
     beta = float(np.linalg.norm(b))
-    n = len(b)
-    V = np.zeros((n, m + 1))
-    H = np.zeros((m + 1, m))
     if beta == 0.0:
-        return V[:, :1], H[:1, :0], beta
-    V[:, 0] = b / beta
-    k = 0
-    for k in range(1, m + 1):
-        w = matvec(V[:, k - 1])
-        for i in range(k):
-            H[i, k - 1] = V[:, i] @ w
-            w = w - H[i, k - 1] * V[:, i]
-        for i in range(k):  # one re-orthogonalisation pass (loss of orthogonality near convergence)
-            c = V[:, i] @ w
-            H[i, k - 1] += c
-            w = w - c * V[:, i]
-        H[k, k - 1] = np.linalg.norm(w)
-        if tol > 0.0:
-            e1 = np.zeros(k + 1)
-            e1[0] = beta
-            y, *_ = np.linalg.lstsq(H[:k + 1, :k], e1, rcond=None)
-            if np.linalg.norm(e1 - H[:k + 1, :k] @ y) <= tol * beta:
-                break
-        if H[k, k - 1] <= 1e-14 * beta:
+        return np.zeros((len(b), 1)), np.zeros((1, 0)), beta
+    V = (np.asarray(b, dtype=float) / beta)[:, None]
+
+    def gmres_done(V, H):
+        k = H.shape[1]
+        e1 = np.zeros(k + 1)
+        e1[0] = beta
+        y, *_ = np.linalg.lstsq(H, e1, rcond=None)
+        return bool(np.linalg.norm(e1 - H @ y) <= tol * beta)
+
+    V, H = _arnoldi_extend(matvec, V, np.zeros((1, 0)), m, gmres_done if tol > 0.0 else None)
+    return V, H, beta
+
+
+def _arnoldi_extend(matvec, V: np.ndarray, H: np.ndarray, m: int, done=None):
+    """Continue the Arnoldi relation A V_k = V_{k+1} H (V (N, k+1), H (k+1, k)) to at most m
+    columns of H; ``done(V, H)`` -> True ends it early; so does a (near) breakdown (then the last
+    column of V is zero and h_{k+1,k} ~ 0: span V_k is invariant)."""
+    k0 = H.shape[1]
+    if k0 >= m or (k0 > 0 and not np.any(V[:, -1])):
+        return V, H
+    n = V.shape[0]
+    Vn = np.zeros((n, m + 1))
+    Hn = np.zeros((m + 1, m))
+    Vn[:, :k0 + 1], Hn[:k0 + 1, :k0] = V, H
+    scale = max(float(np.max(np.abs(H))) if H.size else 0.0, 1.0)
+    k = k0
+    for k in range(k0 + 1, m + 1):
+        w = matvec(Vn[:, k - 1])
+        for _ in range(2):  # modified Gram-Schmidt, one re-orthogonalisation pass
+            for i in range(k):
+                c = Vn[:, i] @ w
+                Hn[i, k - 1] += c
+                w = w - c * Vn[:, i]
+        Hn[k, k - 1] = np.linalg.norm(w)
+        if Hn[k, k - 1] <= 1e-14 * scale:
             break
-        V[:, k] = w / H[k, k - 1]
-    return V[:, :k + 1], H[:k + 1, :k], beta
+        Vn[:, k] = w / Hn[k, k - 1]
+        if done is not None and done(Vn[:, :k + 1], Hn[:k + 1, :k]):
+            break
+    return Vn[:, :k + 1], Hn[:k + 1, :k]
 
 
 def _gmres(matvec, b: np.ndarray, m: int, tol: float):
@@ -165,11 +199,38 @@ def _fd_monodromy_product(P, x: np.ndarray, px: np.ndarray, fd_step: float, cent
 def _ritz_multipliers(H: np.ndarray, n_mult: int) -> np.ndarray:
     """Ritz values of M from the Arnoldi relation of A = I - M: mu = 1 - eig(H_k), largest
     modulus first."""
+    return ritz_pairs(H)[0][:n_mult]
+
+
+def ritz_pairs(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mu, rho) of the Arnoldi relation A V_k = V_{k+1} H (H (k+1, k)) of A = I - M: the Ritz
+    multipliers mu = 1 - theta (k,), largest modulus first, and their Ritz residuals
+    rho = ||A V_k y - theta V_k y|| = |h_{k+1,k}| |e_k^T y| (unit y; module docstring)."""
     k = H.shape[1]
     if k == 0:
-        return np.zeros(0, complex)
-    mu = 1.0 - np.linalg.eigvals(H[:k, :k])
-    return mu[np.argsort(-np.abs(mu))][:n_mult]
+        return np.zeros(0, complex), np.zeros(0)
+    theta, Y = np.linalg.eig(H[:k, :k])
+    Y = Y / np.linalg.norm(Y, axis=0)
+    rho = np.abs(H[k, k - 1]) * np.abs(Y[k - 1, :]) if H.shape[0] > k else np.zeros(k)
+    mu = 1.0 - theta
+    order = np.argsort(-np.abs(mu), kind="stable")
+    return mu[order], rho[order]
+
+
+def _krylov_multipliers(mv, V: np.ndarray, H: np.ndarray, n_mult: int, n_more: int, ritz_tol: float):
+    """The ``n_mult`` leading Ritz multipliers of the Arnoldi relation (V, H) of I - M, the
+    relation continued with ``mv`` (v -> M v) by at most ``n_more`` steps while one of them has a
+    Ritz residual > ritz_tol. Returns (mu, rho, converged)."""
+    n = V.shape[0]
+    m = min(H.shape[1] + n_more, n)
+
+    def done(V, H):
+        return bool(np.all(ritz_pairs(H)[1][:n_mult] <= ritz_tol))
+
+    if H.shape[1] == 0 or not done(V, H):
+        V, H = _arnoldi_extend(lambda v: v - mv(v), V, H, m, done)
+    mu, rho = ritz_pairs(H)
+    return mu[:n_mult], rho[:n_mult], bool(np.all(rho[:n_mult] <= ritz_tol))
 
 
 def floquet_multipliers_arnoldi(fmap: Callable[[np.ndarray], MapValue], x: np.ndarray, n_arnoldi: int = 16,
@@ -208,13 +269,20 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                         extrema_tol: float = 1e-6, max_newton: int = 12, max_periods: int = 200,
                         krylov_dim: int = 20, fd_step: float = 1e-5, n_multipliers: int = 6,
                         n_arnoldi: int = 16, multipliers: bool = True,
-                        multiplier_fd_step: float = 1e-4) -> OrbitResult:
+                        multiplier_fd_step: float = 1e-4, multiplier_method: str = "krylov",
+                        ritz_tol: float = RITZ_TOL) -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
     ``extrema_tol``: change of the per-period extrema (relative to their spread) between the
     last two Newton iterates; ``max_periods``: budget of map evaluations for the Newton
-    iteration (the multipliers' Arnoldi run comes on top)."""
+    iteration (a refinement of the multipliers comes on top). ``multiplier_method``: "krylov"
+    (the last Newton step's Arnoldi data, continued by at most ``n_arnoldi`` forward products
+    while a leading Ritz residual exceeds ``ritz_tol``; module docstring) or "arnoldi" (a fresh
+    ``n_arnoldi``-step run of central products, step ``multiplier_fd_step``, 2 n_arnoldi periods:
+    floquet_multipliers_arnoldi)."""
+    if multiplier_method not in ("krylov", "arnoldi"):
+        raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
     if not (tol > 0 and math.isfinite(tol)):
         raise ValueError(f"tol = {tol!r}: must be finite and > 0")
     if not (0 < fd_step < 1):
@@ -230,7 +298,7 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     px, ext = val.state, val.extrema
     res = float(np.linalg.norm(px - x) / _scale(x, px))
     outcome, message, dx, steps = "not-converged", "", None, 0
-    ext_prev = None
+    ext_prev, krylov = None, None
     try:
         while True:
             if res <= tol and steps > 0 and _extrema_change(ext_prev, ext) <= extrema_tol:
@@ -243,8 +311,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
             r = px - x
             # inexact Newton: relative GMRES tolerance well below the contraction wanted
             eta = min(1e-2, max(1e-6, 0.1 * tol / max(res, 1e-300)))
-            dx, _, _ = _gmres(lambda v: v - mv(v), r, min(krylov_dim, len(x), max(1, max_periods - P.count - 1)),
-                              eta)
+            dx, Vk, Hk = _gmres(lambda v: v - mv(v), r, min(krylov_dim, len(x), max(1, max_periods - P.count - 1)),
+                                eta)
             lam, accepted = 1.0, False
             for _ in range(4):  # backtracking on the residual norm
                 xt = x + lam * dx
@@ -258,7 +326,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
             if not accepted:
                 message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
                 break
-            ext_prev, x, px, ext, res = ext, xt, vt.state, vt.extrema, rt
+            ext_prev, x, px, ext, res, val = ext, xt, vt.state, vt.extrema, rt, vt
+            krylov = (Vk, Hk)
             res_hist.append(res)
             count_hist.append(P.count)
     except _MapFailed as exc:
@@ -266,15 +335,19 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                            extrema=ext, message="the map failed during the Newton iteration",
                            newton_periods=P.count, periods_at_step=tuple(count_hist))
     newton_periods = P.count
-    mu = np.zeros(0, complex)
+    mu, rho, mconv = np.zeros(0, complex), np.zeros(0), False
     if multipliers:
         try:
-            mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
-                                                start=dx if dx is not None and np.any(dx) else None, px=px)
+            if multiplier_method == "krylov" and krylov is not None:
+                mu, rho, mconv = _krylov_multipliers(_fd_monodromy_product(P, x, px, fd_step), *krylov,
+                                                     n_multipliers, n_arnoldi, ritz_tol)
+            else:
+                mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
+                                                    start=dx if dx is not None and np.any(dx) else None, px=px)
         except _MapFailed as exc:
             message = (message + "; " if message else "") + f"multipliers not computed: map {exc.outcome}"
     return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(res_hist), message, newton_periods,
-                       tuple(count_hist))
+                       tuple(count_hist), P.count - newton_periods, tuple(float(v) for v in rho), mconv, val)
 
 
 def flow_period_map(problem, p, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853"):
