@@ -26,7 +26,7 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
 from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, RomOrbitFinder, rom_orbits_at, rom_state_of
-from .period_map import FemPeriodMap, PeriodMapValue
+from .period_map import MAP_NEWTON_RTOL, FemPeriodMap, PeriodMapValue
 from .states import RomState
 
 __all__ = ["fem_frequency_response", "fem_fold", "rom_fold_starts", "FemMapInFrequency", "N_DOMINANT"]
@@ -55,7 +55,9 @@ class FemMapInFrequency:
     the corrector and the d/dlam difference alternate between two or three frequencies)."""
 
     def __init__(self, params: DeviceParams, f_ref_hz: float, v_ac_v: float, n_elements: int,
-                 steps_per_period: int, z_scale: float = 1.0, keep: int = 4, full_newton: bool = False):
+                 steps_per_period: int, z_scale: float = 1.0, keep: int = 4, full_newton: bool = False,
+                 runner=None):
+        self.runner = runner   # a fem.parallel.PeriodPool for map_many, or None (serial)
         self.params, self.f_ref_hz, self.v_ac_v = params, float(f_ref_hz), float(v_ac_v)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
         self.z_scale, self.keep = float(z_scale), int(keep)
@@ -78,10 +80,24 @@ class FemMapInFrequency:
 
     def __call__(self, x: np.ndarray, lam: float) -> PeriodMapValue:
         self.evaluations += 1
-        v = self.period_map(lam * self.f_ref_hz)(np.asarray(x, dtype=float) * self.z_scale)
+        return self._scaled(self.period_map(lam * self.f_ref_hz)(np.asarray(x, dtype=float) * self.z_scale))
+
+    def _scaled(self, v: PeriodMapValue) -> PeriodMapValue:
         if v.state is None:
             return v
         return PeriodMapValue(v.state / self.z_scale, v.extrema, v.outcome, v.fem_state, v.message, v.wall_s)
+
+    def map_many(self, items) -> list[PeriodMapValue]:
+        """[self(x, lam) for (x, lam) in items] (rom.continuation.batch), on ``runner`` if set."""
+        if self.runner is None:
+            return [self(x, lam) for x, lam in items]
+        self.evaluations += len(items)
+        from .parallel import MapSpec
+
+        tasks = [(MapSpec(self.params, float(lam * self.f_ref_hz), self.v_ac_v, self.n_elements, self.steps_per_period,
+                          True, MAP_NEWTON_RTOL, self.full_newton), np.asarray(x, dtype=float) * self.z_scale)
+                 for x, lam in items]
+        return [self._scaled(v) for v in self.runner.run(tasks)]
 
 
 def _mults(mu) -> list:
@@ -92,13 +108,14 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int 
                            steps_per_period: int = 300, freq_min_hz: float | None = None,
                            freq_max_hz: float | None = None, max_step_hz: float | None = None,
                            max_points: int = 2000, n_dominant: int = N_DOMINANT,
-                           fd_step: float = FD_STEP, coupled: bool = True) -> FrcCurve:
+                           fd_step: float = FD_STEP, coupled: bool = True, runner=None) -> FrcCurve:
     """FEM FRC of p and q (beam end / g) at fixed v_ac (V), params' biases and spin, from
     freq_min_hz to freq_max_hz (default the ROM's +-3 % range), continued upwards from the ROM
     orbit at freq_min_hz mapped onto the beam. Points: stability and the n_dominant dominant
     multipliers; special points: folds etc. (SI, as rom.frc.frequency_response). A failed start
     or step ends the curve with its stop_reason (never an exception). ``coupled``: the
-    corrector of newton_picard.MapOrbitProblem (False: the 1998 scheme, to measure against)."""
+    corrector of newton_picard.MapOrbitProblem (False: the 1998 scheme, to measure against).
+    ``runner``: a fem.parallel.PeriodPool for the independent periods (same curve as serial)."""
     v_ac = float(v_ac_v)
     if not math.isfinite(v_ac):
         raise ValueError(f"v_ac_v = {v_ac!r}: must be finite")
@@ -112,14 +129,15 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int 
     orbits = rom_orbits_at(rom, f_lo, v_ac)
     if "rom-lower" not in orbits:
         raise ValueError(f"freq_min_hz = {f_lo}: the ROM has no periodic orbit there to start from")
-    fmap0 = FemPeriodMap(params, f_lo, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
+    fmap0 = FemPeriodMap(params, f_lo, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period,
+                         runner=runner)
     z0 = fmap0.vector_from_state(rom_state_of(rom, orbits["rom-lower"]))
     start = newton_krylov_orbit(fmap0, z0, tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS, multipliers=False)
     if start.outcome != "converged":
         return FrcCurve(v_ac, [], [], f"no FEM orbit at the start {f_lo} Hz: {start.outcome} "
                         f"(residual {start.residual:.3g}) {start.message}", "newton-picard", 0.0)
     z_scale = float(np.max(np.abs(start.state)))
-    pmap = FemMapInFrequency(params, f_lo, v_ac, n_elements, steps_per_period, z_scale)
+    pmap = FemMapInFrequency(params, f_lo, v_ac, n_elements, steps_per_period, z_scale, runner=runner)
     step = (max_step_hz or (f_hi - f_lo) / MIN_POINTS) / f_lo
     opts = ContinuationOptions(ds=step, ds_max=0.05, ds_min=1e-9, direction=1, par_min=1.0 - 1e-12,
                                par_max=f_hi / f_lo, max_dpar=step, max_steps=max_points, newton_tol=NEWTON_TOL,
@@ -183,7 +201,8 @@ def rom_fold_starts(rom: GyroscopeROM, v_ac_v: float, offset_hz: float = FOLD_OF
 
 def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: RomState, band_side: float,
              n_elements: int = 8, steps_per_period: int = 600, max_step_hz: float = FOLD_STEP_HZ,
-             span_hz: float = 4 * FOLD_OFFSET_HZ, full_newton: bool = False, options: dict | None = None) -> dict:
+             span_hz: float = 4 * FOLD_OFFSET_HZ, full_newton: bool = False, options: dict | None = None,
+             runner=None) -> dict:
     """The FEM fold next to a stable FEM orbit by a short Newton-Picard continuation (the
     engine's driver, its fold event): from ``start`` (a ROM orbit mapped onto the beam, e.g.
     from :func:`rom_fold_starts`) at the FEM frequency ``start_freq_hz``, on the stable branch
@@ -194,7 +213,8 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     noise, 0.5-1.6e-9 at 8 elements, is below the corrector tolerance NEWTON_TOL: measured, the
     same 2-element fold to 5e-5 Hz with either). A run on the modified-Newton map that ends
     without a fold is repeated once on the full-Newton map (``full_newton`` in the result says
-    which one located it). ``options``: ContinuationOptions fields to override.
+    which one located it). ``options``: ContinuationOptions fields to override. ``runner``: a
+    fem.parallel.PeriodPool for the independent periods (the same fold as serial).
 
     Returns a dict: ``outcome`` "fold" or "no-fold" (with ``message``); ``freq_hz`` (FEM Hz),
     ``q_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
@@ -202,12 +222,12 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     if band_side not in (1, -1):
         raise ValueError(f"band_side = {band_side!r}: must be +1 or -1")
     out = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
-                        span_hz, full_newton, options)
+                        span_hz, full_newton, options, runner)
     if out["outcome"] != "fold" and not full_newton:
         # measured (2 elements, 600 steps, upper fold): the corrector diverged at the start on the
         # modified-Newton map's noise; the full-Newton map (noise 2-7e-9) is the remedy, as for orbits
         again = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period,
-                              max_step_hz, span_hz, True, options)
+                              max_step_hz, span_hz, True, options, runner)
         again.update(periods=again["periods"] + out["periods"], wall_s=again["wall_s"] + out["wall_s"],
                      message=f"{again['message']} (full Newton; modified Newton: {out['message']})")
         out = again
@@ -215,14 +235,14 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
 
 
 def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
-                  span_hz, full_newton, options) -> dict:
+                  span_hz, full_newton, options, runner=None) -> dict:
     """One fem_fold attempt on the modified- or full-Newton map (arguments as fem_fold)."""
     t0 = time.perf_counter()
     out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "points": 0, "periods": 0,
            "n_elements": int(n_elements), "steps_per_period": int(steps_per_period),
            "start_freq_hz": float(start_freq_hz), "message": "", "full_newton": bool(full_newton)}
     fmap0 = FemPeriodMap(params, start_freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
-                         steps_per_period=steps_per_period, full_newton=full_newton)
+                         steps_per_period=steps_per_period, full_newton=full_newton, runner=runner)
     res = newton_krylov_orbit(fmap0, fmap0.vector_from_state(start), tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS,
                               multipliers=False)
     out["periods"] = res.periods_integrated
@@ -231,7 +251,7 @@ def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, s
         return out
     z_scale = float(np.max(np.abs(res.state)))
     pmap = FemMapInFrequency(params, start_freq_hz, v_ac_v, n_elements, steps_per_period, z_scale,
-                             full_newton=full_newton)
+                             full_newton=full_newton, runner=runner)
     step, span = max_step_hz / start_freq_hz, span_hz / start_freq_hz
     lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)
     # ds starts at ds_max, capped by max_dpar through the tangent (driver.StepSize.capped): starting

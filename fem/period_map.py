@@ -93,17 +93,21 @@ class FemPeriodMap:
     the exudyn system. ``full_newton``: full instead of modified Newton in every step (lower
     noise, ~4x the cost; settable later, see MAP_NEWTON_RTOL). ``period_correction`` as in fem.transient.simulate (drive applied at
     freq_hz * integrator_frequency_ratio). ``evaluations`` counts the periods integrated.
+    ``runner``: a fem.parallel.PeriodPool (or None, serial) on which :meth:`map_many` runs
+    batches of independent periods.
     """
 
     def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
                  steps_per_period: int = STEPS_PER_PERIOD, period_correction: bool = True,
-                 newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False):
+                 newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False, runner=None):
         if not (math.isfinite(freq_hz) and freq_hz > 0):
             raise ValueError(f"freq_hz = {freq_hz!r}: must be finite and > 0")
         if int(steps_per_period) != steps_per_period or steps_per_period < 8:
             raise ValueError(f"steps_per_period = {steps_per_period!r}: must be an integer >= 8")
         self.params, self.freq_hz = params, float(freq_hz)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
+        self.v_ac_v, self.period_correction, self.newton_rtol = float(v_ac_v), bool(period_correction), float(newton_rtol)
+        self.runner = runner
         self.excitation_hz = self.freq_hz * (integrator_frequency_ratio(steps_per_period)
                                              if period_correction else 1.0)
         self.model = build_model(params.replace(v_ac_v=v_ac_v),
@@ -248,3 +252,19 @@ class FemPeriodMap:
     def __call__(self, z: np.ndarray) -> PeriodMapValue:
         """One period from z (a restart: same result as a continuous run, to Newton tolerance)."""
         return self.continuous(z, 1)[-1]
+
+    def spec(self):
+        """The fem.parallel.MapSpec of this map (its inputs, the full_newton setting as it is now)."""
+        from .parallel import MapSpec
+
+        return MapSpec(self.params, self.freq_hz, self.v_ac_v, self.n_elements, self.steps_per_period,
+                       self.period_correction, self.newton_rtol, self.full_newton)
+
+    def map_many(self, items) -> list[PeriodMapValue]:
+        """[self(z) for (z,) in items] (rom.continuation.batch), on ``runner`` if set: the same
+        values (a period depends on z only)."""
+        if self.runner is None:
+            return [self(z) for (z,) in items]
+        self.evaluations += len(items)
+        spec = self.spec()
+        return self.runner.run([(spec, z) for (z,) in items])

@@ -39,6 +39,8 @@ from typing import Callable
 
 import numpy as np
 
+from .batch import evaluate_many
+
 __all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",
            "flow_period_map", "RITZ_TOL", "ritz_pairs"]
 
@@ -107,7 +109,15 @@ class _Counter:
 
     def __call__(self, x: np.ndarray) -> MapValue:
         self.count += 1
-        val = self.fmap(x)
+        return self._checked(self.fmap(x))
+
+    def many(self, xs) -> list[MapValue]:
+        """Independent evaluations at each x of xs (batch.evaluate_many: in parallel if the map can)."""
+        self.count += len(xs)
+        return [self._checked(v) for v in evaluate_many(self.fmap, [(x,) for x in xs])]
+
+    @staticmethod
+    def _checked(val: MapValue) -> MapValue:
         if val.outcome != "ok" or val.state is None:
             raise _MapFailed(val.outcome or "failed")
         if not np.all(np.isfinite(val.state)):
@@ -189,8 +199,9 @@ def _fd_monodromy_product(P, x: np.ndarray, px: np.ndarray, fd_step: float, cent
         if vn == 0.0:
             return np.zeros_like(v)
         eps = fd_step * xn / vn
-        if central:
-            return (P(x + eps * v).state - P(x - eps * v).state) / (2.0 * eps)
+        if central:   # two independent periods: one batch
+            plus, minus = P.many([x + eps * v, x - eps * v])
+            return (plus.state - minus.state) / (2.0 * eps)
         return (P(x + eps * v).state - px) / eps
 
     return mv

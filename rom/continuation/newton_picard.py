@@ -38,6 +38,7 @@ from scipy.linalg import lu_factor, lu_solve
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigs
 
 from . import driver
+from .batch import evaluate_many
 from .branch import PointInfo, SpecialPoint
 from .events import classify_step, multipliers, test_functions
 from .newton_krylov import MapValue
@@ -52,28 +53,45 @@ class MapFailure(ValueError):
     the driver (a ValueError is in driver.STEP_FAILURES)."""
 
 
-def _call(pmap, x, lam) -> MapValue:
-    val = pmap(x, lam)
+def _checked(val: MapValue, lam) -> MapValue:
     if val.outcome != "ok" or val.state is None or not np.all(np.isfinite(val.state)):
         raise MapFailure(f"period map at lam = {lam:.12g}: {val.outcome}")
     return val
+
+
+def _call(pmap, x, lam) -> MapValue:
+    return _checked(pmap(x, lam), lam)
+
+
+def _call_many(pmap, items) -> list[MapValue]:
+    """The independent evaluations pmap(x, lam) for (x, lam) in items (batch.evaluate_many)."""
+    return [_checked(v, it[1]) for v, it in zip(evaluate_many(pmap, items), items)]
 
 
 def _scale(x, px) -> float:
     return max(float(np.linalg.norm(x)), float(np.linalg.norm(px)), 1e-300)
 
 
-def _products(pmap, x, lam, px, V, fd_step, central):
-    """M V (N, p) by differences of the map at (x, lam), P(x, lam) = px; step fd_step ||x||."""
+def _product_items(x, lam, V, eps, central) -> list[tuple]:
+    """The map arguments of the difference products M V (see _products_from)."""
+    items = [(x + eps * V[:, j], lam) for j in range(V.shape[1])]
+    if central:
+        items = [it for j in range(V.shape[1]) for it in ((x + eps * V[:, j], lam), (x - eps * V[:, j], lam))]
+    return items
+
+
+def _products_from(vals, px, eps, central, p) -> np.ndarray:
+    """M V (N, p) from the values of _product_items."""
+    if central:
+        return np.column_stack([(vals[2 * j].state - vals[2 * j + 1].state) / (2 * eps) for j in range(p)])
+    return np.column_stack([(vals[j].state - px) / eps for j in range(p)])
+
+
+def _products(many, x, lam, px, V, fd_step, central):
+    """M V (N, p) by differences of the map at (x, lam), P(x, lam) = px; step fd_step ||x||;
+    ``many`` evaluates a batch of independent (x, lam) items (e.g. MapOrbitProblem._map_many)."""
     eps = fd_step * _scale(x, px)
-    MV = np.empty_like(V)
-    for j in range(V.shape[1]):
-        if central:
-            MV[:, j] = (_call(pmap, x + eps * V[:, j], lam).state
-                        - _call(pmap, x - eps * V[:, j], lam).state) / (2 * eps)
-        else:
-            MV[:, j] = (_call(pmap, x + eps * V[:, j], lam).state - px) / eps
-    return MV
+    return _products_from(many(_product_items(x, lam, V, eps, central)), px, eps, central, V.shape[1])
 
 
 def dominant_subspace(pmap, x, lam, p: int, fd_step: float = 1e-5, ncv: int | None = None,
@@ -84,8 +102,8 @@ def dominant_subspace(pmap, x, lam, p: int, fd_step: float = 1e-5, ncv: int | No
     px = _call(pmap, x, lam).state
     n = len(x)
     eps = fd_step * _scale(x, px)
-    if p >= n - 1:   # ARPACK needs k < n - 1: the full difference monodromy (n products)
-        M = np.column_stack([(_call(pmap, x + eps * e, lam).state - px) / eps for e in np.eye(n)])
+    if p >= n - 1:   # ARPACK needs k < n - 1: the full difference monodromy (n independent products)
+        M = _products_from(_call_many(pmap, _product_items(x, lam, np.eye(n), eps, False)), px, eps, False, n)
         mu, vecs = np.linalg.eig(M)
         vecs = vecs[:, np.argsort(-np.abs(mu))]
         U, sv, _ = np.linalg.svd(np.concatenate([vecs.real, vecs.imag], axis=1), full_matrices=False)
@@ -214,6 +232,10 @@ class MapOrbitProblem:
         self.evaluations += 1
         return _call(self.pmap, x, lam)
 
+    def _map_many(self, items):
+        self.evaluations += len(items)
+        return _call_many(self.pmap, items)
+
     def where(self, y) -> str:
         return f"lam={y[-1]:.12g}"
 
@@ -223,15 +245,19 @@ class MapOrbitProblem:
         val = self._map(x, lam)
         px = val.state
         V = self.V
-        MV = _products(self._map, x, lam, px, V, self.fd_step, self.central)
+        eps = self.fd_step * _scale(x, px)
+        dl = self.lam_step * max(1.0, abs(lam))
+        # one batch of independent periods: the p products of M V and P(x, lam + dl) for Jp
+        items = _product_items(x, lam, V, eps, self.central)
+        vals = self._map_many(items + [(x, lam + dl)])
+        MV = _products_from(vals[:-1], px, eps, self.central, V.shape[1])
+        Jp = (vals[-1].state - px) / dl
 
         def product(v, forward=False):
             nv = np.linalg.norm(v)
-            return _products(self._map, x, lam, px, v[:, None] / nv, self.fd_step,
+            return _products(self._map_many, x, lam, px, v[:, None] / nv, self.fd_step,
                              self.central and not forward)[:, 0] * nv
 
-        dl = self.lam_step * max(1.0, abs(lam))
-        Jp = (self._map(x, lam + dl).state - px) / dl
         QJp = Jp - V @ (V.T @ Jp)
         MQJp = product(QJp) if np.any(QJp) else np.zeros_like(QJp)
         V_next, _ = np.linalg.qr(MV)

@@ -1,0 +1,65 @@
+"""Parallel periods (fem.parallel.PeriodPool behind rom.continuation.batch): the pool's values are
+the serial ones bit for bit (a period depends only on its start vector and the map's inputs), for
+single periods, a Newton-Picard linearisation (its p products and dP/dlam in one batch) and the
+central-difference multipliers. 2 elements, 300 steps per period; 2 worker processes."""
+
+import numpy as np
+import pytest
+
+from gyroval.fem.frc import FemMapInFrequency
+from gyroval.fem.orbit import rom_orbits_at, rom_state_of
+from gyroval.fem.parallel import PeriodPool
+from gyroval.fem.period_map import FemPeriodMap
+from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi
+from gyroval.rom.continuation.newton_picard import MapOrbitProblem
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+
+F = 34681.439
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with PeriodPool(2) as p:
+        yield p
+
+
+@pytest.fixture(scope="module")
+def start():
+    p = DeviceParams()
+    rom = GyroscopeROM(p)
+    m = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300)
+    return p, m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, F, 1.0)["rom-lower"]))
+
+
+def test_pool_periods_equal_serial_ones(pool, start):
+    p, z0 = start
+    rng = np.random.default_rng(1)
+    zs = [z0 + 1e-4 * np.linalg.norm(z0) * rng.standard_normal(len(z0)) / np.sqrt(len(z0)) for _ in range(4)]
+    serial = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300)
+    par = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300, runner=pool)
+    a, b = [serial(z) for z in zs], par.map_many([(z,) for z in zs])
+    assert par.evaluations == 4
+    for u, v in zip(a, b):
+        assert u.outcome == v.outcome == "ok"
+        assert np.array_equal(u.state, v.state) and np.array_equal(u.extrema, v.extrema)
+        assert u.fem_state == v.fem_state
+
+
+def test_newton_picard_linearisation_and_multipliers_equal_serial(pool, start):
+    p, z0 = start
+    scale = float(np.max(np.abs(z0)))
+    V0 = np.linalg.qr(np.random.default_rng(2).standard_normal((len(z0), 4)))[0]
+    lins = []
+    for runner in (None, pool):
+        pmap = FemMapInFrequency(p, F, 1.0, 2, 300, scale, runner=runner)
+        pb = MapOrbitProblem(pmap, V0, central=True, fd_step=1e-4, lam_step=1e-8)
+        lins.append((pb.linearise(np.concatenate([z0 / scale, [1.0]])), pb.evaluations))
+    (s, ns), (q, nq) = lins
+    assert ns == nq == 2 * 4 + 4    # P, 2 p central products and dP/dlam, M Q Jp (2)
+    for name in ("F", "S", "Jp", "MQJp", "V_next", "QMV"):
+        assert np.array_equal(getattr(s, name), getattr(q, name)), name
+    mus = [floquet_multipliers_arnoldi(FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300,
+                                                    runner=runner), z0, n_arnoldi=4, n_multipliers=2)
+           for runner in (None, pool)]
+    assert np.array_equal(mus[0][0], mus[1][0]) and mus[0][1] == mus[1][1] == 2 * 4 + 1
