@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from . import units as U
 from .model import FemModel
 
@@ -46,29 +48,40 @@ class PeriodExtrema:
     where the middle of three consecutive samples (a, b, c) is a local extremum, the vertex
     of the parabola through them, b - (c - a)^2 / (8 (a - 2 b + c)), counts too. Sampling
     alone reads a sinusoid's peak up to (pi/N)^2/2 low at N samples per period (1.4e-5 at
-    600); the vertex leaves < (2 pi/N)^4/24 (tests/test_fem_dynamics.py)."""
+    600); the vertex leaves < (2 pi/N)^4/24 (tests/test_fem_dynamics.py).
+
+    ``add`` only stores the sample (it runs in exudyn's post-step call, once per time step);
+    ``close`` evaluates the period at once with numpy: the same operations element by element
+    as a sample-by-sample update, so the same values."""
 
     def __init__(self, n: int):
         self.n = n
-        self.cur = [-math.inf, math.inf] * n  # max, min per channel
-        self._a: tuple | None = None
-        self._b: tuple | None = None
+        self._samples: list = []
+        self._carry: list = []   # the previous period's last two samples (vertices across the boundary)
 
     def add(self, vals) -> None:
-        a, b, cur = self._a, self._b, self.cur
-        for i, x in enumerate(vals):
-            hi, lo = max(cur[2 * i], x), min(cur[2 * i + 1], x)
-            if a is not None:
-                curv = a[i] - 2.0 * b[i] + x
-                if curv != 0.0 and (b[i] - a[i]) * (b[i] - x) > 0.0:
-                    v = b[i] - (x - a[i]) ** 2 / (8.0 * curv)
-                    hi, lo = max(hi, v), min(lo, v)
-            cur[2 * i], cur[2 * i + 1] = hi, lo
-        self._a, self._b = b, tuple(vals)
+        self._samples.append(vals)
 
     def close(self) -> list[float]:
         """This period's [max, min] per channel (flat, 2 n); starts the next period. A peak at
         the period's last sample is refined once the next sample arrives, in the next period."""
-        out = self.cur
-        self.cur = [-math.inf, math.inf] * self.n
-        return out
+        x = np.asarray(self._samples, dtype=float).reshape(-1, self.n)
+        out = np.empty(2 * self.n)
+        if len(x) == 0:
+            out[0::2], out[1::2] = -math.inf, math.inf
+        else:
+            out[0::2], out[1::2] = x.max(axis=0), x.min(axis=0)
+        full = np.asarray(self._carry + self._samples, dtype=float).reshape(-1, self.n)
+        if len(full) >= 3 and len(x):
+            a, b, c = full[:-2], full[1:-1], full[2:]
+            k = max(0, len(full) - len(x) - 2)   # triples whose last sample is in this period
+            a, b, c = a[k:], b[k:], c[k:]
+            curv = a - 2.0 * b + c
+            ok = (curv != 0.0) & ((b - a) * (b - c) > 0.0)
+            if np.any(ok):
+                v = b - (c - a) ** 2 / (8.0 * np.where(ok, curv, 1.0))
+                out[0::2] = np.maximum(out[0::2], np.max(np.where(ok, v, -math.inf), axis=0))
+                out[1::2] = np.minimum(out[1::2], np.min(np.where(ok, v, math.inf), axis=0))
+        self._carry = (self._carry + self._samples)[-2:]
+        self._samples = []
+        return [float(v) for v in out]

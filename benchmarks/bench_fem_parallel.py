@@ -1,0 +1,150 @@
+"""Benchmark: independent one-period integrations on a process pool (fem.parallel.PeriodPool),
+against the serial map in the same run.
+
+Default device, v_ac = 1 V, 8 elements, 600 steps per period, at 34 681.439 Hz (the stable
+orbit next to the upper fold, converged first by Newton-Krylov):
+
+* ``linearise``: one Newton-Picard linearisation (p = 8, central products: P(x), then one
+  batch of 2 p + 1 = 17 periods, then M Q Jp, 2 periods), serial vs the pool (warm: imports and
+  the exudyn build done), best of ``--repeat``; the values must be equal bit for bit;
+* ``fold``: the upper fold by fem.frc.fem_fold, serial vs the pool; every map call is logged
+  with its batch size, so the wall time on W workers is modelled as
+  sum over calls of ceil(size / W) x (period + per-task overhead), with the period and the
+  overhead measured here (the 16-worker statement of docs/fem-model.md).
+
+    python benchmarks/bench_fem_parallel.py [linearise|fold|all] [--workers 2] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+
+from gyroval.fem.frc import FemMapInFrequency, N_DOMINANT, fem_fold, rom_fold_starts
+from gyroval.fem.orbit import EXTREMA_TOL, rom_orbits_at, rom_state_of
+from gyroval.fem.parallel import PeriodPool
+from gyroval.fem.period_map import FemPeriodMap
+from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.continuation.newton_picard import MapOrbitProblem
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+
+F = 34681.439
+
+
+def _load() -> str:
+    return "load average " + ", ".join(f"{v:.1f}" for v in os.getloadavg())
+
+
+def _best(fn, repeat: int):
+    best, out = math.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
+
+
+def linearise(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
+    rom = GyroscopeROM(p)
+    m = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=n)
+    z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, F, 1.0)["rom-lower"]))
+    orb = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, multipliers=False)
+    scale = float(np.max(np.abs(orb.state)))
+    y = np.concatenate([orb.state / scale, [1.0]])
+    V0 = np.linalg.qr(np.random.default_rng(0).standard_normal((len(z0), N_DOMINANT)))[0]
+    t0 = time.perf_counter()
+    one = m(orb.state)
+    t_period = time.perf_counter() - t0
+    pool.warm_up(m.spec(), orb.state)
+
+    def lin(runner):
+        pb = MapOrbitProblem(FemMapInFrequency(p, F, 1.0, n, 600, scale, runner=runner), V0, central=True,
+                             fd_step=1e-4, lam_step=1e-8)
+        return pb.linearise(y), pb.evaluations
+
+    (ls, ns), ws = _best(lambda: lin(None), repeat)
+    (lp, npar), wp = _best(lambda: lin(pool), repeat)
+    same = all(np.array_equal(getattr(ls, k), getattr(lp, k)) for k in ("S", "Jp", "MQJp", "V_next"))
+    print(f"linearisation (p = {N_DOMINANT}, central, {ns} periods; one period {t_period:.3f} s, in-map "
+          f"{one.wall_s:.3f} s): serial {ws:.2f} s, pool of {pool.workers} {wp:.2f} s: ratio {ws / wp:.2f} "
+          f"(ideal {ns / (1 + math.ceil((ns - 3) / pool.workers) + math.ceil(2 / pool.workers)):.2f}); "
+          f"bit-identical: {same}; {_load()}")
+
+
+class _Log:
+    """Wraps FemMapInFrequency: logs the batch size of every call."""
+
+    def __init__(self, pmap: FemMapInFrequency, sizes: list):
+        self.pmap, self.sizes = pmap, sizes
+
+    def __call__(self, x, lam):
+        self.sizes.append(1)
+        return self.pmap(x, lam)
+
+    def map_many(self, items):
+        self.sizes.append(len(items))
+        return self.pmap.map_many(items)
+
+
+def fold(p: DeviceParams, n: int, pool: PeriodPool) -> None:
+    import gyroval.fem.frc as frc
+
+    rom = GyroscopeROM(p)
+    st = max(rom_fold_starts(rom, 1.0), key=lambda s: s["rom_fold_hz"])   # the upper fold
+    start = rom_state_of(rom, st["x_rom"])
+    sizes: list = []
+    orig = frc.FemMapInFrequency
+
+    def logged(*a, **k):
+        return _Log(orig(*a, **k), sizes)
+
+    runs = {}
+    for name, runner in (("serial", None), (f"pool of {pool.workers}", pool)):
+        sizes.clear()
+        frc.FemMapInFrequency = logged
+        try:
+            t0 = time.perf_counter()
+            out = fem_fold(p, 1.0, st["rom_start_hz"], start, int(st["band_side"]), n_elements=n, runner=runner)
+            wall = time.perf_counter() - t0
+        finally:
+            frc.FemMapInFrequency = orig
+        runs[name] = (out, wall, list(sizes))
+        print(f"fold ({name}): {out['outcome']} at {out['freq_hz']:.5f} Hz, {out['periods']} periods, "
+              f"{wall:.1f} s; {_load()}")
+    (o1, w1, s1), (o2, w2, _) = runs.values()
+    print(f"  ratio serial / pool: {w1 / w2:.2f}; the same fold: {o1['freq_hz'] == o2['freq_hz']}")
+    cont = sum(s1)
+    start_periods = o1["periods"] - cont
+    t = w1 / o1["periods"]
+    hist = {k: s1.count(k) for k in sorted(set(s1))}
+    print(f"  continuation map calls by batch size {hist} ({cont} periods; + {start_periods} sequential for the "
+          f"start orbit); {t:.3f} s per period serial")
+    for w in (1, 2, 4, 8, 16):
+        rounds = start_periods + sum(math.ceil(s / w) for s in s1)
+        print(f"  model, {w:2d} workers: {rounds} sequential rounds, {rounds * t:.1f} s "
+              f"(speed-up {o1['periods'] / rounds:.2f}, task overhead not included)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", nargs="?", default="linearise", choices=("linearise", "fold", "all"))
+    ap.add_argument("--elements", type=int, default=8)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    p = DeviceParams()
+    print(f"{a.elements} elements, 600 steps per period, v_ac = 1 V; {os.cpu_count()} cores, {_load()}")
+    with PeriodPool(a.workers) as pool:
+        if a.what in ("linearise", "all"):
+            linearise(p, a.elements, pool, a.repeat)
+        if a.what in ("fold", "all"):
+            fold(p, a.elements, pool)
+
+
+if __name__ == "__main__":
+    main()
