@@ -6,8 +6,10 @@ points: 34 669.114 Hz on the ROM's unstable middle branch (ROM multiplier 1.0046
 34 681.439 Hz on the stable lower branch next to the fold (0.9962). Both start from the ROM
 orbit of that branch mapped onto the beam.
 
-* orbit: ``newton_krylov_orbit`` on ``FemPeriodMap`` to residual <= 1e-8 (target: within 30
-  one-period integrations), then the multipliers (central-difference Arnoldi, 32 periods);
+* orbit: ``newton_krylov_orbit`` on ``FemPeriodMap`` to residual <= 1e-8 and >= 4 multipliers
+  (target: within 30 one-period integrations), the multipliers from the Newton steps' Arnoldi
+  data (``multiplier_method="krylov"``, the default), side by side with a separate 16-step
+  central-difference Arnoldi run (``"arnoldi"``, 32 periods more) from the same Newton iterates;
 * transient: ``gyroval.fem.simulate`` from the same warm start, the report's settings
   (Aitken steady-state estimate, steady_rtol 1e-5), at most ``--max-periods`` (600, the
   report's default);
@@ -65,16 +67,24 @@ def main() -> None:
         m = FemPeriodMap(p, f, v_ac_v=1.0, n_elements=a.elements)
         z0 = m.vector_from_state(rom_state_of(rom, x))
         t0 = time.perf_counter()
+        ref = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, multiplier_method="arnoldi")
+        wall_ref = time.perf_counter() - t0
+        t0 = time.perf_counter()
         res = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL)
         wall = time.perf_counter() - t0
         print(f"\n{f:.3f} Hz, start {start}: {res.outcome}, residual {res.residual:.2e} after "
               f"{res.newton_periods} one-period integrations ({res.newton_steps} Newton steps; residuals "
               + ", ".join(f"{r:.1e} ({k})" for r, k in zip(res.residuals, res.periods_at_step))
-              + f" [residual (periods so far)]); +{res.periods_integrated - res.newton_periods} "
+              + f" [residual (periods so far)]); +{res.multiplier_periods} "
               f"for the multipliers; {wall:.1f} s in all")
         print(f"  orbit: p in [{res.extrema[1]:.9f}, {res.extrema[0]:.9f}], q in [{res.extrema[3]:.9f}, "
               f"{res.extrema[2]:.9f}]; |multipliers| " + ", ".join(f"{abs(mu):.6f}" for mu in res.multipliers[:4])
-              + f" -> {'stable' if res.stable else 'unstable'}")
+              + f" -> {'stable' if res.stable else 'unstable'} (Ritz residuals <= "
+              f"{max(res.ritz_residuals):.1e}, converged: {res.multipliers_converged})")
+        print(f"  separate central Arnoldi: {ref.periods_integrated} periods in all ({ref.newton_periods} + "
+              f"{ref.periods_integrated - ref.newton_periods}), {wall_ref:.1f} s; |multipliers| "
+              + ", ".join(f"{abs(mu):.6f}" for mu in ref.multipliers[:4])
+              + f"; ratio of periods {ref.periods_integrated / res.periods_integrated:.2f}, wall {wall_ref / wall:.2f}")
         once, per_call = _reuse(p, f, a.elements, z0)
         print(f"  one period: {once:.3f} s with the system built once, {per_call:.3f} s building it per call "
               f"(ratio {per_call / once:.2f})")

@@ -70,14 +70,18 @@ def serial_values(tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
 class PeriodPool:
     """``workers`` processes running one-period tasks (spec, z) -> PeriodMapValue. ``run``
     keeps the order of the tasks. Start method "spawn" (no exudyn state inherited from the
-    parent); each worker pays its imports (~1 s) once, at the first task. Close it (or use it
-    as a context manager) when done."""
+    parent); each worker pays its imports (~1 s) once, at the first task. ``executor``: any
+    concurrent.futures.Executor whose workers are processes that import gyroval instead (e.g. a
+    Dask cluster's ``Client.get_executor()``; ``workers`` then only sizes ``warm_up``), not
+    shut down by :meth:`close`. Close it (or use it as a context manager) when done."""
 
-    def __init__(self, workers: int = 2, start_method: str = "spawn"):
+    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(start_method))
+        self._owned = executor is None
+        self._pool = executor if executor is not None else ProcessPoolExecutor(
+            max_workers=workers, mp_context=mp.get_context(start_method))
 
     def run(self, tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
         futures = [self._pool.submit(_period, spec, np.asarray(z, dtype=float)) for spec, z in tasks]
@@ -88,7 +92,8 @@ class PeriodPool:
         self.run([(spec, z)] * (2 * self.workers))
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._owned:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
     def __enter__(self) -> "PeriodPool":
         return self
