@@ -48,18 +48,19 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
                     max_periods: int = ORBIT_MAX_PERIODS):
     """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers; a solve stalled
     at the modified-Newton map's noise is finished once on the full-Newton map within the same
-    total budget. Returns (newton_krylov result, periods integrated in all, restarted)."""
+    total budget. Returns (newton_krylov result, periods integrated in all, restarted, periods
+    spent on the multipliers in all)."""
     res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
                               extrema_tol=EXTREMA_TOL)
-    periods, restarted = res.periods_integrated, False
+    periods, restarted, mult = res.periods_integrated, False, res.multiplier_periods
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
         # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
         # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
         fmap.full_newton = True
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
-        periods, restarted = periods + res.periods_integrated, True
-    return res, periods, restarted
+        periods, restarted, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
+    return res, periods, restarted, mult
 
 
 def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: str = "fem",
@@ -90,7 +91,7 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: s
     t0 = time.perf_counter()
     fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
     z0 = fmap.vector_from_state(initial)
-    res, periods, restarted = solve_fem_orbit(fmap, z0, tol, max_periods)
+    res, periods, restarted, mult = solve_fem_orbit(fmap, z0, tol, max_periods)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
@@ -98,8 +99,7 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: s
         fem_state = res.map_value.fem_state
     outcome = solver_outcome(res.outcome)
     wall = time.perf_counter() - t0
-    newton = periods - res.multiplier_periods
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
                         float(res.residual), periods, res.newton_steps, wall, start, n_el,
-                        res.message, fem_state, int(newton), restarted, None, int(res.multiplier_periods),
+                        res.message, fem_state, int(periods - mult), restarted, None, int(mult),
                         int(fmap.evaluations - periods), bool(res.multipliers_converged))
