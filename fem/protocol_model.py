@@ -143,13 +143,14 @@ class FemProtocolModel:
                              n_modes=self.start_modes, initial=initial, end_state=end_state)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)
 
-    def frequency_response(self, op: OperatingPoint, options=None):
+    def frequency_response(self, op: OperatingPoint, options=None, runner=None):
         """The FEM FRC at op by Newton-Picard continuation of FEM orbits on this mesh and step
         (fem.frc.fem_frequency_response) over ``options``' range (a rom.frc.FrcOptions; default
-        the ROM's +-3 %), started from the ROM orbit mapped onto the beam: a FrcCurve."""
+        the ROM's +-3 %), started from the ROM orbit mapped onto the beam: a FrcCurve.
+        ``runner``: a fem.parallel.PeriodPool for the independent periods (the same curve)."""
         from .frc import fem_frequency_response
 
         return fem_frequency_response(legacy_params(self.device, op), op.v_ac_v, n_elements=self.elements,
                                       steps_per_period=self.steps_per_period,
                                       freq_min_hz=getattr(options, "freq_min_hz", None),
-                                      freq_max_hz=getattr(options, "freq_max_hz", None))
+                                      freq_max_hz=getattr(options, "freq_max_hz", None), runner=runner)
