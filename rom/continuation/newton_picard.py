@@ -80,18 +80,24 @@ def _product_items(x, lam, V, eps, central) -> list[tuple]:
     return items
 
 
-def _products_from(vals, px, eps, central, p) -> np.ndarray:
-    """M V (N, p) from the values of _product_items."""
-    if central:
-        return np.column_stack([(vals[2 * j].state - vals[2 * j + 1].state) / (2 * eps) for j in range(p)])
-    return np.column_stack([(vals[j].state - px) / eps for j in range(p)])
+def _products_from(vals, px, eps, central, like: np.ndarray) -> np.ndarray:
+    """M V (N, p) from the values of _product_items, in the memory layout of ``like`` (V: the
+    layout sets the summation order of later products such as V^T M V, so keeping it keeps
+    the results bit for bit)."""
+    MV = np.empty_like(like)
+    for j in range(like.shape[1]):
+        if central:
+            MV[:, j] = (vals[2 * j].state - vals[2 * j + 1].state) / (2 * eps)
+        else:
+            MV[:, j] = (vals[j].state - px) / eps
+    return MV
 
 
 def _products(many, x, lam, px, V, fd_step, central):
     """M V (N, p) by differences of the map at (x, lam), P(x, lam) = px; step fd_step ||x||;
     ``many`` evaluates a batch of independent (x, lam) items (e.g. MapOrbitProblem._map_many)."""
     eps = fd_step * _scale(x, px)
-    return _products_from(many(_product_items(x, lam, V, eps, central)), px, eps, central, V.shape[1])
+    return _products_from(many(_product_items(x, lam, V, eps, central)), px, eps, central, V)
 
 
 def dominant_subspace(pmap, x, lam, p: int, fd_step: float = 1e-5, ncv: int | None = None,
@@ -103,7 +109,8 @@ def dominant_subspace(pmap, x, lam, p: int, fd_step: float = 1e-5, ncv: int | No
     n = len(x)
     eps = fd_step * _scale(x, px)
     if p >= n - 1:   # ARPACK needs k < n - 1: the full difference monodromy (n independent products)
-        M = _products_from(_call_many(pmap, _product_items(x, lam, np.eye(n), eps, False)), px, eps, False, n)
+        E = np.eye(n)
+        M = _products_from(_call_many(pmap, _product_items(x, lam, E, eps, False)), px, eps, False, E)
         mu, vecs = np.linalg.eig(M)
         vecs = vecs[:, np.argsort(-np.abs(mu))]
         U, sv, _ = np.linalg.svd(np.concatenate([vecs.real, vecs.imag], axis=1), full_matrices=False)
@@ -250,7 +257,7 @@ class MapOrbitProblem:
         # one batch of independent periods: the p products of M V and P(x, lam + dl) for Jp
         items = _product_items(x, lam, V, eps, self.central)
         vals = self._map_many(items + [(x, lam + dl)])
-        MV = _products_from(vals[:-1], px, eps, self.central, V.shape[1])
+        MV = _products_from(vals[:-1], px, eps, self.central, V)
         Jp = (vals[-1].state - px) / dl
 
         def product(v, forward=False):
