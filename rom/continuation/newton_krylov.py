@@ -21,7 +21,12 @@ relation, ||V_k y|| = 1), so a Ritz residual rho at or below the accuracy of the
 products (RITZ_TOL) adds no more error than the products already carry; when one of the
 ``n_multipliers`` leading pairs has rho > RITZ_TOL the Arnoldi run is continued at the
 converged point (forward products, at most ``n_arnoldi`` more) until they all have
-(``multipliers_converged`` says whether they got there).
+(``multipliers_converged`` says whether they got there). The Ritz test judges the Krylov space,
+not the products: on a noisy map (the FEM at small drive, noise 2e-9..5e-8 of the state) a
+forward product at step 1e-5 carries noise / step ~ 1e-4..5e-3. So the leading multiplier is
+checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods);
+when the check differs by more than MULTIPLIER_CHECK_TOL the multipliers are taken from a fresh
+central Arnoldi run instead (floquet_multipliers_arnoldi, 2 n_arnoldi periods).
 
 Stopping (all outcomes are results, never exceptions):
 * "converged": ||P(x) - x|| <= tol ||x||  and the per-period extrema changed by <= extrema_tol
@@ -42,12 +47,17 @@ import numpy as np
 from .batch import evaluate_many
 
 __all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",
-           "flow_period_map", "RITZ_TOL", "ritz_pairs"]
+           "flow_period_map", "RITZ_TOL", "MULTIPLIER_CHECK_TOL", "ritz_pairs"]
 
 #: Ritz residual ||(I - M) v - theta v|| (unit v) below which a multiplier counts as converged in
 #: the Krylov space: the accuracy of one finite-difference product, ~1e-5 of its norm (noise
 #: ~1e-9 / step 1e-5 .. 1e-4 and truncation; docs/fem-model.md, "Multipliers")
 RITZ_TOL = 1e-5
+
+#: largest difference between the leading Krylov multiplier and its central-difference check
+#: (step 10x the Newton products'): 3x the ~1e-5 accuracy of a finite-difference Arnoldi
+#: multiplier; a larger one means the Newton products carried the map's noise (module docstring)
+MULTIPLIER_CHECK_TOL = 3e-5
 
 
 @dataclass(frozen=True)
@@ -241,7 +251,29 @@ def _krylov_multipliers(mv, V: np.ndarray, H: np.ndarray, n_mult: int, n_more: i
     if H.shape[1] == 0 or not done(V, H):
         V, H = _arnoldi_extend(lambda v: v - mv(v), V, H, m, done)
     mu, rho = ritz_pairs(H)
-    return mu[:n_mult], rho[:n_mult], bool(np.all(rho[:n_mult] <= ritz_tol))
+    k = H.shape[1]
+    z = None
+    if k:
+        theta, Y = np.linalg.eig(H[:k, :k])
+        j = int(np.argmin(np.abs((1.0 - theta) - mu[0])))
+        z = V[:, :k] @ Y[:, j]
+        z = z / np.linalg.norm(z)
+    return mu[:n_mult], rho[:n_mult], bool(np.all(rho[:n_mult] <= ritz_tol)), z
+
+
+def _leading_multiplier_confirmed(P, x: np.ndarray, px: np.ndarray, mu0: complex, z: np.ndarray | None,
+                                  step: float) -> bool:
+    """The leading Ritz multiplier mu0 checked by central-difference products at ``step`` (10x
+    the Newton products' step, so the map's noise enters 10x less) on its Ritz vector z: the
+    Rayleigh quotient z^H M z must lie within MULTIPLIER_CHECK_TOL of mu0. 2 periods for a real
+    pair, 4 for a complex one (real and imaginary part of z)."""
+    if z is None or not np.all(np.isfinite(z)):
+        return False
+    mv = _fd_monodromy_product(P, x, px, step, central=True)
+    zr, zi = np.real(z), np.imag(z)
+    mz = mv(zr) + (1j * mv(zi) if np.any(zi) else 0.0)
+    mu_check = complex(np.vdot(z, mz) / np.vdot(z, z))
+    return bool(abs(mu_check - mu0) <= MULTIPLIER_CHECK_TOL)
 
 
 def floquet_multipliers_arnoldi(fmap: Callable[[np.ndarray], MapValue], x: np.ndarray, n_arnoldi: int = 16,
@@ -350,8 +382,15 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     if multipliers:
         try:
             if multiplier_method == "krylov" and krylov is not None:
-                mu, rho, mconv = _krylov_multipliers(_fd_monodromy_product(P, x, px, fd_step), *krylov,
-                                                     n_multipliers, n_arnoldi, ritz_tol)
+                mu, rho, mconv, z = _krylov_multipliers(_fd_monodromy_product(P, x, px, fd_step), *krylov,
+                                                        n_multipliers, n_arnoldi, ritz_tol)
+                if mu.size and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
+                    # the forward products at fd_step carried the map's noise: fall back to the
+                    # central Arnoldi at multiplier_fd_step (module docstring)
+                    mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
+                                                        start=dx if dx is not None and np.any(dx) else None,
+                                                        px=px)
+                    rho, mconv = np.zeros(0), False
             else:
                 mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
                                                     start=dx if dx is not None and np.any(dx) else None, px=px)
