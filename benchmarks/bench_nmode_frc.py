@@ -1,4 +1,4 @@
-"""Cost of the N-mode ROM's FRC (issue 12 target: N = 3 within 5x of N = 1).
+"""Cost of the N-mode ROM's FRC (N = 3 against N = 1).
 
 One v_ac (1 V), +-3 % around the drive resonance, default device, collocation (the CLI's
 default), for N = 1, 2 and 3, interleaved in this process (N = 1 first in each round) so that

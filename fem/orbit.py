@@ -1,8 +1,8 @@
-"""Periodic orbits at one drive frequency, FEM and ROM, with Floquet multipliers (issue 10).
+"""Periodic orbits of the FEM at one drive frequency, with Floquet multipliers.
 
 * :func:`periodic_orbit` - the orbit of the FEM (fem.period_map.FemPeriodMap, started from a
-  ROM orbit mapped onto the beam or from rest) or of the ROM (rom.orbit.rom_periodic_orbit), by
-  the generic Newton-Krylov solver (rom.continuation.newton_krylov).
+  ROM orbit mapped onto the beam or from rest) by the generic Newton-Krylov solver
+  (rom.continuation.newton_krylov); the ROM's is rom.orbit.rom_periodic_orbit.
 * :func:`rom_state_of` - a ROM orbit state on the beam (fem.states.RomState).
 The ROM side (RomOrbitFinder, rom_orbits_at, OrbitSummary, STARTS and the solver settings) lives
 in rom.orbit and is re-exported here. Outcomes: "converged", "not-converged", "pull-in",
@@ -17,10 +17,9 @@ import time
 import numpy as np
 
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
-from gyroval.rom.errors import UsageError
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import (EXTREMA_TOL, ORBIT_MAX_PERIODS, ORBIT_TOL, STARTS, OrbitSummary, RomOrbitFinder,
-                               finder_for, rom_orbits_at, rom_periodic_orbit, solver_outcome, start_state)
+                               finder_for, rom_orbits_at, solver_outcome, start_state)
 from gyroval.rom.params import DeviceParams
 
 from .period_map import FemPeriodMap
@@ -39,8 +38,8 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
 
 #: solve_fem_orbit restarts Newton-Krylov once, with full Newton in the map's steps, from its last
 #: iterate when it stopped this close (relative residual) to the tolerance: a stall at the map's
-#: noise (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton;
-#: measured), not a missing orbit
+#: noise (fem.period_map: 1-5e-8 with modified Newton at 0.1 V, 2-7e-9 with full Newton),
+#: not a missing orbit
 RESTART_BELOW = 1e-6
 
 
@@ -48,39 +47,34 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
                     max_periods: int = ORBIT_MAX_PERIODS):
     """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers; a solve stalled
     at the modified-Newton map's noise is finished once on the full-Newton map within the same
-    total budget. Returns (newton_krylov result, periods integrated in all, restarted)."""
+    total budget. Returns (newton_krylov result, periods integrated in all, restarted, periods
+    spent on the multipliers in all)."""
     res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
                               extrema_tol=EXTREMA_TOL)
-    periods, restarted = res.periods_integrated, False
+    periods, restarted, mult = res.periods_integrated, False, res.multiplier_periods
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
         # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
         # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
         fmap.full_newton = True
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
-        periods, restarted = periods + res.periods_integrated, True
-    return res, periods, restarted
+        periods, restarted, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
+    return res, periods, restarted, mult
 
 
-def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: str = "fem",
-                   n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
+def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                    rom_orbits: RomOrbitFinder | None = None, initial: RomState | FemState | None = None,
                    end_state: bool = True) -> OrbitSummary:
-    """The periodic orbit at ``freq_hz`` (Hz) and ``v_ac_v`` (V), at params' two biases and
-    spin, of the FEM
-    (``n_elements``, ``steps_per_period``) or the ``n_modes``-mode ROM, started from ``start``
-    (see STARTS; the FEM from that ROM's orbit with all its modes mapped onto the beam).
+    """The FEM's (``n_elements``, ``steps_per_period``) periodic orbit at ``freq_hz`` (Hz) and
+    ``v_ac_v`` (V), at params' two biases and spin, started from ``start`` (see STARTS: the
+    ``n_modes``-mode ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
     over calls (default: a new one). The FEM's converged state is returned as ``fem_state`` (the
-    period end state after one more period from the fixed point; None unless converged, or with
-    ``end_state`` False, which saves that period). ``initial``: the FEM's start state instead of
+    period end state P(z) of the fixed point z, from the solver's last map evaluation: no extra
+    period; None unless converged or with ``end_state`` False). ``initial``: the FEM's start state instead of
     ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
-    if model not in ("fem", "rom"):
-        raise UsageError(f"--model = {model!r}: must be 'fem' or 'rom'")
-    if model == "rom":
-        return rom_periodic_orbit(params, freq_hz, v_ac_v, start, tol, max_periods, n_modes, rom_orbits, initial)
     v_ac = float(v_ac_v)
     if initial is None:
         rom_orbits = finder_for(params, n_modes, rom_orbits)
@@ -90,14 +84,15 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, model: s
     t0 = time.perf_counter()
     fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
     z0 = fmap.vector_from_state(initial)
-    res, periods, restarted = solve_fem_orbit(fmap, z0, tol, max_periods)
+    res, periods, restarted, mult = solve_fem_orbit(fmap, z0, tol, max_periods)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
     if res.outcome == "converged" and end_state:
-        fem_state = fmap(res.state).fem_state
+        fem_state = res.map_value.fem_state
     outcome = solver_outcome(res.outcome)
     wall = time.perf_counter() - t0
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
                         float(res.residual), periods, res.newton_steps, wall, start, n_el,
-                        res.message, fem_state, int(res.newton_periods), restarted)
+                        res.message, fem_state, int(periods - mult), restarted, None, int(mult),
+                        int(fmap.evaluations - periods), bool(res.multipliers_converged))

@@ -1,5 +1,5 @@
 """The one-drive-period map of the exudyn gyroscope model, consistent with a continuous run
-(issue 10; docs/fem-model.md, "The one-period map").
+(docs/fem-model.md, "The one-period map").
 
 One exudyn system is built once and integrated over one drive period per evaluation. The
 map acts on the full state of exudyn's generalized-alpha integrator at a period boundary,
@@ -20,10 +20,10 @@ so that iterating it reproduces a continuous transient step for step:
   units). Each block is weighted by its effect on the next positions (q1 changes by h v0 and
   by ~h^2 w), so that ||P(z) - z|| measures position-size defects; the accelerations
   themselves carry the Newton noise amplified by 1/(beta h^2) and would dominate an
-  unweighted norm (measured: 1e-8 relative against 1e-12 weighted).
+  unweighted norm (1e-8 relative against 1e-12 weighted).
 * The twist angle psi0 of the tip body is constrained only at velocity level (psi0' = Omega,
-  fem.model), so an offset of psi0 would be a neutral direction (a spurious multiplier 1,
-  measured): the map sets psi0 = Omega t exactly (0 after the rotation back) at each period end,
+  fem.model), so an offset of psi0 would be a neutral direction (a spurious multiplier 1):
+  the map sets psi0 = Omega t exactly (0 after the rotation back) at each period end,
   the position-level form of that constraint.
 
 Each evaluation re-expresses the end state at base angle 0 and drive phase 0 (rotation about
@@ -43,6 +43,7 @@ import exudyn as exu
 from gyroval.rom.params import DeviceParams
 
 from . import units as U
+from .interrupt import Interruptible
 from .model import FemOptions, build_model
 from .observe import BaseFrameMonitor, PeriodExtrema
 from .settings import (DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, STEPS_PER_PERIOD, JacobianRefresh, Quiet,
@@ -50,12 +51,12 @@ from .settings import (DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, STEPS_PER_PERIO
 from .states import FemState, RomState, rotated_about_spin_axis, set_initial_from_fem, set_initial_from_rom
 
 #: Newton relative tolerance of the period map's steps (the transient's is 1e-8): with it the
-#: map's noise is <= 1e-10 relative of the state (measured, docs/fem-model.md), well below the
+#: map's noise is <= 1e-10 relative of the state (docs/fem-model.md), well below the
 #: 1e-8 the orbit solver asks for.
 MAP_NEWTON_RTOL = 1e-10
 #: Where the absolute Newton tolerance ends the steps' iterations (small forces: 0.1 V) the
 #: modified Newton method's last iterate is only just inside it, and the map's noise reaches
-#: 1-5e-8 of the state (second differences, 8 elements, 0.1 V, measured; docs/fem-model.md);
+#: 1-5e-8 of the state (second differences, 8 elements, 0.1 V; docs/fem-model.md);
 #: full Newton (a fresh Jacobian every iteration, quadratic convergence) lowers it to 2-7e-9 at
 #: ~4x the cost per period. ``FemPeriodMap.full_newton`` switches between the two.
 
@@ -93,17 +94,21 @@ class FemPeriodMap:
     the exudyn system. ``full_newton``: full instead of modified Newton in every step (lower
     noise, ~4x the cost; settable later, see MAP_NEWTON_RTOL). ``period_correction`` as in fem.transient.simulate (drive applied at
     freq_hz * integrator_frequency_ratio). ``evaluations`` counts the periods integrated.
+    ``runner``: a fem.parallel.PeriodPool (or None, serial) on which :meth:`map_many` runs
+    batches of independent periods.
     """
 
     def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
                  steps_per_period: int = STEPS_PER_PERIOD, period_correction: bool = True,
-                 newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False):
+                 newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False, runner=None):
         if not (math.isfinite(freq_hz) and freq_hz > 0):
             raise ValueError(f"freq_hz = {freq_hz!r}: must be finite and > 0")
         if int(steps_per_period) != steps_per_period or steps_per_period < 8:
             raise ValueError(f"steps_per_period = {steps_per_period!r}: must be an integer >= 8")
         self.params, self.freq_hz = params, float(freq_hz)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
+        self.v_ac_v, self.period_correction, self.newton_rtol = float(v_ac_v), bool(period_correction), float(newton_rtol)
+        self.runner = runner
         self.excitation_hz = self.freq_hz * (integrator_frequency_ratio(steps_per_period)
                                              if period_correction else 1.0)
         self.model = build_model(params.replace(v_ac_v=v_ac_v),
@@ -172,18 +177,11 @@ class FemPeriodMap:
         # EXUdense: the only solver with which exudyn adds the (C_q v)_q v term of moving constraints
         ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
         solver = exu.MainSolverImplicitSecondOrder()
-        with Quiet():
+        with Quiet(), Interruptible():
             solver.InitializeSolver(self.model.mbs, ss)
             acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))
             solver.FinalizeSolver(self.model.mbs, ss)
         return self._pack(q, v, acc)
-
-    def physical_state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) of the restart vector, model units: exact only where the restart equals the
-        integrator state (x''0 = a0, e.g. a vector from :meth:`vector_from_state`); the period
-        end states of :meth:`__call__` are exact (``PeriodMapValue.fem_state``)."""
-        q, v, _ = self._unpack(z)
-        return q, v
 
     # --- one period -------------------------------------------------------------------------
     def _post_step(self, mbs, t) -> bool:
@@ -230,7 +228,7 @@ class FemPeriodMap:
         t0 = time.perf_counter()
         message = ""
         try:
-            with Quiet():
+            with Quiet(), Interruptible():
                 ok = self.solver.SolveSystem(mbs, self.settings)
         except exu.ExudynError as exc:
             ok, message = False, (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
@@ -248,3 +246,19 @@ class FemPeriodMap:
     def __call__(self, z: np.ndarray) -> PeriodMapValue:
         """One period from z (a restart: same result as a continuous run, to Newton tolerance)."""
         return self.continuous(z, 1)[-1]
+
+    def spec(self):
+        """The fem.parallel.MapSpec of this map (its inputs, the full_newton setting as it is now)."""
+        from .parallel import MapSpec
+
+        return MapSpec(self.params, self.freq_hz, self.v_ac_v, self.n_elements, self.steps_per_period,
+                       self.period_correction, self.newton_rtol, self.full_newton)
+
+    def map_many(self, items) -> list[PeriodMapValue]:
+        """[self(z) for (z,) in items] (rom.continuation.batch), on ``runner`` if set: the same
+        values (a period depends on z only)."""
+        if self.runner is None:
+            return [self(z) for (z,) in items]
+        self.evaluations += len(items)
+        spec = self.spec()
+        return self.runner.run([(spec, z) for (z,) in items])

@@ -74,18 +74,21 @@ class FemProtocolModel:
 
     def frequencies(self, op: OperatingPoint) -> Frequencies:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
-        with sense and drive as the ROM's pair). UsageError without a static equilibrium."""
+        with sense and drive as the ROM's pair). UsageError without a static equilibrium
+        (V_DC past the FEM's static pull-in, which may lie below the ROM's)."""
         params, n = legacy_params(self.device, op), self.elements
-        if op.omega_rad_s == 0.0:
-            try:
+        try:
+            if op.omega_rad_s == 0.0:
                 res = modes(params, n_elements=n)
-            except ValueError as exc:  # gyroval.fem.modes: V_DC between the FEM's and the ROM's pull-in
-                if not str(exc).startswith("no static equilibrium"):
-                    raise
-                raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
+            else:
+                rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
+        except UsageError as exc:
+            if not str(exc).startswith("no static equilibrium"):
+                raise
+            raise UsageError(f"v_dc_v = {op.v_dc_sense_v:g}: {exc}; FEM modes need V_DC below it") from None
+        if op.omega_rad_s == 0.0:
             details = {"sense_hz": res.sense_hz, "drive_hz": res.drive_hz, "method": "eigen (Omega = 0)"}
         else:
-            rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
             lo, hi = (float(f) for f in rd.natural_frequencies_hz)  # undamped, integrator error removed
             sense, drive = pair_sense_drive(lo, hi, RomModel(self.device).frequencies(op))
             details = {"sense_hz": sense, "drive_hz": drive, "quality_factors": rd.quality_factors,
@@ -138,18 +141,19 @@ class FemProtocolModel:
         """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
         from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
         params = legacy_params(self.device, op)
-        res = periodic_orbit(params, freq_hz, op.v_ac_v, model="fem", n_elements=self.elements, start=start,
+        res = periodic_orbit(params, freq_hz, op.v_ac_v, n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
                              n_modes=self.start_modes, initial=initial, end_state=end_state)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)
 
-    def frequency_response(self, op: OperatingPoint, options=None):
+    def frequency_response(self, op: OperatingPoint, options=None, runner=None):
         """The FEM FRC at op by Newton-Picard continuation of FEM orbits on this mesh and step
         (fem.frc.fem_frequency_response) over ``options``' range (a rom.frc.FrcOptions; default
-        the ROM's +-3 %), started from the ROM orbit mapped onto the beam: a FrcCurve."""
+        the ROM's +-3 %), started from the ROM orbit mapped onto the beam: a FrcCurve.
+        ``runner``: a fem.parallel.PeriodPool for the independent periods (the same curve)."""
         from .frc import fem_frequency_response
 
         return fem_frequency_response(legacy_params(self.device, op), op.v_ac_v, n_elements=self.elements,
                                       steps_per_period=self.steps_per_period,
                                       freq_min_hz=getattr(options, "freq_min_hz", None),
-                                      freq_max_hz=getattr(options, "freq_max_hz", None))
+                                      freq_max_hz=getattr(options, "freq_max_hz", None), runner=runner)

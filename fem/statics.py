@@ -18,6 +18,7 @@ import exudyn as exu
 from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
 
+from .interrupt import Interruptible
 from .model import FemModel, FemOptions, build_model
 from .settings import Quiet, static_settings
 
@@ -25,7 +26,7 @@ from .settings import Quiet, static_settings
 def solve_static(model: FemModel) -> bool:
     """Static solve from the initial state; on success the result becomes the initial state."""
     try:
-        with Quiet():
+        with Quiet(), Interruptible():
             ok = model.mbs.SolveStatic(static_settings(model.n_elements), updateInitialValues=True)
     except exu.ExudynError:
         return False
@@ -34,9 +35,10 @@ def solve_static(model: FemModel) -> bool:
 
 def linearized_system(model: FemModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, K, N): mass and stiffness in the constraint null space, N maps them back (rows)."""
-    mm, kk, _, _, nn = model.mbs.ComputeLinearizedSystem(
-        static_settings(model.n_elements), projectIntoConstraintNullspace=True,
-        returnConstraintJacobian=True, returnConstraintNullspace=True)
+    with Interruptible():
+        mm, kk, _, _, nn = model.mbs.ComputeLinearizedSystem(
+            static_settings(model.n_elements), projectIntoConstraintNullspace=True,
+            returnConstraintJacobian=True, returnConstraintNullspace=True)
     return mm, 0.5 * (kk + kk.T), nn
 
 
@@ -118,6 +120,12 @@ def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResul
     """Stable static equilibrium under params' biases: v_dc_v on the sense electrode,
     v_dc_drive_v on the drive one (another bias: ``params.replace(v_dc_v=...)``). Unequal
     biases are marched together (both scaled by one load factor)."""
+    return equilibrium_model(params, n_elements)[1]
+
+
+def equilibrium_model(params: DeviceParams, n_elements: int = 8) -> tuple[FemModel, StaticResult]:
+    """(the static model marched to params' biases, its :func:`static_equilibrium`): with an
+    equilibrium the model's initial state is it (the linearisation point of fem.eigen)."""
     v, v_d = params.v_dc_v, params.v_dc_drive_v
     model = static_model(params, n_elements)
     if v_d == v:
@@ -127,9 +135,9 @@ def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResul
         reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v) / top, abs(v_d) / top))
         v_last *= abs(v) / top  # the sense bias reached
     if not reached:
-        return static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable branch ends "
-                                        f"between {v_last:.6g} V and {v:g} V (static pull-in)")
-    return static_result(model, v, True)
+        return model, static_result(model, v, False, f"no static equilibrium at V_DC = {v:g} V: the stable "
+                                                     f"branch ends between {v_last:.6g} V and {v:g} V (static pull-in)")
+    return model, static_result(model, v, True)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ without the pull-in search. Results carry the end state for the next start (``fi
 ``state``) and the solver's counts.
 
 Results share one :class:`Outcome` vocabulary (its values are the CLI's JSON strings) and
-carry ``details``: the model's own keys, exactly today's CLI JSON of that analysis.
+carry ``details``: the model's own keys, exactly the CLI JSON of that analysis.
 :class:`RomModel` is the ROM's implementation; ``gyroval.fem.protocol_model`` the FEM's.
 """
 
@@ -140,6 +140,8 @@ class Orbit:
     full_newton: bool = False    # the FEM solve was finished on the full-Newton map (fem.orbit.solve_fem_orbit)
     #: the orbit's state at a period start (ROM: x (4N,); FEM: FemState; None if not asked / not converged)
     state: Any = field(default=None, repr=False)
+    multiplier_periods: int = 0  # period-map evaluations refining the multipliers (0: the Newton steps' Krylov data)
+    other_periods: int = 0       # any other period-map evaluations of the solve
 
 
 @runtime_checkable
@@ -182,16 +184,19 @@ def orbit_from_summary(res, details: dict[str, Any], state: Any = None) -> Orbit
     """An Orbit from an OrbitSummary (rom.orbit: the result type of both models' orbit solves)."""
     return Orbit(outcome_of(res.outcome), res.freq_hz, res.p_max, res.p_min, res.q_max, res.q_min, res.stable,
                  res.multipliers, res.residual, res.periods_integrated, res.wall_s, res.message, details,
-                 res.newton_steps, res.newton_periods, res.full_newton, state)
+                 res.newton_steps, res.newton_periods, res.full_newton, state, res.multiplier_periods,
+                 res.other_periods)
 
 
 def orbit_details(res) -> dict[str, Any]:
-    """Today's `gyroval orbit --json` keys of an OrbitSummary (without 'elements')."""
+    """The `gyroval orbit --json` keys of an OrbitSummary (without 'elements')."""
     return {"outcome": res.outcome, "freq_hz": res.freq_hz, "v_ac_v": res.v_ac_v, "model": res.model,
             "start": res.start, "p_max": res.p_max, "p_min": res.p_min, "q_max": res.q_max, "q_min": res.q_min,
             "stable": res.stable, "multipliers": [[float(m.real), float(m.imag)] for m in res.multipliers],
             "residual": res.residual, "periods_integrated": res.periods_integrated,
-            "newton_steps": res.newton_steps, "wall_s": res.wall_s, "message": res.message}
+            "newton_steps": res.newton_steps, "wall_s": res.wall_s, "message": res.message,
+            "newton_periods": res.newton_periods, "multiplier_periods": res.multiplier_periods,
+            "other_periods": res.other_periods, "multipliers_converged": res.multipliers_converged}
 
 
 class RomModel:
