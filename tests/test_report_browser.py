@@ -205,4 +205,8 @@ if __name__ == "__main__":
         sys.exit("no Chromium on PATH")
     run_chromium(exe, f"--window-size={SCREENSHOT_WINDOW[0]},{SCREENSHOT_WINDOW[1]}", "--virtual-time-budget=10000",
                  f"--screenshot={dst}", src.resolve().as_uri())
+    from PIL import Image  # matplotlib's own dependency
+
+    # a 64-colour palette: text, table rules and figure curves unchanged to the eye, ~1/3 of the bytes
+    Image.open(dst).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(dst, optimize=True)
     print(f"wrote {dst} ({dst.stat().st_size} bytes)")
