@@ -24,7 +24,8 @@ from gyroval.rom.device import OperatingPoint
 from gyroval.rom.interface import RomModel
 from gyroval.rom.params import DeviceParams
 # the envelope's public entry point (the one import of validation/ in this script)
-from gyroval.validation.envelope import EnvelopeSettings, run_envelope
+from gyroval.validation.envelope.run import run_envelope
+from gyroval.validation.envelope.settings import EnvelopeSettings
 
 V_DC, V_AC, OMEGA = 10.0, 0.1, 100.0
 

@@ -140,7 +140,7 @@ class Orbit:
     full_newton: bool = False    # the FEM solve was finished on the full-Newton map (fem.orbit.solve_fem_orbit)
     #: the orbit's state at a period start (ROM: x (4N,); FEM: FemState; None if not asked / not converged)
     state: Any = field(default=None, repr=False)
-    multiplier_periods: int = 0  # period-map evaluations refining the multipliers (0: the Newton steps' Krylov data)
+    multiplier_periods: int = 0  # period-map evaluations checking and refining the multipliers
     other_periods: int = 0       # any other period-map evaluations of the solve
 
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .errors import NumericalFailure
 from .device import Device
@@ -91,6 +90,10 @@ class PlaneBeam:
         """
         if n_modes < 1:
             raise ValueError(f"n_modes = {n_modes}: must be >= 1")
+        # scipy loads here, not at import: rom.params imports this module for its device checks,
+        # and the CLI's parser must start without scipy (tests/test_validation_imports.py)
+        from scipy.optimize import brentq
+
         roots: list[float] = []
         lo = lam_step
         f_lo = self.characteristic(lo)
