@@ -83,13 +83,13 @@ def test_readme_findings_are_the_shipped_default_report():
         f"{v['frc.max_rel_err.abs_freq.vac1']:.3g}": "0.00105",
         f"{100 * v['static.pullin_rel_diff']:.2f} %": "0.11 %",
         f"{v['static.fem_pullin_v']:.3f} V": "39.503 V",
-        f"{v['frc.fem_fold1_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.127 Hz",
-        f"{v['frc.fem_fold2_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.021 Hz",
+        f"{v['frc.fem_fold1_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.147 Hz",
+        f"{v['frc.fem_fold2_continuation_minus_rom_fold_hz.vac1']:.3f} Hz": "-0.041 Hz",
     }
     for code, text in quoted.items():
         assert code == text, (code, text)
     for text in ("1.0e-6 at 10 V", "1.0e-7", "4.4e-4 (0.1 V)", "1.05e-3 (1 V", "pull-in 0.11 %", "39.503 V",
-                 "−0.127 Hz and −0.021 Hz"):
+                 "−0.147 Hz and −0.041 Hz"):
         assert text in README, text
     converged = v["frc.fem_orbits_converged.vac0.1"] + v["frc.fem_orbits_converged.vac1"]
     agree = v["frc.stability_agreement.vac0.1"] + v["frc.stability_agreement.vac1"]
