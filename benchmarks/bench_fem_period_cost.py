@@ -47,7 +47,7 @@ def _refresh_only_period(m: FemPeriodMap, z) -> None:
         return True
 
     mbs.SetPostStepUserFunction(post)
-    q0, v0, w0 = m._unpack(z)
+    q0, v0, w0 = m.unpack(z)
     sd = mbs.systemData
     sd.SetODE2Coordinates(list(q0), exu.ConfigurationType.Initial)
     sd.SetODE2Coordinates_t(list(v0), exu.ConfigurationType.Initial)

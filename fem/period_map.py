@@ -86,7 +86,31 @@ class PeriodMapValue:
     wall_s: float = 0.0
 
 
-class FemPeriodMap:
+class AlphaStateVector:
+    """The period map's vector z = (q, v / w_e, w h^2) of a generalized-alpha state and the
+    restart equivalent to an integrator state (module docstring); the map provides n (positions),
+    dim = 3 n, w_e (velocity scale, 1/s), h (step, s) and ``coefficients`` (alpha_m, alpha_f,
+    gamma, beta)."""
+
+    def pack(self, q: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return np.concatenate([q, v / self.w_e, w * self.h**2])
+
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.dim,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"period-map vector: shape {z.shape} (need ({self.dim},)) or not finite")
+        n = self.n
+        return z[:n], z[n:2 * n] * self.w_e, z[2 * n:] / self.h**2
+
+    def restart_vector(self, q0, v0, acc0, alg0) -> np.ndarray:
+        """z of the restart equivalent to the integrator state (q0, v0, x''0, a0) (module docstring)."""
+        am, af, gam, bet = self.coefficients
+        w = (af * acc0 - am * alg0) / (af - am)
+        d = alg0 - w
+        return self.pack(q0 + self.h**2 * (gam - bet - 0.5) * d, v0 + self.h * (1.0 - gam) * d, w)
+
+
+class FemPeriodMap(AlphaStateVector):
     """P(z): one drive period of the FEM from the integrator state z (see the module docstring).
 
     Built once for (params: spin and both biases, freq_hz, v_ac_v (V), n_elements,
@@ -145,23 +169,6 @@ class FemPeriodMap:
         self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
 
     # --- state <-> vector -------------------------------------------------------------
-    def _pack(self, q: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return np.concatenate([q, v / self.w_e, w * self.h**2])
-
-    def _unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        z = np.asarray(z, dtype=float)
-        if z.shape != (self.dim,) or not np.all(np.isfinite(z)):
-            raise ValueError(f"period-map vector: shape {z.shape} (need ({self.dim},)) or not finite")
-        n = self.n
-        return z[:n], z[n:2 * n] * self.w_e, z[2 * n:] / self.h**2
-
-    def _restart_vector(self, q0, v0, acc0, alg0) -> np.ndarray:
-        """z of the restart equivalent to the integrator state (q0, v0, x''0, a0) (module docstring)."""
-        am, af, gam, bet = self.coefficients
-        w = (af * acc0 - am * alg0) / (af - am)
-        d = alg0 - w
-        return self._pack(q0 + self.h**2 * (gam - bet - 0.5) * d, v0 + self.h * (1.0 - gam) * d, w)
-
     def vector_from_state(self, state: FemState | RomState) -> np.ndarray:
         """z for a start at ``state`` (velocities and positions), with the consistent initial
         accelerations that exudyn computes at the start of a plain transient (x''0 = a0)."""
@@ -181,7 +188,7 @@ class FemPeriodMap:
             solver.InitializeSolver(self.model.mbs, ss)
             acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))
             solver.FinalizeSolver(self.model.mbs, ss)
-        return self._pack(q, v, acc)
+        return self.pack(q, v, acc)
 
     # --- one period -------------------------------------------------------------------------
     def _post_step(self, mbs, t) -> bool:
@@ -207,14 +214,14 @@ class FemPeriodMap:
         rot = lambda v: rotated_about_spin_axis(self.model, np.zeros_like(v), v, theta)[1]  # noqa: E731
         qr, vr = rotated_about_spin_axis(self.model, q1, v1, theta)
         qr[self.psi0_index] = 0.0   # psi0 = Omega t (module docstring)
-        z1 = self._restart_vector(qr, vr, rot(a1), rot(g1))
+        z1 = self.restart_vector(qr, vr, rot(a1), rot(g1))
         fem = FemState(self.n_elements, tuple(float(x) for x in qr), tuple(float(x) for x in vr))
         return PeriodMapValue(z1, extrema, "ok", fem, "", wall)
 
     def continuous(self, z: np.ndarray, periods: int = 1) -> list[PeriodMapValue]:
         """``periods`` drive periods in one continuous exudyn run from z: the value at each
         period end (the run stops at the first failed period, whose value is the last)."""
-        q0, v0, w0 = self._unpack(z)
+        q0, v0, w0 = self.unpack(z)
         mbs = self.model.mbs
         sd = mbs.systemData
         sd.SetODE2Coordinates(list(q0), exu.ConfigurationType.Initial)

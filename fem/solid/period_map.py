@@ -20,7 +20,7 @@ import numpy as np
 import exudyn as exu
 
 from gyroval.fem import units as U
-from gyroval.fem.period_map import generalized_alpha_coefficients
+from gyroval.fem.period_map import AlphaStateVector, generalized_alpha_coefficients
 from gyroval.fem.settings import DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, Quiet
 
 from .body import SolidBody
@@ -93,7 +93,7 @@ def refined_extrema(samples: np.ndarray) -> np.ndarray:
     return out.reshape(-1)
 
 
-class SolidPeriodMap:
+class SolidPeriodMap(AlphaStateVector):
     """P(z) over one period of ``excitation_hz`` with ``steps_per_period`` steps of the body
     (a SolidBody built for that drive frequency). ``evaluations`` counts periods run."""
 
@@ -135,23 +135,6 @@ class SolidPeriodMap:
         self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
 
     # --- state <-> vector ---------------------------------------------------------------
-    def pack(self, q, v, w) -> np.ndarray:
-        return np.concatenate([q, v / self.w_e, w * self.h**2])
-
-    def unpack(self, z):
-        z = np.asarray(z, dtype=float)
-        if z.shape != (self.dim,) or not np.all(np.isfinite(z)):
-            raise ValueError(f"period-map vector: shape {z.shape} (need ({self.dim},)) or not finite")
-        n = self.n
-        return z[:n], z[n:2 * n] * self.w_e, z[2 * n:] / self.h**2
-
-    def restart_vector(self, q0, v0, acc0, alg0) -> np.ndarray:
-        """z of the restart equivalent to the integrator state (fem.period_map)."""
-        am, af, gam, bet = self.coefficients
-        w = (af * acc0 - am * alg0) / (af - am)
-        d = alg0 - w
-        return self.pack(q0 + self.h**2 * (gam - bet - 0.5) * d, v0 + self.h * (1.0 - gam) * d, w)
-
     def vector_from_state(self, q, v) -> np.ndarray:
         """z of a start at modal (q, v) (model units, t = 0) with the consistent accelerations
         exudyn computes at the start of a plain transient (x''0 = a0)."""
