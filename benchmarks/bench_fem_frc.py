@@ -2,7 +2,7 @@
 (gyroval.fem.frc.fem_frequency_response) over the ROM's default +-3 % range, and the FEM folds
 by the short continuation of the report (gyroval.fem.frc.fem_fold).
 
-Issue 10's targets: the +-3 % FRC at 4 elements, 300 steps per period, <= 5 minutes on 2
+Targets: the +-3 % FRC at 4 elements, 300 steps per period, <= 5 minutes on 2
 cores; a fold continuation at the report's 8 elements, 600 steps: its cost decides whether it
 runs in the default report (--fold-continuation otherwise).
 

@@ -32,7 +32,7 @@ def test_fold_frequencies_agree_with_auto(both):
     f_ours = sorted(sp["freq_hz"] for sp in ours.folds())
     f_auto = sorted(float(ROM.hz_from_om(sp.parameters["om_e"])) for sp in theirs.special("LP"))
     assert len(f_ours) == len(f_auto) == 2
-    # issue 3: <= 1e-7 relative (AUTO prints 11 digits; measured agreement ~1e-11)
+    # <= 1e-7 relative (AUTO prints 11 digits; measured agreement ~1e-11)
     np.testing.assert_allclose(f_ours, f_auto, rtol=1e-7)
     assert not theirs.unlabelled  # AUTO labelled every stability change on this curve
 

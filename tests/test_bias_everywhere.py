@@ -1,4 +1,4 @@
-"""A DC bias per electrode reaches every ROM and FEM analysis (issue 9, item 2): the combined
+"""A DC bias per electrode reaches every ROM and FEM analysis: the combined
 DeviceParams carries the drive bias, files and the CLI give it, and no analysis defaults a bias,
 v_ac or Omega to "None means the device's value"."""
 

@@ -93,7 +93,7 @@ def test_fem_modes_static_simulate_json(capsys):
     assert main(["static", "--model", "fem", "--json", "--elements", "4"]) == 0
     d = json.loads(capsys.readouterr().out)
     from gyroval.rom.statics import beam_pullin_voltage_v
-    # issue 4: FEM static pull-in within 0.5 % of the exact static value (measured +9e-6)
+    # FEM static pull-in within 0.5 % of the exact static value (measured +9e-6)
     assert d["pullin_voltage_v"] == pytest.approx(beam_pullin_voltage_v(DeviceParams()), rel=5e-3)
     assert main(["simulate", "--model", "fem", "--json", "--freq-hz", "30000", "--max-periods", "3"]) == 0
     d = json.loads(capsys.readouterr().out)

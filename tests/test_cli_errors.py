@@ -1,4 +1,4 @@
-"""The CLI reports instead of crashing (issue 11, issue 9 item 6): one test per class.
+"""The CLI reports instead of crashing : one test per class.
 
 Exit codes: 0 result (pull-in included), 1 numerical failure, 2 usage error, 130 interrupted;
 a usage error or a numerical failure is one line on stderr, a bug keeps its traceback; inputs

@@ -1,4 +1,4 @@
-"""Every `--json` command that runs exudyn prints valid JSON on stdout (issue 11 item 5).
+"""Every `--json` command that runs exudyn prints valid JSON on stdout.
 
 exudyn prints its warnings on stdout (e.g. the ring-down's "implicit second order time
 integration detected large amount of memory allocations"); validation.console sends them to

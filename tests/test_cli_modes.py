@@ -22,7 +22,7 @@ def test_modes_one_is_the_default_output(capsys, command):
 
 
 def test_modes_three_static_pullin_near_the_exact_beam(capsys):
-    # issue 12 target: pull-in within 1e-5 of the closed-form beam at N = 3 (measured +7.0e-7;
+    # pull-in within 1e-5 of the closed-form beam at N = 3 (measured +7.0e-7;
     # Omega = 100 rad/s softens by ~1e-8, inside the tolerance)
     out = _json(capsys, "static", "--modes", "3")
     assert out["modes"] == 3

@@ -1,4 +1,4 @@
-"""`gyroval envelope` (issue 13): a 2 x 2 miniature end to end through the CLI, its errors
+"""`gyroval envelope`: a 2 x 2 miniature end to end through the CLI, its errors
 against the report's at the same operating point, resume from the cache, a physical check of
 the V_DC = 0 frequency error, a Dask LocalCluster run, the regression baseline."""
 

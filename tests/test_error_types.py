@@ -1,4 +1,4 @@
-"""Issue 11: rom/ and fem/ raise NumericalFailure for solver failures and UsageError for bad
+"""rom/ and fem/ raise NumericalFailure for solver failures and UsageError for bad
 input (the console maps the types, no guessing from file paths); "no fold" is NoFoldError."""
 
 

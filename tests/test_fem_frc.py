@@ -22,7 +22,7 @@ def test_fem_fold_two_elements_against_rom():
     """2 elements, 300 steps per period, 1 V, through the upper fold of the lower branch:
     one fold, within 1.5 Hz of the ROM's at equal detuning (f x f_lin,ROM / f_lin,FEM at
     Omega = 0 about V_DC; the 2-element beam and the single-mode ROM differ in their nonlinear
-    coefficients by ~1e-3 of the 36 Hz bistable width per mode shape error, issue 10 measured the
+    coefficients by ~1e-3 of the 36 Hz bistable width per mode shape error, measured: the
     8-element FEM jumps +0.19 Hz from the ROM folds); stable before, unstable after, the leading
     multiplier through 1 (|mu - 1| < 2e-3 at the fold: central differences, step 1e-4)."""
     p = DeviceParams()

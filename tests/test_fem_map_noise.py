@@ -15,7 +15,7 @@ from gyroval.validation.tasks.fem import fem_orbit
 #: a 0.1 V check point of the default report (arclength point below resonance) where the
 #: modified-Newton map stalled at 1.2e-8 (8 elements, 600 steps; measured)
 F_HZ, VAC = 34338.849, 0.1
-NOISE_REL = 1e-8   # issue 10: the map's noise must be <= 1e-8 relative
+NOISE_REL = 1e-8   # the map's noise must be <= 1e-8 relative
 
 
 def _second_differences(m: FemPeriodMap, z: np.ndarray, n: int = 4) -> np.ndarray:
@@ -41,7 +41,7 @@ def start():
 
 def test_full_newton_map_noise_below_target_and_orbit_converges(start):
     """Measured: modified Newton 1.4e-8 .. 2e-7 (the orbit stalls at 1.4e-8), full Newton
-    1.1e-9 .. 4.6e-9 (converges in 22 periods). Asserted: full-Newton noise <= 1e-8 (issue 10's
+    1.1e-9 .. 4.6e-9 (converges in 22 periods). Asserted: full-Newton noise <= 1e-8 (the
     target) at every direction, orbit residual <= 1e-8, and the modified map's median noise at
     least 3x larger (measured ~20x: why fem_orbit switches)."""
     p, rom, x = start

@@ -11,7 +11,7 @@ from gyroval.rom.errors import UsageError
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
-F_STABLE = 34681.439     # stable lower-branch orbit next to the upper fold at 1 V (issue 10)
+F_STABLE = 34681.439     # stable lower-branch orbit next to the upper fold at 1 V
 
 
 def test_orbit_returns_its_fem_state_and_reuses_the_rom_curve():

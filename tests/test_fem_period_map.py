@@ -13,10 +13,10 @@ from gyroval.rom.continuation.newton_krylov import RITZ_TOL, newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 
-F_STABLE = 34681.439     # issue 10: stable orbit next to the fold at 1 V (ROM multiplier 0.9962)
-F_UNSTABLE = 34669.114   # issue 10: unstable middle-branch orbit at 1 V (ROM multiplier 1.00464)
+F_STABLE = 34681.439     # stable orbit next to the fold at 1 V (ROM multiplier 0.9962)
+F_UNSTABLE = 34669.114   # unstable middle-branch orbit at 1 V (ROM multiplier 1.00464)
 TOL_MULT = 1e-4
-NOISE_REL = 1e-8         # issue 10: the period map's noise must be <= 1e-8 relative
+NOISE_REL = 1e-8         # the period map's noise must be <= 1e-8 relative
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +52,7 @@ def test_iterated_map_equals_continuous_run(fmap_and_start):
 
 def test_map_is_smooth_with_low_noise(fmap_and_start):
     """Finite-difference slopes along a state direction agree from steps 1e-3 to 1e-5 of the
-    state norm (to 1e-5: the issue's observation, and the basis of the Newton-Krylov products);
+    state norm (to 1e-5: the observation, and the basis of the Newton-Krylov products);
     a step of 1e-7 shows the noise floor: slope error x step <= 1e-8 relative of the state."""
     m, z0 = fmap_and_start
     p0 = m(z0).state
@@ -117,7 +117,7 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(freq_hz, br
 @pytest.mark.parametrize("frac", [0.98, 0.995])
 def test_linear_limit_against_linearised_harmonic_response(frac):
     """v_ac = 1e-4 V, Omega = 0: the orbit's drive amplitude (q_max - q_min) / 2 against
-    |(K - w^2 M + i w D)^-1 F| from exudyn's linearisation (fem.harmonic), to 1e-6 (issue 10).
+    |(K - w^2 M + i w D)^-1 F| from exudyn's linearisation (fem.harmonic), to 1e-6.
     Measured 1e-8 and 3e-8: the remainder is the integrator (period error corrected to
     O(detuning x 9e-6), algorithmic damping) and the v_ac / (4 V_DC) = 2.5e-6 static and second
     harmonic parts, which move the extrema by less off resonance."""

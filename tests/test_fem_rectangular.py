@@ -35,7 +35,7 @@ def rows(request):
 
 
 def test_first_frequencies_at_8_elements_against_exact(rows):
-    # issue 14 target <= 1e-6 at 8 elements; cubic Hermite in both planes (cable E I_z plus the
+    # target <= 1e-6 at 8 elements; cubic Hermite in both planes (cable E I_z plus the
     # drive-plane correction on the same Hermite field): measured +8.6e-8 .. +1.09e-7, as the
     # square beam's +1.01e-7; 2e-7 leaves a 2x margin and still fails a wrong I_y (1e-3 error)
     ratio, r = rows

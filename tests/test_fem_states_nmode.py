@@ -1,4 +1,4 @@
-"""The ROM -> beam map for an N-mode ROM state (fem.states, issue 12): all N sense and drive
+"""The ROM -> beam map for an N-mode ROM state (fem.states): all N sense and drive
 modal coordinates and rates go onto the beam, so the FEM warm start is the N-mode orbit."""
 
 import numpy as np

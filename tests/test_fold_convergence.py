@@ -49,7 +49,7 @@ def test_peak_drive_amplitude_on_2_and_4_elements_against_the_rom():
 
 @pytest.mark.slow
 def test_fold_study_rate_on_2_4_8_16_elements():
-    """The issue's study (~20 min on 2 shared cores): folds and peak drive amplitude at 1 V on
+    """The study (~20 min on 2 shared cores): folds and peak drive amplitude at 1 V on
     2, 4, 8, 16 elements, 600 steps. The cable's first frequencies converge at h^4 (Hermite
     cubics, docs/fem-model.md, fem.convergence); a fold frequency is a first frequency shifted
     by the nonlinearity, so its mesh error converges at that rate: fitted rate in [3, 5]

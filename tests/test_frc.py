@@ -48,7 +48,7 @@ def _shooting():
 
 def test_two_discretisations_agree_on_orbits(curve_1v):
     """Shooting Newton at five branch frequencies (stable and unstable) reproduces the collocation
-    orbits' extrema to <= 1e-8 (issue 3)."""
+    orbits' extrema to <= 1e-8."""
     from gyroval.rom.continuation import periodic_orbit
     from gyroval.rom.frc import gyroscope_problem
     from gyroval.rom.simulate import orbit_extrema
@@ -90,7 +90,7 @@ def test_two_discretisations_agree_on_folds(curve_1v):
 
 def test_both_stable_branches_against_brute_force_integration(curve_1v):
     """Inside the bistable band, long ROM integrations reproduce both stable orbits of the branch
-    (<= 1e-6, issue 3): the lower one from the linear response, the upper one by stepping down
+    (<= 1e-6): the lower one from the linear response, the upper one by stepping down
     from 34700 Hz, just above the band where only the upper orbit exists."""
     br = curve_1v.branch
     lo, hi = sorted(sp["freq_hz"] for sp in curve_1v.folds())

@@ -1,4 +1,4 @@
-"""The layers import downwards only (docs: ../shared layout, issue 9): every module of gyroval.rom
+"""The layers import downwards only (docs: ../shared layout): every module of gyroval.rom
 imports, and the ROM answers the whole model protocol (periodic orbit included), without
 gyroval.fem, gyroval.validation or exudyn being loaded. Run in a fresh interpreter, because the
 test session has already imported everything."""

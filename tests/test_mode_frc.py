@@ -1,4 +1,4 @@
-"""Per-N re-scoring of one report's FEM results (validation.mode_frc, issue 12 item 3)."""
+"""Per-N re-scoring of one report's FEM results (validation.mode_frc)."""
 
 from pathlib import Path
 
@@ -69,7 +69,7 @@ def test_the_reference_rom_scores_zero_and_single_mode_its_truncation(reference)
             assert abs(r["error"]) < 1e-9, name
     # N = 1 against N = 3, the truncation (measured): pull-in +1.11e-3, CoM deflection -2.3e-3 at
     # 10 V, first frequency at 20 V +2.4e-5 (0 at V = 0: both exact), orbit extrema at 0.1 V
-    # 4.3e-4 of the orbit scale at equal frequency, 4.3e-4 at equal detuning -- the issue's
+    # 4.3e-4 of the orbit scale at equal frequency, 4.3e-4 at equal detuning -- the target's
     # ~4e-4 ROM-FEM floor of the single-mode ROM, here between ROMs alone; bands of 2x
     assert 5e-4 < by["modes.N1.static.pullin_rel_diff"]["error"] < 2e-3
     assert -4e-3 < by["modes.N1.static.sense_deflection_rel_diff.vdc10"]["error"] < -1e-3

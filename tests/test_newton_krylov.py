@@ -95,7 +95,7 @@ def test_linear_map_one_newton_step_and_exact_multipliers():
 
 @pytest.mark.parametrize("freq_hz", [34669.114, 34681.439])
 def test_rom_period_map_against_shooting(freq_hz):
-    """The gyroscope ROM at 1 V, the issue's two check points: the unstable middle orbit at
+    """The gyroscope ROM at 1 V, the two check points: the unstable middle orbit at
     34 669.114 Hz (ROM multiplier 1.00464) and the stable orbit next to the fold at 34 681.439 Hz
     (0.9962)."""
     rom = GyroscopeROM(DeviceParams())

@@ -1,4 +1,4 @@
-"""The N-mode ROM (issue 12): modal orthogonality, exact linear frequencies, analytic Jacobians,
+"""The N-mode ROM: modal orthogonality, exact linear frequencies, analytic Jacobians,
 N-dimensional statics and pull-in converging to the closed-form Euler-Bernoulli beam."""
 
 import numpy as np
@@ -19,7 +19,7 @@ SECOND = DeviceParams(omega_rad_s=0.0, tip_length_m=80e-6, tip_width_m=30e-6, ec
 @pytest.mark.parametrize("params", [DEFAULT, SECOND], ids=["default", "second"])
 def test_modal_orthogonality_under_hybrid_mass_and_stiffness(params):
     # exact modes of a self-adjoint problem: off-diagonal entries vanish to quadrature and
-    # root-solve rounding (measured <= 5e-15 of sqrt(X_ii X_jj)); issue 12's bound 1e-10
+    # root-solve rounding (measured <= 5e-15 of sqrt(X_ii X_jj)); bound 1e-10
     m = GyroscopeROM(params, n_modes=5).modal
     for x in (m.mass_s, m.mass_d, m.stiff_s, m.stiff_d):
         d = np.sqrt(np.outer(np.diag(x), np.diag(x)))
@@ -129,7 +129,7 @@ def _exact_com_deflection_m(params: DeviceParams, axis: str, v: float) -> float:
 @pytest.mark.parametrize("params, volts", [(DEFAULT, (10.0, 30.0)), (SECOND, (10.0, 25.0))],
                          ids=["default", "second"])
 def test_statics_converge_to_the_closed_form_beam(params, volts):
-    """Issue 12 targets: CoM deflection and pull-in within 1e-4 at N = 2 and 1e-5 at N = 3.
+    """Targets: CoM deflection and pull-in within 1e-4 at N = 2 and 1e-5 at N = 3.
     Measured (default device): pull-in +1.11e-3, +2.41e-5, +6.98e-7; deflection at 30 V
     -2.93e-3, -6.34e-5, -1.84e-6 for N = 1, 2, 3 (second device, 25 V: -5.3e-4, -5.4e-6, -4.7e-6)."""
     errors = {}
@@ -151,7 +151,7 @@ def test_statics_converge_to_the_closed_form_beam(params, volts):
 
 
 def test_modal_com_flexibility_rate():
-    """The issue's check: the modal sum of the static CoM flexibility, sum phiY_i^2 / k_i, is
+    """The check: the modal sum of the static CoM flexibility, sum phiY_i^2 / k_i, is
     -2.2e-3, -4.8e-5, -1.4e-6 off the closed form for N = 1, 2, 3 (default device). Fitted
     geometric rate over N = 1..3: a factor ~40 per mode (the first two modes carry the tip body's
     translation and rocking); asserted in [30, 60]."""
@@ -160,7 +160,7 @@ def test_modal_com_flexibility_rate():
     m = GyroscopeROM(params, n_modes=3).modal
     terms = m.com_s**2 / np.diag(m.stiff_s)   # orthogonal modes: c^T K^-1 c is this sum
     err = np.array([np.sum(terms[:n]) / h_exact - 1 for n in (1, 2, 3)])
-    np.testing.assert_allclose(err, [-2.2e-3, -4.8e-5, -1.4e-6], rtol=0.03)  # the issue's 2 digits
+    np.testing.assert_allclose(err, [-2.2e-3, -4.8e-5, -1.4e-6], rtol=0.03)  # the 2 digits
     factor = np.exp(-np.polyfit([1, 2, 3], np.log(-err), 1)[0])
     assert 30 < factor < 60
 

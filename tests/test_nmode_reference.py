@@ -21,7 +21,7 @@ DEVICES = {"default": DeviceParams(),
            "second": DeviceParams(tip_length_m=80e-6, tip_width_m=30e-6, eccentricity_m=40e-6, omega_rad_s=300.0)}
 X = np.array([0.05, -0.03, 0.2, -0.1])
 # The same formulas in a different arrangement (matrices, M^-1 products): rounding only, ~1e-16
-# relative; the issue's bound for "identical" is 1e-12.
+# relative; the bound for "identical" is 1e-12.
 RTOL = 1e-12
 
 
@@ -69,7 +69,7 @@ def test_transient_identical():
 
 
 def test_frc_folds_identical():
-    # issue 12: FRC folds to 1e-10 (the same engine on the same equations; Newton-converged folds)
+    # FRC folds to 1e-10 (the same engine on the same equations; Newton-converged folds)
     curve = frequency_response(GyroscopeROM(DEVICES["default"]), 1.0,
                                FrcOptions(freq_min_hz=34_550.0, freq_max_hz=34_760.0))
     want = REF["default"]["frc_1v_folds"]

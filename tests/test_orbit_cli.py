@@ -28,7 +28,7 @@ def test_rom_orbit_json_unstable_middle_branch(capsys):
     assert KEYS <= d.keys()
     assert d["outcome"] == "converged" and d["residual"] <= 1e-8
     mu = _check_multipliers(d)
-    # issue 10's ROM multiplier on the middle branch at this point (shooting: 1.00464)
+    # ROM multiplier on the middle branch at this point (shooting: 1.00464)
     assert abs(mu[0]) == pytest.approx(1.00464, abs=2e-5)
     assert d["stable"] is False
 

@@ -1,4 +1,4 @@
-"""Issue 11, class 3: an orbit or start state beyond the gap is never a result; a start that
+"""an orbit or start state beyond the gap is never a result; a start that
 cannot be used is replaced and said so; a static state is returned as such."""
 
 import dataclasses

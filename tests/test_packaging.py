@@ -1,4 +1,4 @@
-"""Packaging: `pip install .` adds one top-level import name, ``gyroval`` (issue 9)."""
+"""Packaging: `pip install .` adds one top-level import name, ``gyroval``."""
 import shutil
 import subprocess
 import sys

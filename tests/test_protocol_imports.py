@@ -1,4 +1,4 @@
-"""validation/ reaches the models' analyses only through the model protocol (issue 9, item 3:
+"""validation/ reaches the models' analyses only through the model protocol  (item 3:
 "the CLI's --model switch and the report call the protocol, never a model-specific branch").
 
 An AST scan of every module of gyroval.validation: each name it imports from gyroval.rom or

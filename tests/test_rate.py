@@ -38,7 +38,7 @@ def linear_limit():
 
 
 def test_linear_limit_scale_factor_matches_closed_form(linear_limit):
-    # issue 14 target 1e-8. At v_ac = 1e-4 V the orbit is linear to (amplitude)^2: the error
+    # target 1e-8. At v_ac = 1e-4 V the orbit is linear to (amplitude)^2: the error
     # scales as v_ac^2 (measured -7.1e-11, -7.5e-9, -7.1e-7 at 1e-4, 1e-3, 1e-2 V), and the fit
     # through the same rates is applied to the closed form's amplitudes
     r = linear_limit

@@ -1,5 +1,5 @@
 """`gyroval regress` never passes on NaN or missing values; malformed files are one clean line
-(issue 11, class 1). Uses the shipped default baseline as both baseline and run (it passes
+ (class 1). Uses the shipped default baseline as both baseline and run (it passes
 against itself exactly), then breaks one thing at a time."""
 
 import copy

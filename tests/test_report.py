@@ -186,7 +186,7 @@ def test_mini_report_with_sweeps(tmp_path):
 
 
 def test_quick_report_passes_the_shipped_quick_baseline(tmp_path):
-    # CI's ROM-accuracy regression with FEM-side metrics (issue 11, class 4): a fresh
+    # CI's ROM-accuracy regression with FEM-side metrics: a fresh
     # `gyroval report --quick` (about 30 s on 2 cores) compared with the shipped quick baseline.
     # Its tolerances catch a ROM stiffness off by 0.1 % (test above: the linear, FRC-error and
     # orbit-count metrics all fail). Regenerate it when metrics change on purpose:
@@ -204,7 +204,7 @@ def test_quick_report_passes_the_shipped_quick_baseline(tmp_path):
 
 
 def test_report_near_static_pullin_is_a_result(tmp_path):
-    """Issue 11: at V_DC = 39.3 V (0.5 % below the FEM's static pull-in, 39.503 V) the 1 V FRC has
+    """at V_DC = 39.3 V (0.5 % below the FEM's static pull-in, 39.503 V) the 1 V FRC has
     no orbit inside the gap: the report is still a result (exit 0), that curve is named as having
     no orbit reachable and its error metrics are missing (null), never a traceback or a quiet 0."""
     out = tmp_path / "r"
@@ -219,7 +219,7 @@ def test_report_near_static_pullin_is_a_result(tmp_path):
 
 @pytest.mark.slow
 def test_fem_folds_lie_in_the_fem_sweeps_jump_intervals(tmp_path):
-    # issue 10's independent check of the FEM folds: a stepwise FEM sweep (transients, each step
+    # independent check of the FEM folds: a stepwise FEM sweep (transients, each step
     # from the previous state) cannot leave a branch before the branch ends, so its jump interval
     # [from_hz, to_hz] going up ends at or beyond the upper fold, and going down at or below the
     # lower fold; the fold continuation (fem.frc.fem_fold, the report's default) and the sweeps

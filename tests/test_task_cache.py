@@ -1,4 +1,4 @@
-"""Cache entries tied to their task, results validated, transient failures retried (issue 11, class 2).
+"""Cache entries tied to their task, results validated, transient failures retried.
 
 Every corrupted or foreign entry below must be recomputed (the marker files count the task's
 executions) and announced in one stderr line naming the file; none may raise.
@@ -77,7 +77,7 @@ def _directory(cache, t, other):
 
 
 CORRUPTIONS = {
-    # the issue's example: another task's entry copied over a file (max error 0.000935 -> 3.03)
+    # the example: another task's entry copied over a file (max error 0.000935 -> 3.03)
     "another task's entry": (_replace_with_other_task, "belongs to another task"),
     "empty result": (_write(b'{"result": {}}'), "lacks key, func, inputs, code"),
     "empty result with a valid header": (_edit(lambda e: e.update(result={})), "result has no outcome"),

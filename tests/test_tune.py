@@ -42,7 +42,7 @@ def test_min_split_when_spinning_is_the_gyroscopic_closed_form():
 
 
 def test_matching_bias_rom_against_fem():
-    # issue 14 target: within 0.1 %. FEM (8 elements) eigen at Omega = 0 with a bias per
+    # within 0.1 %. FEM (8 elements) eigen at Omega = 0 with a bias per
     # electrode: measured -1.6e-6 (sense sweep +1.6e-6): the ROM's and FEM's first frequencies
     # differ by ~1e-6 in each plane, nearly alike; bound 2e-5 (a 0.7 mHz split change)
     c = fem_matching_check(DeviceParams(), "drive", 8)

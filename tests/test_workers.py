@@ -1,4 +1,4 @@
-"""Pool workers (issue 11, class "Tracebacks"): no orphans when the main process is killed, a
+"""Pool workers  (class "Tracebacks"): no orphans when the main process is killed, a
 dead worker retried once then reported in one line, an unreachable --scheduler in one line."""
 
 import os
