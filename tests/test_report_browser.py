@@ -140,7 +140,8 @@ def problems(found: dict, page: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     from gyroval.rom.params import DeviceParams
-    from gyroval.validation.report import Report, ReportSettings
+    from gyroval.validation.report.run import Report
+    from gyroval.validation.report.settings import ReportSettings
 
     # the miniature of tests/test_report.py: 2 elements, 120 steps/period, 3 FRC points at 0.1 V
     mini = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3,
