@@ -1,6 +1,6 @@
 """Ctrl-C inside an exudyn solve reaches the caller as KeyboardInterrupt (fem.interrupt), never
 as a result: each FEM analysis is interrupted in process by SIGINT (sent from inside an exudyn
-user function once a timer has run out) while it runs, the KeyboardInterrupt must arrive within
+user function halfway through a clean run's calls) while it runs, the KeyboardInterrupt must arrive within
 2 s of the signal, and the same call afterwards gives the clean result (exudyn turns an exception raised in a Python user function into its own
 ModelError, which the analyses would otherwise report as pull-in or solver failure).
 2 elements, 300 steps per period (4 for the statics, 16 for the eigen solve): ~20 s in all."""
@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 import time
 
 import numpy as np
@@ -88,27 +87,9 @@ def interrupted_halfway(trigger: Trigger, call):
     return caught - trigger.sent_at, clean
 
 
-def interrupted_after(trigger: Trigger, delay_s: float, call) -> float:
-    """Run ``call`` (models built inside it) with SIGINT sent from within exudyn ``delay_s``
-    after the start (the default Python handler installed for the duration); assert it raises
-    KeyboardInterrupt; return the time from the signal to the exception (s)."""
-    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
-    timer = threading.Timer(delay_s, trigger.arm)
-    try:
-        timer.start()
-        with pytest.raises(KeyboardInterrupt):
-            call()
-        caught = time.perf_counter()
-    finally:
-        timer.cancel()
-        signal.signal(signal.SIGINT, saved)
-    assert trigger.sent_at is not None, "KeyboardInterrupt without the interrupt"
-    return caught - trigger.sent_at
-
-
 def test_statics_pullin(trigger):
     clean = static_pullin(P, n_elements=4)
-    assert interrupted_after(trigger, 0.2, lambda: static_pullin(P, n_elements=4)) < LATE_S
+    assert interrupted_halfway(trigger, lambda: static_pullin(P, n_elements=4))[0] < LATE_S
     again = static_pullin(P, n_elements=4)
     assert again.pullin_voltage_v == clean.pullin_voltage_v and again.bracket_v == clean.bracket_v
 
@@ -125,7 +106,7 @@ def test_transient(trigger):
     def run():
         return simulate(P, F_HZ, VAC, n_elements=2, steps_per_period=300, max_periods=10, min_periods=10)
     clean = run()
-    assert interrupted_after(trigger, 0.2, run) < LATE_S
+    assert interrupted_halfway(trigger, run)[0] < LATE_S
     again = run()
     assert (again.outcome, again.periods) == (clean.outcome, clean.periods)
     np.testing.assert_array_equal(again.history, clean.history)
@@ -136,7 +117,7 @@ def test_period_map_reused_after_an_interrupt(trigger):
     z = m.vector_from_state(RomState(0.01, 0.01))
     clean = m(z)
     assert clean.outcome == "ok"
-    assert interrupted_after(trigger, 0.3, lambda: m.continuous(z, 60)) < LATE_S
+    assert interrupted_halfway(trigger, lambda: m.continuous(z, 60))[0] < LATE_S
     again = m(z)          # the same map object (its exudyn solver) after the interrupt
     assert again.outcome == "ok"
     np.testing.assert_array_equal(again.state, clean.state)
@@ -146,7 +127,7 @@ def test_orbit(trigger):
     """Interrupted in its Newton-Krylov iterations (the clean solve takes ~10 s: the clean
     result after an interrupt is the period map's test above, the orbit builds a new map)."""
     run = lambda: periodic_orbit(P, F_HZ, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
-    assert interrupted_after(trigger, 1.5, run) < LATE_S
+    assert interrupted_halfway(trigger, run)[0] < LATE_S
 
 
 def test_frc_continuation(trigger):
@@ -168,7 +149,7 @@ def test_sigterm_handler_that_raises_reaches_the_caller(trigger):
     saved = signal.signal(signal.SIGTERM, terminate)
     trigger.signum = signal.SIGTERM
     try:
-        assert interrupted_after(trigger, 0.05, lambda: m.continuous(z, 60)) < LATE_S
+        assert interrupted_halfway(trigger, lambda: m.continuous(z, 60))[0] < LATE_S
     finally:
         signal.signal(signal.SIGTERM, saved)
 
