@@ -6,6 +6,7 @@ all call it and then only the protocol's methods, never a model's own analysis f
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from typing import Any
 
@@ -32,15 +33,42 @@ def _fem_settings() -> tuple[str, ...]:
     return tuple(inspect.signature(FemProtocolModel).parameters)[1:]
 
 
+def _solid(device: Device, **settings: Any) -> Model:
+    """The reduced solid (fem.solid.protocol_model); ``settings``: the SolidSettings fields
+    (mesh_size_m, order, solid_modes, material, ...) and the model's own (steps_per_period,
+    start_modes, period_correction). A missing NGSolve is a UsageError naming the extra."""
+    from gyroval.fem.solid import _ngsolve
+    from gyroval.fem.solid.protocol_model import SolidProtocolModel
+    from gyroval.fem.solid.settings import SolidSettings
+
+    _ngsolve.ngsolve()
+    own = set(_solid_own())
+    solid = SolidSettings().replace(**{k: v for k, v in settings.items() if k not in own})
+    return SolidProtocolModel(device, solid, **{k: v for k, v in settings.items() if k in own})
+
+
+def _solid_own() -> tuple[str, ...]:
+    from gyroval.fem.solid.protocol_model import SolidProtocolModel
+
+    return tuple(inspect.signature(SolidProtocolModel).parameters)[2:]
+
+
+def _solid_settings() -> tuple[str, ...]:
+    from gyroval.fem.solid.settings import SolidSettings
+
+    return tuple(f.name for f in dataclasses.fields(SolidSettings)) + _solid_own()
+
+
 #: model name -> (constructor, its settings' names); ROM: n_modes; FEM: elements,
 #: steps_per_period, start_modes (the ROM that starts its transients and orbits), period_correction,
-#: ringdown_periods
+#: ringdown_periods; solid: the SolidSettings fields, steps_per_period, start_modes, period_correction
 MODELS = {"rom": (RomModel, lambda: tuple(inspect.signature(RomModel).parameters)[1:]),
-          "fem": (_fem, _fem_settings)}
+          "fem": (_fem, _fem_settings),
+          "solid": (_solid, _solid_settings)}
 
 
 def model_for(name: str, device: Device, **settings: Any) -> Model:
-    """The model ``name`` ('rom' or 'fem') of ``device`` with its ``settings`` (UsageError
+    """The model ``name`` ('rom', 'fem' or 'solid') of ``device`` with its ``settings`` (UsageError
     naming an unknown name or setting)."""
     if name not in MODELS:
         raise UsageError(f"model = {name!r}: must be one of {', '.join(MODELS)}")
