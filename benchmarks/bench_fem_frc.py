@@ -49,7 +49,8 @@ def branch_counts(br) -> dict:
 
 
 def bench_frc(p: DeviceParams, n: int, steps: int, **kw) -> dict:
-    curve, wall, cpu = timed(lambda: fem_frequency_response(p, 1.0, n_elements=n, steps_per_period=steps, **kw))
+    curve, wall, cpu = timed(lambda: fem_frequency_response(*p.replace(v_ac_v=1.0).parts, n_elements=n,
+                                                            steps_per_period=steps, **kw))
     return {"elements": n, "steps_per_period": steps, "wall_s": wall, "cpu_s": cpu, **branch_counts(curve.branch),
             "stop_reason": curve.stop_reason,
             "folds_hz": [sp["freq_hz"] for sp in curve.special_points if sp["type"] == "fold"],
@@ -77,10 +78,11 @@ def bench_folds(p: DeviceParams, n: int, steps: int) -> list[dict]:
 
     rom = GyroscopeROM(p)
     p0 = p.replace(omega_rad_s=0.0)
-    ratio = linear_frequencies(p0)["drive_hz"] / modes(p0, n_elements=n).drive_hz
+    ratio = linear_frequencies(p0)["drive_hz"] / modes(*p0.parts, n_elements=n).drive_hz
     out = []
     for st in rom_fold_starts(rom, 1.0):
-        r, wall, cpu = timed(lambda: fem_fold(p, 1.0, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]),
+        r, wall, cpu = timed(lambda: fem_fold(*p.replace(v_ac_v=1.0).parts, st["rom_start_hz"] / ratio,
+                                              rom_state_of(rom, st["x_rom"]),
                                               int(st["band_side"]), n_elements=n, steps_per_period=steps))
         out.append({"rom_fold_hz": st["rom_fold_hz"], **r, "bench_wall_s": wall, "cpu_s": cpu})
     return out

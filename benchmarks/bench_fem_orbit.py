@@ -38,7 +38,7 @@ POINTS = ((34669.114, "rom-unstable"), (34681.439, "rom-lower"))
 
 
 def _reuse(p: DeviceParams, f: float, n: int, z0: np.ndarray, k: int = 5) -> tuple[float, float]:
-    m = FemPeriodMap(p, f, v_ac_v=1.0, n_elements=n)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, f, n_elements=n)
     t0 = time.perf_counter()
     z = z0
     for _ in range(k):
@@ -47,7 +47,7 @@ def _reuse(p: DeviceParams, f: float, n: int, z0: np.ndarray, k: int = 5) -> tup
     t0 = time.perf_counter()
     z = z0
     for _ in range(k):
-        z = FemPeriodMap(p, f, v_ac_v=1.0, n_elements=n)(z).state
+        z = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, f, n_elements=n)(z).state
     per_call = time.perf_counter() - t0
     return once / k, per_call / k
 
@@ -64,7 +64,7 @@ def main() -> None:
           f"{a.elements} elements, 600 steps per period")
     for f, start in POINTS:
         x = rom_orbits_at(rom, f, 1.0)[start]
-        m = FemPeriodMap(p, f, v_ac_v=1.0, n_elements=a.elements)
+        m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, f, n_elements=a.elements)
         z0 = m.vector_from_state(rom_state_of(rom, x))
         t0 = time.perf_counter()
         ref = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, multiplier_method="arnoldi")
@@ -91,7 +91,7 @@ def main() -> None:
         if a.skip_transient:
             continue
         t0 = time.perf_counter()
-        tr = simulate(p, f, v_ac_v=1.0, n_elements=a.elements, initial=rom_state_of(rom, x),
+        tr = simulate(*p.replace(v_ac_v=1.0).parts, f, n_elements=a.elements, initial=rom_state_of(rom, x),
                       max_periods=a.max_periods, steady_estimate="aitken")
         wt = time.perf_counter() - t0
         print(f"  transient: {tr.outcome} after {tr.periods} periods, {wt:.1f} s; q in [{tr.q_min:.9f}, "

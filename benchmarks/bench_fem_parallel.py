@@ -51,7 +51,7 @@ def _best(fn, repeat: int):
 
 def linearise(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
     rom = GyroscopeROM(p)
-    m = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=n)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=n)
     z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, F, 1.0)["rom-lower"]))
     orb = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, multipliers=False)
     scale = float(np.max(np.abs(orb.state)))
@@ -63,8 +63,8 @@ def linearise(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
     pool.warm_up(m.spec(), orb.state)
 
     def lin(runner):
-        pb = MapOrbitProblem(FemMapInFrequency(p, F, 1.0, n, 600, scale, runner=runner), V0, central=True,
-                             fd_step=1e-4, lam_step=1e-8)
+        pb = MapOrbitProblem(FemMapInFrequency(*p.replace(v_ac_v=1.0).parts, F, n, 600, scale, runner=runner),
+                             V0, central=True, fd_step=1e-4, lam_step=1e-8)
         return pb.linearise(y), pb.evaluations
 
     (ls, ns), ws = _best(lambda: lin(None), repeat)
@@ -109,7 +109,8 @@ def fold(p: DeviceParams, n: int, pool: PeriodPool) -> None:
         frc.FemMapInFrequency = logged
         try:
             t0 = time.perf_counter()
-            out = fem_fold(p, 1.0, st["rom_start_hz"], start, int(st["band_side"]), n_elements=n, runner=runner)
+            out = fem_fold(*p.replace(v_ac_v=1.0).parts, st["rom_start_hz"], start, int(st["band_side"]),
+                           n_elements=n, runner=runner)
             wall = time.perf_counter() - t0
         finally:
             frc.FemMapInFrequency = orig

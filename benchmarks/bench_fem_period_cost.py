@@ -66,12 +66,13 @@ def main() -> None:
     a = ap.parse_args()
     p = DeviceParams()
     rom = GyroscopeROM(p)
-    full = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=a.elements)
+    full = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=a.elements)
     z = full.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, F, 1.0)["rom-lower"]))
-    solver = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=a.elements)
-    bare = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=a.elements)
-    bare.model = build_model(p.replace(v_ac_v=1.0), FemOptions(n_elements=a.elements, drive_freq_hz=bare.excitation_hz,
-                                                                  electrostatics=False))
+    solver = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=a.elements)
+    bare = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=a.elements)
+    bare.model = build_model(*p.replace(v_ac_v=1.0).parts, FemOptions(n_elements=a.elements,
+                                                                      drive_freq_hz=bare.excitation_hz,
+                                                                      electrostatics=False))
     bare.solver = exu.MainSolverImplicitSecondOrder()
     bare.model.mbs.sys["dynamicSolver"] = bare.solver
     configs = {"map": lambda: full(z), "solver + electrostatics": lambda: _refresh_only_period(solver, z),

@@ -21,7 +21,7 @@ from gyroval.rom.params import DeviceParams
 def run(ratio: float, n_elements: int, steps: int) -> float:
     """CPU seconds of ``steps`` time steps."""
     p = DeviceParams(beam_width_m=5e-6 * ratio)
-    model = build_model(p.replace(v_ac_v=0.0), n_elements=n_elements)
+    model = build_model(*p.replace(v_ac_v=0.0).parts, n_elements=n_elements)
     an.set_initial_from_rom(model, an.RomState(0.0, 0.0, 1e3, 1e3))
     ss = an.dynamic_settings(n_elements, 1e6 / 35180.0 / an.STEPS_PER_PERIOD, steps)
     an.install_jacobian_refresh(model)

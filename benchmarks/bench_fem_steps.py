@@ -27,7 +27,7 @@ from gyroval.rom.params import DeviceParams
 def run(electrostatics: bool, n_elements: int = 8, steps: int = 4000,
         omega_rad_s: float = DeviceParams().omega_rad_s) -> dict:
     p = DeviceParams(v_ac_v=0.1, omega_rad_s=omega_rad_s)
-    model = build_model(p, n_elements=n_elements, electrostatics=electrostatics, drive_freq_hz=34850.0)
+    model = build_model(*p.parts, n_elements=n_elements, electrostatics=electrostatics, drive_freq_hz=34850.0)
     an.set_initial_from_rom(model, an.RomState(0.0, 0.0, 1e3, 1e3))
     h = 1e6 / 35180.0 / an.STEPS_PER_PERIOD  # us
     ss = an.dynamic_settings(n_elements, h, steps)

@@ -77,7 +77,7 @@ def fem_run(p: DeviceParams, f: float, v: float, n: int, initial, max_periods: i
     """One run, stopped by the Aitken criterion at RTOL / 10: its last extrema are then the
     limit to ~1e-6, enough to judge the 1e-5 criteria afterwards."""
     t0 = time.process_time()
-    r = an.simulate(p, f, v_ac_v=v, n_elements=n, initial=initial, steady_estimate="aitken",
+    r = an.simulate(*p.replace(v_ac_v=v).parts, f, n_elements=n, initial=initial, steady_estimate="aitken",
                     steady_rtol=RTOL / 10, steady_periods=RUN, max_periods=max_periods, min_periods=RUN + 3,
                     period_correction=corr)
     return r, r.history, time.process_time() - t0
@@ -111,7 +111,7 @@ def main() -> None:
         out = {}
         for name, init in (("rest", None), ("warm", warm0)):
             r, hist, cpu = fem_run(p, f, v, a.elements, init, a.max_periods, a.period_correction)
-            c = criteria(hist, an.slowest_decay_per_period(p, f))
+            c = criteria(hist, an.slowest_decay_per_period(*p.parts, f))
             per = cpu / len(hist)
             out[name] = (c, per)
             print(f"  {name}: outcome {r.outcome}, {len(hist)} periods run, {per:.3f} CPU s/period, "

@@ -32,7 +32,7 @@ def main() -> None:
     from gyroval.fem.solid.full import SolidFE
     from gyroval.fem.solid.settings import SolidSettings
     ng.SetNumThreads(1)
-    _, _, beam_cpu = timed(lambda: fem.modes(DeviceParams(v_dc_v=0.0), n_elements=8, n_modes=4))
+    _, _, beam_cpu = timed(lambda: fem.modes(*DeviceParams(v_dc_v=0.0).parts, n_elements=8, n_modes=4))
     print(f"beam FEM modes (8 elements): {beam_cpu:.3f} s CPU (the unit of the ratios)")
     print("p  ndof     build  ratio   modes  ratio   pull-in  ratio")
     for p in args.orders:

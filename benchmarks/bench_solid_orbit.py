@@ -23,7 +23,7 @@ import numpy as np
 from gyroval.fem.period_map import FemPeriodMap
 from gyroval.fem.states import RomState
 from gyroval.rom.device import Device, OperatingPoint
-from gyroval.rom.interface import RomModel, legacy_params
+from gyroval.rom.interface import RomModel
 from gyroval.fem.solid.dynamics import orbit, start_vector
 from gyroval.fem.solid.protocol_model import SolidProtocolModel
 from gyroval.fem.solid.settings import SolidSettings
@@ -61,7 +61,7 @@ def main() -> None:
     build_s = time.perf_counter() - t0
     shift = model.frequencies(op).drive_hz - RomModel(device).frequencies(op).drive_hz
     freq = a.freq_hz if a.freq_hz is not None else CHECK_HZ + shift
-    beam = FemPeriodMap(legacy_params(device, op), freq, v_ac_v=1.0, n_elements=8, steps_per_period=600)
+    beam = FemPeriodMap(device, op, freq, n_elements=8, steps_per_period=600)
     zb = beam.vector_from_state(RomState(0.01, 0.01))
     solid = model._map(op, freq)
     state, _, _ = model._start(op, freq, a.start, None)

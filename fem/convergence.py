@@ -40,7 +40,7 @@ from exudyn.itemInterface import (
 )
 
 from gyroval.rom import modes as rom_modes
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .interrupt import Interruptible
@@ -70,12 +70,12 @@ class ConvergenceRow:
     wall_s: float
 
 
-def exact_reference(params: DeviceParams) -> dict[str, float]:
+def exact_reference(device: Device) -> dict[str, float]:
     """Exact first frequencies (Hz) and static CoM flexibilities (m/N) of both planes."""
-    f = rom_modes.first_frequencies_hz(params, 1)
-    E, L = params.youngs_modulus_pa, params.beam_length_m
-    flex_y = rom_modes.static_flexibility(rom_modes.sense_plane(params)) * L**3 / (E * params.second_moment_z_m4)
-    flex_z = rom_modes.static_flexibility(rom_modes.drive_plane(params)) * L**3 / (E * params.second_moment_y_m4)
+    f = rom_modes.first_frequencies_hz(device, 1)
+    E, L = device.youngs_modulus_pa, device.beam_length_m
+    flex_y = rom_modes.static_flexibility(rom_modes.sense_plane(device)) * L**3 / (E * device.second_moment_z_m4)
+    flex_z = rom_modes.static_flexibility(rom_modes.drive_plane(device)) * L**3 / (E * device.second_moment_y_m4)
     return {"sense_hz": float(f["sense"][0]), "drive_hz": float(f["drive"][0]),
             "flex_y_m_n": float(flex_y), "flex_z_m_n": float(flex_z)}
 
@@ -109,7 +109,7 @@ def _static_flex(mbs, kk: np.ndarray, nn: np.ndarray, dof: int, axis: int) -> fl
 class _Dev:
     """Device data in model units."""
 
-    def __init__(self, p: DeviceParams):
+    def __init__(self, p: Device):
         self.L = U.to_model(p.beam_length_m, "length")
         a = U.to_model(p.beam_width_m, "length")
         b = U.to_model(p.beam_thickness_m, "length")
@@ -208,15 +208,15 @@ def _cable2d(d: _Dev, n: int):
 
 
 # --- the study ------------------------------------------------------------------------------
-def evaluate(params: DeviceParams, formulation: str, n_elements: int,
+def evaluate(device: Device, formulation: str, n_elements: int,
              reference: dict[str, float] | None = None) -> ConvergenceRow:
     """One mesh of one formulation."""
-    ref = exact_reference(params) if reference is None else reference
-    d = _Dev(params)
+    ref = exact_reference(device) if reference is None else reference
+    d = _Dev(device)
     t0 = time.perf_counter()
     if formulation == "cable":
-        model = build_model(params.replace(omega_rad_s=0.0), FemOptions(n_elements=n_elements, electrostatics=False,
-                                                                        damping=False))
+        model = build_model(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0),
+                            FemOptions(n_elements=n_elements, electrostatics=False, damping=False))
         mbs, n_r, com = model.mbs, model.tip_node, True
         keep = model
     elif formulation in ("ancf_beam", "ge_beam"):
@@ -251,7 +251,7 @@ def evaluate(params: DeviceParams, formulation: str, n_elements: int,
     else:
         sense, drive = _pick_planes(f[:2], ref)
     return ConvergenceRow(
-        formulation, n_elements, params.beam_length_m / n_elements, sense, drive,
+        formulation, n_elements, device.beam_length_m / n_elements, sense, drive,
         sense / ref["sense_hz"] - 1.0, drive / ref["drive_hz"] - 1.0,
         flex_si[0] / ref["flex_y_m_n"] - 1.0, flex_si[1] / ref["flex_z_m_n"] - 1.0, wall)
 
@@ -262,9 +262,9 @@ def _pick_planes(f2: np.ndarray, ref: dict[str, float]) -> tuple[float, float]:
     return (lo, hi) if ref["sense_hz"] <= ref["drive_hz"] else (hi, lo)
 
 
-def run_study(params: DeviceParams, elements=DEFAULT_ELEMENTS, formulations=FORMULATIONS) -> list[ConvergenceRow]:
-    ref = exact_reference(params)
-    return [evaluate(params, form, n, ref) for form in formulations for n in elements]
+def run_study(device: Device, elements=DEFAULT_ELEMENTS, formulations=FORMULATIONS) -> list[ConvergenceRow]:
+    ref = exact_reference(device)
+    return [evaluate(device, form, n, ref) for form in formulations for n in elements]
 
 
 def observed_rate(h: np.ndarray, err: np.ndarray, floor: float = ERROR_FLOOR) -> float:

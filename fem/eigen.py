@@ -12,7 +12,7 @@ import numpy as np
 import scipy.linalg as sl
 
 from gyroval.rom.errors import UsageError
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .statics import StaticResult, equilibrium_model, linearized_system
@@ -30,11 +30,11 @@ class ModalResult:
     n_elements: int
 
 
-def modes(params: DeviceParams, n_elements: int = 8, n_modes: int = 6) -> ModalResult:
-    """Eigenfrequencies linearised about the static equilibrium at Omega = 0 under params'
-    biases (v_dc_v on the sense electrode, v_dc_drive_v on the drive one). UsageError
-    without a static equilibrium there."""
-    model, st = equilibrium_model(params, n_elements)   # one static model, marched to the biases
+def modes(device: Device, op: OperatingPoint, n_elements: int = 8, n_modes: int = 6) -> ModalResult:
+    """Eigenfrequencies linearised about the static equilibrium at Omega = 0 under op's
+    biases (v_dc_sense_v on the sense electrode, v_dc_drive_v on the drive one; op's spin
+    and v_ac do not enter). UsageError without a static equilibrium there."""
+    model, st = equilibrium_model(device, op, n_elements)   # one static model, marched to the biases
     if not st.has_equilibrium:
         raise UsageError(st.reason)
     mm, kk, nn = linearized_system(model)

@@ -26,9 +26,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.frequencies import linear_frequencies
 from gyroval.rom.model import GyroscopeROM
-from gyroval.rom.params import DeviceParams
 
 from .convergence import observed_rate
 from .eigen import modes
@@ -85,14 +85,14 @@ def rom_peak(finder: RomOrbitFinder, v_ac_v: float) -> tuple[float, float]:
     return float(r.x), -float(r.fun)
 
 
-def _peak(params: DeviceParams, v_ac_v: float, ratio: float, n: int, steps: int, finder: RomOrbitFinder,
+def _peak(device: Device, op: OperatingPoint, ratio: float, n: int, steps: int, finder: RomOrbitFinder,
           f_peak_rom: float):
     """(amplitude, frequency Hz, periods) of the FEM drive-amplitude peak on the upper branch:
     the vertex of the parabola through FEM orbits at (f_peak_rom + PEAK_OFFSETS_HZ) / ratio."""
     amps, freqs, periods = [], [], 0
     for off in PEAK_OFFSETS_HZ:
         f = (f_peak_rom + off) / ratio
-        o = periodic_orbit(params, f, v_ac_v, n_elements=n, start="rom-upper", steps_per_period=steps,
+        o = periodic_orbit(device, op, f, n_elements=n, start="rom-upper", steps_per_period=steps,
                            rom_orbits=finder)
         periods += o.periods_integrated
         if o.outcome == "converged":
@@ -106,28 +106,30 @@ def _peak(params: DeviceParams, v_ac_v: float, ratio: float, n: int, steps: int,
     return float(c0 - c1**2 / (4 * c2)), float(freqs[1] - c1 / (2 * c2)), periods
 
 
-def fold_study(params: DeviceParams, v_ac_v: float = 1.0, elements=(2, 4, 8, 16), steps_per_period: int = 600,
+def fold_study(device: Device, op: OperatingPoint, elements=(2, 4, 8, 16), steps_per_period: int = 600,
                progress=None, folds: bool = True) -> list[FoldRow]:
-    """FoldRow per mesh (module docstring). ``progress``: optional callable(str) per mesh;
+    """FoldRow per mesh (module docstring) at op (v_ac, biases, spin). ``progress``: optional callable(str) per mesh;
     ``folds=False``: the peak amplitude only (fold fields None; a cheap check)."""
-    rom = GyroscopeROM(params)
+    v_ac_v = op.v_ac_v
+    rom = GyroscopeROM.of(device, op)
     finder = RomOrbitFinder(rom)
     starts = sorted(rom_fold_starts(rom, v_ac_v, rom_orbits=finder), key=lambda s: s["rom_fold_hz"])
-    p0 = params.replace(omega_rad_s=0.0)
-    rom_drive = linear_frequencies(p0)["drive_hz"]
+    op0 = op.replace(omega_rad_s=0.0)
+    rom0 = GyroscopeROM.of(device, op0)
+    rom_drive = linear_frequencies(rom0.params, rom0)["drive_hz"]
     f_peak_rom, _ = rom_peak(finder, v_ac_v)
     rows = []
     for n in elements:
         t0 = time.perf_counter()
-        ratio = rom_drive / modes(p0, n_elements=n).drive_hz
+        ratio = rom_drive / modes(device, op0, n_elements=n).drive_hz
         found, periods = [], 0
         for st in starts if folds else []:
-            r = fem_fold(params, v_ac_v, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]),
+            r = fem_fold(device, op, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]),
                          int(st["band_side"]), n_elements=n, steps_per_period=steps_per_period)
             periods += r["periods"]
             found.append(r if r["outcome"] == "fold" else None)
         found += [None] * (2 - len(found))
-        amp, f_amp, pp = _peak(params, v_ac_v, ratio, n, steps_per_period, finder, f_peak_rom)
+        amp, f_amp, pp = _peak(device, op, ratio, n, steps_per_period, finder, f_peak_rom)
         row = FoldRow(n, steps_per_period, *[f and f["freq_hz"] for f in found[:2]],
                       *[f and f["q_pp"] for f in found[:2]], amp, f_amp, ratio, periods + pp,
                       time.perf_counter() - t0)

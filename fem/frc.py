@@ -24,7 +24,7 @@ from gyroval.rom.continuation import periodic_orbit as rom_shooting_orbit
 from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, RomOrbitFinder, rom_orbits_at, rom_state_of
 from .period_map import MAP_NEWTON_RTOL, FemPeriodMap, PeriodMapValue
@@ -55,11 +55,11 @@ class FemMapInFrequency:
     One FemPeriodMap per frequency (built on first use; the ``keep`` most recent are kept:
     the corrector and the d/dlam difference alternate between two or three frequencies)."""
 
-    def __init__(self, params: DeviceParams, f_ref_hz: float, v_ac_v: float, n_elements: int,
+    def __init__(self, device: Device, op: OperatingPoint, f_ref_hz: float, n_elements: int,
                  steps_per_period: int, z_scale: float = 1.0, keep: int = 4, full_newton: bool = False,
                  runner=None):
         self.runner = runner   # a fem.parallel.PeriodPool for map_many, or None (serial)
-        self.params, self.f_ref_hz, self.v_ac_v = params, float(f_ref_hz), float(v_ac_v)
+        self.device, self.op, self.f_ref_hz = device, op, float(f_ref_hz)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
         self.z_scale, self.keep = float(z_scale), int(keep)
         self.full_newton = bool(full_newton)
@@ -70,7 +70,7 @@ class FemMapInFrequency:
         key = float(freq_hz)
         m = self._maps.get(key)
         if m is None:
-            m = FemPeriodMap(self.params, key, v_ac_v=self.v_ac_v, n_elements=self.n_elements,
+            m = FemPeriodMap(self.device, self.op, key, n_elements=self.n_elements,
                              steps_per_period=self.steps_per_period, full_newton=self.full_newton)
             self._maps[key] = m
             while len(self._maps) > self.keep:
@@ -95,7 +95,7 @@ class FemMapInFrequency:
         self.evaluations += len(items)
         from .parallel import MapSpec
 
-        tasks = [(MapSpec(self.params, float(lam * self.f_ref_hz), self.v_ac_v, self.n_elements, self.steps_per_period,
+        tasks = [(MapSpec(self.device, self.op, float(lam * self.f_ref_hz), self.n_elements, self.steps_per_period,
                           True, MAP_NEWTON_RTOL, self.full_newton), np.asarray(x, dtype=float) * self.z_scale)
                  for x, lam in items]
         return [self._scaled(v) for v in self.runner.run(tasks)]
@@ -105,24 +105,22 @@ def _mults(mu) -> list:
     return [[float(np.real(z)), float(np.imag(z))] for z in np.asarray(mu)]
 
 
-def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int = 4,
+def fem_frequency_response(device: Device, op: OperatingPoint, n_elements: int = 4,
                            steps_per_period: int = 300, freq_min_hz: float | None = None,
                            freq_max_hz: float | None = None, max_step_hz: float | None = None,
                            max_points: int = 2000, n_dominant: int = N_DOMINANT,
                            fd_step: float = FD_STEP, coupled: bool = True, runner=None) -> FrcCurve:
-    """FEM FRC of p and q (beam end / g) at fixed v_ac (V), params' biases and spin, from
+    """FEM FRC of p and q (beam end / g) at op (fixed v_ac (V), both biases, spin), from
     freq_min_hz to freq_max_hz (default the ROM's +-3 % range), continued upwards from the ROM
     orbit at freq_min_hz mapped onto the beam. Points: stability and the n_dominant dominant
     multipliers; special points: folds etc. (SI, as rom.frc.frequency_response). A failed start
     or step ends the curve with its stop_reason (never an exception). ``coupled``: the
     corrector of newton_picard.MapOrbitProblem (False: the 1998 scheme, to measure against).
     ``runner``: a fem.parallel.PeriodPool for the independent periods (same curve as serial)."""
-    v_ac = float(v_ac_v)
-    if not math.isfinite(v_ac):
-        raise UsageError(f"v_ac_v = {v_ac!r}: must be finite")
+    v_ac = float(op.v_ac_v)
     if int(n_elements) != n_elements or n_elements < 1:
         raise UsageError(f"n_elements = {n_elements!r}: must be an integer >= 1")
-    rom = GyroscopeROM(params)
+    rom = GyroscopeROM.of(device, op)
     lo_def, hi_def = default_range_hz(rom)
     f_lo, f_hi = freq_min_hz or lo_def, freq_max_hz or hi_def
     if not (0 < f_lo < f_hi):
@@ -131,15 +129,14 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int 
     if "rom-lower" not in orbits:   # an outcome: the FEM curve starts from the ROM's orbit
         return FrcCurve(v_ac, [], [], f"no ROM orbit at the start {f_lo:g} Hz to map onto the beam (the ROM FRC "
                         f"at v_ac = {v_ac:g} V does not cross it)", "newton-picard", 0.0)
-    fmap0 = FemPeriodMap(params, f_lo, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period,
-                         runner=runner)
+    fmap0 = FemPeriodMap(device, op, f_lo, n_elements=n_elements, steps_per_period=steps_per_period, runner=runner)
     z0 = fmap0.vector_from_state(rom_state_of(rom, orbits["rom-lower"]))
     start = newton_krylov_orbit(fmap0, z0, tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS, multipliers=False)
     if start.outcome != "converged":
         return FrcCurve(v_ac, [], [], f"no FEM orbit at the start {f_lo} Hz: {start.outcome} "
                         f"(residual {start.residual:.3g}) {start.message}", "newton-picard", 0.0)
     z_scale = float(np.max(np.abs(start.state)))
-    pmap = FemMapInFrequency(params, f_lo, v_ac, n_elements, steps_per_period, z_scale, runner=runner)
+    pmap = FemMapInFrequency(device, op, f_lo, n_elements, steps_per_period, z_scale, runner=runner)
     step = (max_step_hz or (f_hi - f_lo) / MIN_POINTS) / f_lo
     opts = ContinuationOptions(ds=step, ds_max=0.05, ds_min=1e-9, direction=1, par_min=1.0 - 1e-12,
                                par_max=f_hi / f_lo, max_dpar=step, max_steps=max_points, newton_tol=NEWTON_TOL,
@@ -149,7 +146,7 @@ def fem_frequency_response(params: DeviceParams, v_ac_v: float, n_elements: int 
                           lam_step=1e-8, central=True, coupled=coupled)
     points = [FrcPoint(float(lam * f_lo), *[float(v) for v in e[:4]], bool(s), _mults(mu))
               for lam, e, s, mu in zip(br.lam, br.extrema, br.stable, br.multipliers)]
-    specials = [{"type": sp.type, "freq_hz": float(sp.par * f_lo), "vac_v": v_ac, "vdc_v": params.v_dc_v,
+    specials = [{"type": sp.type, "freq_hz": float(sp.par * f_lo), "vac_v": v_ac, "vdc_v": op.v_dc_sense_v,
                  "p_max": float(sp.xmax[0]), "p_min": float(sp.xmax[1]), "q_max": float(sp.xmax[2]),
                  "q_min": float(sp.xmax[3]), "multipliers": _mults(sp.multipliers)} for sp in br.special_points]
     return FrcCurve(v_ac, points, specials, br.stop_reason,
@@ -201,13 +198,13 @@ def rom_fold_starts(rom: GyroscopeROM, v_ac_v: float, offset_hz: float = FOLD_OF
     return out
 
 
-def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: RomState, band_side: float,
+def fem_fold(device: Device, op: OperatingPoint, start_freq_hz: float, start: RomState, band_side: float,
              n_elements: int = 8, steps_per_period: int = 600, max_step_hz: float = FOLD_STEP_HZ,
              span_hz: float = 4 * FOLD_OFFSET_HZ, full_newton: bool = False, options: dict | None = None,
              runner=None) -> dict:
-    """The FEM fold next to a stable FEM orbit by a short Newton-Picard continuation (the
-    engine's driver, its fold event): from ``start`` (a ROM orbit mapped onto the beam, e.g.
-    from :func:`rom_fold_starts`) at the FEM frequency ``start_freq_hz``, on the stable branch
+    """The FEM fold next to a stable FEM orbit at op (v_ac, biases, spin) by a short
+    Newton-Picard continuation (the engine's driver, its fold event): from ``start`` (a ROM
+    orbit mapped onto the beam, e.g. from :func:`rom_fold_starts`) at the FEM frequency ``start_freq_hz``, on the stable branch
     that ends at the fold (``band_side`` = +1: the bistable band lies above the fold, so the run
     goes down in frequency; -1: up), until the first unstable point past the fold or ``span_hz``.
     ``full_newton``: the maps' steps by full Newton (noise 2-7e-9 instead of up to 5e-8 where
@@ -223,12 +220,12 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     ``wall_s``, ``n_elements``, ``steps_per_period``."""
     if band_side not in (1, -1):
         raise UsageError(f"band_side = {band_side!r}: must be +1 or -1")
-    out = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
+    out = _fem_fold_run(device, op, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
                         span_hz, full_newton, options, runner)
     if out["outcome"] != "fold" and not full_newton:
         # at 2 elements, 600 steps (upper fold) the corrector diverges at the start on the
         # modified-Newton map's noise; the full-Newton map (noise 2-7e-9) is the remedy, as for orbits
-        again = _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period,
+        again = _fem_fold_run(device, op, start_freq_hz, start, band_side, n_elements, steps_per_period,
                               max_step_hz, span_hz, True, options, runner)
         again.update(periods=again["periods"] + out["periods"], wall_s=again["wall_s"] + out["wall_s"],
                      message=f"{again['message']} (full Newton; modified Newton: {out['message']})")
@@ -236,14 +233,14 @@ def fem_fold(params: DeviceParams, v_ac_v: float, start_freq_hz: float, start: R
     return out
 
 
-def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
+def _fem_fold_run(device, op, start_freq_hz, start, band_side, n_elements, steps_per_period, max_step_hz,
                   span_hz, full_newton, options, runner=None) -> dict:
     """One fem_fold attempt on the modified- or full-Newton map (arguments as fem_fold)."""
     t0 = time.perf_counter()
     out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "points": 0, "periods": 0,
            "n_elements": int(n_elements), "steps_per_period": int(steps_per_period),
            "start_freq_hz": float(start_freq_hz), "message": "", "full_newton": bool(full_newton)}
-    fmap0 = FemPeriodMap(params, start_freq_hz, v_ac_v=v_ac_v, n_elements=n_elements,
+    fmap0 = FemPeriodMap(device, op, start_freq_hz, n_elements=n_elements,
                          steps_per_period=steps_per_period, full_newton=full_newton, runner=runner)
     res = newton_krylov_orbit(fmap0, fmap0.vector_from_state(start), tol=ORBIT_TOL, max_periods=ORBIT_MAX_PERIODS,
                               multipliers=False)
@@ -252,7 +249,7 @@ def _fem_fold_run(params, v_ac_v, start_freq_hz, start, band_side, n_elements, s
         out.update(message=f"start orbit {res.outcome} (residual {res.residual:.3g})", wall_s=time.perf_counter() - t0)
         return out
     z_scale = float(np.max(np.abs(res.state)))
-    pmap = FemMapInFrequency(params, start_freq_hz, v_ac_v, n_elements, steps_per_period, z_scale,
+    pmap = FemMapInFrequency(device, op, start_freq_hz, n_elements, steps_per_period, z_scale,
                              full_newton=full_newton, runner=runner)
     step, span = max_step_hz / start_freq_hz, span_hz / start_freq_hz
     lo, hi = (1.0 - span, 1.0 + 1e-12) if band_side > 0 else (1.0 - 1e-12, 1.0 + span)

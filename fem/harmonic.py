@@ -19,30 +19,25 @@ import math
 import numpy as np
 import exudyn as exu
 
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .interrupt import Interruptible
-from .model import FemOptions, build_model
 from .settings import static_settings
-from .statics import initial_to_current, march_voltage
+from .statics import equilibrium_model, initial_to_current
 
 
-def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8) -> float:
-    """|q| of the linear harmonic response at ``freq_hz`` (Hz) to v_ac (V): the beam-end drive
-    deflection amplitude / g at Omega = 0 (the orbit's (q_max - q_min) / 2 in the linear limit).
-    Raises ValueError if params.omega_rad_s != 0 or there is no static equilibrium."""
-    if params.omega_rad_s != 0.0:
-        raise ValueError(f"omega_rad_s = {params.omega_rad_s!r}: the linear harmonic response needs Omega = 0")
-    model = build_model(params.replace(v_dc_v=0.0, v_ac_v=0.0), FemOptions(n_elements=n_elements))
-    v_s, v_d = params.v_dc_v, params.v_dc_drive_v  # sense, drive electrode biases
-    top = max(abs(v_s), abs(v_d))
-    if v_s == v_d:
-        reached, v_last = march_voltage(model, 0.0, v_s)
-    else:
-        reached, v_last = march_voltage(model, 0.0, top, scales=(abs(v_s) / top, abs(v_d) / top))
-    if not reached:
-        raise ValueError(f"v_dc_v = {params.v_dc_v!r}: no static equilibrium (stable branch ends near {v_last:.6g} V)")
+def drive_amplitude_linear(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int = 8) -> float:
+    """|q| of the linear harmonic response at ``freq_hz`` (Hz) to op's v_ac (V) at op's biases:
+    the beam-end drive deflection amplitude / g at Omega = 0 (the orbit's (q_max - q_min) / 2
+    in the linear limit). Raises ValueError if op.omega_rad_s != 0 or there is no static
+    equilibrium."""
+    if op.omega_rad_s != 0.0:
+        raise ValueError(f"omega_rad_s = {op.omega_rad_s!r}: the linear harmonic response needs Omega = 0")
+    v_ac_v, v_d = op.v_ac_v, op.v_dc_drive_v
+    model, st = equilibrium_model(device, op, n_elements, damping=True)
+    if not st.has_equilibrium:
+        raise ValueError(f"v_dc_v = {op.v_dc_sense_v!r}: {st.reason}")
     initial_to_current(model)
     with Interruptible():
         mm, kk, dd, _, nn = model.mbs.ComputeLinearizedSystem(
@@ -50,8 +45,8 @@ def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, 
             returnConstraintNullspace=True)
     sd = model.mbs.systemData
     com = model.com_displacement_m()
-    k_el = 0.5 * params.permittivity_f_m * params.electrode_area_m2
-    fz1 = 2.0 * k_el * v_d * v_ac_v / (params.gap_m - com[2]) ** 2
+    k_el = 0.5 * device.permittivity_f_m * device.electrode_area_m2
+    fz1 = 2.0 * k_el * v_d * v_ac_v / (device.gap_m - com[2]) ** 2
     # generalized force of the CoM force: (dCoM_z/dq)^T fz, dCoM/dq by central differences of the
     # CoM position (step 1e-4 um: truncation and round-off both < 1e-9 relative)
     q0 = np.array(sd.GetODE2Coordinates())
@@ -70,4 +65,4 @@ def drive_amplitude_linear(params: DeviceParams, freq_hz: float, v_ac_v: float, 
     w = U.to_model(2.0 * math.pi * freq_hz, "rate")
     x = nn.T @ np.linalg.solve(kk - w * w * mm + 1j * w * dd, f_red)
     jb = model.mbs.GetNodeODE2Index(model.beam_nodes[-1])
-    return float(abs(x[jb + 2]) * U.to_si(1.0, "length") / params.gap_m)
+    return float(abs(x[jb + 2]) * U.to_si(1.0, "length") / device.gap_m)

@@ -9,7 +9,7 @@ Formulation (choice and numbers: docs/fem-model.md):
   stiffness E A. Its first frequencies converge as h^4. A rectangular beam (a != b) gets
   the drive-plane difference E (I_y - I_z), rho (I_y - I_z) and its damping along the
   base-frame z axis, turning with the base (fem.anisotropic, eq. A1).
-* beam rotary inertia (Rayleigh term, ``params.rotary_inertia``): the cable has none;
+* beam rotary inertia (Rayleigh term, ``device.rotary_inertia``): the cable has none;
   it is added as the constant mass matrix rho I int S'^T S' dx of the slope field
   (kinetic energy rho I |d r'/dt|^2 / 2 in the inertial frame, exact to first order in
   the bending slopes) through ``ObjectGenericODE2`` on all beam nodes.
@@ -58,7 +58,7 @@ from exudyn.itemInterface import (
 )
 
 from gyroval.rom import modes as rom_modes
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .anisotropic import DrivePlaneCorrection, is_square
@@ -78,7 +78,7 @@ class FemModelError(ValueError):
 @dataclass(frozen=True)
 class FemOptions:
     """Build options (SI). The operating point (spin, both electrode biases, v_ac) is the
-    DeviceParams' (another: ``params.replace(...)``); ``rotary_inertia`` None: the params'."""
+    model's OperatingPoint; ``rotary_inertia`` None: the device's."""
 
     n_elements: int = 8
     drive_freq_hz: float = 0.0            # Omega_e / (2 pi); 0 with v_ac: constant V_DC + v_ac
@@ -151,30 +151,31 @@ def hermite_slope_mass(n_elements: int, length: float, rho_i: float, dim: int = 
     return m
 
 
-def damping_beta_s(params: DeviceParams) -> float:
+def damping_beta_s(device: Device) -> float:
     """Stiffness-proportional damping factor beta (s): 1/(Q sqrt(w_sense w_drive))."""
-    f = rom_modes.first_frequencies_hz(params, 1)
+    f = rom_modes.first_frequencies_hz(device, 1)
     w = 2.0 * math.pi * math.sqrt(f["sense"][0] * f["drive"][0])
-    return 1.0 / (params.quality_factor * w)
+    return 1.0 / (device.quality_factor * w)
 
 
-def plane_betas_s(params: DeviceParams) -> tuple[float, float]:
+def plane_betas_s(device: Device) -> tuple[float, float]:
     """(beta_sense, beta_drive) (s): 1/(Q w) with each plane's exact first frequency."""
-    f = rom_modes.first_frequencies_hz(params, 1)
-    return tuple(1.0 / (params.quality_factor * 2.0 * math.pi * f[k][0]) for k in ("sense", "drive"))
+    f = rom_modes.first_frequencies_hz(device, 1)
+    return tuple(1.0 / (device.quality_factor * 2.0 * math.pi * f[k][0]) for k in ("sense", "drive"))
 
 
 class FemModel:
-    """A self-contained exudyn SystemContainer of the device (built by :func:`build_model`)."""
+    """A self-contained exudyn SystemContainer of the device at an operating point (built by
+    :func:`build_model`)."""
 
-    def __init__(self, params: DeviceParams, options: FemOptions) -> None:
-        self.params = params
+    def __init__(self, device: Device, op: OperatingPoint, options: FemOptions) -> None:
+        self.device, self.op = device, op
         self.options = options
-        p, o = params, options
-        self.omega_rad_s = p.omega_rad_s
-        self.v_dc_v = self.v_dc_sense_v = p.v_dc_v
-        self.v_dc_drive_v, self.v_ac_v = p.v_dc_drive_v, p.v_ac_v
-        self.rotary_inertia = p.rotary_inertia if o.rotary_inertia is None else bool(o.rotary_inertia)
+        o = options
+        self.omega_rad_s = op.omega_rad_s
+        self.v_dc_v = self.v_dc_sense_v = op.v_dc_sense_v
+        self.v_dc_drive_v, self.v_ac_v = op.v_dc_drive_v, op.v_ac_v
+        self.rotary_inertia = device.rotary_inertia if o.rotary_inertia is None else bool(o.rotary_inertia)
         self.n_elements = int(o.n_elements)
         self._keep: list = []  # symbolic functions must outlive the system
         self.sc = exu.SystemContainer()
@@ -183,7 +184,7 @@ class FemModel:
 
     # --- construction -------------------------------------------------------------------
     def _build(self) -> None:
-        p, mbs = self.params, self.mbs
+        p, mbs = self.device, self.mbs
         L = U.to_model(p.beam_length_m, "length")
         e = U.to_model(p.eccentricity_m, "length")
         M = U.to_model(p.tip_mass_kg, "mass")
@@ -231,7 +232,7 @@ class FemModel:
 
     def _add_beam(self, m_ground: int, omega: float) -> None:
         """Cable elements, clamp, rotary inertia, and for a != b the drive-plane correction."""
-        p, mbs, n = self.params, self.mbs, self.n_elements
+        p, mbs, n = self.device, self.mbs, self.n_elements
         L, h = self.length, self.length / n
         a, b = U.to_model(p.beam_width_m, "length"), U.to_model(p.beam_thickness_m, "length")
         E = U.to_model(p.youngs_modulus_pa, "pressure")
@@ -269,7 +270,7 @@ class FemModel:
             self.drive_correction.add_to(mbs, self.beam_nodes)
 
     def _add_electrostatics(self, omega: float) -> None:
-        p, mbs = self.params, self.mbs
+        p, mbs = self.device, self.mbs
         ground = mbs.AddObject(ObjectGround(referencePosition=[self.length + self.ecc, 0, 0]))
         m0 = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground, localPosition=[0, 0, 0]))
         area = U.to_model(p.electrode_area_m2, "area")
@@ -339,13 +340,14 @@ class FemModel:
     def pq(self) -> tuple[float, float]:
         """ROM coordinates p = v(L)/g, q = w(L)/g (current state)."""
         d = self.beam_end_displacement_m()
-        return float(d[1] / self.params.gap_m), float(d[2] / self.params.gap_m)
+        return float(d[1] / self.device.gap_m), float(d[2] / self.device.gap_m)
 
 
-def build_model(params: DeviceParams, options: FemOptions | None = None, **kwargs) -> FemModel:
-    """Build a self-contained exudyn model; ``kwargs`` are FemOptions fields."""
+def build_model(device: Device, op: OperatingPoint, options: FemOptions | None = None, **kwargs) -> FemModel:
+    """Build a self-contained exudyn model of ``device`` at ``op`` (spin, both electrode
+    biases, v_ac); ``kwargs`` are FemOptions fields."""
     if options is None:
         options = FemOptions(**kwargs)
     elif kwargs:
         raise TypeError("give either options or keyword fields, not both")
-    return FemModel(params, options)
+    return FemModel(device, op, options)

@@ -20,7 +20,7 @@ from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import (EXTREMA_TOL, ORBIT_MAX_PERIODS, ORBIT_TOL, STARTS, OrbitSummary, RomOrbitFinder,
                                finder_for, rom_orbits_at, solver_outcome, start_state)
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from .period_map import FemPeriodMap
 from .settings import STEPS_PER_PERIOD
@@ -47,27 +47,28 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
                     max_periods: int = ORBIT_MAX_PERIODS):
     """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers; a solve stalled
     at the modified-Newton map's noise is finished once on the full-Newton map within the same
-    total budget. Returns (newton_krylov result, periods integrated in all, restarted, periods
-    spent on the multipliers in all)."""
+    total budget. Returns (newton_krylov result, periods integrated in all, whether the solve
+    was finished on the full-Newton map, periods spent on the multipliers in all)."""
     res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
                               extrema_tol=EXTREMA_TOL)
-    periods, restarted, mult = res.periods_integrated, False, res.multiplier_periods
+    periods, full_newton, mult = res.periods_integrated, False, res.multiplier_periods
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
         # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
         # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
         fmap.full_newton = True
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
                                   extrema_tol=EXTREMA_TOL)
-        periods, restarted, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
-    return res, periods, restarted, mult
+        periods, full_newton, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
+    return res, periods, full_newton, mult
 
 
-def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8, start: str = "rom-upper", steps_per_period: int = STEPS_PER_PERIOD,
+def periodic_orbit(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int = 8, start: str = "rom-upper",
+                   steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                    rom_orbits: RomOrbitFinder | None = None, initial: RomState | FemState | None = None,
                    end_state: bool = True) -> OrbitSummary:
     """The FEM's (``n_elements``, ``steps_per_period``) periodic orbit at ``freq_hz`` (Hz) and
-    ``v_ac_v`` (V), at params' two biases and spin, started from ``start`` (see STARTS: the
+    op's v_ac (V), two biases and spin, started from ``start`` (see STARTS: the
     ``n_modes``-mode ROM's orbit with all its modes mapped onto the beam).
     ``rom_orbits``: a RomOrbitFinder of the same device and mode count, to reuse its ROM curves
     over calls (default: a new one). The FEM's converged state is returned as ``fem_state`` (the
@@ -75,16 +76,16 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elemen
     period; None unless converged or with ``end_state`` False). ``initial``: the FEM's start state instead of
     ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
-    v_ac = float(v_ac_v)
+    v_ac = float(op.v_ac_v)
     if initial is None:
-        rom_orbits = finder_for(params, n_modes, rom_orbits)
+        rom_orbits = finder_for(device, op, n_modes, rom_orbits)
         initial = rom_state_of(rom_orbits.rom, start_state(rom_orbits, freq_hz, v_ac, start))
     else:
         start = "initial"
     t0 = time.perf_counter()
-    fmap = FemPeriodMap(params, freq_hz, v_ac_v=v_ac, n_elements=n_elements, steps_per_period=steps_per_period)
+    fmap = FemPeriodMap(device, op, freq_hz, n_elements=n_elements, steps_per_period=steps_per_period)
     z0 = fmap.vector_from_state(initial)
-    res, periods, restarted, mult = solve_fem_orbit(fmap, z0, tol, max_periods)
+    res, periods, full_newton, mult = solve_fem_orbit(fmap, z0, tol, max_periods)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements
@@ -94,5 +95,5 @@ def periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elemen
     wall = time.perf_counter() - t0
     return OrbitSummary("fem", float(freq_hz), v_ac, outcome, *[float(v) for v in extrema], res.multipliers,
                         float(res.residual), periods, res.newton_steps, wall, start, n_el,
-                        res.message, fem_state, int(periods - mult), restarted, None, int(mult),
+                        res.message, fem_state, int(periods - mult), full_newton, None, int(mult),
                         int(fmap.evaluations - periods), bool(res.multipliers_converged))

@@ -19,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 __all__ = ["MapSpec", "PeriodPool", "serial_values"]
 
@@ -31,9 +31,9 @@ KEEP = 4
 class MapSpec:
     """The inputs that define a FemPeriodMap (its constructor's arguments; SI)."""
 
-    params: DeviceParams
+    device: Device
+    op: OperatingPoint           # spin, both biases, v_ac
     freq_hz: float
-    v_ac_v: float
     n_elements: int
     steps_per_period: int
     period_correction: bool
@@ -43,7 +43,7 @@ class MapSpec:
     def build(self):
         from .period_map import FemPeriodMap
 
-        return FemPeriodMap(self.params, self.freq_hz, self.v_ac_v, self.n_elements, self.steps_per_period,
+        return FemPeriodMap(self.device, self.op, self.freq_hz, self.n_elements, self.steps_per_period,
                             self.period_correction, self.newton_rtol, self.full_newton)
 
 

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import exudyn as exu
 
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .interrupt import Interruptible
@@ -113,7 +113,7 @@ class AlphaStateVector:
 class FemPeriodMap(AlphaStateVector):
     """P(z): one drive period of the FEM from the integrator state z (see the module docstring).
 
-    Built once for (params: spin and both biases, freq_hz, v_ac_v (V), n_elements,
+    Built once for (device, op: spin, both biases and v_ac (V), freq_hz, n_elements,
     steps_per_period); every call reuses
     the exudyn system. ``full_newton``: full instead of modified Newton in every step (lower
     noise, ~4x the cost; settable later, see MAP_NEWTON_RTOL). ``period_correction`` as in fem.transient.simulate (drive applied at
@@ -122,20 +122,21 @@ class FemPeriodMap(AlphaStateVector):
     batches of independent periods.
     """
 
-    def __init__(self, params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
+    def __init__(self, device: Device, op: OperatingPoint, freq_hz: float, n_elements: int = 8,
                  steps_per_period: int = STEPS_PER_PERIOD, period_correction: bool = True,
                  newton_rtol: float = MAP_NEWTON_RTOL, full_newton: bool = False, runner=None):
         if not (math.isfinite(freq_hz) and freq_hz > 0):
             raise ValueError(f"freq_hz = {freq_hz!r}: must be finite and > 0")
         if int(steps_per_period) != steps_per_period or steps_per_period < 8:
             raise ValueError(f"steps_per_period = {steps_per_period!r}: must be an integer >= 8")
-        self.params, self.freq_hz = params, float(freq_hz)
+        self.device, self.op, self.freq_hz = device, op, float(freq_hz)
         self.n_elements, self.steps_per_period = int(n_elements), int(steps_per_period)
-        self.v_ac_v, self.period_correction, self.newton_rtol = float(v_ac_v), bool(period_correction), float(newton_rtol)
+        self.v_ac_v, self.period_correction = float(op.v_ac_v), bool(period_correction)
+        self.newton_rtol = float(newton_rtol)
         self.runner = runner
         self.excitation_hz = self.freq_hz * (integrator_frequency_ratio(steps_per_period)
                                              if period_correction else 1.0)
-        self.model = build_model(params.replace(v_ac_v=v_ac_v),
+        self.model = build_model(device, op,
                                  FemOptions(n_elements=n_elements, drive_freq_hz=self.excitation_hz))
         self.period_model = U.to_model(1.0 / self.excitation_hz, "time")
         self.h = self.period_model / self.steps_per_period
@@ -258,7 +259,7 @@ class FemPeriodMap(AlphaStateVector):
         """The fem.parallel.MapSpec of this map (its inputs, the full_newton setting as it is now)."""
         from .parallel import MapSpec
 
-        return MapSpec(self.params, self.freq_hz, self.v_ac_v, self.n_elements, self.steps_per_period,
+        return MapSpec(self.device, self.op, self.freq_hz, self.n_elements, self.steps_per_period,
                        self.period_correction, self.newton_rtol, self.full_newton)
 
     def map_many(self, items) -> list[PeriodMapValue]:

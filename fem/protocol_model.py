@@ -1,8 +1,6 @@
 """The exudyn FEM behind the model protocol (gyroval.rom.interface): a thin wrapper of
-gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions.
-
-Operating points with two different electrode biases reach every analysis (statics,
-frequencies, transient, periodic orbit) through the combined DeviceParams (legacy_params).
+gyroval.fem's statics, eigen/ring-down, transient and periodic-orbit functions, each called
+with the model's Device and the OperatingPoint (both electrode biases, v_ac, spin).
 """
 
 from __future__ import annotations
@@ -11,8 +9,8 @@ import math
 
 from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.errors import UsageError
-from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient, legacy_params,
-                                   orbit_details, orbit_from_summary, outcome_of, pair_sense_drive)
+from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient, orbit_details,
+                                   orbit_from_summary, outcome_of, pair_sense_drive)
 
 from gyroval.rom.simulate import start_state
 
@@ -55,9 +53,9 @@ class FemProtocolModel:
     def statics(self, op: OperatingPoint, *, pullin: bool = True) -> Statics:
         """Static state under op's biases and (``pullin``) the common-bias static pull-in by
         bisection (Omega = 0); without it the pull-in fields are nan / None."""
-        params, n = legacy_params(self.device, op), self.elements
-        st = static_equilibrium(params, n_elements=n)
-        pi = static_pullin(params, n_elements=n) if pullin else None
+        n = self.elements
+        st = static_equilibrium(self.device, op, n_elements=n)
+        pi = static_pullin(self.device, n_elements=n) if pullin else None
         v_pi = pi.pullin_voltage_v if pi else math.nan
         details = {"pullin_voltage_v": v_pi, "pullin_bracket_v": pi.bracket_v if pi else None,
                    "v_dc_v": op.v_dc_sense_v, "has_equilibrium": st.has_equilibrium,
@@ -76,12 +74,12 @@ class FemProtocolModel:
         """Eigen solve at Omega = 0; ring-down fit of the two split modes otherwise (paired
         with sense and drive as the ROM's pair). UsageError without a static equilibrium
         (V_DC past the FEM's static pull-in, which may lie below the ROM's)."""
-        params, n = legacy_params(self.device, op), self.elements
+        n = self.elements
         try:
             if op.omega_rad_s == 0.0:
-                res = modes(params, n_elements=n)
+                res = modes(self.device, op, n_elements=n)
             else:
-                rd = ringdown(params, n_elements=n, periods=self.ringdown_periods)
+                rd = ringdown(self.device, op, n_elements=n, periods=self.ringdown_periods)
         except UsageError as exc:
             if not str(exc).startswith("no static equilibrium"):
                 raise
@@ -106,14 +104,13 @@ class FemProtocolModel:
         (``start = 'linear'``) from the ROM's linear response mapped onto the beam (rest if that
         orbit nears the gap: rom.simulate.start_state). Steady state: fem.transient.simulate's
         rule (``min_periods``, ``steady_rtol``, ``steady_estimate``; None: its defaults)."""
-        params = legacy_params(self.device, op)
         begin = None
         if initial is None and start == "linear":
             begin, initial = self._linear_start(op, freq_hz)
         elif initial is None and start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
         given = {"min_periods": min_periods, "steady_rtol": steady_rtol, "steady_estimate": steady_estimate}
-        res = simulate(params, freq_hz, op.v_ac_v, n_elements=self.elements, initial=initial,
+        res = simulate(self.device, op, freq_hz, n_elements=self.elements, initial=initial,
                        max_periods=max_periods, steps_per_period=self.steps_per_period,
                        period_correction=self.period_correction, **{k: v for k, v in given.items() if v is not None})
         message = "; ".join(m for m in ((begin.message if begin is not None else ""), res.message) if m)
@@ -140,8 +137,7 @@ class FemProtocolModel:
                        max_periods: int = ORBIT_MAX_PERIODS, end_state: bool = True) -> Orbit:
         """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
         from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
-        params = legacy_params(self.device, op)
-        res = periodic_orbit(params, freq_hz, op.v_ac_v, n_elements=self.elements, start=start,
+        res = periodic_orbit(self.device, op, freq_hz, n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
                              n_modes=self.start_modes, initial=initial, end_state=end_state)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)
@@ -153,7 +149,7 @@ class FemProtocolModel:
         ``runner``: a fem.parallel.PeriodPool for the independent periods (the same curve)."""
         from .frc import fem_frequency_response
 
-        return fem_frequency_response(legacy_params(self.device, op), op.v_ac_v, n_elements=self.elements,
+        return fem_frequency_response(self.device, op, n_elements=self.elements,
                                       steps_per_period=self.steps_per_period,
                                       freq_min_hz=getattr(options, "freq_min_hz", None),
                                       freq_max_hz=getattr(options, "freq_max_hz", None), runner=runner)

@@ -15,7 +15,7 @@ import exudyn as exu
 
 from gyroval.rom.errors import NumericalFailure, UsageError
 from gyroval.rom import modes as rom_modes
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from . import units as U
 from .interrupt import Interruptible
@@ -54,25 +54,25 @@ class RingdownResult:
             self.steps_per_period)
 
 
-def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
+def ringdown(device: Device, op: OperatingPoint, n_elements: int = 8, periods: int = 120,
              steps_per_period: int = STEPS_PER_PERIOD, kick: RomState = RomState(0.0, 0.0, 1.0, 1.0),
              samples_per_period: int = 12, damping: bool = True) -> RingdownResult:
-    """Free decay from the static equilibrium under params' biases (v_dc_v sense, v_dc_drive_v
-    drive; another: ``params.replace(...)``) with initial velocities ``kick`` (dp/dt, dq/dt in
-    1/s, scaled to ~1e-3 g amplitude) at params' spin; fits 2 damped sinusoids + offsets to
+    """Free decay from the static equilibrium under op's biases (v_dc_sense_v sense,
+    v_dc_drive_v drive; op's v_ac does not enter) with initial velocities ``kick`` (dp/dt,
+    dq/dt in 1/s, scaled to ~1e-3 g amplitude) at op's spin; fits 2 damped sinusoids + offsets to
     p(t), q(t). UsageError without a static equilibrium (the static pull-in is passed). The
     start is the equilibrium, not the straight beam: V_DC switched on at rest is a step load,
     which overshoots to twice the static deflection (dynamic pull-in already at ~0.92 of the
     static one) and rings at the amplitude of the static deflection, not about it.
     ``fit_quality`` says whether the record was long and undamped enough (:func:`fit_quality`)."""
-    v, vd = params.v_dc_v, params.v_dc_drive_v
-    f_ref = rom_modes.first_frequencies_hz(params, 1)["sense"][0]
+    v, vd = op.v_dc_sense_v, op.v_dc_drive_v
+    f_ref = rom_modes.first_frequencies_hz(device, 1)["sense"][0]
     scale = 1e-3 * 2 * math.pi * f_ref
-    model = build_model(params.replace(v_ac_v=0.0), FemOptions(n_elements=n_elements, damping=damping,
-                                                               electrostatics=v != 0.0 or vd != 0.0))
+    model = build_model(device, op.replace(v_ac_v=0.0), FemOptions(n_elements=n_elements, damping=damping,
+                                                                   electrostatics=v != 0.0 or vd != 0.0))
     set_initial_from_rom(model, RomState(kick.p, kick.q, kick.dp_dt * scale, kick.dq_dt * scale))
     if v != 0.0 or vd != 0.0:
-        _add_static_state(model, params, n_elements)
+        _add_static_state(model, n_elements)
     period = U.to_model(1.0 / f_ref, "time")
     h = period / steps_per_period
     every = max(1, steps_per_period // samples_per_period)
@@ -107,16 +107,16 @@ def ringdown(params: DeviceParams, n_elements: int = 8, periods: int = 120,
     zeta = -poles.real / np.abs(poles)
     order = np.argsort(freqs)
     quality, message = fit_quality(freqs[order], zeta[order], periods / f_ref)
-    return RingdownResult(freqs[order], zeta[order], params.omega_rad_s, v, rms, n_elements, steps_per_period,
+    return RingdownResult(freqs[order], zeta[order], op.omega_rad_s, v, rms, n_elements, steps_per_period,
                           wall, quality, message)
 
 
-def _add_static_state(model, params: DeviceParams, n_elements: int) -> None:
-    """Add to the model's initial state the static equilibrium under params' biases (Omega = 0,
+def _add_static_state(model, n_elements: int) -> None:
+    """Add to the model's initial state the static equilibrium under its biases (Omega = 0,
     fem.statics; the spin's centrifugal shift is ~2e-7 of it, docs/fem-model.md) and the
     velocities Omega e_x x r of that deflection turning with the base: beam-node positions and
     slopes, the tip body's position (its angle rates are the base's, already set)."""
-    static, st = equilibrium_model(params, n_elements)
+    static, st = equilibrium_model(model.device, model.op, n_elements)
     if not st.has_equilibrium:
         raise UsageError(st.reason)
     sd, initial = model.mbs.systemData, exu.ConfigurationType.Initial

@@ -126,7 +126,7 @@ def set_initial_from_rom(model: FemModel, state: RomState) -> None:
     to v = g sum_i a_i phi_i(x/L), w = g sum_j b_j psi_j(x/L) with the state's N exact modes of
     each plane (docs/rom-derivation.md section 10; N = 1: v = g p phi_1) at the beam nodes
     (positions and slopes); the inertial velocities add the base spin Omega x r."""
-    p = model.params
+    p = model.device
     g, L = p.gap_m, p.beam_length_m
     nm = state.n_modes
     phis, psis = rom_modes.sense_plane(p).modes(nm), rom_modes.drive_plane(p).modes(nm)

@@ -16,7 +16,7 @@ import numpy as np
 import exudyn as exu
 
 from gyroval.rom.errors import UsageError
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 
 from .interrupt import Interruptible
 from .model import FemModel, FemOptions, build_model
@@ -67,10 +67,11 @@ class StaticResult:
     reason: str = ""
 
 
-def static_model(params: DeviceParams, n_elements: int) -> FemModel:
-    """The static model: Omega = 0, both biases and v_ac 0 (march_voltage raises them), no damping."""
-    return build_model(params.replace(omega_rad_s=0.0, v_dc_v=0.0, v_ac_v=0.0),
-                       FemOptions(n_elements=n_elements, damping=False))
+def static_model(device: Device, n_elements: int, *, damping: bool = False) -> FemModel:
+    """The static model: Omega = 0, both biases and v_ac 0 (march_voltage raises them); no
+    damping unless asked (a linearisation that needs the damping matrix)."""
+    return build_model(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0),
+                       FemOptions(n_elements=n_elements, damping=damping))
 
 
 def march_voltage(model: FemModel, v_from: float, v_to: float, max_halvings: int = 12, *,
@@ -104,7 +105,7 @@ def _inside_gap(model: FemModel) -> bool:
     A large load step can otherwise converge to a spurious equilibrium beyond the plate."""
     initial_to_current(model)
     com = model.com_displacement_m()
-    return bool(max(com[1], com[2]) < model.params.gap_m)
+    return bool(max(com[1], com[2]) < model.device.gap_m)
 
 
 def static_result(model: FemModel, v: float, ok: bool, reason: str = "") -> StaticResult:
@@ -116,18 +117,26 @@ def static_result(model: FemModel, v: float, ok: bool, reason: str = "") -> Stat
     return StaticResult(True, v, float(com[1]), float(com[2]), p, q, model.n_elements)
 
 
-def static_equilibrium(params: DeviceParams, n_elements: int = 8) -> StaticResult:
-    """Stable static equilibrium under params' biases: v_dc_v on the sense electrode,
-    v_dc_drive_v on the drive one (another bias: ``params.replace(v_dc_v=...)``). Unequal
-    biases are marched together (both scaled by one load factor)."""
-    return equilibrium_model(params, n_elements)[1]
+def static_equilibrium(device: Device, op: OperatingPoint, n_elements: int = 8) -> StaticResult:
+    """Stable static equilibrium under op's biases (v_dc_sense_v on the sense electrode,
+    v_dc_drive_v on the drive one; Omega and v_ac do not enter). Unequal biases are marched
+    together (both scaled by one load factor)."""
+    return equilibrium_model(device, op, n_elements)[1]
 
 
-def equilibrium_model(params: DeviceParams, n_elements: int = 8) -> tuple[FemModel, StaticResult]:
-    """(the static model marched to params' biases, its :func:`static_equilibrium`): with an
-    equilibrium the model's initial state is it (the linearisation point of fem.eigen)."""
-    v, v_d = params.v_dc_v, params.v_dc_drive_v
-    model = static_model(params, n_elements)
+def equilibrium_model(device: Device, op: OperatingPoint, n_elements: int = 8, *,
+                      damping: bool = False) -> tuple[FemModel, StaticResult]:
+    """(the static model marched to op's biases, its :func:`static_equilibrium`): with an
+    equilibrium the model's initial state is it (the linearisation point of fem.eigen and
+    fem.harmonic; ``damping``: the model's damping, for a damped linearisation).
+
+    One model is built (at 0 V) and its biases raised in place: the march is what finds the
+    stable branch. A single Newton solve at the full bias from the straight beam takes a
+    load step that can converge to a spurious equilibrium past the electrode or to the
+    unstable branch near pull-in (:func:`_inside_gap`, :func:`_is_stable`), so the bias is
+    stepped from 0 V with step halving."""
+    v, v_d = op.v_dc_sense_v, op.v_dc_drive_v
+    model = static_model(device, n_elements, damping=damping)
     if v_d == v:
         reached, v_last = march_voltage(model, 0.0, abs(v))
     else:
@@ -158,14 +167,15 @@ class PullinResult:
         return "" if self.has_pullin else f"no pull-in below {self.search_bound_v:g} V"
 
 
-def static_pullin(params: DeviceParams, n_elements: int = 8, rtol: float = 1e-5,
+def static_pullin(device: Device, n_elements: int = 8, rtol: float = 1e-5,
                   v_start_v: float = 5.0, max_v: float = 1e6) -> PullinResult:
-    """Bisection on V_DC for the end of the stable static branch (relative width ``rtol``).
+    """Bisection on V_DC (one bias on both electrodes) for the end of the stable static
+    branch (relative width ``rtol``).
     A branch still stable at ``max_v`` (the bracketing's bound) is the outcome
     ``has_pullin = False`` ("no pull-in below max_v V"), with the state there."""
     if not (math.isfinite(max_v) and 0 < v_start_v <= max_v):
         raise UsageError(f"v_start_v = {v_start_v!r}, max_v = {max_v!r}: need 0 < v_start_v <= max_v < inf")
-    model = static_model(params, n_elements)
+    model = static_model(device, n_elements)
     solves = 0
     v_lo, v_hi = 0.0, None
     v = v_start_v

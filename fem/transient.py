@@ -14,7 +14,7 @@ import numpy as np
 import exudyn as exu
 
 from gyroval.rom.model import GyroscopeROM
-from gyroval.rom.params import DeviceParams
+from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.simulate import free_decay_per_period
 from gyroval.rom.steady import orbit_scale, remaining_estimate  # the one steady-state rule
 
@@ -59,13 +59,13 @@ class TransientResult:
         return self.steps / self.wall_s if self.wall_s > 0 else math.nan
 
 
-def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: int = 8,
+def simulate(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int = 8,
              initial: RomState | FemState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
              steady_periods: int = 5, steady_estimate: str = "change",
              period_correction: bool = True) -> TransientResult:
-    """Forced transient at drive frequency ``freq_hz`` (Hz) and drive amplitude ``v_ac_v`` (V)
-    at params' spin and biases (v_dc_v sense, v_dc_drive_v drive) from rest (straight, co-rotating beam,
+    """Forced transient at drive frequency ``freq_hz`` (Hz) and op's drive amplitude v_ac (V),
+    spin and biases (v_dc_sense_v sense, v_dc_drive_v drive) from rest (straight, co-rotating beam,
     voltages switched on at t = 0), from a ROM state mapped onto the beam (RomState), or from
     the final state of an earlier run (FemState, e.g. the previous step of a sweep); stops at
     steady state, at dynamic pull-in, or after ``max_periods``. A run that ends on a period
@@ -110,12 +110,12 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
         raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite frequency > 0 Hz")
     if steady_estimate not in ("change", "aitken"):
         raise UsageError(f"steady_estimate = {steady_estimate!r}: must be 'change' or 'aitken'")
-    steps_per_period = resolving_steps_per_period(first_mode_hz(params), freq_hz, steps_per_period)
+    steps_per_period = resolving_steps_per_period(first_mode_hz(device, op), freq_hz, steps_per_period)
     periods_cap = max(1, MAX_TRANSIENT_STEPS // steps_per_period)
     capped = max_periods > periods_cap
     run_periods = min(max_periods, periods_cap)
     f_exc = freq_hz * integrator_frequency_ratio(steps_per_period) if period_correction else float(freq_hz)
-    model = build_model(params.replace(v_ac_v=v_ac_v), FemOptions(n_elements=n_elements, drive_freq_hz=f_exc))
+    model = build_model(device, op, FemOptions(n_elements=n_elements, drive_freq_hz=f_exc))
     if isinstance(initial, FemState):
         set_initial_from_fem(model, initial)
     elif initial is not None:
@@ -129,7 +129,7 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
     if steady_estimate == "change":
         steady = _is_steady
     else:
-        r_min = slowest_decay_per_period(params, freq_hz)
+        r_min = slowest_decay_per_period(device, op, freq_hz)
 
         def steady(hist, rtol, n):
             return _is_steady_aitken(hist, rtol, n, r_min)
@@ -196,10 +196,10 @@ def simulate(params: DeviceParams, freq_hz: float, v_ac_v: float, n_elements: in
                            n_elements, steps_per_period, message, f_exc, refresh.refreshes, final)
 
 
-def first_mode_hz(params: DeviceParams) -> float:
+def first_mode_hz(device: Device, op: OperatingPoint) -> float:
     """The stiffer plane's first mechanical frequency (Omega = 0, V = 0) of the ROM, Hz: the
     first modes a time step must resolve (the FEM's agree to < 1e-3, docs/fem-model.md)."""
-    rom = GyroscopeROM(params)
+    rom = GyroscopeROM.of(device, op)
     c = rom.coeffs
     return float(rom.hz_from_om(max(math.sqrt(c.k_p / c.m_p), math.sqrt(c.k_q / c.m_q))))
 
@@ -209,13 +209,13 @@ def _is_steady(hist: list[list[float]], rtol: float, n: int) -> bool:
     return bool(np.max(np.abs(np.diff(a, axis=0))) <= rtol * orbit_scale(a[-1])[0])
 
 
-def slowest_decay_per_period(params: DeviceParams, freq_hz: float) -> float:
+def slowest_decay_per_period(device: Device, op: OperatingPoint, freq_hz: float) -> float:
     """exp(-pi (f_1 / f_e) / Q): free decay of the first modes (the least damped:
     stiffness-proportional damping grows with frequency) over one drive period. The decay
     rate of the damping beta K_beam is sigma = beta w_1^2 / 2 = pi f_1 / Q, the ROM's
     omega_mech / 2Q (beta from fem.model.damping_beta_s), so this is the ROM's
     rom.simulate.free_decay_per_period; the undamped electrostatic softening does not change it."""
-    return free_decay_per_period(GyroscopeROM(params), freq_hz)
+    return free_decay_per_period(GyroscopeROM.of(device, op), freq_hz)
 
 
 def _is_steady_aitken(hist: list[list[float]], rtol: float, n: int, r_min: float = 0.0) -> bool:

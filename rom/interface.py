@@ -31,7 +31,6 @@ import numpy as np
 from .device import Device, OperatingPoint
 from .errors import UsageError
 from .orbit import ORBIT_MAX_PERIODS, ORBIT_TOL
-from .params import DeviceParams
 
 
 class Outcome(str, enum.Enum):
@@ -170,11 +169,6 @@ class Model(Protocol):
     def frequency_response(self, op: OperatingPoint, options: Any = None) -> Any: ...
 
 
-def legacy_params(device: Device, op: OperatingPoint) -> DeviceParams:
-    """The combined DeviceParams of (device, op) for functions that take it (both biases)."""
-    return DeviceParams.from_parts(device, op)
-
-
 def pair_sense_drive(low_hz: float, high_hz: float, reference: Frequencies) -> tuple[float, float]:
     """(sense, drive) of two measured frequencies, ordered as the reference model's pair."""
     return (low_hz, high_hz) if reference.sense_hz <= reference.drive_hz else (high_hz, low_hz)
@@ -209,7 +203,7 @@ class RomModel:
         from .model import GyroscopeROM
 
         self.device, self.n_modes = device, n_modes
-        self._base = GyroscopeROM(legacy_params(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)), n_modes)
+        self._base = GyroscopeROM.of(device, OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0), n_modes)
 
     @classmethod
     def of_rom(cls, rom) -> "RomModel":
@@ -259,7 +253,8 @@ class RomModel:
         """Raises UsageError without a stable static equilibrium (rom.frequencies)."""
         from .frequencies import linear_frequencies
 
-        res = linear_frequencies(legacy_params(self.device, op), self.rom(op))
+        rom = self.rom(op)
+        res = linear_frequencies(rom.params, rom)
         return Frequencies(res["sense_hz"], res["drive_hz"], res)
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear", max_periods: int = 5000, *,
@@ -294,7 +289,7 @@ class RomModel:
         ``start`` or a state ``initial`` (x (4N,)); ``state``: the converged x."""
         from .orbit import rom_periodic_orbit
 
-        res = rom_periodic_orbit(legacy_params(self.device, op), freq_hz, op.v_ac_v, start=start,
+        res = rom_periodic_orbit(self.device, op, freq_hz, start=start,
                                  tol=tol, max_periods=max_periods, n_modes=self.n_modes, initial=initial)
         return orbit_from_summary(res, orbit_details(res), res.state if end_state else None)
 

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from .device import Device, OperatingPoint
 from .errors import UsageError
 from .modal_matrices import ModalMatrices, SystemMatrices, modal_matrices, plane_indices, system_matrices
 from .modes import ModeShape, drive_plane, sense_plane
@@ -117,6 +118,13 @@ class GyroscopeROM:
         c = self.coeffs
         self.modal = modal_matrices(params, self.sense_modes, self.drive_modes, c.c_p / c.k_p, c.c_q / c.k_q)
         self.system = system_matrices(self.modal, self.coeffs.omega)
+
+    @classmethod
+    def of(cls, device: Device, op: OperatingPoint, n_modes: int = 1) -> "GyroscopeROM":
+        """The ROM of ``device`` at ``op``: the one way from (Device, OperatingPoint) to the
+        ROM's parameters, ``params`` = DeviceParams.from_parts(device, op) (v_dc_v the sense
+        bias, v_dc_drive_v the drive bias, op's v_ac and spin)."""
+        return cls(DeviceParams.from_parts(device, op), n_modes)
 
     @property
     def n_dof(self) -> int:

@@ -20,10 +20,10 @@ import numpy as np
 from .continuation import Shooting
 from .continuation import periodic_orbit as rom_shooting_orbit
 from .continuation.newton_krylov import flow_period_map, newton_krylov_orbit
+from .device import Device, OperatingPoint
 from .errors import UsageError
 from .frc import frequency_response, gyroscope_problem
 from .model import GyroscopeROM
-from .params import DeviceParams
 
 #: Start choices: a ROM branch at the frequency, or rest (straight beam, voltages on).
 STARTS = ("rom-upper", "rom-lower", "rom-unstable", "rest")
@@ -140,15 +140,15 @@ def solver_outcome(outcome: str) -> str:
     return {"solver-failure": "failed"}.get(outcome, outcome)
 
 
-def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, start: str = "rom-upper",
+def rom_periodic_orbit(device: Device, op: OperatingPoint, freq_hz: float, start: str = "rom-upper",
                        tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                        rom_orbits: RomOrbitFinder | None = None, initial: np.ndarray | None = None) -> OrbitSummary:
-    """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and ``v_ac_v`` (V) at
-    params' biases (sense v_dc_v, drive v_dc_drive_v) and spin, by Newton-Krylov on its
+    """The ``n_modes``-mode ROM's periodic orbit at ``freq_hz`` (Hz) and op's v_ac (V),
+    biases (sense v_dc_sense_v, drive v_dc_drive_v) and spin, by Newton-Krylov on its
     one-period flow from ``start`` (see STARTS) or from the state ``initial`` (x (4N,); then
     ``start`` is reported as "initial")."""
-    v_ac = float(v_ac_v)
-    rom_orbits = finder_for(params, n_modes, rom_orbits)
+    v_ac = float(op.v_ac_v)
+    rom_orbits = finder_for(device, op, n_modes, rom_orbits)
     rom = rom_orbits.rom
     if initial is None:
         x_rom = start_state(rom_orbits, freq_hz, v_ac, start)
@@ -173,10 +173,13 @@ def rom_periodic_orbit(params: DeviceParams, freq_hz: float, v_ac_v: float, star
                         res.multipliers_converged)
 
 
-def finder_for(params: DeviceParams, n_modes: int, rom_orbits: RomOrbitFinder | None) -> RomOrbitFinder:
-    """``rom_orbits``, checked to be of this device and mode count, or a new RomOrbitFinder."""
+def finder_for(device: Device, op: OperatingPoint, n_modes: int, rom_orbits: RomOrbitFinder | None) -> RomOrbitFinder:
+    """``rom_orbits``, checked to be of this device, op's biases and spin and this mode count
+    (its curves take v_ac as an argument), or a new RomOrbitFinder of the ROM at op."""
     if rom_orbits is None:
-        return RomOrbitFinder(GyroscopeROM(params, n_modes=n_modes))
-    if rom_orbits.rom.params != params or rom_orbits.rom.n_modes != n_modes:
+        return RomOrbitFinder(GyroscopeROM.of(device, op, n_modes))
+    own = rom_orbits.rom.params
+    if (own.device != device or own.operating.replace(v_ac_v=op.v_ac_v) != op
+            or rom_orbits.rom.n_modes != n_modes):
         raise UsageError("rom_orbits: a RomOrbitFinder of another device or mode count (its ROM curves do not apply)")
     return rom_orbits

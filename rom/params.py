@@ -75,6 +75,11 @@ class DeviceParams(Device):
         return OperatingPoint(v_dc_sense_v=self.v_dc_v, v_dc_drive_v=self.v_dc_drive_v, v_ac_v=self.v_ac_v,
                               omega_rad_s=self.omega_rad_s)
 
+    @property
+    def parts(self) -> tuple[Device, OperatingPoint]:
+        """(device, operating): the two arguments every model function takes."""
+        return self.device, self.operating
+
     @classmethod
     def from_parts(cls, device: Device, op: OperatingPoint) -> "DeviceParams":
         """The combined view: v_dc_v = the sense bias, v_dc_drive_v = the drive bias."""

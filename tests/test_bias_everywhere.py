@@ -128,7 +128,7 @@ def test_rom_orbit_at_unequal_biases_through_the_protocol():
     model = RomModel(DEVICE)
     f = 0.985 * model.frequencies(op).drive_hz
     res = model.periodic_orbit(op, f, "rom-upper")
-    ref = rom_periodic_orbit(DeviceParams.from_parts(DEVICE, op), f, 0.1)
+    ref = rom_periodic_orbit(DEVICE, op.replace(v_ac_v=0.1), f)
     assert res.outcome.value == "converged" and (res.q_max, res.p_max) == (ref.q_max, ref.p_max)
     # second method: the orbit oscillates about the static state under the same two biases
     # (rom.statics); measured: mean of the q extrema 1.8e-4 off (the oscillation's second-order

@@ -112,7 +112,7 @@ def test_frequency_error_at_zero_bias_is_the_fem_mesh_error():
     fm = fem_modes(p0.replace(omega_rad_s=0.0).to_dict(), 2)
     e = point_errors(rom, rom, fm, {"outcome": "ok", "sense_deflection_m": 0.0}, 39.5, [], 0.0)["errors"]
     exact = first_frequencies_hz(p0, 1)
-    fem = modes(p0.replace(omega_rad_s=0.0), n_elements=2)
+    fem = modes(*p0.replace(omega_rad_s=0.0).parts, n_elements=2)
     assert e["sense_freq"] == pytest.approx(exact["sense"][0] / fem.sense_hz - 1, rel=1e-6)
     assert e["drive_freq"] == pytest.approx(exact["drive"][0] / fem.drive_hz - 1, rel=1e-6)
     # the 2-element cable mesh is stiff by ~2.3e-5 (docs/fem-model.md convergence table)

@@ -19,8 +19,9 @@ def test_each_electrode_bias_loads_its_own_axis():
     # 2 elements. The planes are statically independent up to geometric coupling ~(w/L)^2 ~ 1e-8:
     # under (V_s, V_d) = (12, 6) V the sense deflection is the one under 12 V on both electrodes
     # and the drive deflection the one under 6 V (measured agreement 2e-8; bound 1e-6)
-    split = fem_static(DEVICE.replace(v_dc_v=12.0, v_dc_drive_v=6.0), 2)
-    at12, at6 = fem_static(DEVICE.replace(v_dc_v=12.0), 2), fem_static(DEVICE.replace(v_dc_v=6.0), 2)
+    split = fem_static(*DEVICE.replace(v_dc_v=12.0, v_dc_drive_v=6.0).parts, 2)
+    at12 = fem_static(*DEVICE.replace(v_dc_v=12.0).parts, 2)
+    at6 = fem_static(*DEVICE.replace(v_dc_v=6.0).parts, 2)
     assert split.has_equilibrium
     assert split.sense_deflection_m == pytest.approx(at12.sense_deflection_m, rel=1e-6)
     assert split.drive_deflection_m == pytest.approx(at6.drive_deflection_m, rel=1e-6)
@@ -49,8 +50,8 @@ def test_undriven_fem_transient_settles_on_the_two_bias_static_state():
     # the statics find under the same (12 V, 6 V); measured agreement 5e-10 (steady_rtol 1e-5 of
     # the 1e-3 floor on the mean: the rule of rom.steady)
     low_q = DEVICE.replace(quality_factor=5.0, v_dc_v=12.0, v_dc_drive_v=6.0, v_ac_v=0.0)
-    tr = fem_transient(low_q, 30_000.0, low_q.v_ac_v, n_elements=2, max_periods=400)
-    st = fem_static(low_q, 2)
+    tr = fem_transient(*low_q.parts, 30_000.0, n_elements=2, max_periods=400)
+    st = fem_static(*low_q.parts, 2)
     assert tr.outcome == "steady"
     assert tr.p_max == pytest.approx(st.p, rel=1e-7) and tr.q_min == pytest.approx(st.q, rel=1e-7)
     # the same through the model protocol (an OperatingPoint with two biases)

@@ -21,7 +21,7 @@ def test_pure_spin_keeps_beam_straight_and_dissipates_nothing(omega_rad_s):
     # rigid spin about the clamp axis: no strain rate, so stiffness-proportional material
     # damping does no work; deflections stay at round-off (1e-12 g) and the tip body's
     # spin at Omega (1e-12 relative) over 20 periods of the first mode
-    model = build_model(P.replace(omega_rad_s=omega_rad_s), n_elements=8, electrostatics=False, damping=True)
+    model = build_model(*P.replace(omega_rad_s=omega_rad_s).parts, n_elements=8, electrostatics=False, damping=True)
     h = 28.4 / 100  # us, 100 steps per first-mode period
     model.mbs.SolveDynamic(an.dynamic_settings(8, h, 2000))
     p, q = model.pq()
@@ -37,7 +37,7 @@ def test_pure_spin_keeps_beam_straight_and_dissipates_nothing(omega_rad_s):
 def test_quality_factor_from_free_decay():
     # beta = 1/(Q sqrt(w_s w_d)) gives each first mode Q within 1.3e-4; generalized-alpha
     # (rho_inf 0.9) adds numerical damping O((w h)^3); required 1 %
-    r = an.ringdown(P.replace(omega_rad_s=0.0, v_dc_v=0.0), 8, periods=50, steps_per_period=300)
+    r = an.ringdown(*P.replace(omega_rad_s=0.0, v_dc_v=0.0).parts, 8, periods=50, steps_per_period=300)
     assert r.fit_rms < 1e-6
     assert r.quality_factors == pytest.approx([P.quality_factor] * 2, rel=1e-2)
 
@@ -47,8 +47,8 @@ def test_ringdown_frequencies_match_eigen_with_integrator_shift():
     # Omega = 0, V_DC = 0: damped frequency = eigenfrequency sqrt(1 - zeta^2) times the
     # generalized-alpha period error; measured -1.228e-5 at 600 steps/period against
     # -(w h)^2/12 - zeta^2/2 = -1.226e-5; checked to 5e-7 of the frequency
-    ev = an.modes(P.replace(v_dc_v=0.0), 8)
-    r = an.ringdown(P.replace(omega_rad_s=0.0, v_dc_v=0.0), 8, periods=100, steps_per_period=600)
+    ev = an.modes(*P.replace(v_dc_v=0.0).parts, 8)
+    r = an.ringdown(*P.replace(omega_rad_s=0.0, v_dc_v=0.0).parts, 8, periods=100, steps_per_period=600)
     shift = (2 * math.pi / 600) ** 2 / 12
     for f, z, f0 in zip(r.frequencies_hz, r.damping_ratios, (ev.sense_hz, ev.drive_hz)):
         assert f / math.sqrt(1 - z**2) * (1 + shift) == pytest.approx(f0, rel=5e-7)
@@ -60,7 +60,7 @@ def test_gyroscopic_split_matches_rom():
     # ring-down fit, corrected for the integrator's (w h)^2/12, against the ROM's
     # gyroscopic frequencies; tolerance 5e-6 = 5x the FEM-ROM difference at Omega = 0
     rom = linear_frequencies(P)
-    r = an.ringdown(P, 8, periods=150, steps_per_period=600)
+    r = an.ringdown(*P.parts, 8, periods=150, steps_per_period=600)
     fn = r.frequencies_hz / np.sqrt(1 - r.damping_ratios**2) * (1 + (2 * math.pi / 600) ** 2 / 12)
     np.testing.assert_allclose(r.natural_frequencies_hz, fn, rtol=5e-7)  # exact ratio vs leading term, both at 600 steps per f_ref period
     assert fn[0] == pytest.approx(rom["sense_hz"], rel=5e-6)
@@ -76,7 +76,7 @@ def test_low_drive_far_from_resonance_matches_rom():
     f = 0.8 * 35180.0
     ref = simulate_steady(rom, f, P.v_ac_v)
     x, k = ref.state, rom.kappa_s
-    fem = an.simulate(P, f, P.v_ac_v, n_elements=8, initial=an.RomState(x[0], x[1], x[2] / k, x[3] / k),
+    fem = an.simulate(*P.parts, f, n_elements=8, initial=an.RomState(x[0], x[1], x[2] / k, x[3] / k),
                       max_periods=60, min_periods=10, steps_per_period=300, steady_rtol=1e-4)
     assert fem.outcome in ("steady", "max-periods")
     amp_fem, amp_rom = fem.q_max - fem.q_min, ref.q_max - ref.q_min
@@ -97,13 +97,12 @@ def test_restart_from_final_state_continues_the_run(omega_rad_s):
     # amplitude at 100 steps per period, 5.5e-8 at 300. Required: 1e-5 (the steady-state
     # tolerance), and at 100 rad/s (base turned 0.04 rad) 1e-6.
     p = P.replace(v_ac_v=1.0, omega_rad_s=omega_rad_s)
-    kw = dict(v_ac_v=1.0, n_elements=2, steps_per_period=100, min_periods=10**6,
-              initial=an.RomState(0.05, 0.2, 0.0, 0.0))
-    whole = an.simulate(p, 34700.0, max_periods=30, **kw)
-    first = an.simulate(p, 34700.0, max_periods=15, **kw)
+    kw = dict(n_elements=2, steps_per_period=100, min_periods=10**6, initial=an.RomState(0.05, 0.2, 0.0, 0.0))
+    whole = an.simulate(*p.parts, 34700.0, max_periods=30, **kw)
+    first = an.simulate(*p.parts, 34700.0, max_periods=15, **kw)
     assert first.steps == 15 * 100 and first.final_state is not None
     kw["initial"] = first.final_state
-    second = an.simulate(p, 34700.0, max_periods=15, **kw)
+    second = an.simulate(*p.parts, 34700.0, max_periods=15, **kw)
     amp = whole.history[-1, 2] - whole.history[-1, 3]
     err = np.max(np.abs(whole.history[15:] - second.history)) / amp
     assert err < (1e-6 if omega_rad_s == 100.0 else 1e-5)

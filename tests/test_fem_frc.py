@@ -26,12 +26,12 @@ def test_fem_fold_two_elements_against_rom():
     8-element FEM jumps +0.19 Hz from the ROM folds); stable before, unstable after, the leading
     multiplier through 1 (|mu - 1| < 2e-3 at the fold: central differences, step 1e-4)."""
     p = DeviceParams()
-    c = fem_frequency_response(p, 1.0, n_elements=2, steps_per_period=300, freq_min_hz=34675.0,
+    c = fem_frequency_response(*p.replace(v_ac_v=1.0).parts, n_elements=2, steps_per_period=300, freq_min_hz=34675.0,
                                freq_max_hz=34690.0, max_step_hz=1.0, max_points=150)
     assert c.stop_reason == "parameter bound reached", c.stop_reason
     folds = c.folds()
     assert len(folds) >= 1
-    ratio = linear_frequencies(dataclasses.replace(p, omega_rad_s=0.0))["drive_hz"] / modes(p, 2).drive_hz
+    ratio = linear_frequencies(dataclasses.replace(p, omega_rad_s=0.0))["drive_hz"] / modes(*p.parts, 2).drive_hz
     f_fold = folds[0]["freq_hz"]
     assert abs(f_fold * ratio - ROM_UPPER_FOLD_HZ) < 1.5
     assert c.points[0].stable and not c.points[-1].stable
@@ -84,15 +84,16 @@ def test_fem_fold_continuation_matches_the_frc_fold():
 
     p = DeviceParams()
     rom = GyroscopeROM(p)
-    ratio = linear_frequencies(dataclasses.replace(p, omega_rad_s=0.0))["drive_hz"] / modes(p, 2).drive_hz
+    ratio = linear_frequencies(dataclasses.replace(p, omega_rad_s=0.0))["drive_hz"] / modes(*p.parts, 2).drive_hz
     st = next(s for s in rom_fold_starts(rom, 1.0) if abs(s["rom_fold_hz"] - ROM_UPPER_FOLD_HZ) < 0.01)
     assert st["band_side"] == -1 and st["rom_mu"] < 1.0
-    r = fem_fold(p, 1.0, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]), -1, n_elements=2,
+    r = fem_fold(*p.replace(v_ac_v=1.0).parts, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]), -1,
+                 n_elements=2,
                  steps_per_period=300)
     assert r["outcome"] == "fold", r
     assert abs(r["mu_max"] - 1.0) < 1e-4
     # start below the ROM's fold, where its lower orbit (the branch that folds) exists
-    c = fem_frequency_response(p, 1.0, n_elements=2, steps_per_period=300, freq_min_hz=34682.0,
+    c = fem_frequency_response(*p.replace(v_ac_v=1.0).parts, n_elements=2, steps_per_period=300, freq_min_hz=34682.0,
                                freq_max_hz=34684.5, max_step_hz=0.5, max_points=80)
     folds = c.folds()
     assert folds, c.stop_reason

@@ -88,23 +88,24 @@ def interrupted_halfway(trigger: Trigger, call):
 
 
 def test_statics_pullin(trigger):
-    clean = static_pullin(P, n_elements=4)
-    assert interrupted_halfway(trigger, lambda: static_pullin(P, n_elements=4))[0] < LATE_S
-    again = static_pullin(P, n_elements=4)
+    clean = static_pullin(P.device, n_elements=4)
+    assert interrupted_halfway(trigger, lambda: static_pullin(P.device, n_elements=4))[0] < LATE_S
+    again = static_pullin(P.device, n_elements=4)
     assert again.pullin_voltage_v == clean.pullin_voltage_v and again.bracket_v == clean.bracket_v
 
 
 def test_eigen_modes(trigger):
     p0 = P.replace(omega_rad_s=0.0)
-    late_s, clean = interrupted_halfway(trigger, lambda: modes(p0, n_elements=16))
+    late_s, clean = interrupted_halfway(trigger, lambda: modes(*p0.parts, n_elements=16))
     assert late_s < LATE_S
-    again = modes(p0, n_elements=16)
+    again = modes(*p0.parts, n_elements=16)
     np.testing.assert_array_equal(again.frequencies_hz, clean.frequencies_hz)
 
 
 def test_transient(trigger):
     def run():
-        return simulate(P, F_HZ, VAC, n_elements=2, steps_per_period=300, max_periods=10, min_periods=10)
+        return simulate(*P.replace(v_ac_v=VAC).parts, F_HZ, n_elements=2, steps_per_period=300, max_periods=10,
+                        min_periods=10)
     clean = run()
     assert interrupted_halfway(trigger, run)[0] < LATE_S
     again = run()
@@ -113,7 +114,7 @@ def test_transient(trigger):
 
 
 def test_period_map_reused_after_an_interrupt(trigger):
-    m = FemPeriodMap(P, F_HZ, VAC, n_elements=2, steps_per_period=300)
+    m = FemPeriodMap(*P.replace(v_ac_v=VAC).parts, F_HZ, n_elements=2, steps_per_period=300)
     z = m.vector_from_state(RomState(0.01, 0.01))
     clean = m(z)
     assert clean.outcome == "ok"
@@ -126,7 +127,7 @@ def test_period_map_reused_after_an_interrupt(trigger):
 def test_orbit(trigger):
     """Interrupted in its Newton-Krylov iterations (the clean solve takes ~10 s: the clean
     result after an interrupt is the period map's test above, the orbit builds a new map)."""
-    run = lambda: periodic_orbit(P, F_HZ, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
+    run = lambda: periodic_orbit(*P.replace(v_ac_v=VAC).parts, F_HZ, n_elements=2, steps_per_period=300)  # noqa: E731
     assert interrupted_halfway(trigger, run)[0] < LATE_S
 
 
@@ -134,7 +135,7 @@ def test_frc_continuation(trigger):
     """Interrupted halfway through the FRC's exudyn calls. At 0.1 V on 2 elements and 300 steps
     the FEM start orbit stalls at a residual of 4e-8 (the modified-Newton map's noise), so the
     clean run is an empty curve with its stop reason and the interrupt lands in the start solve."""
-    run = lambda: fem_frequency_response(P, VAC, n_elements=2, steps_per_period=300)  # noqa: E731
+    run = lambda: fem_frequency_response(*P.replace(v_ac_v=VAC).parts, n_elements=2, steps_per_period=300)  # noqa: E731
     late_s, clean = interrupted_halfway(trigger, run)
     assert late_s < LATE_S and not clean.points and "no FEM orbit at the start" in clean.stop_reason
 
@@ -144,7 +145,7 @@ def test_sigterm_handler_that_raises_reaches_the_caller(trigger):
     recorded the same way: the period map's exudyn run ends in that exception, not an outcome."""
     def terminate(signum, frame):
         raise KeyboardInterrupt("SIGTERM")
-    m = FemPeriodMap(P, F_HZ, VAC, n_elements=2, steps_per_period=300)
+    m = FemPeriodMap(*P.replace(v_ac_v=VAC).parts, F_HZ, n_elements=2, steps_per_period=300)
     z = m.vector_from_state(RomState(0.01, 0.01))
     saved = signal.signal(signal.SIGTERM, terminate)
     trigger.signum = signal.SIGTERM

@@ -47,7 +47,7 @@ def test_full_newton_map_noise_below_target_and_orbit_converges(start):
     p, rom, x = start
     noise = {}
     for full in (False, True):
-        m = FemPeriodMap(p, F_HZ, VAC, n_elements=2, steps_per_period=300, full_newton=full)
+        m = FemPeriodMap(*p.replace(v_ac_v=VAC).parts, F_HZ, n_elements=2, steps_per_period=300, full_newton=full)
         assert m.full_newton is full
         r = newton_krylov_orbit(m, m.vector_from_state(rom_state_of(rom, x)), tol=1e-8, max_periods=60,
                                 multipliers=False)

@@ -12,7 +12,7 @@ P = DeviceParams()
 
 @pytest.fixture(scope="module")
 def cable_rows():
-    return [cv.evaluate(P, "cable", n) for n in (2, 4, 8, 16)]
+    return [cv.evaluate(P.device, "cable", n) for n in (2, 4, 8, 16)]
 
 
 def test_cable_frequencies_at_8_elements(cable_rows):
@@ -41,7 +41,7 @@ def test_planar_cable_agrees_with_constrained_3d_cable():
     # independent exudyn element (ANCFCable2D + planar rigid body via a generic joint):
     # same Hermite interpolation, so both differ from exact by the same h^4 term; the
     # difference measured at 8 elements is 1e-10, bounded here by 1e-9
-    a, b = cv.evaluate(P, "cable", 8), cv.evaluate(P, "cable2d", 8)
+    a, b = cv.evaluate(P.device, "cable", 8), cv.evaluate(P.device, "cable2d", 8)
     assert abs(a.sense_hz / b.sense_hz - 1) < 1e-9
 
 
@@ -49,7 +49,7 @@ def test_planar_cable_agrees_with_constrained_3d_cable():
 def test_shear_deformable_elements_are_second_order(form):
     # linear-interpolation shear beams: h^2 (measured 1.97 over 2..16 with the shear
     # offset -9e-5 negligible there); the band 1.8..2.3 excludes first and fourth order
-    rows = [cv.evaluate(P, form, n) for n in (2, 4, 8, 16)]
+    rows = [cv.evaluate(P.device, form, n) for n in (2, 4, 8, 16)]
     rate = cv.observed_rate([r.h_m for r in rows], [r.sense_rel_error for r in rows])
     assert 1.8 < rate < 2.3
 
@@ -59,7 +59,7 @@ def test_modes_about_static_equilibrium_match_rom():
     # single-mode ROM agree to 1.0e-6 (measured), the ROM's mode-shape truncation; 5e-6
     # is far below the 1e-2 softening being checked
     p0 = P.replace(omega_rad_s=0.0)
-    fem = an.modes(p0, 8)
+    fem = an.modes(*p0.parts, 8)
     rom = linear_frequencies(p0)
     assert fem.sense_hz == pytest.approx(rom["sense_hz"], rel=5e-6)
     assert fem.drive_hz == pytest.approx(rom["drive_hz"], rel=5e-6)

@@ -9,6 +9,7 @@ from gyroval.fem.orbit import RomOrbitFinder, periodic_orbit
 from gyroval.fem.period_map import FemPeriodMap
 from gyroval.rom.errors import UsageError
 from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.orbit import rom_periodic_orbit
 from gyroval.rom.params import DeviceParams
 
 F_STABLE = 34681.439     # stable lower-branch orbit next to the upper fold at 1 V
@@ -21,13 +22,14 @@ def test_orbit_returns_its_fem_state_and_reuses_the_rom_curve():
     The finder's ROM curve is computed once for both calls (same object)."""
     p = DeviceParams()
     finder = RomOrbitFinder(GyroscopeROM(p))
-    o = periodic_orbit(p, F_STABLE, 1.0, n_elements=2, start="rom-lower", rom_orbits=finder)
+    o = periodic_orbit(*p.replace(v_ac_v=1.0).parts, F_STABLE, n_elements=2, start="rom-lower", rom_orbits=finder)
     curve = finder.curve(1.0)
-    o2 = periodic_orbit(p, F_STABLE - 0.5, 1.0, n_elements=2, start="rom-lower", rom_orbits=finder)
+    o2 = periodic_orbit(*p.replace(v_ac_v=1.0).parts, F_STABLE - 0.5, n_elements=2, start="rom-lower",
+                        rom_orbits=finder)
     assert finder.curve(1.0) is curve
     assert o.outcome == "converged" and o2.outcome == "converged"
     assert isinstance(o.fem_state, FemState) and o.fem_state.n_elements == 2
-    m = FemPeriodMap(p, F_STABLE, v_ac_v=1.0, n_elements=2)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F_STABLE, n_elements=2)
     e = m(m.vector_from_state(o.fem_state)).extrema
     amp = o.q_max - o.q_min
     assert np.max(np.abs(np.array(e[:4]) - [o.p_max, o.p_min, o.q_max, o.q_min])) <= 1e-6 * amp
@@ -39,7 +41,7 @@ def test_finder_of_another_device_is_a_usage_error():
     p = DeviceParams()
     finder = RomOrbitFinder(GyroscopeROM(p.replace(v_dc_v=p.v_dc_v + 1.0)))
     with pytest.raises(UsageError, match="rom_orbits"):
-        periodic_orbit(p, F_STABLE, 1.0, n_elements=2, rom_orbits=finder)
+        periodic_orbit(*p.replace(v_ac_v=1.0).parts, F_STABLE, n_elements=2, rom_orbits=finder)
 
 
 @pytest.mark.slow
@@ -53,8 +55,8 @@ def test_eight_element_orbit_at_newton_cost_against_the_rom(freq_hz, branch):
     tolerance 3e-4; the same stability label (margins 4.6e-3 and 3.7e-3)."""
     p = DeviceParams()
     finder = RomOrbitFinder(GyroscopeROM(p))
-    o = periodic_orbit(p, freq_hz, 1.0, n_elements=8, start=branch, rom_orbits=finder)
-    r = periodic_orbit(p, freq_hz, 1.0, model="rom", start=branch, rom_orbits=finder)
+    o = periodic_orbit(*p.replace(v_ac_v=1.0).parts, freq_hz, n_elements=8, start=branch, rom_orbits=finder)
+    r = rom_periodic_orbit(*p.replace(v_ac_v=1.0).parts, freq_hz, start=branch, rom_orbits=finder)
     assert o.outcome == "converged" and o.residual <= 1e-8
     assert o.periods_integrated <= 30 and len(o.multipliers) >= 4 and o.multipliers_converged
     assert o.periods_integrated == o.newton_periods + o.multiplier_periods and o.other_periods == 0

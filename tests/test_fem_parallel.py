@@ -28,7 +28,7 @@ def pool():
 def start():
     p = DeviceParams()
     rom = GyroscopeROM(p)
-    m = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300)
     return p, m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, F, 1.0)["rom-lower"]))
 
 
@@ -36,8 +36,8 @@ def test_pool_periods_equal_serial_ones(pool, start):
     p, z0 = start
     rng = np.random.default_rng(1)
     zs = [z0 + 1e-4 * np.linalg.norm(z0) * rng.standard_normal(len(z0)) / np.sqrt(len(z0)) for _ in range(4)]
-    serial = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300)
-    par = FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300, runner=pool)
+    serial = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300)
+    par = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300, runner=pool)
     a, b = [serial(z) for z in zs], par.map_many([(z,) for z in zs])
     assert par.evaluations == 4
     for u, v in zip(a, b):
@@ -52,14 +52,14 @@ def test_newton_picard_linearisation_and_multipliers_equal_serial(pool, start):
     V0 = np.linalg.qr(np.random.default_rng(2).standard_normal((len(z0), 4)))[0]
     lins = []
     for runner in (None, pool):
-        pmap = FemMapInFrequency(p, F, 1.0, 2, 300, scale, runner=runner)
+        pmap = FemMapInFrequency(*p.replace(v_ac_v=1.0).parts, F, 2, 300, scale, runner=runner)
         pb = MapOrbitProblem(pmap, V0, central=True, fd_step=1e-4, lam_step=1e-8)
         lins.append((pb.linearise(np.concatenate([z0 / scale, [1.0]])), pb.evaluations))
     (s, ns), (q, nq) = lins
     assert ns == nq == 2 * 4 + 4    # P, 2 p central products and dP/dlam, M Q Jp (2)
     for name in ("F", "S", "Jp", "MQJp", "V_next", "QMV"):
         assert np.array_equal(getattr(s, name), getattr(q, name)), name
-    mus = [floquet_multipliers_arnoldi(FemPeriodMap(p, F, v_ac_v=1.0, n_elements=2, steps_per_period=300,
+    mus = [floquet_multipliers_arnoldi(FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300,
                                                     runner=runner), z0, n_arnoldi=4, n_multipliers=2)
            for runner in (None, pool)]
     assert np.array_equal(mus[0][0], mus[1][0]) and mus[0][1] == mus[1][1] == 2 * 4 + 1

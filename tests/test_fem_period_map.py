@@ -24,7 +24,7 @@ def fmap_and_start():
     p = DeviceParams()
     rom = GyroscopeROM(p)
     x = rom_orbits_at(rom, F_STABLE, 1.0)["rom-lower"]
-    m = FemPeriodMap(p, F_STABLE, v_ac_v=1.0, n_elements=2)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F_STABLE, n_elements=2)
     return m, m.vector_from_state(rom_state_of(rom, x))
 
 
@@ -71,7 +71,7 @@ def test_map_is_smooth_with_low_noise(fmap_and_start):
 
 
 def test_pull_in_is_an_outcome():
-    m = FemPeriodMap(DeviceParams(), F_STABLE, v_ac_v=1.0, n_elements=2)
+    m = FemPeriodMap(*DeviceParams().replace(v_ac_v=1.0).parts, F_STABLE, n_elements=2)
     v = m(m.vector_from_state(RomState(0.0, 0.95)))   # CoM beyond 0.9 g: pulled in at once
     assert v.outcome == "pull-in" and v.state is None
 
@@ -85,14 +85,14 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(freq_hz, br
     the same; the orbit against the ROM's on the same branch."""
     p = DeviceParams()
     rom = GyroscopeROM(p)
-    m = FemPeriodMap(p, freq_hz, v_ac_v=1.0, n_elements=2)
+    m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, freq_hz, n_elements=2)
     z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, freq_hz, 1.0)[branch]))
     nk = newton_krylov_orbit(m, z0, tol=1e-8, extrema_tol=1e-5)
     assert nk.outcome == "converged" and nk.residual <= 1e-8
     assert nk.multipliers_converged and max(nk.ritz_residuals) <= RITZ_TOL
     # the multipliers cost at most the refinement budget on top of Newton (measured 0 and 1)
     assert nk.multiplier_periods <= 16 and nk.periods_integrated == nk.newton_periods + nk.multiplier_periods
-    rom_o = rom_periodic_orbit(p, freq_hz, 1.0, start=branch)
+    rom_o = rom_periodic_orbit(*p.replace(v_ac_v=1.0).parts, freq_hz, start=branch)
     # 2-element FEM vs ROM: same branch, q amplitude within 3 % (2 elements: docs/fem-model.md)
     assert nk.extrema[2] == pytest.approx(rom_o.q_max, rel=0.03)
     assert nk.stable is rom_o.stable is (branch == "rom-lower")
@@ -127,9 +127,9 @@ def test_linear_limit_against_linearised_harmonic_response(frac):
     p = DeviceParams(omega_rad_s=0.0)
     f = frac * linear_frequencies(p)["drive_hz"]
     rom = GyroscopeROM(p)
-    m = FemPeriodMap(p, f, v_ac_v=1e-4, n_elements=2)
+    m = FemPeriodMap(*p.replace(v_ac_v=1e-4).parts, f, n_elements=2)
     z0 = m.vector_from_state(rom_state_of(rom, rom_orbits_at(rom, f, 1e-4)["rom-upper"]))
     res = newton_krylov_orbit(m, z0, tol=1e-9, multipliers=False)
     assert res.outcome == "converged"
     amp = 0.5 * (res.extrema[2] - res.extrema[3])
-    assert amp == pytest.approx(drive_amplitude_linear(p, f, 1e-4, n_elements=2), rel=1e-6)
+    assert amp == pytest.approx(drive_amplitude_linear(*p.replace(v_ac_v=1e-4).parts, f, n_elements=2), rel=1e-6)

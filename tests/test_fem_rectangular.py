@@ -30,8 +30,8 @@ def _device(ratio: float, **kw) -> DeviceParams:
 @pytest.fixture(scope="module", params=RATIOS)
 def rows(request):
     p = _device(request.param)
-    ref = cv.exact_reference(p)
-    return request.param, [cv.evaluate(p, "cable", n, ref) for n in (2, 4, 8, 16)]
+    ref = cv.exact_reference(p.device)
+    return request.param, [cv.evaluate(p.device, "cable", n, ref) for n in (2, 4, 8, 16)]
 
 
 def test_first_frequencies_at_8_elements_against_exact(rows):
@@ -69,7 +69,7 @@ def test_static_deflection_under_vdc_per_plane(ratio):
     p = _device(ratio)
     E, L, g = p.youngs_modulus_pa, p.beam_length_m, p.gap_m
     c = p.permittivity_f_m * p.electrode_area_m2 / 2
-    st = an.static_equilibrium(p, 8)
+    st = an.static_equilibrium(*p.parts, 8)
     assert st.has_equilibrium
     for plane, inertia, got in ((modes.sense_plane(p), p.second_moment_z_m4, st.sense_deflection_m),
                                 (modes.drive_plane(p), p.second_moment_y_m4, st.drive_deflection_m)):
@@ -84,7 +84,7 @@ def test_modes_about_static_equilibrium_match_rom(ratio):
     # difference is 1.0e-6 (the ROM's mode-shape truncation), bounded by 5e-6 as there; the
     # split (~1.8 kHz) then agrees to 5e-6 x 35 kHz / 1.8 kHz ~ 1e-4 of itself
     p = _device(ratio, omega_rad_s=0.0)
-    fem, rom = an.modes(p, 8), linear_frequencies(p)
+    fem, rom = an.modes(*p.parts, 8), linear_frequencies(p)
     assert fem.sense_hz == pytest.approx(rom["sense_hz"], rel=5e-6)
     assert fem.drive_hz == pytest.approx(rom["drive_hz"], rel=5e-6)
     assert fem.sense_hz - fem.drive_hz == pytest.approx(rom["sense_hz"] - rom["drive_hz"], rel=2e-4)
@@ -110,7 +110,7 @@ def test_analytic_jacobian_equals_numerical(monkeypatch):
     # the Jacobian function); entries are up to 1.7e8, round-off of the differences ~1e-5
     p = _device(1.05)
     p, opts = p.replace(omega_rad_s=5e4), an.FemOptions(n_elements=2, electrostatics=False)
-    analytic = an.build_model(p, opts)
+    analytic = an.build_model(*p.parts, opts)
 
     def add_without_jacobian(self, mbs, nodes):
         zero = np.zeros((self.n_coords, self.n_coords))
@@ -118,7 +118,7 @@ def test_analytic_jacobian_equals_numerical(monkeypatch):
                                                massMatrixUserFunction=self.mass_matrix))
 
     monkeypatch.setattr(DrivePlaneCorrection, "add_to", add_without_jacobian)
-    numerical = an.build_model(p, opts)
+    numerical = an.build_model(*p.parts, opts)
     for factors in ((1.0, 0.0), (0.0, 1.0)):
         a, b = _system_jacobian(analytic, 30.0, factors), _system_jacobian(numerical, 30.0, factors)
         assert np.abs(a - b).max() < 1e-12 * np.abs(b).max()
@@ -147,7 +147,7 @@ def test_quality_factor_of_each_plane():
     # one beta per plane (beta_d E I_y through the correction): each first mode has Q = 200;
     # generalized-alpha (rho_inf 0.9) shifts it by < 1e-4 (measured 200.013 / 200.014); 1e-3
     # fails the square beam's shared beta (Q off by -+2.4 % at a/b = 1.05)
-    r = an.ringdown(_device(1.05).replace(omega_rad_s=0.0, v_dc_v=0.0), 4, periods=50, steps_per_period=300)
+    r = an.ringdown(*(_device(1.05).replace(omega_rad_s=0.0, v_dc_v=0.0)).parts, 4, periods=50, steps_per_period=300)
     assert r.quality_factors == pytest.approx([200.0, 200.0], rel=1e-3)
 
 
@@ -159,7 +159,7 @@ def test_gyroscopic_frequencies_at_high_spin_match_rom():
     # 1.7e-6, the rest the record and the correction's leading order); bound 3e-5
     p = _device(1.05, omega_rad_s=3000.0, v_dc_v=0.0)
     rom = linear_frequencies(p)
-    r = an.ringdown(p, 4, periods=60, steps_per_period=300)
+    r = an.ringdown(*p.parts, 4, periods=60, steps_per_period=300)
     fn = r.frequencies_hz / np.sqrt(1 - r.damping_ratios**2) * (1 + (2 * math.pi / 300) ** 2 / 12)
     assert sorted(fn) == pytest.approx(sorted([rom["sense_hz"], rom["drive_hz"]]), rel=3e-5)
 
@@ -173,9 +173,9 @@ def test_frc_point_fem_orbit_matches_rom(ratio):
     # modulus: measured 3e-6 apart, bound 2e-5.
     p = _device(ratio)
     f = linear_frequencies(p)["drive_hz"]
-    rom = rom_periodic_orbit(p, f, 0.1, start="rom-upper")
+    rom = rom_periodic_orbit(*p.replace(v_ac_v=0.1).parts, f, start="rom-upper")
     with Quiet():
-        fem = periodic_orbit(p, f, 0.1, n_elements=2, start="rom-upper", steps_per_period=300)
+        fem = periodic_orbit(*p.replace(v_ac_v=0.1).parts, f, n_elements=2, start="rom-upper", steps_per_period=300)
     assert fem.outcome == "converged" and fem.residual < 1e-8
     for key in ("p_max", "p_min", "q_max", "q_min"):
         assert getattr(fem, key) == pytest.approx(getattr(rom, key), rel=1e-3)

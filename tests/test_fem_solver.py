@@ -75,7 +75,7 @@ def test_rotary_inertia_elements_sum_to_global_matrix():
 
 
 def _free_run(refresh: bool, steps: int = 2000):
-    model = build_model(P.replace(v_ac_v=0.1), n_elements=8, drive_freq_hz=34850.0)
+    model = build_model(*P.replace(v_ac_v=0.1).parts, n_elements=8, drive_freq_hz=34850.0)
     an.set_initial_from_rom(model, an.RomState(0.0, 0.0, 1e3, 1e3))
     ss = an.dynamic_settings(8, 1e6 / 35180.0 / an.STEPS_PER_PERIOD, steps)
     if refresh:
@@ -125,8 +125,9 @@ def test_simulate_period_correction_sets_excitation_frequency():
     # period_correction (default on) drives the beam at f * integrator_frequency_ratio
     # (exactly that product); off, at f. Two periods only: checks the wiring, not the physics
     f = 0.8 * 35180.0
-    r0 = an.simulate(P, f, v_ac_v=0.1, n_elements=2, max_periods=2, min_periods=2, period_correction=False)
-    r1 = an.simulate(P, f, v_ac_v=0.1, n_elements=2, max_periods=2, min_periods=2)  # default: on
+    r0 = an.simulate(*P.replace(v_ac_v=0.1).parts, f, n_elements=2, max_periods=2, min_periods=2,
+                     period_correction=False)
+    r1 = an.simulate(*P.replace(v_ac_v=0.1).parts, f, n_elements=2, max_periods=2, min_periods=2)  # default: on
     assert r0.excitation_hz == f
     assert r1.excitation_hz == f * an.integrator_frequency_ratio(an.STEPS_PER_PERIOD)
     assert r1.periods == 2

@@ -49,7 +49,7 @@ def test_rom_state_round_trip_and_modal_sums():
 @pytest.mark.parametrize("n_elements", [2, 4])
 def test_mapped_beam_end_and_com_equal_the_rom(freq_hz, n_elements):
     rom, x = _orbit(3, freq_hz)
-    model = build_model(P, n_elements=n_elements)
+    model = build_model(*P.parts, n_elements=n_elements)
     set_initial_from_rom(model, rom_state_of(rom, x))
     sd = model.mbs.systemData
     sd.SetODE2Coordinates(sd.GetODE2Coordinates(exu.ConfigurationType.Initial), exu.ConfigurationType.Current)
@@ -63,7 +63,7 @@ def test_mapped_beam_end_and_com_equal_the_rom(freq_hz, n_elements):
     assert com[1] / g == pytest.approx(u_s, rel=1e-6) and com[2] / g == pytest.approx(u_d, rel=1e-6)
     # the map can fail: the single-mode shape with the same p, q misses the CoM by the
     # higher modes' share (measured 2.6e-3 sense, 1.4e-3 drive), far above the 1e-6 tolerance
-    model1 = build_model(P, n_elements=n_elements)
+    model1 = build_model(*P.parts, n_elements=n_elements)
     nd = rom.n_dof
     set_initial_from_rom(model1, RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s))
     sd1 = model1.mbs.systemData
@@ -77,7 +77,7 @@ def test_warm_start_residual_smaller_with_three_modes(freq_hz):
     res = {}
     for n in (1, 3):
         rom, x = _orbit(n, freq_hz)
-        fmap = FemPeriodMap(P, freq_hz, v_ac_v=VAC, n_elements=4, steps_per_period=300)
+        fmap = FemPeriodMap(*P.replace(v_ac_v=VAC).parts, freq_hz, n_elements=4, steps_per_period=300)
         z0 = fmap.vector_from_state(rom_state_of(rom, x))
         res[n] = np.linalg.norm(fmap(z0).state - z0) / np.linalg.norm(z0)
     # the N = 3 orbit's shape is the FEM's closer: at least 2x smaller residual (measured 3.1x)

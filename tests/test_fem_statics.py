@@ -28,7 +28,7 @@ def test_static_deflection_under_vdc():
     # Hermite statics are exact; the Newton absolute tolerance (1.5e-7 uN on a 0.73 uN/um
     # stiffness) bounds the error by 1e-5 of the 0.019 um deflection (measured 7e-9)
     d, _ = _exact()
-    st = an.static_equilibrium(P, 8)
+    st = an.static_equilibrium(*P.parts, 8)
     assert st.has_equilibrium
     assert st.sense_deflection_m == pytest.approx(d, rel=1e-5)
     assert st.drive_deflection_m == pytest.approx(d, rel=1e-5)
@@ -38,13 +38,13 @@ def test_static_deflection_under_vdc():
 def test_static_pullin_within_half_percent():
     # required 0.5 %; measured +8.9e-6 (geometric stiffening at 0.67 um deflection ~ (d/L)^2)
     _, v_pi = _exact()
-    res = an.static_pullin(P, 8, rtol=1e-4)
+    res = an.static_pullin(P.device, 8, rtol=1e-4)
     assert res.pullin_voltage_v == pytest.approx(v_pi, rel=5e-3)
     # the last stable state sits at the fold, CoM deflection g/3 (to the bracket width)
     assert res.sense_deflection_m == pytest.approx(P.gap_m / 3, rel=2e-2)
 
 
 def test_above_pullin_no_equilibrium():
-    st = an.static_equilibrium(P.replace(v_dc_v=45.0), 4)
+    st = an.static_equilibrium(*P.replace(v_dc_v=45.0).parts, 4)
     assert not st.has_equilibrium
     assert "no static equilibrium" in st.reason and math.isnan(st.sense_deflection_m)

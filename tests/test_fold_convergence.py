@@ -39,7 +39,7 @@ def test_peak_drive_amplitude_on_2_and_4_elements_against_the_rom():
     span; the amplitude is flat there)."""
     p = DeviceParams()
     f_rom, a_rom = rom_peak(RomOrbitFinder(GyroscopeROM(p)), 1.0)
-    rows = fold_study(p, 1.0, (2, 4), steps_per_period=300, folds=False)
+    rows = fold_study(*p.replace(v_ac_v=1.0).parts, (2, 4), steps_per_period=300, folds=False)
     for r in rows:
         assert r.fold1_hz is None and r.fold2_hz is None
         assert abs(r.peak_drive_amplitude / a_rom - 1) <= 2e-3, (r, a_rom)
@@ -55,7 +55,7 @@ def test_fold_study_rate_on_2_4_8_16_elements():
     by the nonlinearity, so its mesh error converges at that rate: fitted rate in [3, 5]
     (tolerance 1: three meshes, the finest taken as exact; measured 4.22 / 4.07). Target (issue
     10): the 8-element folds within 0.01 Hz of the 16-element ones (measured 0.0031 / 0.0032 Hz)."""
-    rows = fold_study(DeviceParams(), 1.0, (2, 4, 8, 16), steps_per_period=600)
+    rows = fold_study(*DeviceParams().replace(v_ac_v=1.0).parts, (2, 4, 8, 16), steps_per_period=600)
     rt = fold_rates(rows)
     for key in ("fold1_hz", "fold2_hz"):
         assert rt[key]["rate"] is not None and 3.0 <= rt[key]["rate"] <= 5.0, rt

@@ -69,7 +69,7 @@ def test_rom_operating_point_is_passed_at_evaluation():
 
 def test_rom_orbit_through_the_protocol():
     res = RomModel(DEVICE).periodic_orbit(OP.replace(v_ac_v=1.0), 34_669.114, "rom-unstable")
-    old = rom_periodic_orbit(PARAMS.replace(v_ac_v=1.0), 34_669.114, 1.0, start="rom-unstable")
+    old = rom_periodic_orbit(*PARAMS.replace(v_ac_v=1.0).parts, 34_669.114, start="rom-unstable")
     assert res.outcome is Outcome.CONVERGED and res.stable is False  # the middle branch: unstable
     assert res.q_max == old.q_max and res.residual == old.residual
     np.testing.assert_array_equal(res.multipliers, old.multipliers)
@@ -80,7 +80,7 @@ def test_fem_through_the_protocol_on_two_elements():
     assert isinstance(fem, Model)
     op0 = OP.replace(omega_rad_s=0.0)
     st = fem.statics(op0)
-    ref = fem_static(PARAMS.replace(omega_rad_s=0.0), 2)
+    ref = fem_static(*PARAMS.replace(omega_rad_s=0.0).parts, 2)
     assert st.outcome is Outcome.CONVERGED and st.sense_deflection_m == ref.sense_deflection_m
     # second model: the ROM, within the 2-element mesh error (2.3e-3 measured at 12 V)
     assert st.sense_deflection_m == pytest.approx(rom.statics(op0).sense_deflection_m, rel=5e-3)
@@ -93,7 +93,7 @@ def test_fem_through_the_protocol_on_two_elements():
     tr = fem.transient(OP, 30_000.0, max_periods=3)
     rom_model = GyroscopeROM(PARAMS)
     x = start_state(rom_model, rom_model.par(30_000.0, OP.v_ac_v), "linear").x
-    old = fem_simulate(PARAMS, 30_000.0, OP.v_ac_v, n_elements=2, max_periods=3,
+    old = fem_simulate(*PARAMS.replace(v_ac_v=OP.v_ac_v).parts, 30_000.0, n_elements=2, max_periods=3,
                        initial=RomState(x[0], x[1], x[2] / rom_model.kappa_s, x[3] / rom_model.kappa_s))
     assert tr.outcome is outcome_of(old.outcome) is Outcome.NOT_CONVERGED  # 3 periods: not yet steady
     assert (tr.p_max, tr.q_max, tr.periods) == (old.p_max, old.q_max, 3)

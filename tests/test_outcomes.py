@@ -29,9 +29,9 @@ def test_fem_low_drive_frequency_resolves_the_first_mode_and_stays_steady():
     x = linear_response_state(rom, rom.par(100.0, rom.params.v_ac_v))
     nd = rom.n_dof
     ini = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
-    r = simulate(P, 100.0, P.v_ac_v, n_elements=8, initial=ini, max_periods=2, min_periods=2)
+    r = simulate(*P.parts, 100.0, n_elements=8, initial=ini, max_periods=2, min_periods=2)
     assert r.outcome == "max-periods" and r.periods == 2
-    assert r.steps_per_period >= STEPS_PER_MODE_PERIOD * first_mode_hz(P) / 100.0
+    assert r.steps_per_period >= STEPS_PER_MODE_PERIOD * first_mode_hz(*P.parts) / 100.0
     # quasi-static: the ROM's orbit over one period from its linear start (the drive's 0.1 V
     # swings q by 2 %); FEM (8 elements) and single-mode ROM statics differ by 4.4e-4
     # relative (measured), 2e-3 bounds that with room
@@ -81,7 +81,7 @@ def test_fem_vac_zero_settles_as_a_static_state():
     the mean deflection (fem.transient.orbit_scale), so the static state is steady (it ran to the
     step cap as not-converged before) and sits at the ROM's static deflection to the single-mode
     ROM's static error (2.3e-3 low at 10 V, docs/validation.md: allowed 3e-3)."""
-    r = simulate(P, 34700.0, v_ac_v=0.0, n_elements=2, max_periods=1500)  # the CLI's steady test
+    r = simulate(*P.replace(v_ac_v=0.0).parts, 34700.0, n_elements=2, max_periods=1500)  # the CLI's steady test
     assert r.outcome == "steady", r.message
     st = static_equilibrium(GyroscopeROM(P))
     assert abs(r.q_max - r.q_min) <= 1e-6 * r.q_max          # a static state: no orbit left
@@ -113,13 +113,13 @@ def test_fem_no_pullin_below_the_search_bound_is_a_result():
     # outcome with the state at 20 V, not a RuntimeError
     from gyroval.fem import static_equilibrium as fem_static, static_pullin
 
-    r = static_pullin(P, n_elements=2, max_v=20.0)
+    r = static_pullin(P.device, n_elements=2, max_v=20.0)
     assert not r.has_pullin and np.isnan(r.pullin_voltage_v)
     assert r.bracket_v == (20.0, np.inf) and r.message == "no pull-in below 20 V"
     # the state reported is the static equilibrium at 20 V (same solver, same march: 1e-9)
-    st = fem_static(P.replace(v_dc_v=20.0), n_elements=2)
+    st = fem_static(*P.replace(v_dc_v=20.0).parts, n_elements=2)
     assert r.sense_deflection_m == pytest.approx(st.sense_deflection_m, rel=1e-6)
-    full = static_pullin(P, n_elements=2)
+    full = static_pullin(P.device, n_elements=2)
     # 8 elements: 39.50309 V (docs/fem-model.md); 2 elements 39.50344 V, mesh error 9e-6
     assert full.has_pullin and full.pullin_voltage_v == pytest.approx(39.50309, rel=2e-5)
 
@@ -130,12 +130,12 @@ def test_ringdown_at_q_1_says_its_fit_is_not_reliable():
     # (30 periods) limits, 30 >= 10 cycles: ok
     from gyroval.fem import ringdown
 
-    low = ringdown(dataclasses.replace(P, quality_factor=1.0), 2, periods=30, steps_per_period=300)
+    low = ringdown(*dataclasses.replace(P, quality_factor=1.0).parts, 2, periods=30, steps_per_period=300)
     assert low.fit_quality == "too-damped" and "not reliable" in low.fit_message
     assert low.damping_ratios == pytest.approx([0.5, 0.5], rel=0.1)  # the damping it found (zeta = 1/2Q)
-    ok = ringdown(P, 2, periods=30, steps_per_period=300)
+    ok = ringdown(*P.parts, 2, periods=30, steps_per_period=300)
     assert ok.fit_quality == "ok" and ok.fit_message == ""
-    short = ringdown(P, 2, periods=5, steps_per_period=300)
+    short = ringdown(*P.parts, 2, periods=5, steps_per_period=300)
     assert short.fit_quality == "too-short"
 
 
@@ -151,8 +151,8 @@ def test_ringdown_rings_about_the_static_state_up_to_the_fem_pullin():
     from gyroval.rom.errors import UsageError
 
     p = P.replace(omega_rad_s=0.0, v_dc_v=38.0)
-    rd = ringdown(p, 2, periods=60, steps_per_period=300)
-    eig = modes(p, n_elements=2)
+    rd = ringdown(*p.parts, 2, periods=60, steps_per_period=300)
+    eig = modes(*p.parts, n_elements=2)
     assert rd.fit_quality == "ok"
     np.testing.assert_allclose(rd.natural_frequencies_hz, [eig.sense_hz, eig.drive_hz], rtol=2e-4)
     fem = FemProtocolModel(P.device, elements=2)
@@ -169,10 +169,10 @@ def test_fem_frc_without_a_rom_orbit_to_start_from_is_an_outcome():
     from gyroval.fem.frc import fem_frequency_response
     from gyroval.rom.errors import UsageError
 
-    c = fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_000.0, freq_max_hz=36_100.0)
+    c = fem_frequency_response(*P.replace(v_ac_v=0.1).parts, n_elements=2, freq_min_hz=36_000.0, freq_max_hz=36_100.0)
     assert c.points == [] and c.stop_reason.startswith("no ROM orbit at the start 36000 Hz")
     with pytest.raises(UsageError, match="frequency range"):
-        fem_frequency_response(P, 0.1, n_elements=2, freq_min_hz=36_100.0, freq_max_hz=36_000.0)
+        fem_frequency_response(*P.replace(v_ac_v=0.1).parts, n_elements=2, freq_min_hz=36_100.0, freq_max_hz=36_000.0)
 
 
 def test_cli_simulate_vac_zero_is_steady_at_once():

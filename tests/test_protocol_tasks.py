@@ -71,10 +71,10 @@ def test_fem_static_and_pullin_tasks_are_the_direct_fem_runs():
     # 2 elements: the tasks through the protocol against fem.statics as they called it
     dev = PARAMS.replace(omega_rad_s=0.0, v_ac_v=0.0).to_dict()
     st = fem_tasks.fem_static(dev, 2)
-    ref = fem_static(DeviceParams.from_dict(dev), n_elements=2)
+    ref = fem_static(*DeviceParams.from_dict(dev).parts, n_elements=2)
     assert st["outcome"] == "ok" and st["sense_deflection_m"] == ref.sense_deflection_m
     pi = fem_tasks.fem_pullin(dev, 2)
-    ref_pi = static_pullin(DeviceParams.from_dict(dev), n_elements=2)
+    ref_pi = static_pullin(DeviceParams.from_dict(dev).device, n_elements=2)
     assert pi == {"outcome": "ok", "pullin_voltage_v": ref_pi.pullin_voltage_v, "bracket_v": list(ref_pi.bracket_v)}
     # statics without the pull-in search: the same state, no voltage
     fem, op = task_model("fem", dev, elements=2)
@@ -93,7 +93,7 @@ def test_fem_transient_task_and_its_state_for_the_next_step():
     args = dict(v_ac_v=PARAMS.v_ac_v, n_elements=2, max_periods=3, steps_per_period=300, steady_rtol=1e-5,
                 min_periods=2)
     first = fem_tasks.fem_transient(dev, 30_000.0, initial=x, return_state=True, **args)
-    ref = fem_simulate(PARAMS, 30_000.0, v_ac_v=PARAMS.v_ac_v, n_elements=2, initial=RomState(*x), max_periods=3,
+    ref = fem_simulate(*PARAMS.parts, 30_000.0, n_elements=2, initial=RomState(*x), max_periods=3,
                        min_periods=2, steps_per_period=300, steady_rtol=1e-5, steady_estimate="aitken")
     assert first["outcome"] == "not-converged" and first["periods"] == 3   # 3 periods: not yet steady
     assert (first["q_max"], first["p_min"], first["steps"]) == (ref.q_max, ref.p_min, ref.steps)
@@ -101,6 +101,6 @@ def test_fem_transient_task_and_its_state_for_the_next_step():
     assert first["excitation_hz"] == ref.excitation_hz < 30_000.0   # the period correction (ratio < 1)
     args["max_periods"] = 2
     second = fem_tasks.fem_transient(dev, 30_000.0, initial=None, initial_state=first["final_state"], **args)
-    ref2 = fem_simulate(PARAMS, 30_000.0, PARAMS.v_ac_v, n_elements=2, initial=FemState.from_dict(first["final_state"]),
+    ref2 = fem_simulate(*PARAMS.parts, 30_000.0, n_elements=2, initial=FemState.from_dict(first["final_state"]),
                         max_periods=2, min_periods=2, steps_per_period=300, steady_estimate="aitken")
     assert (second["q_max"], second["q_min"]) == (ref2.q_max, ref2.q_min)

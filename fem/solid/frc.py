@@ -55,9 +55,7 @@ def solid_frequency_response(model, op, freq_min_hz: float | None = None, freq_m
     """The solid's FRC of p, q (beam end / g) at op (v_ac, biases, spin) from freq_min_hz to
     freq_max_hz (default the ROM's +-3 % range), continued upwards; a failed start ends the
     curve with its stop reason (never an exception)."""
-    from gyroval.rom.interface import legacy_params
-
-    rom = GyroscopeROM(legacy_params(model.device, op))
+    rom = GyroscopeROM.of(model.device, op)
     lo_def, hi_def = default_range_hz(rom)
     f_lo, f_hi = freq_min_hz or lo_def, freq_max_hz or hi_def
     if not (0 < f_lo < f_hi):

@@ -17,7 +17,7 @@ from gyroval.fem.settings import STEPS_PER_PERIOD
 from gyroval.fem.states import RomState
 from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.errors import UsageError
-from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient, legacy_params,
+from gyroval.rom.interface import (Frequencies, Orbit, Outcome, RomModel, Statics, Transient,
                                    orbit_details, orbit_from_summary, outcome_of, pair_sense_drive)
 from gyroval.rom.orbit import ORBIT_MAX_PERIODS, ORBIT_TOL, OrbitSummary, finder_for, solver_outcome, start_state
 
@@ -158,7 +158,6 @@ class SolidProtocolModel:
             raise UsageError(f"initial = {type(initial).__name__}: must be a SolidState or a RomState")
         if start == "rest":
             return None, start, ""
-        params = legacy_params(self.device, op)
         if start == "linear":
             from gyroval.rom.simulate import start_state as linear_start
 
@@ -171,7 +170,7 @@ class SolidProtocolModel:
         # the ROM orbit at equal detuning: f x f_drive,ROM / f_drive,solid (linear, at op), so that
         # the named branch (upper, lower, unstable) is the solid's branch at freq_hz
         ratio = RomModel(self.device).frequencies(op).drive_hz / self.frequencies(op).drive_hz
-        finder = finder_for(params, self.start_modes, None)
+        finder = finder_for(self.device, op, self.start_modes, None)
         x = start_state(finder, freq_hz * ratio, op.v_ac_v, start)
         rs = RomState.from_rom(x, finder.rom.kappa_s)
         return (from_rom_state(self.basis, self.device.gap_m, RomState(rs.p, rs.q, rs.dp_dt, rs.dq_dt),

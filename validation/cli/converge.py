@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> None:
     forms = args.formulations or list(FORMULATIONS)
     checks.make_out_dir(out)
     progress_note(args, f"{len(forms) * len(args.elements_list)} exudyn linear and static analyses")
-    rows = run_study(params, elements=tuple(args.elements_list), formulations=tuple(forms))
+    rows = run_study(params.device, elements=tuple(args.elements_list), formulations=tuple(forms))
     paths = write_outputs(rows, out)
     rt = rates(rows)
     data = {"rates": rt, "rows": [r.__dict__ for r in rows], "files": {k: str(v) for k, v in paths.items()}}
@@ -77,7 +77,7 @@ def _converge_nonlinear(args, params, elements: list[int], out, lines: list[str]
 
     vac = params.v_ac_v if args.vac is None else float(args.vac)
     progress_note(args, f"FEM fold continuations and peak orbits at v_ac = {vac:g} V on {len(elements)} meshes")
-    rows = fold_study(params, vac, tuple(elements))
+    rows = fold_study(params.device, params.operating.replace(v_ac_v=vac), tuple(elements))
     res = {"v_ac_v": vac, "rows": [asdict(r) for r in rows], "rates": fold_rates(rows)}
     (out / "convergence_nonlinear.json").write_text(json.dumps(res, indent=1))
     lines.append(f"{'elements':>8} {'fold1 (Hz)':>14} {'fold2 (Hz)':>14} {'peak drive amp':>15}")

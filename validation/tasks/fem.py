@@ -95,7 +95,7 @@ def fem_pullin(device: dict, n_elements: int) -> dict:
 def fem_convergence(device: dict, elements: list[int], formulations: list[str]) -> dict:
     from gyroval.fem.convergence import rates, run_study
 
-    rows = run_study(DeviceParams.from_dict(device), elements=tuple(elements), formulations=tuple(formulations))
+    rows = run_study(DeviceParams.from_dict(device).device, elements=tuple(elements), formulations=tuple(formulations))
     return {"outcome": "ok", "rows": [r.__dict__ for r in rows], "rates": jsonable(rates(rows))}
 
 
@@ -151,8 +151,9 @@ def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[fl
     from gyroval.fem import RomState
     from gyroval.fem.frc import fem_fold as run_fold
 
-    return run_fold(DeviceParams.from_dict(device), v_ac_v, start_freq_hz, RomState(*initial), int(band_side),
-                    n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)
+    params = DeviceParams.from_dict(device)
+    return run_fold(params.device, params.operating.replace(v_ac_v=v_ac_v), start_freq_hz, RomState(*initial),
+                    int(band_side), n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)
 
 
 def orbit_task(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list, steps_per_period: int,
