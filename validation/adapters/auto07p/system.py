@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import shutil
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -101,9 +101,6 @@ class ForcedODE:
         p = dict(self.parameters)
         p.update({k: float(v) for k, v in overrides.items()})
         return p
-
-    def with_parameters(self, **overrides: float) -> "ForcedODE":
-        return replace(self, parameters=self.params(**overrides))
 
     def f(self, t: float, x, p: Mapping[str, float] | None = None) -> np.ndarray:
         """Numerical right-hand side x' at time t (for integrators): cos/sin of omega t."""
