@@ -16,12 +16,18 @@ simulate, FemState``); modules, one job each:
 * ``transient`` - forced transients and steady-state detection;
 * ``ringdown``  - free decay and the matrix-pencil fit;
 * ``period_map`` - the one-drive-period map (integrator state carried across periods);
+* ``parallel``  - one-period integrations on a process pool (the continuation's batches);
 * ``harmonic``  - linear harmonic response about the static state (Omega = 0);
 * ``orbit``     - FEM periodic orbits by Newton-Krylov shooting, Floquet multipliers;
 * ``frc``       - the FEM frequency response and folds by continuation on the period map;
 * ``protocol_model`` - the FEM behind the model protocol (gyroval.rom.interface);
 * ``convergence``, ``fold_convergence`` - the beam-element convergence studies (linear and of
-  the folds; import them as ``gyroval.fem.convergence`` / ``gyroval.fem.fold_convergence``).
+  the folds; import them as ``gyroval.fem.convergence`` / ``gyroval.fem.fold_convergence``);
+* ``solid/``    - the device as a 3D linear-elastic solid (NGSolve, optional; docs/solid-model.md).
+
+The analyses take ``(device, op, ...)`` (gyroval.rom.device; op carries both biases, v_ac and
+the spin); those of the device alone (the common-bias static pull-in, the mesh studies) the
+Device only.
 """
 
 from .eigen import ModalResult, modes

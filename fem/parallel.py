@@ -2,7 +2,7 @@
 periods, rom.continuation.batch; docs/fem-model.md, "Parallel periods").
 
 A task is one drive period of a FemPeriodMap from a given vector z. The map is named by its
-inputs (:class:`MapSpec`: device, frequency, v_ac, mesh, steps, period correction, Newton
+inputs (:class:`MapSpec`: device, operating point, frequency, mesh, steps, period correction, Newton
 settings); each worker builds the exudyn system of a spec once and keeps it (the last
 ``KEEP`` specs per worker), and returns the period's value (PeriodMapValue: arrays, extrema,
 FemState). A period depends only on z and the spec (the map carries no state between calls:
