@@ -27,18 +27,22 @@ from .settings import SolidSettings
 class SolidProtocolModel:
     """The reduced solid of ``device`` with ``settings`` (mesh, order, material, patch,
     solid_modes); ``steps_per_period`` time steps per drive period; ``start_modes``: modes of
-    the ROM whose linear response / orbit starts a transient / orbit."""
+    the ROM whose linear response / orbit starts a transient / orbit; ``cache_dir``: the disk
+    cache of the reduced basis (fem.solid.basis_cache; None: built in memory, not stored)."""
 
     name = "solid"
     fewest_periods = 1
 
     def __init__(self, device: Device, settings: SolidSettings | None = None,
-                 steps_per_period: int = STEPS_PER_PERIOD, start_modes: int = 1, period_correction: bool = True):
+                 steps_per_period: int = STEPS_PER_PERIOD, start_modes: int = 1, period_correction: bool = True,
+                 cache_dir: str | None = None):
         if isinstance(steps_per_period, bool) or not isinstance(steps_per_period, int) or steps_per_period < 8:
             raise UsageError(f"steps_per_period = {steps_per_period!r}: must be an integer >= 8")
         self.device, self.solid_settings = device, settings or SolidSettings()
         self.steps_per_period, self.start_modes = steps_per_period, start_modes
         self.period_correction = bool(period_correction)
+        self.cache_dir = None if cache_dir is None else str(cache_dir)
+        self.basis_outcome = None   # fem.solid.basis_cache.CacheOutcome once the basis is there
 
     @property
     def settings(self) -> dict:
@@ -51,10 +55,12 @@ class SolidProtocolModel:
 
     @cached_property
     def basis(self):
-        """The reduced basis (fem.solid.reduced.device_basis), built on first use."""
-        from .reduced import device_basis
+        """The reduced basis (fem.solid.reduced.device_basis), built on first use, or read from
+        ``cache_dir`` (fem.solid.basis_cache)."""
+        from .basis_cache import cached_basis
 
-        return device_basis(self.device, self.solid_settings)
+        basis, self.basis_outcome = cached_basis(self.device, self.solid_settings, self.cache_dir)
+        return basis
 
     @property
     def electrodes(self) -> dict[str, str]:

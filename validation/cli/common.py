@@ -13,6 +13,7 @@ from gyroval.rom.errors import NumericalFailure, UsageError
 from gyroval.rom.params import DeviceParams, default_params, load_params
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.inputs import CliError
+from gyroval.validation.cli.solid import add_solid_options, solid_settings
 from gyroval.validation.jsonutil import jsonable
 
 
@@ -38,10 +39,12 @@ def add_modes_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_model_options(p: argparse.ArgumentParser) -> None:
-    """--model, --elements and --modes of the commands that run either model."""
-    p.add_argument("--model", choices=("rom", "fem"), default="rom", help="ROM (default) or exudyn FEM")
+    """--model, --elements and --modes of the commands that run any model, and the solid's options."""
+    p.add_argument("--model", choices=("rom", "fem", "solid"), default="rom",
+                   help="ROM (default), exudyn beam FEM or the reduced 3D solid (optional extra 'solid')")
     p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
     add_modes_option(p)
+    add_solid_options(p)
 
 
 def add_range_options(p: argparse.ArgumentParser) -> None:
@@ -103,12 +106,15 @@ def rom_of(args: argparse.Namespace, params: DeviceParams) -> GyroscopeROM:
 def model_of(args: argparse.Namespace, params: DeviceParams, fem_steps_per_period: int | None = None):
     """The ``--model`` behind the model protocol (gyroval.rom.interface): the ROM with
     ``--modes`` modes, or the FEM with ``--elements`` elements (its linear start: that ROM) and
-    ``fem_steps_per_period`` time steps per period (None: the FEM's default)."""
+    ``fem_steps_per_period`` time steps per period (None: the FEM's default), or the solid
+    with the solid options (validation.cli.solid) and the same steps per period."""
     from gyroval.validation.models import model_for
     from gyroval.validation.ranges import MODES
 
     check_range(MODES, args.modes, "--modes")
-    settings = {"rom": lambda: {"n_modes": args.modes},   # each model's settings from the CLI options
+    steps = {} if fem_steps_per_period is None else {"steps_per_period": fem_steps_per_period}
+    settings = {"solid": lambda: {**solid_settings(args), "start_modes": args.modes, **steps},
+                "rom": lambda: {"n_modes": args.modes},   # each model's settings from the CLI options
                 "fem": lambda: {"elements": check_elements(args), "start_modes": args.modes,
                                 **({} if fem_steps_per_period is None else {"steps_per_period": fem_steps_per_period})}}
     return model_for(args.model, params.device, **settings[args.model]())
@@ -125,7 +131,11 @@ def frc_options(args: argparse.Namespace, params: DeviceParams) -> FrcOptions:
 
 def mesh_note(d: dict, *more: str) -> str:
     """' (exudyn, N elements, ...)' for a result computed on a beam mesh (its details name the
-    mesh), '' otherwise: the text says what the result holds, whichever model gave it."""
+    mesh), ' (solid, mesh ..., order p, n modes, ...)' on the solid's, '' otherwise: the text
+    says what the result holds, whichever model gave it."""
+    if "mesh_size_m" in d:
+        return (f" (solid, mesh {d['mesh_size_m']:g} m, order {d['order']}, {d['solid_modes']} clamped modes"
+                + "".join(", " + m for m in more) + ")")
     return f" (exudyn, {', '.join((str(d['elements']) + ' elements', *more))})" if "elements" in d else ""
 
 

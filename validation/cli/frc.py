@@ -16,8 +16,8 @@ from gyroval.validation.tasks.task import atomic_write_text
 NAME = "frc"
 HELP = "frequency-response curves with stability and special points (continuation)"
 
-#: time steps per drive period of `gyroval frc --model fem` (the FEM FRC's documented setting:
-#: 4 elements, 300 steps: +-3 % in 107 s on 2 cores, docs/fem-model.md)
+#: time steps per drive period of `gyroval frc --model fem` and `--model solid` (the FEM FRC's
+#: documented setting: 4 elements, 300 steps: +-3 % in 107 s on 2 cores, docs/fem-model.md)
 FEM_FRC_STEPS_PER_PERIOD = 300
 
 
@@ -39,8 +39,8 @@ def run(args: argparse.Namespace) -> None:
     out = checks.check_out_dir(args.out)
     vacs = checks.check_vac_list(args.vac_list, params) or [params.v_ac_v]
     opts = frc_options(args, params)
-    checks.make_out_dir(out)
     model = model_of(args, params, fem_steps_per_period=FEM_FRC_STEPS_PER_PERIOD)
+    checks.make_out_dir(out)
     # a model other than the ROM is drawn over the ROM with the same modes (the reference curve)
     reference = None if model.name == "rom" else model_for("rom", params.device, n_modes=args.modes)
     curves, rom_curves = [], []
@@ -57,7 +57,8 @@ def run(args: argparse.Namespace) -> None:
         atomic_write_text(out / f"frc_vac{vac:g}.csv", "\n".join(rows) + "\n")
     data = {"device": params.to_dict(), "curves": curves, "modes": args.modes, "model": args.model}
     if reference is not None:
-        data.update(elements=args.elements, rom_curves=rom_curves)
+        data.update(rom_curves=rom_curves, **({"settings": model.settings} if model.name == "solid"
+                                               else {"elements": args.elements}))
     atomic_write_text(out / "frc.json", json.dumps(jsonable(data), indent=1))
     if reference is not None:
         plot_frc_models(curves, rom_curves, out / "frc.png")

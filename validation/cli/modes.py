@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> None:
     model = model_of(args, params)
     d = model.frequencies(params.operating).details | model.settings
     text = "\n".join(_frequency_line(d, ax) for ax in ("sense", "drive"))
-    text += "  " + mesh_note(d, d["method"]) if "elements" in d else ""
+    text += "  " + mesh_note(d, d["method"]) if "elements" in d or "mesh_size_m" in d else ""
     if d.get("fit_message"):
         text += f"\n{d['fit_quality']}: {d['fit_message']}"
     emit(args, d, text)

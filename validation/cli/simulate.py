@@ -28,8 +28,9 @@ def run(args: argparse.Namespace) -> None:
     checks.check_frequency(args.freq_hz, "--freq-hz", params)
     model = model_of(args, params)
     checks.check_count(args.max_periods, "--max-periods", model.fewest_periods, checks.MAX_PERIODS_LIMIT)
-    mesh = "elements" in model.settings   # a beam mesh: an exudyn run (always long), its step counts
-    where = f"exudyn transient ({model.settings['elements']} elements)" if mesh else "ROM transient (scipy solve_ivp)"
+    mesh = "elements" in model.settings or model.name == "solid"   # an exudyn run (always long), its step counts
+    where = ("ROM transient (scipy solve_ivp)" if not mesh else "exudyn transient"
+             + (f" ({model.settings['elements']} elements)" if "elements" in model.settings else " (solid)"))
     long = mesh or args.max_periods * max(1.0, checks.mechanical_frequency_hz(params) / args.freq_hz) > 2000
     progress_note(args, f"{where if mesh else 'ROM transient'} at {args.freq_hz:g} Hz, up to {args.max_periods} "
                          "periods", long)
