@@ -25,6 +25,7 @@ import os
 import sys
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -134,7 +135,7 @@ def read_entry(path: Path, payload: dict) -> ReducedBasis:
             header = json.loads(bytes(z["header"]).decode())
             names = header["names"]
             arrays = [(n, z[f"a{i}"]) for i, n in enumerate(names)]
-    except (OSError, ValueError, KeyError, TypeError, EOFError, UnicodeDecodeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, EOFError, UnicodeDecodeError, zipfile.BadZipFile) as exc:
         raise BadEntry(f"unreadable ({type(exc).__name__}: {exc})") from None
     if _canonical(header.get("payload")) != _canonical(payload):
         raise BadEntry("foreign (stored for another device, settings, format or NGSolve version)")
