@@ -5,8 +5,9 @@
   the beam: freq_hz x integrator_frequency_ratio(steps_per_period)) and its SolidPeriodMap.
 * :func:`simulate` - the map iterated from a start until the extrema are steady (rom.steady's
   rule, as fem.transient.simulate), pull-in, a failure or ``max_periods``.
-* :func:`orbit` - the fixed point by the generic Newton-Krylov engine
-  (rom.continuation.newton_krylov) with its Floquet multipliers.
+* :func:`orbit` - the fixed point by Newton-Krylov preconditioned with the map's linear
+  monodromy (fem.solid.orbit_solver; the generic engine rom.continuation.newton_krylov
+  without one) with its Floquet multipliers.
 * :class:`SolidState` - the modal state at a period start (SI), a hand-off between runs;
   :func:`from_rom_state` maps a ROM state onto the first sense and drive modes.
 """
@@ -139,7 +140,12 @@ def simulate(fmap: SolidPeriodMap, z0: np.ndarray, max_periods: int, min_periods
                           time.perf_counter() - t0, fmap.excitation_hz, msg)
 
 
-def orbit(fmap: SolidPeriodMap, z0: np.ndarray, tol: float, max_periods: int):
-    """Newton-Krylov on the map from z0 with 6 dominant multipliers (rom.continuation)."""
+def orbit(fmap: SolidPeriodMap, z0: np.ndarray, tol: float, max_periods: int, m_lin: np.ndarray | None = None):
+    """Newton-Krylov on the map from z0 with 6 dominant multipliers: preconditioned by the linear
+    monodromy ``m_lin`` (fem.solid.orbit_solver), or plain (rom.continuation) without it."""
+    if m_lin is not None:
+        from .orbit_solver import preconditioned_orbit
+
+        return preconditioned_orbit(fmap, z0, m_lin, tol=tol, max_periods=max_periods, extrema_tol=EXTREMA_TOL)
     return newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6, extrema_tol=EXTREMA_TOL,
                                krylov_dim=fmap.dim)

@@ -174,14 +174,25 @@ class SolidProtocolModel:
             x, nd = begin.x, rom.n_dof
             rs = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
             return from_rom_state(self.basis, self.device.gap_m, rs, self._statics_pair(op)), start, begin.message
-        # the ROM orbit at equal detuning: f x f_drive,ROM / f_drive,solid (linear, at op), so that
-        # the named branch (upper, lower, unstable) is the solid's branch at freq_hz
-        ratio = RomModel(self.device).frequencies(op).drive_hz / self.frequencies(op).drive_hz
+        # the ROM orbit at equal mechanical detuning, f x f_drive,ROM / f_drive,solid with both
+        # drive frequencies at Omega = 0, V = 0: the orbits' amplitudes follow it (docs/solid-model.md,
+        # "Periodic orbits"), so that the named branch (upper, lower, unstable) is the solid's at freq_hz
+        ratio = self.start_frequency_ratio()
         finder = finder_for(params, self.start_modes, None)
         x = start_state(finder, freq_hz * ratio, op.v_ac_v, start)
         rs = RomState.from_rom(x, finder.rom.kappa_s)
         return (from_rom_state(self.basis, self.device.gap_m, RomState(rs.p, rs.q, rs.dp_dt, rs.dq_dt),
                                self._statics_pair(op)), start, "")
+
+    def start_frequency_ratio(self) -> float:
+        """f_drive,ROM / f_drive,solid of the mechanical drive frequencies (Omega = 0, V = 0:
+        the exact beam's and the solid's clamped first drive mode): the ROM orbit at f x ratio
+        starts the solid's orbit at f."""
+        from .dynamics import first_mode_columns
+
+        op0 = OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)
+        rom = RomModel(self.device).frequencies(op0).details["drive_mechanical_hz"]
+        return float(rom / self.basis.clamped_hz[first_mode_columns(self.basis)[1]])
 
     def _statics_pair(self, op: OperatingPoint):
         """(the solid's static zeta, the ROM's static p, q) at op: a ROM state's motion about
@@ -236,20 +247,28 @@ class SolidProtocolModel:
         import time
 
         from .dynamics import orbit, start_vector, state_of
+        from .orbit_solver import linear_monodromy
 
         t0 = time.perf_counter()
         state, start_name, _ = self._start(op, freq_hz, start, initial)   # ROM orbit at equal detuning
         fmap = self._map(op, freq_hz)
-        res = orbit(fmap, start_vector(fmap, state), tol, max_periods)
+        st = self._static(op)
+        m_lin = linear_monodromy(fmap, self.device, op, st.zeta) if st.stable else None
+        res = orbit(fmap, start_vector(fmap, state), tol, max_periods, m_lin)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         end = None
-        if res.outcome == "converged" and end_state:
-            v = fmap(res.state)
-            end = state_of(fmap, v) if v.outcome == "ok" else None
+        if res.outcome == "converged" and end_state:   # P(state): the solver's last evaluation
+            v = res.map_value
+            end = state_of(fmap, v) if v is not None and v.outcome == "ok" else None
+        message = res.message
+        if start_name == "rom-unstable" and res.outcome == "converged" and res.stable:
+            message = "; ".join(m for m in (message, "started on the ROM's unstable orbit, converged onto a stable "
+                                            "orbit of the solid") if m)
         summary = OrbitSummary("solid", float(freq_hz), float(op.v_ac_v), solver_outcome(res.outcome),
                                *[float(x) for x in e[:4]], res.multipliers, float(res.residual),
                                int(fmap.evaluations), res.newton_steps, time.perf_counter() - t0, start_name, 0,
-                               res.message, None, int(res.newton_periods), False)
+                               message, None, int(res.newton_periods), False, None, int(res.multiplier_periods),
+                               0, bool(res.multipliers_converged))
         details = orbit_details(summary) | self._echo()
         return orbit_from_summary(summary, details, end)
 
