@@ -205,27 +205,41 @@ def preconditioned_orbit(fmap, z0: np.ndarray, m_lin: np.ndarray, tol: float = 1
                        tuple(counts), P.count - newton_periods, (), confirmed, val)
 
 
-def linear_monodromy(fmap, device, op, zeta_static_m: np.ndarray) -> np.ndarray:
-    """M_lin of ``fmap`` (a fem.solid.period_map.SolidPeriodMap): the body (same basis, patches,
-    Q, spin, biases; no AC) linearised by exudyn about the static state ``zeta_static_m`` (m)
-    with the frame spinning at Omega, integrated as alpha_monodromy over one period."""
+
+def linearised_matrices(basis, electrodes, device, op, static, damping: bool = True):
+    """(M, C, K) of the reduced solid about its static state (model units, n x n): M, C (modal
+    damping if ``damping``, plus the frame's gyroscopic terms) and K's spin part from exudyn's
+    linearisation of the body without electrostatics (ComputeLinearizedSystem, frame spinning
+    at Omega); the electrostatic stiffness from the reduced statics' analytic tangent,
+    K = K_exudyn - (K_r - J) (``static``: fem.solid.statics' equilibrium, J its tangent).
+    exudyn's linearisation of the electrode load itself is not used: with the frame spinning it
+    gives frequencies ~10 Hz (3e-4) above the time-integrated map's at 10 V (measured)."""
     import exudyn as exu
 
     from gyroval.fem import units as U
 
     from .body import SolidBody
 
-    b = fmap.body
-    body = SolidBody(b.basis, b.electrodes, device.gap_m, device.permittivity_f_m, device.quality_factor,
-                     op.omega_rad_s, op.v_dc_sense_v, op.v_dc_drive_v, 0.0, 0.0)
+    body = SolidBody(basis, electrodes, device.gap_m, device.permittivity_f_m, device.quality_factor,
+                     op.omega_rad_s, op.v_dc_sense_v, op.v_dc_drive_v, 0.0, 0.0, damping=damping, electrostatics=False)
     sd = body.mbs.systemData
     q = np.zeros(len(sd.GetODE2Coordinates()))
     v = np.zeros_like(q)
     n, mi = body.n, body.modal_index
-    q[mi:mi + n] = np.asarray(zeta_static_m) / U.LENGTH_M
+    q[mi:mi + n] = np.asarray(static.zeta) / U.LENGTH_M
     v[body.rigid_index + 3] = body.omega_model
     sd.SetODE2Coordinates(list(q), exu.ConfigurationType.Current)
     sd.SetODE2Coordinates_t(list(v), exu.ConfigurationType.Current)
     mx, kx, dx = (np.asarray(a) for a in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
     s = slice(mi, mi + n)
-    return alpha_monodromy(mx[s, s], dx[s, s], kx[s, s], fmap.h, fmap.steps_per_period, fmap.w_e)
+    k_el = (basis.stiffness - static.tangent) / U.STIFFNESS_N_M
+    return mx[s, s], dx[s, s], kx[s, s] - k_el
+
+
+def linear_monodromy(fmap, device, op, static) -> np.ndarray:
+    """M_lin of ``fmap`` (a fem.solid.period_map.SolidPeriodMap): the body linearised about the
+    static state (linearised_matrices; ``static`` the reduced statics' equilibrium) integrated
+    as alpha_monodromy over one period."""
+    b = fmap.body
+    m, c, k = linearised_matrices(b.basis, b.electrodes, device, op, static)
+    return alpha_monodromy(m, c, k, fmap.h, fmap.steps_per_period, fmap.w_e)

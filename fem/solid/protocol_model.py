@@ -121,7 +121,7 @@ class SolidProtocolModel:
             drive = next(float(f[k]) for k in range(len(f)) if abs(com[2, k]) > abs(com[1, k]))
             method = "eigen (Omega = 0)"
         else:
-            lo, hi = self._gyroscopic_pair(op, st.zeta)
+            lo, hi = self._gyroscopic_pair(op, st)
             sense, drive = pair_sense_drive(lo, hi, RomModel(self.device).frequencies(op))
             method = "eigen of the linearised floating frame (undamped, rotating frame)"
         details = {"sense_hz": sense, "drive_hz": drive, "method": method, "omega_rad_s": op.omega_rad_s,
@@ -130,23 +130,16 @@ class SolidProtocolModel:
             details["v_dc_drive_v"] = op.v_dc_drive_v
         return Frequencies(sense, drive, details)
 
-    def _gyroscopic_pair(self, op: OperatingPoint, zeta_m: np.ndarray) -> tuple[float, float]:
-        import exudyn as exu
-
+    def _gyroscopic_pair(self, op: OperatingPoint, static) -> tuple[float, float]:
+        """The first two undamped frequencies (Hz) of the body linearised about ``static``
+        (fem.solid.orbit_solver.linearised_matrices: exudyn's floating frame, the statics'
+        electrostatic tangent)."""
         from gyroval.fem import units as U
 
-        from .body import SolidBody
+        from .orbit_solver import linearised_matrices
 
-        d = self.device
-        body = SolidBody(self.basis, self.electrodes, d.gap_m, d.permittivity_f_m, d.quality_factor,
-                         op.omega_rad_s, op.v_dc_sense_v, op.v_dc_drive_v, 0.0, 0.0, damping=False)
-        q = np.zeros(body.mbs.systemData.GetODE2Coordinates().shape[0])
-        q[body.modal_index:body.modal_index + body.n] = zeta_m / U.LENGTH_M
-        body.mbs.systemData.SetODE2Coordinates(list(q), exu.ConfigurationType.Current)
-        mx, kx, dx = (np.asarray(x) for x in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
-        s = slice(body.modal_index, body.modal_index + body.n)
-        m, k, c = mx[s, s], kx[s, s], dx[s, s]
-        n = body.n
+        m, c, k = linearised_matrices(self.basis, self.electrodes, self.device, op, static, damping=False)
+        n = m.shape[0]
         a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
         f = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * math.pi) * U.RATE_1_S
         return float(f[0]), float(f[1])
@@ -174,25 +167,14 @@ class SolidProtocolModel:
             x, nd = begin.x, rom.n_dof
             rs = RomState(x[0], x[1], x[nd] / rom.kappa_s, x[nd + 1] / rom.kappa_s)
             return from_rom_state(self.basis, self.device.gap_m, rs, self._statics_pair(op)), start, begin.message
-        # the ROM orbit at equal mechanical detuning, f x f_drive,ROM / f_drive,solid with both
-        # drive frequencies at Omega = 0, V = 0: the orbits' amplitudes follow it (docs/solid-model.md,
-        # "Periodic orbits"), so that the named branch (upper, lower, unstable) is the solid's at freq_hz
-        ratio = self.start_frequency_ratio()
+        # the ROM orbit at equal detuning: f x f_drive,ROM / f_drive,solid (linear, at op), so that
+        # the named branch (upper, lower, unstable) is the solid's branch at freq_hz
+        ratio = RomModel(self.device).frequencies(op).drive_hz / self.frequencies(op).drive_hz
         finder = finder_for(params, self.start_modes, None)
         x = start_state(finder, freq_hz * ratio, op.v_ac_v, start)
         rs = RomState.from_rom(x, finder.rom.kappa_s)
         return (from_rom_state(self.basis, self.device.gap_m, RomState(rs.p, rs.q, rs.dp_dt, rs.dq_dt),
                                self._statics_pair(op)), start, "")
-
-    def start_frequency_ratio(self) -> float:
-        """f_drive,ROM / f_drive,solid of the mechanical drive frequencies (Omega = 0, V = 0:
-        the exact beam's and the solid's clamped first drive mode): the ROM orbit at f x ratio
-        starts the solid's orbit at f."""
-        from .dynamics import first_mode_columns
-
-        op0 = OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)
-        rom = RomModel(self.device).frequencies(op0).details["drive_mechanical_hz"]
-        return float(rom / self.basis.clamped_hz[first_mode_columns(self.basis)[1]])
 
     def _statics_pair(self, op: OperatingPoint):
         """(the solid's static zeta, the ROM's static p, q) at op: a ROM state's motion about
@@ -253,7 +235,7 @@ class SolidProtocolModel:
         state, start_name, _ = self._start(op, freq_hz, start, initial)   # ROM orbit at equal detuning
         fmap = self._map(op, freq_hz)
         st = self._static(op)
-        m_lin = linear_monodromy(fmap, self.device, op, st.zeta) if st.stable else None
+        m_lin = linear_monodromy(fmap, self.device, op, st) if st.stable else None
         res = orbit(fmap, start_vector(fmap, state), tol, max_periods, m_lin)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         end = None
