@@ -79,7 +79,7 @@ def main() -> None:
     out = {"settings": settings.to_dict(), "basis_size": basis.size, "basis_s": round(build_s, 2),
            "basis_source": model.basis_outcome.source, "freq_hz": freq, "start": a.start,
            "beam_cpu_s_per_period": cb, "solid_cpu_s_per_period": cs, "ratio_solid_over_beam": cs / cb}
-    m_lin = linear_monodromy(solid, device, op, model._static(op).zeta)
+    m_lin = linear_monodromy(solid, device, op, model._static(op))
     for name, ml in (("solid_preconditioned", m_lin), ("solid_plain", None)):
         t0, c0 = time.perf_counter(), time.process_time()
         res = orbit(model._map(op, freq), zs, 1e-8, 60, ml)
