@@ -22,6 +22,7 @@ from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import ORBIT_MAX_PERIODS, ORBIT_TOL
 
 from .dynamics import orbit, start_vector
+from .orbit_solver import linear_monodromy
 from .period_map import SolidMapValue
 
 
@@ -64,7 +65,9 @@ def solid_frequency_response(model, op, freq_min_hz: float | None = None, freq_m
         raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
     fmap0 = model._map(op, f_lo)
     state, _, _ = model._start(op, f_lo, "rom-lower", None)
-    start = orbit(fmap0, start_vector(fmap0, state), ORBIT_TOL, ORBIT_MAX_PERIODS)
+    static = model._static(op)
+    m_lin = linear_monodromy(fmap0, model.device, op, static) if static.stable else None
+    start = orbit(fmap0, start_vector(fmap0, state), ORBIT_TOL, ORBIT_MAX_PERIODS, m_lin)
     if start.outcome != "converged":
         return FrcCurve(op.v_ac_v, [], [], f"no solid orbit at the start {f_lo} Hz: {start.outcome} "
                         f"(residual {start.residual:.3g}) {start.message}", "newton-picard", 0.0)
