@@ -27,18 +27,22 @@ from .settings import SolidSettings
 class SolidProtocolModel:
     """The reduced solid of ``device`` with ``settings`` (mesh, order, material, patch,
     solid_modes); ``steps_per_period`` time steps per drive period; ``start_modes``: modes of
-    the ROM whose linear response / orbit starts a transient / orbit."""
+    the ROM whose linear response / orbit starts a transient / orbit; ``cache_dir``: the disk
+    cache of the reduced basis (fem.solid.basis_cache; None: built in memory, not stored)."""
 
     name = "solid"
     fewest_periods = 1
 
     def __init__(self, device: Device, settings: SolidSettings | None = None,
-                 steps_per_period: int = STEPS_PER_PERIOD, start_modes: int = 1, period_correction: bool = True):
+                 steps_per_period: int = STEPS_PER_PERIOD, start_modes: int = 1, period_correction: bool = True,
+                 cache_dir: str | None = None):
         if isinstance(steps_per_period, bool) or not isinstance(steps_per_period, int) or steps_per_period < 8:
             raise UsageError(f"steps_per_period = {steps_per_period!r}: must be an integer >= 8")
         self.device, self.solid_settings = device, settings or SolidSettings()
         self.steps_per_period, self.start_modes = steps_per_period, start_modes
         self.period_correction = bool(period_correction)
+        self.cache_dir = None if cache_dir is None else str(cache_dir)
+        self.basis_outcome = None   # fem.solid.basis_cache.CacheOutcome once the basis is there
 
     @property
     def settings(self) -> dict:
@@ -51,10 +55,12 @@ class SolidProtocolModel:
 
     @cached_property
     def basis(self):
-        """The reduced basis (fem.solid.reduced.device_basis), built on first use."""
-        from .reduced import device_basis
+        """The reduced basis (fem.solid.reduced.device_basis), built on first use, or read from
+        ``cache_dir`` (fem.solid.basis_cache)."""
+        from .basis_cache import cached_basis
 
-        return device_basis(self.device, self.solid_settings)
+        basis, self.basis_outcome = cached_basis(self.device, self.solid_settings, self.cache_dir)
+        return basis
 
     @property
     def electrodes(self) -> dict[str, str]:
@@ -115,7 +121,7 @@ class SolidProtocolModel:
             drive = next(float(f[k]) for k in range(len(f)) if abs(com[2, k]) > abs(com[1, k]))
             method = "eigen (Omega = 0)"
         else:
-            lo, hi = self._gyroscopic_pair(op, st.zeta)
+            lo, hi = self._gyroscopic_pair(op, st)
             sense, drive = pair_sense_drive(lo, hi, RomModel(self.device).frequencies(op))
             method = "eigen of the linearised floating frame (undamped, rotating frame)"
         details = {"sense_hz": sense, "drive_hz": drive, "method": method, "omega_rad_s": op.omega_rad_s,
@@ -124,23 +130,16 @@ class SolidProtocolModel:
             details["v_dc_drive_v"] = op.v_dc_drive_v
         return Frequencies(sense, drive, details)
 
-    def _gyroscopic_pair(self, op: OperatingPoint, zeta_m: np.ndarray) -> tuple[float, float]:
-        import exudyn as exu
-
+    def _gyroscopic_pair(self, op: OperatingPoint, static) -> tuple[float, float]:
+        """The first two undamped frequencies (Hz) of the body linearised about ``static``
+        (fem.solid.orbit_solver.linearised_matrices: exudyn's floating frame, the statics'
+        electrostatic tangent)."""
         from gyroval.fem import units as U
 
-        from .body import SolidBody
+        from .orbit_solver import linearised_matrices
 
-        d = self.device
-        body = SolidBody(self.basis, self.electrodes, d.gap_m, d.permittivity_f_m, d.quality_factor,
-                         op.omega_rad_s, op.v_dc_sense_v, op.v_dc_drive_v, 0.0, 0.0, damping=False)
-        q = np.zeros(body.mbs.systemData.GetODE2Coordinates().shape[0])
-        q[body.modal_index:body.modal_index + body.n] = zeta_m / U.LENGTH_M
-        body.mbs.systemData.SetODE2Coordinates(list(q), exu.ConfigurationType.Current)
-        mx, kx, dx = (np.asarray(x) for x in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
-        s = slice(body.modal_index, body.modal_index + body.n)
-        m, k, c = mx[s, s], kx[s, s], dx[s, s]
-        n = body.n
+        m, c, k = linearised_matrices(self.basis, self.electrodes, self.device, op, static, damping=False)
+        n = m.shape[0]
         a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
         f = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * math.pi) * U.RATE_1_S
         return float(f[0]), float(f[1])
@@ -229,20 +228,28 @@ class SolidProtocolModel:
         import time
 
         from .dynamics import orbit, start_vector, state_of
+        from .orbit_solver import linear_monodromy
 
         t0 = time.perf_counter()
         state, start_name, _ = self._start(op, freq_hz, start, initial)   # ROM orbit at equal detuning
         fmap = self._map(op, freq_hz)
-        res = orbit(fmap, start_vector(fmap, state), tol, max_periods)
+        st = self._static(op)
+        m_lin = linear_monodromy(fmap, self.device, op, st) if st.stable else None
+        res = orbit(fmap, start_vector(fmap, state), tol, max_periods, m_lin)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         end = None
-        if res.outcome == "converged" and end_state:
-            v = fmap(res.state)
-            end = state_of(fmap, v) if v.outcome == "ok" else None
+        if res.outcome == "converged" and end_state:   # P(state): the solver's last evaluation
+            v = res.map_value
+            end = state_of(fmap, v) if v is not None and v.outcome == "ok" else None
+        message = res.message
+        if start_name == "rom-unstable" and res.outcome == "converged" and res.stable:
+            message = "; ".join(m for m in (message, "started on the ROM's unstable orbit, converged onto a stable "
+                                            "orbit of the solid") if m)
         summary = OrbitSummary("solid", float(freq_hz), float(op.v_ac_v), solver_outcome(res.outcome),
                                *[float(x) for x in e[:4]], res.multipliers, float(res.residual),
                                int(fmap.evaluations), res.newton_steps, time.perf_counter() - t0, start_name, 0,
-                               res.message, None, int(res.newton_periods), False)
+                               message, None, int(res.newton_periods), False, None, int(res.multiplier_periods),
+                               0, bool(res.multipliers_converged))
         details = orbit_details(summary) | self._echo()
         return orbit_from_summary(summary, details, end)
 
