@@ -136,7 +136,8 @@ class SolidProtocolModel:
                          op.omega_rad_s, op.v_dc_sense_v, op.v_dc_drive_v, 0.0, 0.0, damping=False)
         q = np.zeros(body.mbs.systemData.GetODE2Coordinates().shape[0])
         q[body.modal_index:body.modal_index + body.n] = zeta_m / U.LENGTH_M
-        body.mbs.systemData.SetODE2Coordinates(list(q), exu.ConfigurationType.Current)
+        for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):  # linearised about the static state
+            body.mbs.systemData.SetODE2Coordinates(list(q), config)
         mx, kx, dx = (np.asarray(x) for x in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
         s = slice(body.modal_index, body.modal_index + body.n)
         m, k, c = mx[s, s], kx[s, s], dx[s, s]

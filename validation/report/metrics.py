@@ -12,6 +12,7 @@ from gyroval.validation.report.linear import linear_metrics
 from gyroval.validation.report.mesh import mesh_metrics
 from gyroval.validation.report.mode_counts import mode_metrics, per_mode
 from gyroval.validation.report.rate import rate_metrics
+from gyroval.validation.report.solid import solid_metrics
 from gyroval.validation.report.statics import static_metrics
 from gyroval.validation.report.sweeps import sweep_metrics
 from gyroval.validation.scoring.metric import metric
@@ -21,7 +22,7 @@ METRICS_VERSION = 1
 
 
 def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict | None = None,
-                  rate: dict | None = None) -> dict:
+                  rate: dict | None = None, solid: dict | None = None) -> dict:
     """metrics.json: every number with unit and definition (docs/validation.md). With several mode
     counts (frc["modes"], the first the report's ROM) also every error per N (mode_metrics); with
     ``rate`` (the --rate section, validation.report.rate) its ``rate.*`` metrics."""
@@ -34,6 +35,7 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
     m.update(fold_metrics(frc.get("folds")))
     m.update(sweep_metrics(sweeps))
     m.update(rate_metrics(rate))
+    m.update(solid_metrics(solid))
     per = None
     if len(modes) > 1:
         per = per_mode(params, modes, lin, stat, frc)
@@ -47,6 +49,8 @@ def build_metrics(params, settings, lin, stat, mesh, frc, timings, sweeps: dict 
         reference["sweeps"] = sweeps
     if rate:
         reference["rate"] = rate
+    if solid:
+        reference["solid"] = solid
     if per:
         reference["modes"] = per
     return {"metrics_version": METRICS_VERSION, "code_version": code_version(), "device": params.to_dict(),

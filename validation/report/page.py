@@ -21,6 +21,7 @@ from gyroval.validation.report.frc import render_frc
 from gyroval.validation.report.linear import render_linear
 from gyroval.validation.report.mode_counts import render_modes
 from gyroval.validation.report.rate import render_rate
+from gyroval.validation.report.solid import render_solid
 from gyroval.validation.report.statics import render_statics
 from gyroval.validation.report.sweeps import render_sweeps
 from gyroval.validation.tasks.task import atomic_write_text
@@ -40,7 +41,8 @@ def _csv(path: Path, rows: list[dict]) -> None:
 
 def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
                   sweeps: dict | None = None, device_source: str | None = None,
-                  envelope: tuple[list[str], list[str]] | None = None, rate: dict | None = None) -> None:
+                  envelope: tuple[list[str], list[str]] | None = None, rate: dict | None = None,
+                  solid: dict | None = None) -> None:
     """Everything into ``out``; ``device_source`` names the device in the report ("built-in
     Table 1", or a TOML file's path and content hash); ``envelope``: the envelope section's
     Markdown lines and figure names (ReportSections.envelope), appended; ``rate``: the --rate
@@ -63,7 +65,8 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
     if rate:
         _csv(out / "rate_checks.csv", [{"v_ac_v": lv["v_ac_v"], "freq_hz": lv["freq_hz"], **r}
                                        for lv in rate["levels"] for r in lv["rates"]])
-    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source, rate=rate)
+    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source, rate=rate,
+                         solid=solid)
     if envelope:
         md += "\n".join(envelope[0]) + "\n"
         figs.update({name: out / name for name in envelope[1]})
@@ -72,7 +75,8 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
 
 
 def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str],
-                    sweeps: dict | None = None, device_source: str | None = None, rate: dict | None = None) -> str:
+                    sweeps: dict | None = None, device_source: str | None = None, rate: dict | None = None,
+                    solid: dict | None = None) -> str:
     m = metrics["metrics"]
     s = metrics["settings"]
     L = ["# gyroval report", "",
@@ -89,6 +93,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     L += render_sweeps(sweeps, s, mesh)
     L += render_modes(metrics.get("reference", {}).get("modes"))
     L += render_rate(rate)
+    L += render_solid(solid)
     L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):

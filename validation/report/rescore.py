@@ -13,6 +13,7 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.report.linear import rescore_linear
 from gyroval.validation.report.metrics import build_metrics
 from gyroval.validation.report.metrics_file import report_settings
+from gyroval.validation.report.solid import rescore_solid
 from gyroval.validation.report.statics import rescore_statics
 from gyroval.validation.scoring.rom_orbits import rescore_orbit_row
 
@@ -37,4 +38,5 @@ def rom_metrics_against_baseline(baseline: dict, params: DeviceParams | None = N
            "folds": ref.get("fem_folds") or [], "modes": modes}
     settings = report_settings(baseline["settings"])
     # the --rate section's metrics are the stored ones (not recomputed here: `regress --metrics` guards them)
-    return build_metrics(params, settings, lin, stat, {**ref["mesh"], "rows": []}, frc, {}, rate=ref.get("rate"))
+    return build_metrics(params, settings, lin, stat, {**ref["mesh"], "rows": []}, frc, {}, rate=ref.get("rate"),
+                         solid=rescore_solid(params, model, ref.get("solid"), checks))

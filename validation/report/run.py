@@ -13,11 +13,13 @@ from gyroval.validation.report.mesh import MeshSection
 from gyroval.validation.report.metrics import build_metrics
 from gyroval.validation.report.page import write_outputs
 from gyroval.validation.report.rate import RateSection
+from gyroval.validation.report.solid import SolidSection
 from gyroval.validation.report.statics import StaticSection
 from gyroval.validation.report.sweeps import SweepSection
 
 
-class Report(LinearSection, StaticSection, MeshSection, FrcSection, SweepSection, RateSection, EnvelopeSection):
+class Report(LinearSection, StaticSection, MeshSection, FrcSection, SweepSection, RateSection, EnvelopeSection,
+             SolidSection):
     """One report run: ROM side, FEM tasks, metrics. ``run()`` writes everything to ``out``."""
 
     def run(self) -> dict:
@@ -30,8 +32,10 @@ class Report(LinearSection, StaticSection, MeshSection, FrcSection, SweepSection
         sweeps = self.sweeps(frc) if self.settings.sweep else None
         rate = self.rate_response(mesh) if self.settings.rate else None
         envelope = self.envelope(self.envelope_doc)
+        solid = self.solid(lin, stat, frc)
         self.timings["total"] = time.perf_counter() - t_all
-        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps, rate)
+        metrics = build_metrics(self.params, self.settings, lin, stat, mesh, frc, self.timings, sweeps, rate,
+                                solid=solid)
         write_outputs(self.out, metrics, lin, stat, mesh, frc, sweeps, device_source=self.device_source,
-                      envelope=envelope, rate=rate)
+                      envelope=envelope, rate=rate, solid=solid)
         return metrics

@@ -57,6 +57,17 @@ class ReportSettings:
     rate: bool = False
     rate_points: int = 3
     rate_omega_max_rad_s: float = 100.0
+    # the model-form section (validation.report.solid): the reduced 3D solid at this mesh size,
+    # order, grading and clamped-mode count (fem.solid.settings.SolidSettings; mesh error 1.2e-5
+    # in the first frequencies, docs/solid-model.md) and steps per period; its orbits at the
+    # check points of the largest v_ac (solid_orbits)
+    solid: bool = True
+    solid_orbits: bool = True
+    solid_mesh_size_m: float = 5e-6
+    solid_order: int = 3
+    solid_grading_levels: int = 3
+    solid_modes: int = 2
+    solid_steps_per_period: int = 300
 
     def __post_init__(self) -> None:
         # each message names the field and its `gyroval report` option (a UsageError: exit 2)
@@ -96,6 +107,12 @@ class ReportSettings:
             raise bad("rate_points", f"must be in [1, {FEM_CHECK_RATES.hi}]")
         if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
             raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
+        if self.solid_steps_per_period < 20:
+            raise bad("solid_steps_per_period", "must be >= 20")
+        from gyroval.fem.solid.settings import SolidSettings   # its own checks name the field and range
+
+        SolidSettings(mesh_size_m=self.solid_mesh_size_m, order=self.solid_order, solid_modes=self.solid_modes,
+                      grading_levels=self.solid_grading_levels)
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":

@@ -55,6 +55,7 @@ class StaticSection(ReportBase):
             rom_d = rom_deflection_m(self.rom_model, self.op, v)
             fem_d = r.get("sense_deflection_m")
             rows.append({"v_dc_v": v, "rom_sense_deflection_m": rom_d, "fem_sense_deflection_m": fem_d,
+                         "fem_drive_deflection_m": r.get("drive_deflection_m"),
                          "rel_diff": deflection_rel_diff(rom_d, fem_d)})
         pull = res[-1]
         rom_pi = self.rom_model.statics(self.op).pullin_voltage_v

@@ -1,0 +1,281 @@
+"""The report's model-form section: the beam FEM against the 3D solid (fem.solid, reduced) at the
+report's operating point, with the ROM's error against each beside it, so that truncation (ROM vs
+beam) and model form (beam vs solid) read side by side, and the solid-calibrated ROM
+(rom.calibration) scored on the same table. Computation (cached solid tasks,
+validation.report.solid_tasks), the ROM side re-scored from the stored values (gyroval regress),
+metrics ``solid.*`` and the Markdown (docs/validation.md, "Model form: beam against solid")."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+
+from gyroval.rom.calibration import Calibration, calibrated_rom
+from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
+from gyroval.rom.frc import gyroscope_problem
+from gyroval.rom.interface import RomModel
+from gyroval.rom.params import DeviceParams, default_params
+from gyroval.validation.report.base import ReportBase, fmt
+from gyroval.validation.report.solid_tasks import SOLID_TASKS
+from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
+from gyroval.validation.scoring.metric import metric
+from gyroval.validation.scoring.rom_orbits import rom_orbit_from
+from gyroval.validation.tasks.task import Task
+
+#: the converged solid of the default device (isotropic, nu = 0.22, electrode patch "rom-area"):
+#: p-extrapolated limits of docs/solid-model.md, "Convergence on the device"; the mesh error of
+#: the report's solid is its value against these (first frequencies at Omega = 0, V_DC = 0; pull-in)
+CONVERGED_DEFAULT = {"sense_hz": 35185.0869, "drive_hz": 35192.2756, "pullin_v": 39.46816}
+
+#: the pairs of the table: (key, model, reference, what the difference is)
+PAIRS = (("truncation", "rom", "beam", "ROM vs beam FEM: truncation (+ beam mesh)"),
+         ("model_form", "beam", "solid", "beam FEM vs solid: model form (+ solid mesh)"),
+         ("rom_vs_solid", "rom", "solid", "ROM vs solid: truncation + model form"),
+         ("calibrated_vs_solid", "calibrated", "solid", "solid-calibrated ROM vs solid: what the calibration leaves"))
+
+
+class SolidSection(ReportBase):
+    """The model-form section (beam FEM vs solid, the ROM against both)."""
+
+    def solid(self, lin: dict, stat: dict, frc: dict) -> dict | None:
+        """The solid's frequencies, statics, pull-in and periodic orbits at the check points of
+        the largest v_ac (two cached tasks, each building the basis once), scored against the
+        beam's and the ROMs' (:func:`score_solid`). None when the section is off; the outcome
+        "skipped" without NGSolve."""
+        s = self.settings
+        if not s.solid:
+            return None
+        if importlib.util.find_spec("ngsolve") is None:
+            return {"skipped": "NGSolve is not installed (pip install 'gyroval[solid]')"}
+        vac = max(s.vacs)
+        checks = [r for r in frc["checks"] if r["vac_v"] == vac]
+        orbits = [{"freq_hz": r["freq_hz"], "v_ac_v": vac, "initial": self._beam_initial(r["rom_x0"])}
+                  for r in checks] if s.solid_orbits else []
+        solid = {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
+                 "grading_levels": s.solid_grading_levels}
+        common = {"device": self.device, "solid": solid, "steps_per_period": s.solid_steps_per_period,
+                  "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
+                  "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
+        half = (len(orbits) + 1) // 2   # two tasks: the 2 cores build a basis each, the orbits split between them
+        tasks = [Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[half:], "linear": True},
+                      "solid linear, statics and orbits (1)")]
+        if orbits[:half]:
+            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[:half], "linear": False},
+                              "solid orbits (2)"))
+        res = self._run(tasks, "solid")
+        bad = [r for r in res if r.get("outcome") != "ok"]
+        if bad:
+            return {"skipped": f"solid task failed: {bad[0].get('error') or bad[0].get('outcome')}"}
+        sol_orbits = (res[1]["orbits"] if len(res) > 1 else []) + res[0]["orbits"]
+        sol = {"settings": {**solid, "steps_per_period": s.solid_steps_per_period}, "vac_v": vac,
+               "dofs": res[0]["dofs"], "basis_size": res[0]["basis_size"],
+               "basis_s": [r["basis_s"] for r in res],
+               "solid": {"linear": res[0]["linear"], "static": res[0]["static"], "pullin_v": res[0]["pullin_v"]},
+               "beam": {"linear": [{k: r[k] for k in ("omega_rad_s", "v_dc_v", "fem_sense_hz", "fem_drive_hz", "method")}
+                                   for r in lin["rows"]],
+                        "static": [{"v_dc_v": r["v_dc_v"], "fem_sense_deflection_m": r["fem_sense_deflection_m"],
+                                    "fem_drive_deflection_m": r.get("fem_drive_deflection_m")} for r in stat["rows"]],
+                        "pullin_v": stat["fem_pullin_v"]},
+               "checks": [{"freq_hz": r["freq_hz"], "role": r["role"], "rom_stable": r["rom_stable"],
+                           "rom_x0": r["rom_x0"], "beam_outcome": r["fem_outcome"], "beam_mu": r.get("fem_multiplier"),
+                           **{f"beam_{k}": r[f"fem_{k}"] for k in EXTREMA}, "solid": o}
+                          for r, o in zip(checks, sol_orbits)],
+               "mesh": mesh_error(self.params, res[0]["linear"], res[0]["pullin_v"], solid)}
+        return score_solid(self.params, self.rom_model, sol, checks)
+
+
+def mesh_error(params: DeviceParams, linear: list[dict], pullin_v: float | None, solid: dict) -> dict:
+    """The solid's mesh error at the report's setting: its first frequencies (Omega = 0, V_DC =
+    0) and pull-in against the converged limits (CONVERGED_DEFAULT), for the default device
+    only; another device has no converged reference (None, said so)."""
+    if params.device != default_params().device:
+        return {"reference": None, "freq_rel": None, "pullin_rel": None}
+    row = next((r for r in linear if r["omega_rad_s"] == 0.0 and r["v_dc_v"] == 0.0), None)
+    c = CONVERGED_DEFAULT
+    freq = None if row is None else max_abs([rel_diff(row["sense_hz"], c["sense_hz"]), rel_diff(row["drive_hz"], c["drive_hz"])])
+    return {"reference": "p-extrapolated limits, docs/solid-model.md", "freq_rel": freq,
+            "pullin_rel": rel_diff(pullin_v, c["pullin_v"])}
+
+
+def _calibration(params: DeviceParams, sol: dict) -> Calibration | None:
+    """The calibration (rom.calibration) from the solid's frequencies at rest and at the device's
+    V_DC (Omega = 0); None if the solid lacks either."""
+    rows = {r["v_dc_v"]: r for r in sol["solid"]["linear"] if r["omega_rad_s"] == 0.0}
+    rest, biased = rows.get(0.0), rows.get(params.v_dc_v)
+    if rest is None or biased is None or params.v_dc_v == 0.0:
+        return None
+    return Calibration(rest["sense_hz"], rest["drive_hz"], biased["sense_hz"], biased["drive_hz"], params.v_dc_v,
+                       source="report solid " + ", ".join(f"{k}={v}" for k, v in sol["settings"].items()))
+
+
+def _errors(values: dict) -> dict:
+    """Each PAIRS difference model/reference - 1 of one quantity's ``values`` (None where missing)."""
+    return {key: rel_diff(values.get(a), values.get(b)) for key, a, b, _ in PAIRS}
+
+
+def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict]) -> dict:
+    """Fill the ROM and calibrated-ROM sides of a solid section ``sol`` (stored solid and beam
+    values kept): linear, static and pull-in rows with their PAIRS errors and, at each check
+    point, the extrema errors (max over the four, relative to the reference orbit's scale) and
+    the largest multiplier of every model. ``rom_checks``: the FRC rows of the same points (the
+    report's ROM extrema and multiplier)."""
+    op = params.operating.replace(omega_rad_s=0.0)
+    cal = _calibration(params, sol)
+    cal_rom = calibrated_rom(params, cal) if cal else None
+    cal_model = RomModel.of_rom(cal_rom) if cal_rom else None
+    sol["calibration"] = cal.to_dict() if cal else None
+    beam_lin = {(r["omega_rad_s"], r["v_dc_v"]): r for r in sol["beam"]["linear"]}
+    rows = []
+    for r in sol["solid"]["linear"]:
+        w, v = r["omega_rad_s"], r["v_dc_v"]
+        o = params.operating.replace(omega_rad_s=w, v_dc_v=v)
+        b = beam_lin.get((w, v), {})
+        for ax in ("sense", "drive"):
+            vals = {"rom": getattr(rom_model.frequencies(o), f"{ax}_hz"), "beam": b.get(f"fem_{ax}_hz"),
+                    "solid": r[f"{ax}_hz"],
+                    "calibrated": getattr(cal_model.frequencies(o), f"{ax}_hz") if cal_model else None}
+            rows.append({"quantity": f"{ax} frequency", "unit": "Hz", "omega_rad_s": w, "v_dc_v": v, **vals,
+                         "errors": _errors(vals), "tag": f"{ax}_hz.omega{w:g}_vdc{v:g}"})
+    beam_st = {r["v_dc_v"]: r for r in sol["beam"]["static"]}
+    for r in sol["solid"]["static"]:
+        v = r["v_dc_v"]
+        if v == 0.0:
+            continue
+        st, cst = rom_model.statics(op.replace(v_dc_v=v)), cal_model.statics(op.replace(v_dc_v=v)) if cal_model else None
+        for ax in ("sense", "drive"):
+            vals = {"rom": getattr(st, f"{ax}_deflection_m"), "beam": beam_st.get(v, {}).get(f"fem_{ax}_deflection_m"),
+                    "solid": r[f"{ax}_deflection_m"], "calibrated": getattr(cst, f"{ax}_deflection_m") if cst else None}
+            rows.append({"quantity": f"{ax} CoM deflection", "unit": "m", "omega_rad_s": 0.0, "v_dc_v": v, **vals,
+                         "errors": _errors(vals), "tag": f"{ax}_deflection.vdc{v:g}"})
+    vals = {"rom": rom_model.statics(op).pullin_voltage_v, "beam": sol["beam"]["pullin_v"],
+            "solid": sol["solid"]["pullin_v"], "calibrated": cal_model.statics(op).pullin_voltage_v if cal_model else None}
+    rows.append({"quantity": "static pull-in", "unit": "V", "omega_rad_s": 0.0, "v_dc_v": None, **vals,
+                 "errors": _errors(vals), "tag": "pullin"})
+    sol["rows"] = rows
+    by_f = {round(r["freq_hz"], 9): r for r in rom_checks}
+    problem = gyroscope_problem(cal_rom) if cal_rom else None
+    for c in sol["checks"]:
+        rc = by_f.get(round(c["freq_hz"], 9), {})
+        ext = {"rom": {k: rc.get(f"rom_{k}") for k in EXTREMA}, "beam": {k: c[f"beam_{k}"] for k in EXTREMA},
+               "solid": {k: c["solid"].get(k) for k in EXTREMA}}
+        ok = {"rom": all(v is not None and np.isfinite(v) for v in ext["rom"].values()),
+              "beam": c["beam_outcome"] in SETTLED, "solid": c["solid"]["outcome"] in SETTLED}
+        mu = {"rom": rc.get("rom_multiplier"), "beam": c["beam_mu"], "solid": c["solid"].get("mu_max")}
+        c["calibrated_outcome"] = None
+        if cal_rom is not None:
+            try:
+                x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], c["rom_x0"])
+                m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])),
+                                                   x, 4, 4)
+                mu["calibrated"], ok["calibrated"] = float(np.max(np.abs(m))), True
+                c["calibrated_outcome"] = "converged"
+            except (RuntimeError, FloatingPointError) as exc:
+                c["calibrated_outcome"] = f"no orbit ({exc})"
+        c["extrema"] = {name: e for name, e in ext.items()}
+        c["mu"] = mu
+        c["errors"] = {key: (extrema_errors(ext[a], ext[b])["max_rel"] if ok.get(a) and ok.get(b) else None)
+                       for key, a, b, _ in PAIRS}
+        c["mu_diff"] = {key: (mu[a] - mu[b] if ok.get(a) and ok.get(b) and mu.get(a) is not None
+                              and mu.get(b) is not None else None) for key, a, b, _ in PAIRS}
+    return sol
+
+
+def solid_metrics(sol: dict | None) -> dict[str, dict]:
+    """``solid.<tag>.<pair>`` (model/reference - 1 of every row, PAIRS), per v_ac the largest
+    check-point extrema error and multiplier difference of each pair over the stable points
+    where both orbits exist, the orbits converged, and the solid's mesh error; none when the
+    section did not run (docs/validation.md, "Model form: beam against solid")."""
+    if not sol or sol.get("skipped"):
+        return {}
+    m: dict[str, dict] = {}
+    names = {key: text for key, _, _, text in PAIRS}
+    for r in sol["rows"]:
+        at = (f" at V_DC = {r['v_dc_v']:g} V" if r["v_dc_v"] is not None else "") + (
+            f", Omega = {r['omega_rad_s']:g} rad/s" if r["unit"] == "Hz" else "")
+        for key, err in r["errors"].items():
+            m[f"solid.{r['tag']}.{key}"] = metric(err, "1", f"{names[key]}: relative difference of the {r['quantity']}{at}",
+                                                 "error")
+    m["solid.solid_pullin_v"] = metric(sol["solid"]["pullin_v"], "V", "the solid's static pull-in voltage")
+    vac = sol["vac_v"]
+    stable = [c for c in sol["checks"] if c["rom_stable"]]
+    for key, _, _, text in PAIRS:
+        m[f"solid.frc.max_rel_err.{key}.vac{vac:g}"] = metric(
+            max_abs(c["errors"][key] for c in stable if c["errors"][key] is not None), "1",
+            f"{text}: largest |model - reference| / reference orbit scale of the four extrema over the stable "
+            f"check points where both orbits exist, equal excitation frequency, v_ac = {vac:g} V", "error")
+        m[f"solid.frc.max_multiplier_diff.{key}.vac{vac:g}"] = metric(
+            max_abs(c["mu_diff"][key] for c in sol["checks"] if c["mu_diff"][key] is not None), "1",
+            f"{text}: largest |max|mu| - max|mu|| (Floquet multiplier moduli) over the check points where both exist",
+            "error")
+    m[f"solid.frc.orbits_converged.vac{vac:g}"] = metric(
+        sum(c["solid"]["outcome"] in SETTLED for c in sol["checks"]), "count",
+        f"check points (v_ac = {vac:g} V) where the solid's periodic orbit converged", "count")
+    m[f"solid.frc.calibrated_orbits_found.vac{vac:g}"] = metric(
+        sum(c["calibrated_outcome"] == "converged" for c in sol["checks"]), "count",
+        "check points where the solid-calibrated ROM has its orbit", "count")
+    m["solid.mesh_freq_rel_error"] = metric(sol["mesh"]["freq_rel"], "1", "the report's solid against the converged "
+                                            "solid: largest first-frequency error (Omega = 0, V_DC = 0; mesh)", "value")
+    m["solid.mesh_pullin_rel_error"] = metric(sol["mesh"]["pullin_rel"], "1", "the report's solid against the "
+                                              "converged solid: static pull-in (mesh)", "value")
+    return m
+
+
+def rescore_solid(params: DeviceParams, rom_model, sol: dict | None, rom_checks: list[dict]) -> dict | None:
+    """A stored solid section (its solid and beam values kept) with ``rom_model``'s side and the
+    calibrated ROM's recomputed (gyroval regress)."""
+    if not sol or sol.get("skipped"):
+        return sol
+    return score_solid(params, rom_model, sol, rom_checks)
+
+
+def _e(v) -> str:
+    return fmt(v, "+.2e")
+
+
+def render_solid(sol: dict | None) -> list[str]:
+    """The section's Markdown: the three-way table (values and the PAIRS errors), the check points,
+    the errors' sources and the solid's own mesh error."""
+    if not sol:
+        return []
+    L = ["", "## Model form: beam FEM against the 3D solid", ""]
+    if sol.get("skipped"):
+        return L + [f"Not computed: {sol['skipped']}.", ""]
+    st, mesh = sol["settings"], sol["mesh"]
+    L += [f"Solid (fem.solid, reduced): maxh {st['mesh_size_m'] * 1e6:g} um, order {st['order']}, "
+          f"{st['grading_levels']} grading layers, {st['solid_modes']} clamped + 2 static modes "
+          f"({sol['dofs']} DOFs), {st['steps_per_period']} steps per period. Each error is model/reference - 1 "
+          "and names its source: truncation = the ROM's modes against the beam FEM (its mesh error in section 1 "
+          "below it), model form = the beam's assumptions against the solid, mesh = the solid's own "
+          f"discretisation: {fmt(mesh['freq_rel'], '+.1e')} in the first frequencies and "
+          f"{fmt(mesh['pullin_rel'], '+.1e')} in the pull-in against the converged solid "
+          f"({mesh['reference'] or 'no converged reference for this device'}): "
+          "a model-form difference is known to that. The calibrated ROM is the single-mode ROM with each plane's "
+          "modal stiffness and mass fitted to the solid's frequencies at rest and at V_DC (rom.calibration, "
+          "docs/solid-model.md, C1-C4): its frequency rows at Omega = 0, V_DC = 0 and V_DC are fitted; every "
+          "other row is a prediction.", "",
+          "| quantity | Omega (rad/s) | V_DC (V) | ROM | beam FEM | solid | calibrated ROM | ROM vs beam "
+          "(truncation) | beam vs solid (model form) | ROM vs solid | calibrated vs solid |",
+          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in sol["rows"]:
+        spec = ".4f" if r["unit"] == "Hz" else ".6e" if r["unit"] == "m" else ".5f"
+        e = r["errors"]
+        L.append(f"| {r['quantity']} ({r['unit']}) | {r['omega_rad_s']:g} | {fmt(r['v_dc_v'], 'g')} | "
+                 f"{fmt(r['rom'], spec)} | {fmt(r['beam'], spec)} | {fmt(r['solid'], spec)} | "
+                 f"{fmt(r['calibrated'], spec)} | {_e(e['truncation'])} | {_e(e['model_form'])} | "
+                 f"{_e(e['rom_vs_solid'])} | {_e(e['calibrated_vs_solid'])} |")
+    L += ["", f"Periodic orbits at the check points of v_ac = {sol['vac_v']:g} V, equal excitation frequency "
+              "(solid: Newton-Krylov on its one-period map from the ROM orbit mapped onto its first modes; integrator "
+              "period error corrected in the excitation; residual <= the report's orbit tolerance). Errors: the "
+              "largest of the four extrema's |model - reference| / reference orbit scale; mu: the largest Floquet "
+              "multiplier modulus.", "",
+          "| f (Hz) | role | solid outcome | q_max ROM / beam / solid / calibrated | mu ROM / beam / solid / "
+          "calibrated | ROM vs beam | beam vs solid | ROM vs solid | calibrated vs solid |",
+          "|---:|---|---|---|---|---:|---:|---:|---:|"]
+    for c in sol["checks"]:
+        q = " / ".join(fmt((c["extrema"].get(k) or {}).get("q_max"), ".5f") for k in ("rom", "beam", "solid", "calibrated"))
+        mu = " / ".join(fmt(c["mu"].get(k), ".5f") for k in ("rom", "beam", "solid", "calibrated"))
+        e = c["errors"]
+        L.append(f"| {c['freq_hz']:.3f} | {c['role']} | {c['solid']['outcome']} | {q} | {mu} | {_e(e['truncation'])} | "
+                 f"{_e(e['model_form'])} | {_e(e['rom_vs_solid'])} | {_e(e['calibrated_vs_solid'])} |")
+    return L + [""]

@@ -1,0 +1,76 @@
+"""The solid section's task function (validation.tasks: JSON in, JSON out, cached, run on the
+executors): one reduced solid (validation.models.model_for("solid", ...)) built once per task,
+and every protocol analysis the section asks of it on that basis (docs/validation.md, section
+"Model form: beam against solid")."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from gyroval.validation.models import EXTREMA, task_model
+from gyroval.validation.tasks.task import task_result
+
+#: this module, as the Task function prefix
+SOLID_TASKS = "gyroval.validation.report.solid_tasks"
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _orbit(model, op, o: dict, tol: float, max_periods: int) -> dict:
+    """One periodic orbit of the solid at ``o`` = {freq_hz, v_ac_v, initial} (the ROM orbit
+    (p, q, dp/dt, dq/dt in 1/s) mapped onto the solid's first modes); a map or solver failure
+    is the outcome "failed" with its message."""
+    from gyroval.fem.states import RomState
+
+    t0 = time.perf_counter()
+    try:
+        res = model.periodic_orbit(op.replace(v_ac_v=o["v_ac_v"]), o["freq_hz"], initial=RomState(*o["initial"]),
+                                   tol=tol, max_periods=max_periods, end_state=False)
+    except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        return {"freq_hz": o["freq_hz"], "v_ac_v": o["v_ac_v"], "outcome": "failed", "error": str(exc),
+                **{k: None for k in EXTREMA}, "residual": None, "mu_max": None, "periods": 0,
+                "wall_s": time.perf_counter() - t0}
+    mu = np.abs(np.asarray(res.multipliers))
+    return {"freq_hz": o["freq_hz"], "v_ac_v": o["v_ac_v"], "outcome": res.outcome.value,
+            **{k: _finite(getattr(res, k)) for k in EXTREMA}, "residual": _finite(res.residual),
+            "mu_max": float(mu.max()) if mu.size else None, "periods": int(res.periods_integrated),
+            "newton_periods": int(res.newton_periods), "message": res.message, "wall_s": time.perf_counter() - t0}
+
+
+@task_result(nullable=("pullin_v", "linear.*", "static.*", "orbits.*"))
+def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs: list[float],
+                   static_vdcs: list[float], orbits: list[dict], orbit_tol: float, orbit_max_periods: int,
+                   linear: bool = True) -> dict:
+    """The reduced solid of ``device`` with ``solid`` (SolidSettings fields), built once; with
+    ``linear``: its first frequencies at Omega = 0 for each of ``modes_vdcs`` and the gyroscopic
+    pair at the device's Omega and V_DC, the static CoM deflections (Omega = 0) at each of
+    ``static_vdcs`` and the common-bias static pull-in; then the periodic orbit at each of
+    ``orbits`` (see :func:`_orbit`). Frequencies in Hz, deflections in m, extrema / g."""
+    t0 = time.perf_counter()
+    model, op = task_model("solid", device, steps_per_period=steps_per_period, **solid)
+    basis = model.basis
+    out = {"outcome": "ok", "basis_s": time.perf_counter() - t0, "basis_size": int(basis.size),
+           "dofs": int(basis.psi.shape[0]), "linear": [], "static": [], "pullin_v": None, "orbits": []}
+    if linear:
+        for v in modes_vdcs:
+            f = model.frequencies(op.replace(omega_rad_s=0.0, v_dc_v=v))
+            out["linear"].append({"omega_rad_s": 0.0, "v_dc_v": v, "sense_hz": f.sense_hz, "drive_hz": f.drive_hz})
+        if op.omega_rad_s != 0.0:
+            f = model.frequencies(op)
+            out["linear"].append({"omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_v, "sense_hz": f.sense_hz,
+                                  "drive_hz": f.drive_hz})
+        for v in static_vdcs:
+            st = model.statics(op.replace(omega_rad_s=0.0, v_dc_v=v), pullin=False)
+            out["static"].append({"v_dc_v": v, "outcome": st.outcome.value,
+                                  "sense_deflection_m": _finite(st.sense_deflection_m),
+                                  "drive_deflection_m": _finite(st.drive_deflection_m)})
+        pi = model.statics(op.replace(omega_rad_s=0.0))
+        out["pullin_v"] = _finite(pi.pullin_voltage_v)
+    out["orbits"] = [_orbit(model, op, o, orbit_tol, orbit_max_periods) for o in orbits]
+    out["wall_s"] = time.perf_counter() - t0
+    return out
