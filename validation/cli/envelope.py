@@ -27,6 +27,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--modes", type=int, nargs="+", metavar="N", help="ROM modes per plane (default 1 3)")
     p.add_argument("--tolerance", type=float, metavar="T", help="relative error tolerance (default 1e-3)")
     p.add_argument("--elements", type=int, metavar="N", help="FEM beam elements (default 4)")
+    p.add_argument("--model", choices=("fem", "solid"), default="fem",
+                   help="the reference model: the beam FEM (default) or the 3D solid (extra 'solid')")
+    p.add_argument("--mesh-size", type=float, metavar="M", help="solid: Netgen maxh, m (default 5e-6)")
+    p.add_argument("--order", type=int, metavar="P", help="solid: element order (default 2)")
+    p.add_argument("--solid-modes", type=int, metavar="N", help="solid: clamped modes of the reduced basis (default 2)")
     p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://host:port (extra 'dask')")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (its cache/ makes a rerun resume)")
@@ -63,7 +68,12 @@ def command(args: argparse.Namespace) -> tuple[dict, str]:
         if not abs(om) < lim:
             raise CliError(f"--omega = {om}: out of range, |Omega| must be below the spin limit {lim:.6g} rad/s")
     settings = default_settings(params, vdcs=args.vdc, vacs=args.vac, omegas=args.omega, modes=args.modes,
-                                tolerance=args.tolerance, elements=args.elements)
+                                tolerance=args.tolerance, elements=args.elements, model=args.model,
+                                solid_mesh_size_m=args.mesh_size, solid_order=args.order, solid_modes=args.solid_modes)
+    if settings.model == "solid":
+        from gyroval.fem.solid import _ngsolve
+
+        _ngsolve.ngsolve()   # a missing NGSolve: the one-line error naming the extra, before any file
     out = checks.check_out_dir(args.out)
     executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
     checks.make_out_dir(out)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.envelope import points as ep
+from gyroval.validation.envelope import solid as es
 from gyroval.validation.envelope.metrics import envelope_metrics, trim_orbit
 from gyroval.validation.envelope.plots import plot_all
 from gyroval.validation.envelope.settings import EnvelopeSettings
@@ -75,19 +76,37 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
             first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point", {
                 "device": _device(params, vdc, vac, om), "n_modes": n, "probes": n == n_ref},
                 f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
+    solid = s.model == "solid"   # the reference: the solid's tasks (validation.envelope.solid), else the beam's
     for vdc in s.vdcs:
+        if solid:
+            first.add(("solid_static", vdc), es.static_task(_device(params, vdc, 0.0, 0.0), s))
+            continue
         modes, static = ep.fem_static_tasks(_device(params, vdc, 0.0, 0.0), s.elements)
         first.add(("fem_modes", vdc), modes)
         first.add(("fem_static", vdc), static)
-    first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
+    if not solid:
+        first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
     r1 = first.run(cache, "ROM points, FEM statics", **kw)
+    if solid:
+        v_pi = []
+        for vdc in s.vdcs:
+            r1[("fem_modes", vdc)], r1[("fem_static", vdc)], v = es.static_results(r1[("solid_static", vdc)])
+            v_pi.append(v)
+        r1["fem_pullin"] = {"pullin_voltage_v": next((v for v in v_pi if v is not None), None)}
     t_rom = time.perf_counter() - t0
     second, n_orbits = _Batch(), {}
     for vdc, vac, om in grid:
         ref = r1[("rom", vdc, vac, om, n_ref)]
         ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+        ready = ref["outcome"] == "ok" and ratio
+        if solid:
+            t = es.orbit_task(_device(params, vdc, vac, om), ref, ratio, s) if ready else None
+            n_orbits[(vdc, vac, om)] = len(t.inputs["orbits"]) if t else 0
+            if t:
+                second.add(("solid_orbits", vdc, vac, om), t)
+            continue
         tasks = ep.fem_orbit_tasks(_device(params, vdc, vac, om), ref, ratio, s.elements, s.steps_per_period,
-                                   s.orbit_tol, s.orbit_max_periods) if ref["outcome"] == "ok" and ratio else []
+                                   s.orbit_tol, s.orbit_max_periods) if ready else []
         n_orbits[(vdc, vac, om)] = len(tasks)
         for i, t in enumerate(tasks):
             second.add(("orbit", vdc, vac, om, i), t)
@@ -95,8 +114,11 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
     pullin = r1["fem_pullin"].get("pullin_voltage_v")
     points, orbits_by_point = [], {}
     for vdc, vac, om in grid:
-        orbits = [{**r2[("orbit", vdc, vac, om, i)], "freq_hz": second.tasks[second.names[("orbit", vdc, vac, om, i)]]
-                   .inputs["freq_hz"]} for i in range(n_orbits[(vdc, vac, om)])]
+        if solid:
+            orbits = es.orbit_results(r2.get(("solid_orbits", vdc, vac, om)), n_orbits[(vdc, vac, om)])
+        else:
+            orbits = [{**r2[("orbit", vdc, vac, om, i)], "freq_hz": second.tasks[second.names[("orbit", vdc, vac, om, i)]]
+                       .inputs["freq_hz"]} for i in range(n_orbits[(vdc, vac, om)])]
         orbits_by_point[(vdc, vac, om)] = orbits
         for n in s.modes:
             points.append(score_point(r1[("rom", vdc, vac, om, n)], r1[("rom", vdc, vac, om, n_ref)],

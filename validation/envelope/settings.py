@@ -30,6 +30,14 @@ class EnvelopeSettings:
     steps_per_period: int = 300       # 4 elements, 300 steps: the report's quick settings
     orbit_tol: float = 5e-8           # the period map's noise floor there (validation.report)
     orbit_max_periods: int = 60
+    # the reference model: "fem" (the beam FEM at `elements`) or "solid" (the reduced 3D solid at
+    # these settings, fem.solid.settings.SolidSettings; order 2 on the graded 5 um mesh: first-
+    # frequency mesh error 8.8e-5, docs/solid-model.md)
+    model: str = "fem"
+    solid_mesh_size_m: float = 5e-6
+    solid_order: int = 2
+    solid_grading_levels: int = 3
+    solid_modes: int = 2
 
     def __post_init__(self) -> None:
         def bad(option: str, value, text: str) -> UsageError:
@@ -50,6 +58,16 @@ class EnvelopeSettings:
             raise bad("--tolerance", self.tolerance, "must be in (0, 1)")
         if not ELEMENTS.contains(self.elements):
             raise bad("--elements", self.elements, f"allowed {ELEMENTS.text()}")
+        if self.model not in ("fem", "solid"):
+            raise bad("--model", self.model, "allowed fem, solid")
+        if self.model == "solid":
+            if self.solid_modes < 2:
+                raise bad("--solid-modes", self.solid_modes, "must be >= 2 (the orbits start on the first sense "
+                          "and drive clamped modes)")
+            from gyroval.fem.solid.settings import SolidSettings   # its checks name the field and range
+
+            SolidSettings(mesh_size_m=self.solid_mesh_size_m, order=self.solid_order, solid_modes=self.solid_modes,
+                          grading_levels=self.solid_grading_levels)
 
 
 def default_settings(params: DeviceParams, **changes) -> EnvelopeSettings:

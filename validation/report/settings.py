@@ -107,6 +107,8 @@ class ReportSettings:
             raise bad("rate_points", f"must be in [1, {FEM_CHECK_RATES.hi}]")
         if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
             raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
+        if self.solid_modes < 2:
+            raise bad("solid_modes", "must be >= 2 (the orbits start on the first sense and drive clamped modes)")
         if self.solid_steps_per_period < 20:
             raise bad("solid_steps_per_period", "must be >= 20")
         from gyroval.fem.solid.settings import SolidSettings   # its own checks name the field and range

@@ -103,7 +103,8 @@ def _calibration(params: DeviceParams, sol: dict) -> Calibration | None:
     V_DC (Omega = 0); None if the solid lacks either."""
     rows = {r["v_dc_v"]: r for r in sol["solid"]["linear"] if r["omega_rad_s"] == 0.0}
     rest, biased = rows.get(0.0), rows.get(params.v_dc_v)
-    if rest is None or biased is None or params.v_dc_v == 0.0:
+    values = [r.get(k) for r in (rest, biased) if r for k in ("sense_hz", "drive_hz")]
+    if len(values) < 4 or None in values or params.v_dc_v == 0.0:
         return None
     return Calibration(rest["sense_hz"], rest["drive_hz"], biased["sense_hz"], biased["drive_hz"], params.v_dc_v,
                        source="report solid " + ", ".join(f"{k}={v}" for k, v in sol["settings"].items()))

@@ -42,6 +42,18 @@ def _orbit(model, op, o: dict, tol: float, max_periods: int) -> dict:
             "newton_periods": int(res.newton_periods), "message": res.message, "wall_s": time.perf_counter() - t0}
 
 
+def _frequencies(model, op) -> dict:
+    """The first sense / drive frequencies (Hz) at op; without a static equilibrium (a
+    UsageError of the protocol) the outcome "no-equilibrium" and null frequencies."""
+    from gyroval.rom.errors import UsageError
+
+    try:
+        f = model.frequencies(op)
+    except UsageError as exc:
+        return {"outcome": "no-equilibrium", "sense_hz": None, "drive_hz": None, "message": str(exc)}
+    return {"outcome": "ok", "sense_hz": f.sense_hz, "drive_hz": f.drive_hz}
+
+
 @task_result(nullable=("pullin_v", "linear.*", "static.*", "orbits.*"))
 def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs: list[float],
                    static_vdcs: list[float], orbits: list[dict], orbit_tol: float, orbit_max_periods: int,
@@ -51,19 +63,15 @@ def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs:
     pair at the device's Omega and V_DC, the static CoM deflections (Omega = 0) at each of
     ``static_vdcs`` and the common-bias static pull-in; then the periodic orbit at each of
     ``orbits`` (see :func:`_orbit`). Frequencies in Hz, deflections in m, extrema / g."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model, op = task_model("solid", device, steps_per_period=steps_per_period, **solid)
     basis = model.basis
     out = {"outcome": "ok", "basis_s": time.perf_counter() - t0, "basis_size": int(basis.size),
            "dofs": int(basis.psi.shape[0]), "linear": [], "static": [], "pullin_v": None, "orbits": []}
     if linear:
-        for v in modes_vdcs:
-            f = model.frequencies(op.replace(omega_rad_s=0.0, v_dc_v=v))
-            out["linear"].append({"omega_rad_s": 0.0, "v_dc_v": v, "sense_hz": f.sense_hz, "drive_hz": f.drive_hz})
-        if op.omega_rad_s != 0.0:
-            f = model.frequencies(op)
-            out["linear"].append({"omega_rad_s": op.omega_rad_s, "v_dc_v": op.v_dc_v, "sense_hz": f.sense_hz,
-                                  "drive_hz": f.drive_hz})
+        points = [op.replace(omega_rad_s=0.0, v_dc_v=v) for v in modes_vdcs]
+        for o in points + ([op] if op.omega_rad_s != 0.0 else []):
+            out["linear"].append({"omega_rad_s": o.omega_rad_s, "v_dc_v": o.v_dc_v, **_frequencies(model, o)})
         for v in static_vdcs:
             st = model.statics(op.replace(omega_rad_s=0.0, v_dc_v=v), pullin=False)
             out["static"].append({"v_dc_v": v, "outcome": st.outcome.value,
@@ -72,5 +80,5 @@ def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs:
         pi = model.statics(op.replace(omega_rad_s=0.0))
         out["pullin_v"] = _finite(pi.pullin_voltage_v)
     out["orbits"] = [_orbit(model, op, o, orbit_tol, orbit_max_periods) for o in orbits]
-    out["wall_s"] = time.perf_counter() - t0
+    out["wall_s"], out["cpu_s"] = time.perf_counter() - t0, time.process_time() - c0
     return out
