@@ -35,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
                    help="ROM modes per plane (default 1); several: the report's ROM has the first, and every "
                         "error is repeated per N against the same FEM runs (metrics modes.N<n>.*)")
+    p.add_argument("--solid", action=argparse.BooleanOptionalAction, default=None,
+                   help="the model-form section: beam FEM against the 3D solid (default: on; extra 'solid'; "
+                        "without NGSolve the section says so)")
     g = p.add_argument_group("frequency sweeps (off by default: about 10 min more on 2 cores)")
     g.add_argument("--sweep", action="store_true",
                    help="FEM and ROM stepwise sweeps up and down through the bistable band")
@@ -61,7 +64,7 @@ def run(args: argparse.Namespace) -> None:
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
           "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation,
-          "rate": args.rate or None}
+          "rate": args.rate or None, "solid": args.solid}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)

@@ -119,13 +119,14 @@ class ReportSettings:
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
-        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down."""
+        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down; the
+        solid at order 2 (first-frequency mesh error 8.8e-5, docs/solid-model.md)."""
         # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps lies above 1e-8 off resonance
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
                     unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
                     sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
-                    sweep_rtol=1e-3)
+                    sweep_rtol=1e-3, solid_order=2)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(**base)
 

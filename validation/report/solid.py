@@ -28,6 +28,9 @@ from gyroval.validation.tasks.task import Task
 #: the report's solid is its value against these (first frequencies at Omega = 0, V_DC = 0; pull-in)
 CONVERGED_DEFAULT = {"sense_hz": 35185.0869, "drive_hz": 35192.2756, "pullin_v": 39.46816}
 
+#: the orbits one solid task solves before the section splits them over two tasks (a basis each)
+SPLIT_ORBITS = 4
+
 #: the pairs of the table: (key, model, reference, what the difference is)
 PAIRS = (("truncation", "rom", "beam", "ROM vs beam FEM: truncation (+ beam mesh)"),
          ("model_form", "beam", "solid", "beam FEM vs solid: model form (+ solid mesh)"),
@@ -57,7 +60,8 @@ class SolidSection(ReportBase):
         common = {"device": self.device, "solid": solid, "steps_per_period": s.solid_steps_per_period,
                   "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
                   "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
-        half = (len(orbits) + 1) // 2   # two tasks: the 2 cores build a basis each, the orbits split between them
+        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits)
+        half = (len(orbits) + 1) // 2 if len(orbits) > SPLIT_ORBITS else 0
         tasks = [Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[half:], "linear": True},
                       "solid linear, statics and orbits (1)")]
         if orbits[:half]:
@@ -166,7 +170,10 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
         c["calibrated_outcome"] = None
         if cal_rom is not None:
             try:
-                x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], c["rom_x0"])
+                # from its own stored orbit where there is one (a re-score), else from the ROM's
+                guess = c.get("calibrated_x") or c["rom_x0"]
+                x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
+                c["calibrated_x"] = [float(v) for v in x]
                 m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])),
                                                    x, 4, 4)
                 mu["calibrated"], ok["calibrated"] = float(np.max(np.abs(m))), True
