@@ -95,3 +95,37 @@ def test_readme_findings_are_the_shipped_default_report():
     agree = v["frc.stability_agreement.vac0.1"] + v["frc.stability_agreement.vac1"]
     checked = v["frc.points_checked.vac0.1"] + v["frc.points_checked.vac1"]
     assert converged == agree == 24 and checked == 25 and "25 check points" in README and "all 24" in README
+
+
+def test_readme_model_form_paragraph_is_the_shipped_default_report():
+    # README's "Model form" paragraph quotes the default report's solid.* metrics as shipped in
+    # validation/baselines/default.json (validation/report/solid.py)
+    import json
+
+    m = json.loads((ROOT / "validation" / "baselines" / "default.json").read_text())["metrics"]
+    if "solid.pullin.model_form" not in m:
+        pytest.skip("validation/baselines/default.json predates the model-form section: regenerate it")
+    v = {k: e["value"] for k, e in m.items()}
+
+    def e1(x):
+        return f"{abs(x):.1e}".replace("e-0", "e-")
+
+    quoted = {
+        "solid.mesh_freq_rel_error": "1.2e-5",
+        "solid.sense_hz.omega0_vdc0.model_form": "1.8e-4",
+        "solid.drive_hz.omega0_vdc0.model_form": "1.4e-4",
+        "solid.pullin.model_form": "8.7e-4",
+        "solid.frc.max_rel_err.rom_vs_solid.vac1": "6.2e-2",
+        "solid.frc.max_multiplier_diff.rom_vs_solid.vac1": "5.7e-3",
+        "solid.frc.max_rel_err.calibrated_vs_solid.vac1": "2.0e-3",
+        "solid.frc.max_multiplier_diff.calibrated_vs_solid.vac1": "5.5e-4",
+        "solid.pullin.calibrated_vs_solid": "1.5e-3",
+    }
+    for key, text in quoted.items():
+        assert e1(v[key]) == text, (key, v[key], text)
+        assert text in README, text
+    # signs as the paragraph words them: the beam low in frequency, high in pull-in
+    assert v["solid.sense_hz.omega0_vdc0.model_form"] < 0 < v["solid.pullin.model_form"]
+    assert v["solid.pullin.calibrated_vs_solid"] > 0
+    ratio = abs(v["solid.sense_hz.omega0_vdc0.model_form"] / v["solid.sense_hz.omega0_vdc0.truncation"])
+    assert ratio > 1e3 and "over 10³ times" in README
