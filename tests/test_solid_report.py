@@ -149,3 +149,19 @@ def test_solid_gyroscopic_pair_is_linearised_about_the_static_state():
     assert b.sense_hz == pytest.approx(a.sense_hz, rel=1e-8)
     assert b.drive_hz == pytest.approx(a.drive_hz, rel=1e-8)
     assert np.isfinite(a.sense_hz)
+
+
+def test_regress_recomputes_the_solid_metrics_of_a_baseline(coarse_section):
+    """gyroval regress's ROM recompute (validation.report.rescore) carries a baseline's stored
+    solid section: the solid.* metrics come back with the run's values (the ROM re-solved)."""
+    from gyroval.validation.report.rescore import rom_metrics_against_baseline
+    from gyroval.validation.report.solid import solid_metrics
+
+    sol, checks = coarse_section
+    base = copy.deepcopy(BASELINE)
+    base["reference"]["frc_checks"] = copy.deepcopy(checks)
+    base["reference"]["solid"] = copy.deepcopy(sol)
+    got = rom_metrics_against_baseline(base)["metrics"]
+    for k, v in solid_metrics(sol).items():
+        if v["value"] is not None:
+            assert got[k]["value"] == pytest.approx(v["value"], rel=1e-5, abs=1e-9), k
