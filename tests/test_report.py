@@ -14,10 +14,11 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.report.run import Report
 from gyroval.validation.report.settings import ReportSettings
 
-# Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes.
+# Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes
+# (the model-form section is left out: tests/test_solid_report.py)
 MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
                       static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4), ringdown=False,
-                      quick=True)
+                      quick=True, solid=False)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +64,7 @@ def test_report_cli_json_names_its_device(tmp_path):
     out = tmp_path / "r"
     r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "report", "--quick", "--vac", "0.1",
                         "--points", "2", "--elements", "2", "--steps-per-period", "120", "--max-periods", "40",
-                        "--workers", "1", "--params", str(dev), "--out", str(out), "--json"],
+                        "--workers", "1", "--no-solid", "--params", str(dev), "--out", str(out), "--json"],
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["device"]["quality_factor"] == 150.0
@@ -98,7 +99,7 @@ CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3"
 
 def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--out", str(out)]
+    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--no-solid", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     cache = out / "cache"
     deadline = time.time() + 240
@@ -169,7 +170,7 @@ def test_mini_report_with_sweeps(tmp_path):
                        unstable_max_periods=40, static_vdcs=(10.0,), modes_vdcs=(10.0,), convergence_elements=(2,),
                        ringdown=False, quick=True, sweep=True, sweep_step_hz=10.0, sweep_refine_hz=5.0,
                        sweep_margin_hz=10.0, sweep_elements=2, sweep_steps_per_period=100, sweep_max_periods=150,
-                       sweep_rtol=1e-3)
+                       sweep_rtol=1e-3, solid=False)
     metrics = Report(DeviceParams(), s, tmp_path, workers=2, progress=False).run()
     m = metrics["metrics"]
     for name in ("sweeps.csv", "sweeps.png"):
