@@ -212,8 +212,10 @@ def linearised_matrices(basis, electrodes, device, op, static, damping: bool = T
     linearisation of the body without electrostatics (ComputeLinearizedSystem, frame spinning
     at Omega); the electrostatic stiffness from the reduced statics' analytic tangent,
     K = K_exudyn - (K_r - J) (``static``: fem.solid.statics' equilibrium, J its tangent).
-    exudyn's linearisation of the electrode load itself is not used: with the frame spinning it
-    gives frequencies ~10 Hz (3e-4) above the time-integrated map's at 10 V (measured)."""
+    exudyn's linearisation of the electrode load itself is not used: ComputeLinearizedSystem
+    evaluates the load about the initial configuration (the undeformed body), which leaves out
+    the electrostatic softening of the biased state (~10 Hz, 3e-4, at 10 V). The body's
+    coordinates are set to the static state in both the initial and the current configuration."""
     import exudyn as exu
 
     from gyroval.fem import units as U
@@ -228,8 +230,9 @@ def linearised_matrices(basis, electrodes, device, op, static, damping: bool = T
     n, mi = body.n, body.modal_index
     q[mi:mi + n] = np.asarray(static.zeta) / U.LENGTH_M
     v[body.rigid_index + 3] = body.omega_model
-    sd.SetODE2Coordinates(list(q), exu.ConfigurationType.Current)
-    sd.SetODE2Coordinates_t(list(v), exu.ConfigurationType.Current)
+    for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+        sd.SetODE2Coordinates(list(q), config)
+        sd.SetODE2Coordinates_t(list(v), config)
     mx, kx, dx = (np.asarray(a) for a in body.mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
     s = slice(mi, mi + n)
     k_el = (basis.stiffness - static.tangent) / U.STIFFNESS_N_M

@@ -57,6 +57,17 @@ class ReportSettings:
     rate: bool = False
     rate_points: int = 3
     rate_omega_max_rad_s: float = 100.0
+    # the model-form section (validation.report.solid): the reduced 3D solid at this mesh size,
+    # order, grading and clamped-mode count (fem.solid.settings.SolidSettings; mesh error 1.2e-5
+    # in the first frequencies, docs/solid-model.md) and steps per period; its orbits at the
+    # check points of the largest v_ac (solid_orbits)
+    solid: bool = True
+    solid_orbits: bool = True
+    solid_mesh_size_m: float = 5e-6
+    solid_order: int = 3
+    solid_grading_levels: int = 3
+    solid_modes: int = 2
+    solid_steps_per_period: int = 300
 
     def __post_init__(self) -> None:
         # each message names the field and its `gyroval report` option (a UsageError: exit 2)
@@ -96,17 +107,26 @@ class ReportSettings:
             raise bad("rate_points", f"must be in [1, {FEM_CHECK_RATES.hi}]")
         if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
             raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
+        if self.solid_modes < 2:
+            raise bad("solid_modes", "must be >= 2 (the orbits start on the first sense and drive clamped modes)")
+        if self.solid_steps_per_period < 20:
+            raise bad("solid_steps_per_period", "must be >= 20")
+        from gyroval.fem.solid.settings import SolidSettings   # its own checks name the field and range
+
+        SolidSettings(mesh_size_m=self.solid_mesh_size_m, order=self.solid_order, solid_modes=self.solid_modes,
+                      grading_levels=self.solid_grading_levels)
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
-        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down."""
+        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down; the
+        solid at order 2 (first-frequency mesh error 8.8e-5, docs/solid-model.md)."""
         # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps lies above 1e-8 off resonance
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
                     unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
                     sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
-                    sweep_rtol=1e-3)
+                    sweep_rtol=1e-3, solid_order=2)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(**base)
 
