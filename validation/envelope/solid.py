@@ -1,5 +1,5 @@
 """`gyroval envelope --model solid`: the trust map's reference model as the reduced 3D solid
-(fem.solid) instead of the beam FEM. Its tasks (validation.report.solid_tasks.solid_analyses,
+(fem.solid) instead of the beam FEM. Its tasks (validation.tasks.solid.solid_analyses,
 each building the solid's basis once): per V_DC the frequencies at Omega = 0, the static CoM
 deflection and the pull-in; per grid point the periodic orbits at the reference ROM's probes
 (equal detuning, as the beam's: validation.envelope.points.fem_orbit_tasks). The results are
@@ -10,7 +10,7 @@ from __future__ import annotations
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.models import EXTREMA
-from gyroval.validation.report.solid_tasks import SOLID_TASKS
+from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.tasks.fem import beam_initial
 from gyroval.validation.tasks.task import Task
 

@@ -2,7 +2,7 @@
 report's operating point, with the ROM's error against each beside it, so that truncation (ROM vs
 beam) and model form (beam vs solid) read side by side, and the solid-calibrated ROM
 (rom.calibration) scored on the same table. Computation (cached solid tasks,
-validation.report.solid_tasks), the ROM side re-scored from the stored values (gyroval regress),
+validation.tasks.solid), the ROM side re-scored from the stored values (gyroval regress),
 metrics ``solid.*`` and the Markdown (docs/validation.md, "Model form: beam against solid")."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from gyroval.rom.frc import gyroscope_problem
 from gyroval.rom.interface import RomModel
 from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
-from gyroval.validation.report.solid_tasks import SOLID_TASKS
+from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
 from gyroval.validation.scoring.rom_orbits import rom_orbit_from

@@ -10,11 +10,12 @@ import time
 
 import numpy as np
 
+from gyroval.rom.errors import UsageError
 from gyroval.validation.models import EXTREMA, task_model
 from gyroval.validation.tasks.task import task_result
 
 #: this module, as the Task function prefix
-SOLID_TASKS = "gyroval.validation.report.solid_tasks"
+SOLID_TASKS = "gyroval.validation.tasks.solid"
 
 
 def _finite(x) -> float | None:
@@ -45,8 +46,6 @@ def _orbit(model, op, o: dict, tol: float, max_periods: int) -> dict:
 def _frequencies(model, op) -> dict:
     """The first sense / drive frequencies (Hz) at op; without a static equilibrium (a
     UsageError of the protocol) the outcome "no-equilibrium" and null frequencies."""
-    from gyroval.rom.errors import UsageError
-
     try:
         f = model.frequencies(op)
     except UsageError as exc:
