@@ -4,6 +4,7 @@ HTML, Markdown, JSON and figures in --out."""
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from gyroval.validation.cli import inputs as checks
@@ -32,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
     p.add_argument("--rate", action="store_true", help="also the rate response against FEM periodic orbits at 3 "
                    "rates per v_ac (off by default: 6 more FEM orbits, metrics rate.*)")
+    p.add_argument("--tolerance", type=float, metavar="T",
+                   help="the verdict's relative error tolerance (default 1e-3, as the envelope's)")
     p.add_argument("--modes", dest="modes_list", type=int, nargs="+", default=[1], metavar="N",
                    help="ROM modes per plane (default 1); several: the report's ROM has the first, and every "
                         "error is repeated per N against the same FEM runs (metrics modes.N<n>.*)")
@@ -49,6 +52,7 @@ def run(args: argparse.Namespace) -> None:
     from gyroval.validation.ranges import WORKERS
     from gyroval.validation.report.envelope import load_for_report
     from gyroval.validation.report.settings import ReportSettings
+    from gyroval.validation.report.verdict import verdict_text
     from gyroval.validation.tasks.executors import dask_executor
 
     from gyroval.validation.report.run import Report  # exudyn and matplotlib load only for a report
@@ -61,7 +65,7 @@ def run(args: argparse.Namespace) -> None:
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
           "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation,
-          "rate": args.rate or None}
+          "rate": args.rate or None, "tolerance": args.tolerance}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
@@ -72,7 +76,8 @@ def run(args: argparse.Namespace) -> None:
                      progress=not args.json, device_source=source, modes=modes,
                      envelope_doc=load_for_report(args.envelope)).run()
     m = metrics["metrics"]
-    lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}"]
+    lines = [f"wrote {out / 'report.html'}, {out / 'report.md'}, {out / 'metrics.json'}",
+             verdict_text(json.loads((out / "verdict.json").read_text()))]
     for key in sorted(k for k in m if k.startswith(("frc.max_rel_err", "rate.scale_factor_rel_diff")) or "jump" in k or "width_hz" in k):
         lines.append(f"{key}: {m[key]['value']}")
     lines.append(f"total wall time {m['cost.total_s']['value']:.1f} s")

@@ -33,7 +33,7 @@ def _row(quantity: str, n: int, error, floor=None, **where) -> dict:
     return {"quantity": quantity, "modes": n, **where, "error": error, "floor": floor}
 
 
-def _linear_static_rows(params: DeviceParams, rom: GyroscopeROM, lin: dict, stat: dict) -> list[dict]:
+def linear_static_rows(params: DeviceParams, rom: GyroscopeROM, lin: dict, stat: dict) -> list[dict]:
     """Per-N first frequencies (every FEM row of the report's linear section) and statics of
     ``rom`` (the N-mode ROM, through the model protocol: RomModel.of_rom), re-scored as the report
     scores its own (rescore_linear, rescore_statics)."""
@@ -107,7 +107,7 @@ def per_mode(params: DeviceParams, modes, lin: dict, stat: dict, frc: dict) -> d
     for n in modes:
         rom = GyroscopeROM(params, n_modes=n)   # its statics, frequencies (protocol) and orbits at the checks
         ratio = RomModel.of_rom(rom).frequencies(params.operating).drive_hz / frc["fem_linear_drive_hz"]
-        rows += _linear_static_rows(params, rom, lin, stat)
+        rows += linear_static_rows(params, rom, lin, stat)
         rows += _frc_rows(rom, frc, ratio, n == modes[0])
     return {"modes": list(modes), "rows": rows}
 

@@ -1,6 +1,9 @@
-"""The report's outputs: metrics.json, CSV tables, figures, report.md (the sections' Markdown in
-the report's order) and report.html (the same Markdown converted by the ``markdown`` library,
-tables extension, into one self-contained page, figures embedded as base64 data URIs)."""
+"""The report's outputs: metrics.json, verdict.json, CSV tables, figures, report.md and
+report.html (the same Markdown converted by the ``markdown`` library, tables extension, into one
+self-contained page, figures embedded as base64 data URIs). The page's order: the verdict
+(validation.report.verdict), the key figures (FRC overlay, error plot), the sections in the
+report's order, the other figures, the raw metrics grouped by section with units and
+definitions (validation.report.units), the cost."""
 
 from __future__ import annotations
 
@@ -23,6 +26,8 @@ from gyroval.validation.report.mode_counts import render_modes
 from gyroval.validation.report.rate import render_rate
 from gyroval.validation.report.statics import render_statics
 from gyroval.validation.report.sweeps import render_sweeps
+from gyroval.validation.report.units import display_unit
+from gyroval.validation.report.verdict import render_verdict, report_verdict
 from gyroval.validation.tasks.task import atomic_write_text
 
 
@@ -63,7 +68,10 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
     if rate:
         _csv(out / "rate_checks.csv", [{"v_ac_v": lv["v_ac_v"], "freq_hz": lv["freq_hz"], **r}
                                        for lv in rate["levels"] for r in lv["rates"]])
-    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source, rate=rate)
+    verdict = report_verdict(metrics, lin, stat, mesh, frc)
+    atomic_write_text(out / "verdict.json", json.dumps(jsonable(verdict), indent=1))
+    md = render_markdown(metrics, lin, stat, mesh, frc, list(figs), sweeps, device_source=device_source, rate=rate,
+                         verdict=verdict)
     if envelope:
         md += "\n".join(envelope[0]) + "\n"
         figs.update({name: out / name for name in envelope[1]})
@@ -71,17 +79,32 @@ def write_outputs(out: Path, metrics: dict, lin: dict, stat: dict, mesh: dict, f
     atomic_write_text(out / "report.html", render_html(md, {k: out / k for k in figs}))
 
 
+#: the figures shown right after the verdict (the others follow the sections)
+KEY_FIGURES = ("frc_overlay.png", "frc_errors.png")
+
+#: the raw metrics' groups: name prefix -> heading, in the page's order (others: under their prefix)
+METRIC_GROUPS = {"linear": "Linear frequencies", "static": "Statics", "mesh": "Mesh", "frc": "Frequency response",
+                 "sweep": "Frequency sweeps", "rate": "Rate response", "modes": "Per mode count"}
+
+
 def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, figures: list[str],
-                    sweeps: dict | None = None, device_source: str | None = None, rate: dict | None = None) -> str:
+                    sweeps: dict | None = None, device_source: str | None = None, rate: dict | None = None,
+                    verdict: dict | None = None) -> str:
+    """report.md: the device line, the verdict (``verdict``: verdict.report_verdict), the key
+    figures, the sections, the other figures, the raw metrics by group, the cost."""
     m = metrics["metrics"]
     s = metrics["settings"]
     L = ["# gyroval report", "",
          f"Device: {device_source or 'as listed in metrics.json (device)'}, V_DC = {metrics['device']['v_dc_v']:g} V, "
          f"Omega = {metrics['device']['omega_rad_s']:g} rad/s, Q = {metrics['device']['quality_factor']:g}. "
-         f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period "
-         f"(integrator period error corrected in the excitation). Code {metrics['code_version']}."
-         + (" **Quick run** (coarse settings)." if s["quick"] else ""), "",
-         "Errors are ROM relative to FEM; metric definitions in docs/validation.md.", "",]
+         f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period. "
+         f"Code {metrics['code_version']}." + (" **Quick run** (coarse settings)." if s["quick"] else ""), ""]
+    if verdict:
+        L += render_verdict(verdict)
+    key = [f for f in KEY_FIGURES if f in figures]
+    L += ["## Key figures", ""] + [f"![{f}]({f})" for f in key] + [""]
+    L += ["Errors below are ROM relative to FEM; metric definitions in docs/validation.md. The FEM's integrator "
+          "period error is corrected in the excitation.", ""]
     L += render_linear(lin, mesh, s)
     L += render_statics(stat)
     L += render_frc(metrics, lin, mesh, frc)
@@ -89,23 +112,45 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     L += render_sweeps(sweeps, s, mesh)
     L += render_modes(metrics.get("reference", {}).get("modes"))
     L += render_rate(rate)
-    L += ["", "## 4. Summary metrics", "", "| metric | value | unit |", "|---|---:|---|"]
+    rest = [f for f in figures if f not in key]
+    if rest:
+        L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in rest]
+    L += render_raw_metrics(m)
+    L += ["", "## Cost", "", "| stage | wall time (s) |", "|---|---:|"]
+    for k, v in m.items():
+        if v["kind"] == "cost" and k.startswith("cost."):
+            L.append(f"| {k[5:-2]} | {fmt(v['value'], '.1f')} |")
+    return "\n".join(L) + "\n"
+
+
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell (a literal | escaped)."""
+    return text.replace("|", "\\|")
+
+
+def render_raw_metrics(m: dict) -> list[str]:
+    """Every error, value and count of metrics.json under its section's heading: name, value, unit
+    (units.display_unit: a ratio says what it is relative to), definition."""
+    groups: dict[str, list[str]] = {}
     for k, v in m.items():
         if v["kind"] in ("error", "value", "count"):
-            L.append(f"| {k} | {fmt(v['value'], '.4g')} | {v['unit']} |")
-    L += ["", "## 5. Cost", "", "| stage | wall time (s) |", "|---|---:|"]
-    for k, v in m.items():
-        if v["kind"] == "cost":
-            L.append(f"| {k[5:-2]} | {fmt(v['value'], '.1f')} |")
-    L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
-    return "\n".join(L) + "\n"
+            groups.setdefault(k.split(".", 1)[0], []).append(k)
+    L = ["", "## Raw metrics", "", "The names of metrics.json (`gyroval regress` compares them); definitions also "
+         "in docs/validation.md.", ""]
+    for g in sorted(groups, key=lambda g: (list(METRIC_GROUPS).index(g) if g in METRIC_GROUPS else len(METRIC_GROUPS), g)):
+        L += [f"### {METRIC_GROUPS.get(g, g)} (`{g}.*`)", "", "| metric | value | unit | definition |", "|---|---:|---|---|"]
+        for k in groups[g]:
+            v = m[k]
+            L.append(f"| {k} | {fmt(v['value'], '.4g')} | {display_unit(k, v['unit'])} | {_cell(v['definition'])} |")
+        L.append("")
+    return L
 
 
 #: the page around the converted Markdown (one template: title, style, body)
 HTML_PAGE = """<!doctype html>
 <html><head><meta charset="utf-8"><title>gyroval report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;}}table{{border-collapse:collapse;font-size:0.85em}}
-td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}img{{max-width:100%}}</style></head>
+td,th{{border:1px solid #bbb;padding:2px 6px;text-align:left}}img{{max-width:100%}}</style></head>
 <body>
 {body}
 </body></html>

@@ -7,7 +7,8 @@ import math
 from dataclasses import dataclass
 
 from gyroval.rom.errors import UsageError
-from gyroval.validation.ranges import ELEMENTS, FEM_CHECK_RATES
+from gyroval.validation.ranges import (
+    CHECK_POINTS, ELEMENTS, FEM_CHECK_RATES, PERIODS, STEPS_PER_PERIOD, SWEEP_HZ, TOLERANCE)
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,8 @@ class ReportSettings:
     rate: bool = False
     rate_points: int = 3
     rate_omega_max_rad_s: float = 100.0
+    # the verdict's relative tolerance (validation.report.verdict; as the envelope's)
+    tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         # each message names the field and its `gyroval report` option (a UsageError: exit 2)
@@ -64,25 +67,24 @@ class ReportSettings:
             opt = _OPTION.get(name)
             return UsageError(f"{name} = {getattr(self, name)!r}: {text}{f' (option {opt})' if opt else ''}")
 
-        if self.points < 2:
-            raise bad("points", "must be >= 2")
+        if not CHECK_POINTS.contains(self.points):
+            raise bad("points", f"must be in {CHECK_POINTS.text()}")
         if not ELEMENTS.contains(self.elements):
             raise bad("elements", f"must be in {ELEMENTS.text()}")
         if not self.vacs:
             raise bad("vacs", "give at least one drive amplitude")
         if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.vacs):
             raise bad("vacs", "each drive amplitude must be a finite voltage > 0")
-        if self.steps_per_period < 20:
-            raise bad("steps_per_period", "must be >= 20")
+        if not STEPS_PER_PERIOD.contains(self.steps_per_period):
+            raise bad("steps_per_period", f"must be in {STEPS_PER_PERIOD.text()}")
         if not (math.isfinite(self.orbit_tol) and 0 < self.orbit_tol < 1e-3):
             raise bad("orbit_tol", "must be in (0, 1e-3)")
         if self.orbit_max_periods < 5:
             raise bad("orbit_max_periods", "must be >= 5")
-        if self.max_periods < 20:
-            raise bad("max_periods", "must be >= 20 (the FEM's minimum run)")
+        if not PERIODS.contains(self.max_periods):
+            raise bad("max_periods", f"must be in {PERIODS.text()} (at least the FEM's minimum run)")
         for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
+            if not SWEEP_HZ.contains(getattr(self, name)):
                 raise bad(name, "must be > 0")
         if self.sweep_refine_hz > self.sweep_step_hz:
             raise bad("sweep_refine_hz", f"must be <= sweep_step_hz = {self.sweep_step_hz!r}")
@@ -90,12 +92,14 @@ class ReportSettings:
             raise bad("sweep_vac", f"must be one of vacs {list(self.vacs)}")
         if not ELEMENTS.contains(self.sweep_elements):
             raise bad("sweep_elements", f"must be in {ELEMENTS.text()}")
-        if self.sweep_max_periods < 20:
-            raise bad("sweep_max_periods", "must be >= 20")
+        if not PERIODS.contains(self.sweep_max_periods):
+            raise bad("sweep_max_periods", f"must be in {PERIODS.text()}")
         if not 1 <= self.rate_points <= FEM_CHECK_RATES.hi:
             raise bad("rate_points", f"must be in [1, {FEM_CHECK_RATES.hi}]")
         if not (math.isfinite(self.rate_omega_max_rad_s) and self.rate_omega_max_rad_s > 0):
             raise bad("rate_omega_max_rad_s", "must be a rate > 0 in rad/s")
+        if not TOLERANCE.contains(self.tolerance):
+            raise bad("tolerance", f"must be in {TOLERANCE.text()}")
 
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
@@ -116,4 +120,4 @@ class ReportSettings:
 _OPTION = {"points": "--points", "elements": "--elements", "vacs": "--vac", "steps_per_period": "--steps-per-period",
            "max_periods": "--max-periods", "sweep_vac": "--sweep-vac", "sweep_step_hz": "--sweep-step-hz",
            "sweep_refine_hz": "--sweep-refine-hz", "sweep_elements": "--sweep-elements",
-           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate"}
+           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate", "tolerance": "--tolerance"}
