@@ -1,8 +1,8 @@
 """Checks of the CLI's inputs before any computation: output directories and physical ranges.
 
 Every failure is a :class:`~gyroval.rom.errors.UsageError` naming the CLI option (or the TOML
-key and file), the value and the allowed range (README "Errors"). Integer option ranges are the
-table of validation.ranges. Nothing here
+key and file), the value and the allowed range (README "Errors"). The ranges and their constants
+are the table of validation.ranges. Nothing here
 creates a file or a directory: :func:`check_out_dir` only proves that one can be made.
 """
 
@@ -16,18 +16,9 @@ from pathlib import Path
 
 from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
+from gyroval.validation.ranges import (  # the physical ranges (simulate reads MAX_PERIODS_LIMIT here)
+    FREQ_LIMIT_FACTOR, MAX_PERIODS_LIMIT, MIN_QUALITY_FACTOR, VOLTAGE_LIMIT_PULLINS)
 
-#: |V_DC| and |v_ac| at most this many static pull-in voltages: far beyond pull-in every run is
-#: an immediate pull-in, and far enough beyond it the electrostatic force overflows
-VOLTAGE_LIMIT_PULLINS = 10.0
-#: excitation frequencies within this factor of the first mechanical frequency: at 1 Hz one
-#: forcing period holds 35 000 natural periods
-FREQ_LIMIT_FACTOR = 10.0
-#: smallest quality factor: below 1/2 the first modes are overdamped (no ring-down to fit, and a
-#: vanishing Q makes the transient arbitrarily stiff)
-MIN_QUALITY_FACTOR = 0.5
-#: largest transient length a command accepts (periods)
-MAX_PERIODS_LIMIT = 100_000
 
 
 class CliError(UsageError):

@@ -11,7 +11,7 @@ import numpy as np
 from gyroval.rom.errors import UsageError
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.models import rom_pullin_voltage_v
-from gyroval.validation.ranges import ELEMENTS, MODES
+from gyroval.validation.ranges import ELEMENTS, MODES, TOLERANCE
 
 
 OUTCOMES = ("ok", "dynamic-pull-in", "no-equilibrium", "failed")
@@ -46,8 +46,8 @@ class EnvelopeSettings:
             raise bad("--vac", min(self.vacs), "must be > 0 V")
         if not self.modes or not all(MODES.contains(n) for n in self.modes) or len(set(self.modes)) != len(self.modes):
             raise bad("--modes", list(self.modes), f"each an integer in {MODES.text()}, at most once")
-        if not (math.isfinite(self.tolerance) and 0 < self.tolerance < 1):
-            raise bad("--tolerance", self.tolerance, "must be in (0, 1)")
+        if not TOLERANCE.contains(self.tolerance):
+            raise bad("--tolerance", self.tolerance, f"must be in {TOLERANCE.text()}")
         if not ELEMENTS.contains(self.elements):
             raise bad("--elements", self.elements, f"allowed {ELEMENTS.text()}")
 
