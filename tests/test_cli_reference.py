@@ -55,7 +55,7 @@ def test_every_command_and_option_is_documented():
 def test_nothing_documented_is_absent_from_the_parser(doc):
     text = (ROOT / doc).read_text()
     commands = _commands()
-    every_option = set().union(*(_options(sub) for sub in commands.values()))
+    every_option = set().union(_options(build_parser()), *(_options(sub) for sub in commands.values()))
     named = {c for c in re.findall(r"`gyroval ([a-z][a-z-]*)", text)} | set(re.findall(r"^## gyroval ([a-z-]+)",
                                                                                       text, flags=re.M))
     assert named - set(commands) == set(), f"{doc} names commands the parser lacks"

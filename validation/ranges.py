@@ -102,7 +102,7 @@ class DeviceRange:
 
 def help_suffix(unit: str, text: str) -> str:
     """What --help appends to an option's text: its unit and range."""
-    return f"[{unit}; {text}]"
+    return f"(unit: {unit}; range: {text})"
 
 
 #: |V_DC| and |v_ac| at most this many static pull-in voltages: far beyond pull-in every run is
@@ -150,7 +150,7 @@ FREQUENCY = DeviceRange(f"[f_1/{FREQ_LIMIT_FACTOR:g}, {FREQ_LIMIT_FACTOR:g} f_1]
 SPIN = DeviceRange("|Omega| < Omega_s (Omega_s: spin softening cancels the lower mechanical stiffness)",
                    "base spin rate", "rad/s")
 #: the quality factor (every --q)
-QUALITY = FloatRange(MIN_QUALITY_FACTOR, None, "quality factor of each first mode (underdamped)", "1")
+QUALITY = FloatRange(MIN_QUALITY_FACTOR, None, "quality factor of each first mode (underdamped)", "dimensionless")
 #: the largest rate of a rate response and its fit range (rate --omega-max, --fit-max; rom.rate)
 RATE_MAX = FloatRange(0.0, None, "largest spin rate of the rate response", "rad/s", lo_open=True)
 RATE_FIT = DeviceRange("(0, --omega-max]", "scale-factor fit range", "rad/s")

@@ -32,12 +32,39 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
+def package_version() -> str:
+    """The installed package's version (its metadata); in a source tree without an installation,
+    pyproject.toml's."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("gyroval")
+    except PackageNotFoundError:
+        import tomllib
+        from pathlib import Path
+
+        pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+        return tomllib.loads(pyproject.read_text())["project"]["version"]
+
+
+def _add_ranges(name: str, p: argparse.ArgumentParser) -> None:
+    """Each numeric option's help ends with its unit and range from validation.ranges.RANGES."""
+    from gyroval.validation.ranges import range_for
+
+    for a in p._actions:
+        rng = next((range_for(name, o) for o in a.option_strings if range_for(name, o)), None)
+        if rng is not None and a.type in (int, float) and a.help:
+            a.help = f"{a.help} {rng.help()}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="gyroval", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"gyroval {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS:
         p = sub.add_parser(command.NAME, help=command.HELP, description=command.HELP)
         command.add_arguments(p)
+        _add_ranges(command.NAME, p)
         p.set_defaults(func=command.run)
     return parser
 
