@@ -6,6 +6,10 @@ the linked file). The checks run as a script injected into a copy of the page, w
 its findings into the DOM (`--dump-dom`); a page with one broken image, anchor, file link and
 an overflowing table shows that each check can fail.
 
+The first screen (1280 x 800 px) must hold the verdict: its heading, the sentence saying whether
+the ROM is within tolerance and what limits it, and its whole table (the miniature report's and
+that of the shipped quick baseline's FEM results, 18 rows).
+
 The report is the miniature of tests/test_report.py (2 elements, 3 points: ~10 s of CPU).
 Without a Chromium the tests are skipped with that reason, except in CI (CI=true): there a
 missing browser fails.
@@ -29,6 +33,7 @@ from urllib.parse import unquote, urlsplit
 import pytest
 
 WINDOW = (1280, 900)              # px: the checks' window (a laptop screen)
+FIRST_SCREEN = (1280, 800)        # px: the first screen, which must hold the verdict
 SCREENSHOT_WINDOW = (1280, 1500)  # px: the screenshot's (the first screen and a little more)
 CHECK_ID = "gyroval-browser-check"
 CHECK_SCRIPT = """<script>
@@ -48,10 +53,20 @@ window.addEventListener('load', function () {
     var h = a.getAttribute('href');
     return {href: h, anchor_found: h.charAt(0) === '#' ? !!ids[decodeURIComponent(h.slice(1))] : null};
   });
+  var verdict = null;
+  document.querySelectorAll('h2').forEach(function (h) {
+    if (h.textContent.trim() !== 'Verdict' || verdict) return;
+    var e = h.nextElementSibling, first = e, table = null;
+    while (e && e.tagName !== 'H2') { if (e.tagName === 'TABLE') { table = e; break; } e = e.nextElementSibling; }
+    verdict = {heading_top: h.getBoundingClientRect().top, summary: first ? first.textContent.slice(0, 400) : '',
+               table_top: table ? table.getBoundingClientRect().top : null,
+               table_bottom: table ? table.getBoundingClientRect().bottom : null,
+               rows: table ? table.rows.length - 1 : 0};
+  });
   var out = document.createElement('pre');
   out.id = '%s';
   out.textContent = JSON.stringify({viewport_width: W, page_width: document.documentElement.scrollWidth,
-                                    images: images, tables: tables, links: links});
+                                    images: images, tables: tables, links: links, verdict: verdict});
   document.body.appendChild(out);
 });
 </script>""" % CHECK_ID
@@ -86,14 +101,15 @@ def run_chromium(browser: str, *args: str, timeout: float = 180) -> str:
     return r.stdout
 
 
-def findings(browser: str, page: Path) -> dict:
-    """The injected script's findings on ``page`` (a copy next to it carries the script)."""
+def findings(browser: str, page: Path, window: tuple[int, int] = WINDOW) -> dict:
+    """The injected script's findings on ``page`` (a copy next to it carries the script) in a
+    ``window`` (px) sized window."""
     text = page.read_text()
     assert "</body>" in text, page
     probe = page.with_name(f".{page.stem}-browser-check.html")
     probe.write_text(text.replace("</body>", CHECK_SCRIPT + "\n</body>", 1))
     try:
-        dom = run_chromium(browser, f"--window-size={WINDOW[0]},{WINDOW[1]}", "--virtual-time-budget=10000",
+        dom = run_chromium(browser, f"--window-size={window[0]},{window[1]}", "--virtual-time-budget=10000",
                            "--dump-dom", probe.as_uri())
     finally:
         probe.unlink()
@@ -179,6 +195,41 @@ def test_report_renders_images_tables_and_links(browser, report):
     assert len(found["tables"]) == report.read_text().count("<table>") >= 5
     assert all(im["natural_width"] >= 300 for im in found["images"]), found["images"]   # figures, not icons
     assert problems(found, report) == []
+
+
+def _in_first_screen(found: dict) -> None:
+    v = found["verdict"]
+    assert v is not None, "no 'Verdict' heading in the page"
+    assert v["rows"] >= 5 and v["table_top"] is not None, v
+    assert 0 <= v["heading_top"] < v["table_top"] < v["table_bottom"] <= FIRST_SCREEN[1], v
+    # the answer in words: within tolerance or not, and what limits the ROM
+    assert re.search(r"(Not within|Within) tolerance", v["summary"]) and "limit" in v["summary"], v["summary"]
+
+
+def test_the_verdict_is_the_first_screen(browser, report):
+    # the miniature report: its verdict table ends inside the first 1280 x 800 screen
+    _in_first_screen(findings(browser, report, FIRST_SCREEN))
+
+
+def test_a_full_verdict_fits_the_first_screen(browser, tmp_path):
+    # the verdict of the shipped quick baseline's FEM results (2 drive levels, both branches, 2 folds:
+    # 18 rows) under the report's own head, rendered as the report renders it
+    from gyroval.rom.params import DeviceParams
+    from gyroval.validation.models import model_for
+    from gyroval.validation.report.page import render_head, render_html
+    from gyroval.validation.report.verdict import report_verdict
+
+    base = json.loads((Path(__file__).resolve().parents[1] / "validation/baselines/quick.json").read_text())
+    ref, params = base["reference"], DeviceParams.from_dict(base["device"])
+    frc = {"checks": ref["frc_checks"], "folds": ref["fem_folds"],
+           "rom_linear_drive_hz": model_for("rom", params.device).frequencies(params.operating).drive_hz}
+    verdict = report_verdict(base, ref["linear"], ref["static"], ref["mesh"], frc)
+    assert len(verdict["rows"]) >= 15
+    page = tmp_path / "head.html"
+    page.write_text(render_html("\n".join(render_head(base, "built-in Table 1", verdict)) + "\n", {}))
+    found = findings(browser, page, FIRST_SCREEN)
+    _in_first_screen(found)
+    assert problems(found, page) == []
 
 
 def test_report_screenshot_shows_the_page(browser, report, tmp_path):

@@ -94,13 +94,7 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
     figures, the sections, the other figures, the raw metrics by group, the cost."""
     m = metrics["metrics"]
     s = metrics["settings"]
-    L = ["# gyroval report", "",
-         f"Device: {device_source or 'as listed in metrics.json (device)'}, V_DC = {metrics['device']['v_dc_v']:g} V, "
-         f"Omega = {metrics['device']['omega_rad_s']:g} rad/s, Q = {metrics['device']['quality_factor']:g}. "
-         f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period. "
-         f"Code {metrics['code_version']}." + (" **Quick run** (coarse settings)." if s["quick"] else ""), ""]
-    if verdict:
-        L += render_verdict(verdict)
+    L = render_head(metrics, device_source, verdict)
     key = [f for f in KEY_FIGURES if f in figures]
     L += ["## Key figures", ""] + [f"![{f}]({f})" for f in key] + [""]
     L += ["Errors below are ROM relative to FEM; metric definitions in docs/validation.md. The FEM's integrator "
@@ -121,6 +115,17 @@ def render_markdown(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict,
         if v["kind"] == "cost" and k.startswith("cost."):
             L.append(f"| {k[5:-2]} | {fmt(v['value'], '.1f')} |")
     return "\n".join(L) + "\n"
+
+
+def render_head(metrics: dict, device_source: str | None, verdict: dict | None) -> list[str]:
+    """The page's first screen: the title, the device line and the verdict."""
+    s = metrics["settings"]
+    L = ["# gyroval report", "",
+         f"Device: {device_source or 'as listed in metrics.json (device)'}, V_DC = {metrics['device']['v_dc_v']:g} V, "
+         f"Omega = {metrics['device']['omega_rad_s']:g} rad/s, Q = {metrics['device']['quality_factor']:g}. "
+         f"FEM: exudyn, {s['elements']} ANCF cable elements, {s['steps_per_period']} steps per period. "
+         f"Code {metrics['code_version']}." + (" **Quick run** (coarse settings)." if s["quick"] else ""), ""]
+    return L + (render_verdict(verdict) if verdict else [])
 
 
 def _cell(text: str) -> str:
