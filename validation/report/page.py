@@ -146,7 +146,7 @@ def render_raw_metrics(m: dict) -> list[str]:
         L += [f"### {METRIC_GROUPS.get(g, g)} (`{g}.*`)", "", "| metric | value | unit | definition |", "|---|---:|---|---|"]
         for k in groups[g]:
             v = m[k]
-            L.append(f"| {k} | {fmt(v['value'], '.4g')} | {display_unit(k, v['unit'])} | {_cell(v['definition'])} |")
+            L.append(f"| {k} | {fmt(v['value'], '.4g')} | {_cell(display_unit(k, v['unit']))} | {_cell(v['definition'])} |")
         L.append("")
     return L
 
