@@ -32,6 +32,25 @@ def namespace():
     return ns
 
 
+def test_the_solid_example_runs(namespace):
+    # the ```python ngsolve block: the coarse solid's frequencies against the ROM's (a few seconds of
+    # CPU); without NGSolve skipped with that reason, except in CI (CI=true), which installs it
+    import os
+
+    blocks = re.findall(r"^```python ngsolve\n(.*?)^```", TEXT, re.M | re.S)
+    assert len(blocks) == 1, "the solid example"
+    try:
+        import ngsolve  # noqa: F401
+    except ImportError:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI: NGSolve is not installed (the 'solid' extra)")
+        pytest.skip("NGSolve not installed (the 'solid' extra)")
+    ns = dict(namespace)
+    for block in blocks:
+        exec(compile(block, str(DOC), "exec"), ns)
+    assert ns["f_solid"].sense_hz > ns["f_rom"].sense_hz
+
+
 def _resolve(ns: dict, dotted: str):
     head, *rest = dotted.split(".")
     obj = ns[head]
