@@ -70,7 +70,8 @@ def test_the_checks_refuse_just_outside_the_stated_range(argv, rng, tmp_path, ca
     out = tmp_path / "o"
     assert main([*argv, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and rng.text() in err and argv[1] in err, err
+    bound = rng.text() if rng.hi is not None else f">= {rng.lo}"
+    assert len(err.splitlines()) == 1 and bound in err and argv[1] in err, err
     assert not out.exists()
 
 

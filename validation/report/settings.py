@@ -68,7 +68,7 @@ class ReportSettings:
             return UsageError(f"{name} = {getattr(self, name)!r}: {text}{f' (option {opt})' if opt else ''}")
 
         if not CHECK_POINTS.contains(self.points):
-            raise bad("points", f"must be in {CHECK_POINTS.text()}")
+            raise bad("points", f"must be >= {CHECK_POINTS.lo}")
         if not ELEMENTS.contains(self.elements):
             raise bad("elements", f"must be in {ELEMENTS.text()}")
         if not self.vacs:
@@ -76,7 +76,7 @@ class ReportSettings:
         if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.vacs):
             raise bad("vacs", "each drive amplitude must be a finite voltage > 0")
         if not STEPS_PER_PERIOD.contains(self.steps_per_period):
-            raise bad("steps_per_period", f"must be in {STEPS_PER_PERIOD.text()}")
+            raise bad("steps_per_period", f"must be >= {STEPS_PER_PERIOD.lo}")
         if not (math.isfinite(self.orbit_tol) and 0 < self.orbit_tol < 1e-3):
             raise bad("orbit_tol", "must be in (0, 1e-3)")
         if self.orbit_max_periods < 5:
