@@ -4,7 +4,10 @@ and the envelope's file formats pass their own schema and part checks.
 
 A baseline is a metrics file plus per-metric tolerances. Error metrics (kind
 "error") regress when |value| > |baseline| + max(abs, rel |baseline|); count metrics
-(kind "count", e.g. points where FEM settled) regress when they drop. A value that is not
+(kind "count", e.g. points where FEM settled) regress when they drop. ``abs`` is the metric's
+noise floor (:func:`noise_floor`: what the run's own residuals cannot resolve), so a change
+within the noise never reads as a regression and a 10 % change of a metric above ten floors
+always does. A value that is not
 finite (NaN, inf) in the run or in the baseline is a regression, a missing one is listed as
 missing: neither ever passes. Because the baseline stores the FEM reference results, the ROM
 side can be recomputed alone in seconds (no FEM run): `gyroval regress --baseline FILE`.
@@ -18,6 +21,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 from pathlib import Path
 from typing import Callable
 
@@ -26,22 +30,34 @@ import jsonschema
 from gyroval.rom.errors import UsageError
 
 
-#: Default tolerances for a new baseline: an error may grow by 5 % of itself or by 1e-8,
-#: whichever is larger (run-to-run scatter of the FEM transients' steady state is < 1e-6
-#: relative, but the baseline's FEM numbers are fixed, so only the ROM side moves).
+#: Default tolerances for a new baseline: an error may grow by 5 % of itself or by its noise
+#: floor (at least 1e-8: eigen and static solves repeat to ~1e-12 relative across BLAS kernels)
 DEFAULT_TOLERANCE = {"rel": 0.05, "abs": 1e-8}
+
+#: accuracy of a Floquet multiplier from the FEM's finite-difference Arnoldi projection
+#: (docs/fem-model.md); a ROM - FEM multiplier difference cannot resolve less than twice it
+MULTIPLIER_ACCURACY = 1e-5
+
+#: an orbit with fixed-point residual r = ||P(z) - z|| / ||z|| has amplitudes good to about
+#: r / (1 - |mu|); the checked orbits keep |mu| <= 0.99, so the amplitude noise is <= 100 r
+ORBIT_RESIDUAL_GAIN = 100.0
 
 
 NUMBER_OR_NULL = {"type": ["number", "null"]}
 
 
 _TOLERANCE = {"type": "object", "minProperties": 1, "additionalProperties": False,
-              "properties": {"rel": {"type": "number", "minimum": 0}, "abs": {"type": "number", "minimum": 0}}}
+              "properties": {"rel": {"type": "number", "minimum": 0}, "abs": {"type": "number", "minimum": 0},
+                             "floor": {"type": "string"}}}
 
 
 METRIC_SCHEMA = {"type": "object", "required": ["value", "kind"],
            "properties": {"value": NUMBER_OR_NULL, "kind": {"enum": ["error", "count", "value", "cost"]},
                           "unit": {"type": "string"}, "definition": {"type": "string"}, "tolerance": _TOLERANCE}}
+
+#: what every metrics file and baseline holds, whoever produced it: a table of metrics
+_METRICS_TABLE = {"type": "object", "required": ["metrics"],
+                  "properties": {"metrics": {"type": "object", "additionalProperties": METRIC_SCHEMA}}}
 
 
 def read_json(path: str, option: str):
@@ -62,19 +78,15 @@ def read_json(path: str, option: str):
 def check_document(doc, schema: dict, name: str, parts: dict[str, Callable[[dict], object]] | None = None) -> None:
     """Raise a one-line UsageError ``"<name>: <where>: <what>"`` unless ``doc`` fits ``schema``,
     its tolerances are finite and each of its ``parts`` present (``{"device": DeviceParams.from_dict}``)
-    builds without a ValueError."""
-    err = jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(schema).iter_errors(doc))
-    if err is not None:
-        where = "/".join(str(p) for p in err.absolute_path) or "top level"
-        if err.validator == "type":
-            want = err.validator_value if isinstance(err.validator_value, str) else " or ".join(err.validator_value)
-            what = f"expected {want}, got {_json_type(err.instance)}"
-        else:
-            what = err.message if len(err.message) <= 200 else err.message[:200] + " ..."
-        raise UsageError(f"{name}: {where}: {what}")
+    builds without a ValueError. Every document is first checked as a table of metrics (each an
+    object with ``kind`` and ``value``), whatever ``schema`` says."""
+    for sch in (_METRICS_TABLE, schema):
+        err = jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(sch).iter_errors(doc))
+        if err is not None:
+            raise UsageError(f"{name}: {_schema_error(err)}")
     for key, m in doc["metrics"].items():
         for k, v in m.get("tolerance", {}).items():
-            if not math.isfinite(v):
+            if k != "floor" and not math.isfinite(v):
                 raise UsageError(f"{name}: metrics/{key}/tolerance/{k}: {v} is not finite")
     for part, build in (parts or {}).items():
         if part in doc:
@@ -82,6 +94,26 @@ def check_document(doc, schema: dict, name: str, parts: dict[str, Callable[[dict
                 build(doc[part])
             except ValueError as exc:  # ParameterError (a UsageError) or a ReportSettings range check
                 raise UsageError(f"{name}: {part}: {exc}") from None
+
+
+def _schema_error(err) -> str:
+    where = "/".join(str(p) for p in err.absolute_path) or "top level"
+    if err.validator == "type":
+        want = err.validator_value if isinstance(err.validator_value, str) else " or ".join(err.validator_value)
+        return f"{where}: expected {want}, got {_json_type(err.instance)}"
+    return f"{where}: {err.message if len(err.message) <= 200 else err.message[:200] + ' ...'}"
+
+
+def check_baseline(doc: dict, name: str) -> None:
+    """A baseline (already through :func:`check_document`) that can check something: at least one
+    metric, and a tolerance on every error or count metric with a finite value (what
+    :func:`make_baseline` gives); otherwise a one-line UsageError naming the key."""
+    if not doc["metrics"]:
+        raise UsageError(f"{name}: metrics: the table is empty (a baseline must hold metrics to check)")
+    for key, m in doc["metrics"].items():
+        if m["kind"] in ("error", "count") and _finite(m["value"]) and "tolerance" not in m:
+            raise UsageError(f"{name}: metrics/{key}: {m['kind']} metric without a tolerance (a baseline "
+                             f"gives every finite error and count one: gyroval regress --create)")
 
 
 def _json_type(obj) -> str:
@@ -93,14 +125,43 @@ def _finite(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+_RESIDUAL_OF = re.compile(r"(?:^|\.)frc\.max_rel_err(?:_unstable)?\.(?:abs_freq|detuning)\.(vac.*)$")
+
+
+def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
+    """(floor, source) of metric ``name`` in metrics file ``doc``: the smallest change its run's own
+    residuals resolve (docs/validation.md, "Regression"); None: only DEFAULT_TOLERANCE's abs.
+
+    * ``frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference Arnoldi);
+    * ``[modes.N<n>.]frc.max_rel_err*.<mode>.<vac>``: ORBIT_RESIDUAL_GAIN x the run's
+      ``frc.max_orbit_residual.<vac>`` (the FEM orbits' fixed-point residual);
+    * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``.
+    """
+    metrics, settings = doc["metrics"], doc.get("settings") or {}
+    if name.startswith("frc.max_multiplier_diff."):
+        return 2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy"
+    m = _RESIDUAL_OF.search(name)
+    if m:
+        res = (metrics.get(f"frc.max_orbit_residual.{m.group(1)}") or {}).get("value")
+        if _finite(res):
+            return ORBIT_RESIDUAL_GAIN * abs(res), f"{ORBIT_RESIDUAL_GAIN:g} x frc.max_orbit_residual.{m.group(1)}"
+    if name.startswith("frc.transient_vs_orbit_max_rel.") and _finite(settings.get("steady_rtol")):
+        return float(settings["steady_rtol"]), "settings.steady_rtol (transient steady-state tolerance)"
+    return None
+
+
 def make_baseline(metrics: dict, tolerance: dict = DEFAULT_TOLERANCE) -> dict:
     """A baseline from a full metrics file (checked by its producer's schema first): every
-    error/count metric with a finite value gets a tolerance (one that is undefined in the run,
-    e.g. a relative deflection at V_DC = 0, cannot be checked and gets none)."""
+    error/count metric with a finite value gets a tolerance, its ``abs`` raised to the metric's
+    :func:`noise_floor` (named in ``floor``); one that is undefined in the run, e.g. a relative
+    deflection at V_DC = 0, cannot be checked and gets none."""
     base = copy.deepcopy(metrics)
-    for m in base["metrics"].values():
+    for name, m in base["metrics"].items():
         if m["kind"] in ("error", "count") and _finite(m["value"]):
             m["tolerance"] = dict(tolerance)
+            floor = noise_floor(name, metrics) if m["kind"] == "error" else None
+            if floor is not None and floor[0] > m["tolerance"].get("abs", 0.0):
+                m["tolerance"] |= {"abs": floor[0], "floor": floor[1]}
     return base
 
 
@@ -146,6 +207,8 @@ def summary_lines(result: dict) -> list[str]:
         return "null" if v is None else f"{v:.6g}"
 
     lines = [f"{len(result['checked'])} metrics checked, {len(result['worse'])} worse than the baseline"]
+    if not result["checked"]:
+        lines.append("FAILED: no metric was checked (a regression that checks nothing passes nothing)")
     for w in result["worse"]:
         if w["reason"] == "worse":
             lines.append(f"WORSE {w['metric']}: {g(w['value'])} vs baseline {g(w['baseline'])} "

@@ -67,14 +67,32 @@ def _create(args: argparse.Namespace, load: Callable[[str, str], dict], check: C
 def _compare(args: argparse.Namespace, load: Callable[[str, str], dict], recompute: Callable[[dict], dict]) -> None:
     """The run (--metrics, or the ROM side recomputed against the baseline's FEM reference) against
     the baseline; exit 1 if a metric is worse or missing."""
-    from gyroval.validation.baseline import compare_to_baseline, summary_lines
+    from gyroval.validation.baseline import check_baseline, compare_to_baseline, summary_lines
 
     baseline = load(args.baseline, "--baseline")
+    check_baseline(baseline, f"--baseline {args.baseline}")
     run_doc = load(args.metrics, "--metrics") if args.metrics else recompute(baseline)
     result = compare_to_baseline(run_doc, baseline)
     emit(args, result, "\n".join(summary_lines(result)))
-    if result["worse"] or result["missing"]:
+    if result["worse"] or result["missing"] or not result["checked"]:
         raise SystemExit(1)
+
+
+#: device options regress has no use for: the run is compared at the baseline's device
+_IGNORED = (("vdc", "--vdc"), ("vdc_drive", "--vdc-drive"), ("vac", "--vac"), ("omega", "--omega"), ("q", "--q"))
+
+
+def _refuse_ignored_options(args: argparse.Namespace) -> None:
+    """A device option regress would not use is a usage error naming it (the baseline fixes the
+    operating point its FEM reference was computed at; --params only replaces the ROM's device
+    when the ROM side is recomputed)."""
+    for dest, option in _IGNORED:
+        if getattr(args, dest, None) is not None:
+            raise CliError(f"{option} = {getattr(args, dest)!r}: regress compares at the baseline's operating "
+                           f"point (its FEM reference), so {option} would be ignored; drop it")
+    if args.params and (args.metrics or args.create):
+        raise CliError(f"--params {args.params}: used only when regress recomputes the ROM side (no --metrics); "
+                       f"it would be ignored here")
 
 
 def run(args: argparse.Namespace) -> None:
@@ -83,6 +101,7 @@ def run(args: argparse.Namespace) -> None:
     from gyroval.validation.report.metrics_file import check_baseline_source
     from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
+    _refuse_ignored_options(args)
     if envelope_file.is_envelope_file(args.metrics if args.create else args.baseline):
         if args.create:
             _create(args, load_envelope_input, lambda doc: None, "envelope baseline")
