@@ -22,12 +22,9 @@ scikit-fem's convergence tests), over meshes whose error is above ERROR_FLOOR.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import time
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sl
@@ -306,36 +303,3 @@ def rates(rows: list[ConvergenceRow]) -> dict[str, dict[str, float]]:
         s, r = limit_fit(h, [x.sense_rel_error for x in rs])
         out[form]["sense_limit_rel_error"], out[form]["sense_limit_rate"] = s, r
     return out
-
-
-def write_outputs(rows: list[ConvergenceRow], out_dir: str | Path) -> dict[str, Path]:
-    """convergence.csv, convergence.json (rows + rates) and convergence.png (log-log)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "convergence.csv", "json": out / "convergence.json", "png": out / "convergence.png"}
-    with paths["csv"].open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(asdict(rows[0]).keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow(asdict(r))
-    paths["json"].write_text(json.dumps({"rows": [asdict(r) for r in rows], "rates": rates(rows)},
-                                        indent=2, allow_nan=True))
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for form in sorted({r.formulation for r in rows}):
-        rs = [r for r in rows if r.formulation == form]
-        h = [r.h_m * 1e6 for r in rs]
-        axes[0].loglog(h, [max(abs(r.sense_rel_error), 1e-16) for r in rs], "o-", label=form)
-        axes[1].loglog(h, [max(abs(r.static_y_rel_error), 1e-16) for r in rs], "o-", label=form)
-    for ax, title in zip(axes, ("first sense frequency", "static CoM deflection (y)")):
-        ax.set_xlabel("element length h (um)")
-        ax.set_ylabel("|relative error| vs exact Euler-Bernoulli")
-        ax.set_title(title)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(paths["png"], dpi=120)
-    plt.close(fig)
-    return paths

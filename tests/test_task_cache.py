@@ -89,6 +89,16 @@ CORRUPTIONS = {
     "a transient failure": (_edit(lambda e: e.update(result={"outcome": "failed", "error": "MemoryError",
                                                              "transient": True})), "transient failure"),
     "binary garbage": (_write(bytes(range(256)) * 4), "is not text (binary data)"),
+    # the result edited by hand (value x 1.5), identity intact: the checksum no longer verifies
+    "result edited": (_edit(lambda e: e["result"].update(value=e["result"]["value"] * 1.5)), "checksum (edited)"),
+    # another task's result under this task's identity fields
+    "identity copied from another task": (
+        lambda cache, t, other: cache.path(t).write_text(json.dumps(
+            {**_entry(cache, other), **{k: _entry(cache, t)[k] for k in ("key", "func", "inputs", "label")}})),
+        "checksum (edited)"),
+    "a failure record": (_edit(lambda e: e.update(result={"outcome": "failed", "error": "solver diverged"})),
+                         "holds a failure (solver diverged)"),
+    "no checksum": (_edit(lambda e: e.pop("checksum")), "has no checksum"),
     "truncated JSON": (_write(b'{"key": "ab'), "is not valid JSON"),
     "a list": (_write(b"[1, 2, 3]"), "is a list, not an entry object"),
     "result a list": (_edit(lambda e: e.update(result=[1.0])), "result is a list, not an object"),
@@ -160,11 +170,11 @@ def test_memory_error_is_not_cached_and_is_retried_on_the_next_run(tmp_path):
     assert run_tasks([t], cache, progress=False)[0] == {"outcome": "ok", "value": 1.0}
 
 
-def test_deterministic_failure_is_cached(tmp_path):
+def test_a_failure_is_not_cached(tmp_path):
     cache = TaskCache(tmp_path / "cache")
     t = Task("reference.toy_tasks:explode", {"x": 2.0})
-    run_tasks([t], cache, progress=False)
-    assert cache.get(t)["outcome"] == "failed"
+    assert run_tasks([t], cache, progress=False)[0]["outcome"] == "failed"
+    assert not cache.path(t).exists() and cache.get(t) is None
 
 
 RESUME = """

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gyroval.validation.tasks.task import save_figure  # noqa: E402
+
 SPECIAL_STYLE = {"fold": ("D", "tab:red"), "period-doubling": ("s", "tab:purple"),
                  "neimark-sacker": ("^", "tab:green"), "branch-point": ("P", "tab:orange")}
 
@@ -18,7 +20,7 @@ SPECIAL_STYLE = {"fold": ("D", "tab:red"), "period-doubling": ("s", "tab:purple"
 def _save(fig, path: str | Path, dpi: int = 120) -> Path:
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    save_figure(fig, path, dpi=dpi)
     plt.close(fig)
     return path
 

@@ -133,20 +133,26 @@ class Branch:
                 "special_points": [sp.to_dict(self.par_names) for sp in self.special_points]}
 
     def to_csv(self, path) -> None:
-        """One row per point: par, params, x0, xmax, xmin, stable, |multipliers|."""
+        """One row per point: par, params, x0, xmax, xmin, stable, |multipliers|; ``path`` a file
+        name or an open text file (to write it atomically elsewhere)."""
+        if hasattr(path, "write"):
+            return self._write_csv(path)
+        with open(path, "w", newline="") as fh:
+            self._write_csv(fh)
+
+    def _write_csv(self, fh) -> None:
         n = self.x0.shape[1] if self.x0.ndim == 2 else 0
         head = (["par"] + list(self.par_names) + [f"x0_{i}" for i in range(n)]
                 + [f"xmax_{i}" for i in range(n)] + [f"xmin_{i}" for i in range(n)]
                 + ["stable", "n_unstable"] + [f"mult_re_{i}" for i in range(n)]
                 + [f"mult_im_{i}" for i in range(n)])
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(head)
-            for k in range(len(self)):
-                w.writerow([repr(float(self.par[k]))] + [repr(float(v)) for v in self.params[k]]
-                           + [repr(float(v)) for v in self.x0[k]]
-                           + [repr(float(v)) for v in self.xmax[k]]
-                           + [repr(float(v)) for v in self.xmin[k]]
-                           + [int(self.stable[k]), int(self.n_unstable[k])]
-                           + [repr(float(v)) for v in self.multipliers[k].real]
-                           + [repr(float(v)) for v in self.multipliers[k].imag])
+        w = csv.writer(fh)
+        w.writerow(head)
+        for k in range(len(self)):
+            w.writerow([repr(float(self.par[k]))] + [repr(float(v)) for v in self.params[k]]
+                       + [repr(float(v)) for v in self.x0[k]]
+                       + [repr(float(v)) for v in self.xmax[k]]
+                       + [repr(float(v)) for v in self.xmin[k]]
+                       + [int(self.stable[k]), int(self.n_unstable[k])]
+                       + [repr(float(v)) for v in self.multipliers[k].real]
+                       + [repr(float(v)) for v in self.multipliers[k].imag])

@@ -7,11 +7,17 @@
 * Exit codes (gyroval.rom.errors): 0 result (pull-in, not converged included), 1 numerical
   failure or regression, 2 usage error, 130 interrupted. A usage error or a numerical failure
   is one line on stderr; any other exception is a bug and keeps its traceback.
+* A file that cannot be written or read for a reason of the file system is one line naming
+  the file: a path the user gave that cannot be used (:data:`PATH_ERRNOS`: too long, no
+  permission, read-only file system) is a usage error (2); a full disk or quota
+  (:data:`SPACE_ERRNOS`) a failure of the run (1). Every output is written atomically
+  (validation.tasks.task.atomic_write_bytes), so nothing half-written is left.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import sys
 import traceback
@@ -25,6 +31,22 @@ from gyroval.rom.errors import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_USAGE, Numer
 #: fem/ raise it for solver failures), numpy's singular matrices, an integrator failing
 #: (FloatingPointError). A plain RuntimeError is a bug and keeps its traceback.
 NUMERICAL = (NumericalFailure, np.linalg.LinAlgError, FloatingPointError)
+
+#: file-system errors of a path the user gave: a usage error (exit 2)
+PATH_ERRNOS = frozenset({errno.ENAMETOOLONG, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR, errno.EISDIR,
+                         errno.ELOOP})
+#: the file system ran out of room (disk, quota, file-size limit): the run failed (exit 1)
+SPACE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
+def file_system_error(exc: OSError) -> tuple[int, str] | None:
+    """(exit code, one line) for a file-system OSError of PATH_ERRNOS or SPACE_ERRNOS, else None."""
+    if exc.errno not in PATH_ERRNOS | SPACE_ERRNOS:
+        return None
+    name = errno.errorcode.get(exc.errno, str(exc.errno))
+    where = f"{exc.filename}: " if exc.filename else ""
+    code = EXIT_USAGE if exc.errno in PATH_ERRNOS else EXIT_FAILURE
+    return code, f"{'error' if code == EXIT_USAGE else 'cannot write'}: {where}{exc.strerror or name} ({name})"
 
 
 @contextlib.contextmanager
@@ -79,6 +101,13 @@ def run(command: str, func: Callable[[], None], outputs: list[str]) -> int:
         code = EXIT_FAILURE
     except SystemExit as exc:  # a command's own exit status (regress: 1 when worse)
         code = int(exc.code or 0)
+    except OSError as exc:
+        known = file_system_error(exc)
+        if known is None:
+            raise
+        code, line = known
+        print(f"gyroval {command}: {line}", file=sys.stderr)
+        return code
     try:
         for text in outputs:
             sys.stdout.write(text)

@@ -4,13 +4,16 @@
 from __future__ import annotations
 
 import argparse
-import json
+import csv
+import io
 from dataclasses import asdict
+from pathlib import Path
 
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import (
     add_device_options, add_json_option, check_range, device_params, emit, progress_note)
 from gyroval.validation.cli.inputs import CliError
+from gyroval.validation.tasks.task import atomic_write_json, atomic_write_text, save_figure
 
 NAME = "converge"
 HELP = "beam-element convergence study of the exudyn model vs exact values"
@@ -33,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> None:
     from gyroval.validation.ranges import ELEMENTS
 
-    from gyroval.fem.convergence import FORMULATIONS, rates, run_study, write_outputs  # exudyn loads here
+    from gyroval.fem.convergence import FORMULATIONS, rates, run_study  # exudyn loads here
 
     unused = [opt for opt, v in (("--vdc", args.vdc), ("--vdc-drive", args.vdc_drive), ("--vac", args.vac),
                                  ("--omega", args.omega), ("--q", args.q))
@@ -79,7 +82,7 @@ def _converge_nonlinear(args, params, elements: list[int], out, lines: list[str]
     progress_note(args, f"FEM fold continuations and peak orbits at v_ac = {vac:g} V on {len(elements)} meshes")
     rows = fold_study(params, vac, tuple(elements))
     res = {"v_ac_v": vac, "rows": [asdict(r) for r in rows], "rates": fold_rates(rows)}
-    (out / "convergence_nonlinear.json").write_text(json.dumps(res, indent=1))
+    atomic_write_json(out / "convergence_nonlinear.json", res)
     lines.append(f"{'elements':>8} {'fold1 (Hz)':>14} {'fold2 (Hz)':>14} {'peak drive amp':>15}")
     lines += [f"{r.n_elements:>8} {_nz(r.fold1_hz, '.4f'):>14} {_nz(r.fold2_hz, '.4f'):>14} "
               f"{_nz(r.peak_drive_amplitude, '.6f'):>15}" for r in rows]
@@ -89,3 +92,37 @@ def _converge_nonlinear(args, params, elements: list[int], out, lines: list[str]
 
 def _nz(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
+
+
+def write_outputs(rows, out: Path) -> dict[str, Path]:
+    """convergence.csv, convergence.json (rows + rates; a non-finite number is null) and
+    convergence.png (log-log errors against element length), each written atomically."""
+    from gyroval.fem.convergence import rates
+
+    paths = {"csv": out / "convergence.csv", "json": out / "convergence.json", "png": out / "convergence.png"}
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(asdict(rows[0]).keys()), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(asdict(r))
+    atomic_write_text(paths["csv"], buf.getvalue())
+    atomic_write_json(paths["json"], {"rows": [asdict(r) for r in rows], "rates": rates(rows)}, indent=2)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for form in sorted({r.formulation for r in rows}):
+        rs = [r for r in rows if r.formulation == form]
+        h = [r.h_m * 1e6 for r in rs]
+        axes[0].loglog(h, [max(abs(r.sense_rel_error), 1e-16) for r in rs], "o-", label=form)
+        axes[1].loglog(h, [max(abs(r.static_y_rel_error), 1e-16) for r in rs], "o-", label=form)
+    for ax, title in zip(axes, ("first sense frequency", "static CoM deflection (y)")):
+        ax.set_xlabel("element length h (um)")
+        ax.set_ylabel("|relative error| vs exact Euler-Bernoulli")
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    save_figure(fig, paths["png"], dpi=120)
+    plt.close(fig)
+    return paths

@@ -53,10 +53,16 @@ def command(args: argparse.Namespace) -> tuple[dict, str]:
     from gyroval.validation.tasks.executors import dask_executor
 
     params = _device(args)
+    if params.quality_factor < checks.MIN_QUALITY_FACTOR:
+        name = "--q" if args.q is not None else f"quality_factor in '{args.params}'"
+        raise CliError(f"{name} = {params.quality_factor!r}: out of range, allowed [{checks.MIN_QUALITY_FACTOR:g}, inf) "
+                       f"(underdamped first modes)")
     check_range(WORKERS, args.workers, "--workers")
     v_pi = rom_pullin_voltage_v(params)
     for v in args.vdc or []:
         checks.check_voltage(v, "--vdc", v_pi)
+    checks.check_distinct_names(list(args.vdc or []), "--vdc")
+    checks.check_distinct_names(list(args.omega or []), "--omega")
     checks.check_vac_list(args.vac, params)
     for om in args.omega or []:
         lim = checks.spin_limit_rad_s(params)
@@ -65,7 +71,7 @@ def command(args: argparse.Namespace) -> tuple[dict, str]:
     settings = default_settings(params, vdcs=args.vdc, vacs=args.vac, omegas=args.omega, modes=args.modes,
                                 tolerance=args.tolerance, elements=args.elements)
     out = checks.check_out_dir(args.out)
-    executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
+    executor = None if args.scheduler is None else checks.scheduler_executor(args.scheduler, dask_executor)
     checks.make_out_dir(out)
     doc = run_envelope(params, settings, out, workers=args.workers, executor=executor, progress=not args.json)
     return doc, "\n".join(summary_lines(doc))

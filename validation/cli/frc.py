@@ -4,6 +4,7 @@ frequency_response), with stability and special points; frc.json, CSV tables and
 from __future__ import annotations
 
 import argparse
+import io
 import json
 
 from gyroval.validation.cli import inputs as checks
@@ -50,7 +51,9 @@ def run(args: argparse.Namespace) -> None:
         if reference is not None:
             rom_curves.append(reference.frequency_response(op, opts).to_dict())
         elif curve.branch is not None:  # None: no orbit reachable (stop_reason)
-            curve.branch.to_csv(out / f"frc_vac{vac:g}_branch.csv")
+            buf = io.StringIO()
+            curve.branch.to_csv(buf)
+            atomic_write_text(out / f"frc_vac{vac:g}_branch.csv", buf.getvalue())
         curves.append(curve.to_dict())
         rows = ["freq_hz,p_max,p_min,q_max,q_min,stable"] + [
             f"{p.freq_hz!r},{p.p_max!r},{p.p_min!r},{p.q_max!r},{p.q_min!r},{int(p.stable)}" for p in curve.points]

@@ -42,6 +42,7 @@ def check_out_dir(path: str, option: str = "--out") -> Path:
     if not path or not path.strip():
         raise CliError(f"{option} {path!r}: give a directory name")
     out = Path(path)
+    check_name_lengths(out, option)
     if out.exists() and not out.is_dir():
         raise CliError(f"{option} {path}: exists and is not a directory")
     probe = out
@@ -57,6 +58,20 @@ def check_out_dir(path: str, option: str = "--out") -> Path:
     except OSError as exc:
         raise CliError(f"{option} {path}: cannot write under '{probe}' ({exc.strerror})") from None
     return out
+
+
+def check_name_lengths(path: Path, option: str) -> None:
+    """Every component of ``path`` within the file system's NAME_MAX, the whole within PATH_MAX."""
+    try:
+        name_max, path_max = os.pathconf("/", "PC_NAME_MAX"), os.pathconf("/", "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    for part in path.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise CliError(f"{option} {str(path)[:80]}...: the name {part[:40]}... is {len(os.fsencode(part))} bytes "
+                           f"long, allowed at most {name_max}")
+    if len(os.fsencode(str(path.absolute()))) >= path_max:
+        raise CliError(f"{option} {str(path)[:80]}...: the path is longer than {path_max - 1} bytes")
 
 
 def make_out_dir(out: Path, option: str = "--out") -> Path:
@@ -176,7 +191,21 @@ def check_vac_list(values: list[float] | None, params: DeviceParams) -> list[flo
     v_pi = rom_pullin_voltage_v(params)
     for v in values or []:
         check_voltage(v, "--vac", v_pi)
-    return list(values or [])
+    return check_distinct_names(list(values or []), "--vac")
+
+
+def check_distinct_names(values: list[float], option: str) -> list[float]:
+    """Repeated values of ``option`` that name files and metrics (``vac{v:g}``, 6 significant
+    digits) must give distinct names: two that share one would overwrite each other."""
+    seen: dict[str, float] = {}
+    for v in values:
+        name = f"{v:g}"
+        if name in seen:
+            raise CliError(f"{option} = {' '.join(repr(x) for x in values)}: {seen[name]!r} and {v!r} share the name "
+                           f"'{name}' of their files and metrics; give values that differ in 6 significant digits, "
+                           f"each once")
+        seen[name] = v
+    return values
 
 
 def check_frc_range(freq_min_hz: float | None, freq_max_hz: float | None, params: DeviceParams) -> None:
@@ -208,7 +237,10 @@ def device_source(params_file: str | None) -> str:
 
 def scheduler_executor(address: str, dask_executor):
     """The Dask executor at ``--scheduler``; a missing extra or an unreachable address is a usage
-    error (one line), not a numerical failure or a traceback."""
+    error (one line), not a numerical failure or a traceback; so is an empty address."""
+    if not address.strip():
+        raise CliError(f"--scheduler {address!r}: give a Dask scheduler address tcp://host:port (or drop the option "
+                       f"for the local pool)")
     try:
         return dask_executor(address)
     except UsageError:  # already one line naming --scheduler (gyroval.validation.tasks.dask_executor)

@@ -4,7 +4,7 @@ Every command takes ``--params FILE`` and the overrides ``--vdc --vdc-drive --va
 Inputs (ranges, files, output directories) are checked before any computation
 (validation.cli.inputs, ranges from validation.ranges); exit codes and the clean stdout are
 validation.cli.console's: 0 result, 1 numerical failure or regression, 2 usage error (one line),
-130 interrupted.
+130 interrupted (Ctrl-C, or SIGTERM: handled as Ctrl-C).
 
 Each command is one module of validation.cli with ``NAME``, ``HELP``, ``add_arguments(parser)``
 and ``run(args)``; :data:`COMMANDS` lists them in the order of ``gyroval --help``.
@@ -13,7 +13,10 @@ and ``run(args)``; :data:`COMMANDS` lists them in the order of ``gyroval --help`
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 
 from gyroval.rom.errors import EXIT_USAGE
 from gyroval.validation.cli import (
@@ -42,7 +45,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate_as_interrupt(main_pid: int):
+    """SIGTERM handler: in the command's own process a KeyboardInterrupt (the Ctrl-C path: one
+    line, exit 130, nothing the interrupt touched cached); in a forked worker the default action."""
+    def handler(signum, frame):
+        if os.getpid() != main_pid:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+    return handler
+
+
 def main(argv: list[str] | None = None) -> int:
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt(os.getpid()))
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from gyroval.rom.errors import NumericalFailure
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import (
     add_device_options, add_json_option, add_model_options, bias_keys, device_params, emit, model_of)
@@ -34,3 +35,6 @@ def run(args: argparse.Namespace) -> None:
                    f"p in [{res.p_min:.9g}, {res.p_max:.9g}], q in [{res.q_min:.9g}, {res.q_max:.9g}]\n"
                    f"|multipliers| {mu}: {'stable' if res.stable else 'unstable' if res.stable is False else '?'}"
                    + (f"\n{res.message}" if res.message else ""))
+    if d["outcome"] == "failed":   # a solver failure: exit 1, one line; the result stays on stdout
+        raise NumericalFailure(f"{d['model']} orbit at {res.freq_hz:g} Hz (start {d['start']}) failed: "
+                               f"{' '.join(str(res.message or 'no message').split())}")

@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import inputs as checks
+from gyroval.validation.cli.inputs import CliError
 from gyroval.validation.cli.common import add_device_options, add_json_option, check_range, device_params, emit
 from gyroval.validation.jsonutil import jsonable
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.tasks.task import atomic_write_text, save_figure
 
 NAME = 'rate'
 HELP = ("sense response against the rotation rate (continuation in Omega): scale factor, nonlinearity, "
@@ -52,6 +54,11 @@ def _run(args: argparse.Namespace, params: DeviceParams) -> tuple[dict, str]:
     check_range(ELEMENTS, args.elements, "--elements")
     if args.freq_hz is not None:
         checks.check_frequency(args.freq_hz, "--freq-hz", params)
+    lim = checks.spin_limit_rad_s(params)
+    for value, option in ((args.omega_max, "--omega-max"), (args.fit_max, "--fit-max")):
+        if value is not None and not (value >= sys.float_info.min and value < lim):
+            raise CliError(f"{option} = {value!r}: out of range, allowed (0, {lim:.6g}) rad/s (a positive rate below "
+                           f"the spin-softening limit {lim:.6g} rad/s)")
     options = RateOptions(omega_max_rad_s=args.omega_max, fit_max_rad_s=args.fit_max, freq_hz=args.freq_hz,
                           v_ac_v=params.v_ac_v)
     checks.make_out_dir(out)
@@ -120,6 +127,6 @@ def plot_rate(res, path: Path, fem: dict | None = None) -> Path:
     axp.set_ylabel("sense phase vs drive displacement, rad")
     axp.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

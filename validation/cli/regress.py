@@ -5,14 +5,13 @@ if worse; ``--create`` writes a baseline from a metrics file."""
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Callable
 
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import add_device_options, add_json_option, device_params, emit
 from gyroval.validation.cli.inputs import CliError
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.tasks.task import atomic_write_json
 
 NAME = "regress"
 HELP = "compare a run's metrics with a stored baseline; exit 1 if worse"
@@ -52,13 +51,14 @@ def _create(args: argparse.Namespace, load: Callable[[str, str], dict], check: C
     """--create: --baseline written from --metrics (its producer's check first) with default tolerances."""
     from gyroval.validation.baseline import make_baseline
 
+    checks.check_name_lengths(Path(args.baseline), "--baseline")
     if Path(args.baseline).is_dir():
         raise CliError(f"--baseline {args.baseline}: is a directory (--create writes a file)")
     checks.check_out_dir(str(Path(args.baseline).parent), "--baseline")
     doc = load(args.metrics, "--metrics")
     check(doc)
     base = make_baseline(doc)
-    atomic_write_text(Path(args.baseline), json.dumps(base, indent=1) + "\n")
+    atomic_write_json(Path(args.baseline), base)
     n = sum("tolerance" in m for m in base["metrics"].values())
     emit(args, {"baseline": args.baseline, "metrics_with_tolerance": n},
          f"wrote {what} {args.baseline} ({n} metrics with tolerances)")
@@ -102,6 +102,9 @@ def run(args: argparse.Namespace) -> None:
     from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
     _refuse_ignored_options(args)
+    for option, path in (("--metrics", args.metrics), ("--baseline", None if args.create else args.baseline)):
+        if path is not None:   # a regular file before anything reads it (a FIFO would block)
+            checks.check_input_file(path, option)
     if envelope_file.is_envelope_file(args.metrics if args.create else args.baseline):
         if args.create:
             _create(args, load_envelope_input, lambda doc: None, "envelope baseline")

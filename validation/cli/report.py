@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> None:
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)
-    executor = checks.scheduler_executor(args.scheduler, dask_executor) if args.scheduler else None
+    executor = None if args.scheduler is None else checks.scheduler_executor(args.scheduler, dask_executor)
     source = checks.device_source(args.params)
     modes = mode_counts(args.modes_list)
     metrics = Report(params, settings, Path(out), workers=args.workers, executor=executor,

@@ -13,7 +13,7 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import add_device_options, add_json_option, check_range, device_params, emit
 from gyroval.validation.jsonutil import jsonable
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.tasks.task import atomic_write_text, save_figure
 
 NAME = 'tune'
 HELP = ("mode matching by electrostatic tuning: both first frequencies against one electrode's bias, "
@@ -99,6 +99,6 @@ def plot_tune(res, path: Path) -> Path:
         a.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

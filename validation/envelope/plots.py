@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from gyroval.validation.tasks.task import save_figure
+
 HATCH = {"dynamic-pull-in": ("////", "tab:red"), "no-equilibrium": ("xx", "0.4"), "failed": ("..", "k")}
 
 
@@ -133,6 +135,6 @@ def _plot_smallest(doc: dict, omega: float, path: Path) -> Path:
 def _save(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_figure(fig, path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -20,6 +20,8 @@ def load_for_report(directory: str | None) -> dict | None:
     if directory is None:
         return None
     path = Path(directory) / "envelope.json"
+    if path.exists() and not path.is_file():   # a FIFO would block, a device never end
+        raise UsageError(f"--envelope {directory}: {path} is not a regular file")
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:

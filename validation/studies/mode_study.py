@@ -15,7 +15,6 @@ which a ROM-FEM difference says nothing about the ROM.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from gyroval.validation.models import model_for
 from gyroval.validation.ranges import ELEMENTS, MODES
 from gyroval.validation.report.run import Report
 from gyroval.validation.report.settings import ReportSettings
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.tasks.task import atomic_write_json, atomic_write_text, save_figure
 
 
 @dataclass(frozen=True)
@@ -143,7 +142,7 @@ def _save_error_plot(fig, ax, rows: list[dict], ylabel: str, path: Path, fontsiz
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=fontsize)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -152,7 +151,7 @@ def write_outputs(rows: list[dict], out: Path) -> dict[str, Path]:
 
     out = Path(out)
     paths = {"json": out / "mode_study.json", "csv": out / "mode_study.csv", "png": out / "mode_study.png"}
-    atomic_write_text(paths["json"], json.dumps({"rows": rows}, indent=1))
+    atomic_write_json(paths["json"], {"rows": rows})
     keys = list(rows[0])
     atomic_write_text(paths["csv"], "\n".join([",".join(keys)] + [",".join("" if r[k] is None else repr(r[k]) for k in keys)
                                                                 for r in rows]) + "\n")
@@ -225,6 +224,6 @@ def write_frc_outputs(metrics: dict, out: Path) -> dict[str, Path]:
     out = Path(out)
     paths = {"frc_json": out / "mode_frc.json", "frc_png": out / "mode_frc.png",
              "metrics": out / "report" / "metrics.json"}
-    atomic_write_text(paths["frc_json"], json.dumps({"rows": rows}, indent=1))
+    atomic_write_json(paths["frc_json"], {"rows": rows})
     plot_frc(rows, paths["frc_png"])
     return paths

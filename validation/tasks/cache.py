@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 import time
@@ -17,11 +18,12 @@ from gyroval.validation.tasks.task import (Task, _canonical, _json_default, _typ
 class TaskCache:
     """Directory of finished task results, one ``<key>.json`` per task.
 
-    An entry is ``{"key", "func", "inputs", "label", "code", "result"}``. :meth:`get` returns
-    a result only if the entry is readable JSON, belongs to the requested task (stored key =
-    file name = task key = the key recomputed from the stored func, inputs and code) and its
-    result is valid (:class:`ResultSpec`); otherwise it says why in one line on stderr and
-    returns None, so the task is recomputed.
+    An entry is ``{"key", "func", "inputs", "label", "code", "result", "checksum"}``. :meth:`get`
+    returns a result only if the entry is readable JSON, belongs to the requested task (stored
+    key = file name = task key = the key recomputed from the stored func, inputs and code), its
+    result is valid (:class:`ResultSpec`) and not a failure, and its checksum (SHA-256 of the
+    identity and the result together: :func:`entry_checksum`) verifies; otherwise it says why in
+    one line on stderr and returns None, so the task is recomputed. Failures are never stored.
     """
 
     def __init__(self, directory: str | Path):
@@ -75,15 +77,33 @@ class TaskCache:
         why = result_problem(task.func, entry["result"])
         if why is None and entry["result"].get("transient"):
             why = "holds a transient failure"
-        return (f"holds an invalid result ({why})", None) if why else (None, entry["result"])
+        if why:
+            return f"holds an invalid result ({why})", None
+        if entry["result"]["outcome"] == "failed":
+            return f"holds a failure ({entry['result'].get('error', 'no message')})", None
+        if entry.get("checksum") != entry_checksum(entry):
+            why = "has no checksum" if "checksum" not in entry else "does not match its checksum (edited)"
+            return why, None
+        return None, entry["result"]
 
     def put(self, task: Task, result: dict) -> None:
-        """Store ``result`` atomically; a transient failure (``"transient": true``) is not stored."""
-        if result.get("transient"):
+        """Store ``result`` atomically with its checksum; a failure (``outcome`` "failed",
+        transient or not) is not stored, so the next run computes it again."""
+        if result.get("outcome") == "failed" or result.get("transient"):
             return
         p = self.path(task)
         if p.is_dir():  # a directory in the entry's place: moved aside, never deleted
             p.rename(p.with_name(f"{p.name}.invalid-{time.time_ns()}"))
-        atomic_write_text(p, json.dumps(
+        entry = json.loads(json.dumps(
             {"key": task.key, "func": task.func, "inputs": task.inputs, "label": task.label,
-             "code": code_version(), "result": result}, default=_json_default, indent=1))
+             "code": code_version(), "result": result}, default=_json_default, allow_nan=False))
+        atomic_write_text(p, json.dumps({**entry, "checksum": entry_checksum(entry)}, indent=1, allow_nan=False))
+
+
+#: the fields an entry's checksum covers: its identity and its result
+CHECKSUM_FIELDS = ("key", "func", "inputs", "code", "result")
+
+
+def entry_checksum(entry: dict) -> str:
+    """SHA-256 (hex) of the entry's identity and result, as canonical JSON (sorted keys)."""
+    return hashlib.sha256(_canonical({k: entry.get(k) for k in CHECKSUM_FIELDS}).encode()).hexdigest()

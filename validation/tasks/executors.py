@@ -166,8 +166,10 @@ SCHEDULER_TIMEOUT_S = 5.0
 def dask_executor(scheduler: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Executor:
     """A concurrent.futures executor on a Dask cluster at ``scheduler`` (``tcp://host:port``).
 
-    Needs the optional extra ``dask`` (``pip install 'gyroval[dask]'``). An address that
-    cannot be parsed or reached within ``timeout_s`` is a :class:`UsageError` naming it.
+    Needs the optional extra ``dask`` (``pip install 'gyroval[dask]'``). Before a Client is made
+    the address is probed (:func:`_probe_scheduler`: a TCP connection, then Dask's ``identity``
+    call, each within ``timeout_s``): an address that cannot be parsed or reached, or a server
+    there that is not a Dask scheduler (an HTTP server), is a :class:`UsageError` naming it.
     """
     try:
         from dask.distributed import Client
@@ -177,15 +179,43 @@ def dask_executor(scheduler: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Exe
                          "(pip install 'gyroval[dask]')") from None
     try:
         scheme, loc = parse_address(scheduler)
+        start = time.monotonic()   # the probes together within timeout_s
         if scheme in ("tcp", "tls"):  # probe first: a failed Client prints its own errors on exit
-
             host, port = parse_host_port(loc)
             socket.create_connection((host, port), timeout=timeout_s).close()
+        _probe_scheduler(scheduler, max(0.5, timeout_s - (time.monotonic() - start)))
         return Client(scheduler, timeout=timeout_s).get_executor()
+    except UsageError:
+        raise
     except (OSError, TimeoutError, ValueError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc) or type(exc).__name__
         raise UsageError(f"--scheduler {scheduler}: no Dask scheduler reachable there "
-                         f"(tcp://host:port; {why})") from None
+                         f"(tcp://host:port; {' '.join(why.split())})") from None
     except MemoryError:  # Dask read a garbage length prefix from a server that is not a scheduler
         raise UsageError(f"--scheduler {scheduler}: the server there does not speak the Dask protocol "
                          "(not a Dask scheduler)") from None
+
+
+def _probe_scheduler(scheduler: str, timeout_s: float) -> None:
+    """Dask's ``identity`` call on ``scheduler`` in a private event loop, ``timeout_s`` in all:
+    a server that does not answer it as a scheduler is a UsageError (a Client on it would wait
+    without end)."""
+    import asyncio
+
+    from distributed.core import rpc
+
+    async def identity():
+        async with rpc(scheduler, timeout=timeout_s) as r:
+            return await r.identity()
+
+    try:
+        info = asyncio.run(asyncio.wait_for(identity(), timeout_s))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise UsageError(f"--scheduler {scheduler}: no answer to Dask's handshake within {timeout_s:g} s "
+                         f"(not a Dask scheduler?)") from None
+    except (OSError, EOFError, ValueError, TypeError, KeyError, MemoryError) as exc:
+        raise UsageError(f"--scheduler {scheduler}: the server there does not speak the Dask protocol "
+                         f"(not a Dask scheduler: {type(exc).__name__})") from None
+    if not isinstance(info, dict) or info.get("type") != "Scheduler":
+        kind = info.get("type") if isinstance(info, dict) else type(info).__name__
+        raise UsageError(f"--scheduler {scheduler}: the server there is a Dask {kind}, not a scheduler")
