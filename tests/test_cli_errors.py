@@ -29,8 +29,13 @@ def one_line(stderr: str) -> bool:
 
 # --- exit codes ------------------------------------------------------------------------------
 def test_numerical_failure_is_exit_1_one_line(monkeypatch, capsys):
-    # a singular linear solve inside the ROM: a numerical failure, not a usage error
+    # a singular linear solve inside the ROM: a numerical failure, not a usage error. The modules
+    # that bind linear_frequencies by name are imported first: imported during the patch they
+    # would keep the singular stand-in for the rest of the session
+    import gyroval.rom.frc  # noqa: F401
     import gyroval.rom.frequencies as freq
+    import gyroval.rom.rate  # noqa: F401
+    import gyroval.rom.tune  # noqa: F401
 
     def singular(*a, **k):
         np.linalg.solve(np.zeros((2, 2)), np.ones(2))
