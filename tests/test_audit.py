@@ -2,7 +2,7 @@
 a result (exit 0), a one-line usage error (exit 2), a numerical failure or a failed write
 (exit 1, one line) or an interrupt (exit 130, one line) — never a traceback, never a hang.
 
-Each case runs `gyroval` in a subprocess with a timeout (a hang fails the test). Write faults:
+Each case runs `gyroval` in a subprocess with a timeout (a hang fails the test), four at a time. Write faults:
 a full disk is the kernel's file-size limit (RLIMIT_FSIZE with SIGXFSZ ignored: writes fail with
 EFBIG, as on a full disk with ENOSPC), and ENOSPC, EACCES and EROFS are injected in process at
 the one write every output goes through (validation.tasks.task.atomic_write_bytes: a root user
@@ -23,6 +23,7 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -46,6 +47,7 @@ def _gyroval(argv: list[str], cwd: Path, timeout: float = 90, preexec=None) -> s
 
 def _assert_class(r: subprocess.CompletedProcess, code: int, says: str = "") -> None:
     err = r.stderr.strip().splitlines()
+    assert r.returncode is not None, f"hung: {r.args}"
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
     if code == REGRESSED:
         assert r.returncode == FAILURE and err == [] and says in r.stdout, (r.returncode, r.stdout, r.stderr)
@@ -170,10 +172,25 @@ CASES = {
 }
 
 
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
+    """Every case of CASES run once, four at a time (each waits mostly on its imports)."""
+    def one(name: str) -> subprocess.CompletedProcess:
+        tmp = tmp_path_factory.mktemp("case")
+        argv = CASES[name][0](tmp)
+        try:
+            return _gyroval(argv, tmp)
+        except subprocess.TimeoutExpired:
+            return subprocess.CompletedProcess(argv, None, "", "(hung: killed after the timeout)")
+
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        return dict(zip(CASES, pool.map(one, CASES)))
+
+
 @pytest.mark.parametrize("name", list(CASES))
-def test_case_ends_in_its_outcome_class(tmp_path, name):
-    argv, code, says = CASES[name]
-    _assert_class(_gyroval(argv(tmp_path), tmp_path), code, says)
+def test_case_ends_in_its_outcome_class(ran, name):
+    _, code, says = CASES[name]
+    _assert_class(ran[name], code, says)
 
 
 def _no_half_written(out: Path) -> None:
