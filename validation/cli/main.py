@@ -58,15 +58,22 @@ def _terminate_as_interrupt(main_pid: int):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+    """Run one command; SIGTERM is the Ctrl-C path while it runs (the previous handler is back
+    afterwards, for a caller that runs commands in its own process)."""
+    ours = threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    if ours:
         signal.signal(signal.SIGTERM, _terminate_as_interrupt(os.getpid()))
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse already printed its one-line usage error
-        return int(exc.code or 0)
-    args.outputs = []  # what the command prints on stdout, written after it (console.run)
-    return run_command(args.command, lambda: args.func(args), args.outputs)
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse already printed its one-line usage error
+            return int(exc.code or 0)
+        args.outputs = []  # what the command prints on stdout, written after it (console.run)
+        return run_command(args.command, lambda: args.func(args), args.outputs)
+    finally:
+        if ours:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":
