@@ -160,6 +160,8 @@ CASES = {
                    str(t / LONG)], USAGE, "allowed at most"),
     # --- ranges and devices
     "envelope --q 0.4": (lambda t: ["envelope", "--q", "0.4", "--out", str(t / "o")], USAGE, "--q"),
+    "simulate --omega 1e308": (lambda t: ["simulate", "--omega", "1e308", "--freq-hz", "34000"], USAGE,
+                               "--omega = 1e+308"),
     "rate --omega-max 1e9": (lambda t: ["rate", "--omega-max", "1e9", "--out", str(t / "o")], USAGE, "--omega-max"),
     "TOML beam_length_m = 1e300": (lambda t: ["modes", "--params", _write(t, "d.toml", "[device]\nbeam_length_m = "
                                                                                        "1e300\n")], USAGE,

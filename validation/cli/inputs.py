@@ -114,7 +114,7 @@ def spin_limit_rad_s(params: DeviceParams) -> float:
     """|Omega| at which spin softening cancels the lower mechanical stiffness (k - Omega^2 s = 0)."""
     from gyroval.rom.model import GyroscopeROM
 
-    rom = GyroscopeROM(params)
+    rom = GyroscopeROM(params.replace(omega_rad_s=0.0))   # the limit does not depend on Omega (no overflow at 1e308)
     c = rom.coeffs
     ratios = [k / s for k, s in ((c.k_p, c.s_p), (c.k_q, c.s_q)) if s > 0]
     return math.sqrt(min(ratios)) / rom.kappa_s if ratios else math.inf
