@@ -5,7 +5,7 @@ a result (exit 0), a one-line usage error (exit 2), a numerical failure or a fai
 Each case runs `gyroval` in a subprocess with a timeout (a hang fails the test), four at a time. Write faults:
 a full disk is the kernel's file-size limit (RLIMIT_FSIZE with SIGXFSZ ignored: writes fail with
 EFBIG, as on a full disk with ENOSPC), and ENOSPC, EACCES and EROFS are injected in process at
-the one write every output goes through (validation.tasks.task.atomic_write_bytes: a root user
+the one write every output goes through (validation.files.atomic_write_bytes: a root user
 writes into read-only directories, and mounting a small tmpfs needs root privileges CI lacks).
 """
 
@@ -222,11 +222,11 @@ def test_full_disk_is_one_line_exit_1_and_nothing_half_written(tmp_path, argv):
 def test_write_faults_are_one_line_with_the_documented_code(tmp_path, capsys, monkeypatch, err, code):
     """The fault at the one write of every output (after the temporary file is made): the command
     exits with docs/cli.md's code, names the file, and leaves no temporary file."""
-    from gyroval.validation.tasks import task
+    from gyroval.validation import files
 
     def fail(fd):
         raise OSError(err, os.strerror(err))
-    monkeypatch.setattr(task.os, "fsync", fail)
+    monkeypatch.setattr(files.os, "fsync", fail)
     out = tmp_path / "o"
     capsys.readouterr()
     assert main(["modes-study", "--no-fem", "--out", str(out)]) == code

@@ -33,8 +33,8 @@ EXUDYN_PACKAGES = ("gyroval.fem",)
 CLI = f"{PKG}.cli"
 
 #: the layers of validation/, top to bottom: a module imports only from its own layer or below
-LAYERS = (("cli",), ("studies",), ("report",), ("envelope",), ("baseline",), ("checks",), ("scoring",),
-          ("tasks",), ("models", "ranges"), ("jsonutil", "plots"), ("adapters",))
+LAYERS = (("cli", "baselines"), ("studies",), ("report",), ("envelope",), ("baseline",), ("checks",), ("scoring",),
+          ("tasks",), ("models", "ranges"), ("jsonutil", "plots", "files"), ("adapters",))
 
 
 def module_name(path: Path) -> str:

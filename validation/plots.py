@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gyroval.validation.tasks.task import save_figure  # noqa: E402
+from gyroval.validation.files import save_figure  # noqa: E402
 
 SPECIAL_STYLE = {"fold": ("D", "tab:red"), "period-doubling": ("s", "tab:purple"),
                  "neimark-sacker": ("^", "tab:green"), "branch-point": ("P", "tab:orange")}

@@ -16,6 +16,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from gyroval.validation.cli.main import main as gyroval
+
 HERE = Path(__file__).resolve().parent
 
 #: baseline file name -> (the producing gyroval command, the metrics file it writes under --out)
@@ -45,7 +47,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     args = p.parse_args(argv)
     work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix="gyroval-baselines-"))
-    from gyroval.validation.cli.main import main as gyroval
 
     for name in args.only or RECIPES:
         for argv_ in commands(name, work, args.workers):

@@ -11,7 +11,7 @@
   the file: a path the user gave that cannot be used (:data:`PATH_ERRNOS`: too long, no
   permission, read-only file system) is a usage error (2); a full disk or quota
   (:data:`SPACE_ERRNOS`) a failure of the run (1). Every output is written atomically
-  (validation.tasks.task.atomic_write_bytes), so nothing half-written is left.
+  (validation.files.atomic_write_bytes), so nothing half-written is left.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import (
     add_device_options, add_json_option, check_range, device_params, emit, progress_note)
 from gyroval.validation.cli.inputs import CliError
-from gyroval.validation.tasks.task import atomic_write_json, atomic_write_text, save_figure
+from gyroval.validation.files import atomic_write_json, atomic_write_text, save_figure
 
 NAME = "converge"
 HELP = "beam-element convergence study of the exudyn model vs exact values"

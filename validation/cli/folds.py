@@ -14,7 +14,7 @@ from gyroval.validation.cli.common import (
     progress_note, rom_of)
 from gyroval.validation.cli.inputs import CliError
 from gyroval.validation.jsonutil import jsonable
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.files import atomic_write_text
 
 NAME = "folds"
 HELP = "fold curves in (excitation frequency, v_ac): the bistable region"

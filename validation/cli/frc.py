@@ -12,7 +12,7 @@ from gyroval.validation.cli.common import (
     add_device_options, add_json_option, add_model_options, add_range_options, device_params, emit, frc_options,
     model_of)
 from gyroval.validation.jsonutil import jsonable
-from gyroval.validation.tasks.task import atomic_write_text
+from gyroval.validation.files import atomic_write_text
 
 NAME = "frc"
 HELP = "frequency-response curves with stability and special points (continuation)"

@@ -203,7 +203,7 @@ def check_distinct_names(values: list[float], option: str) -> list[float]:
         if name in seen:
             raise CliError(f"{option} = {' '.join(repr(x) for x in values)}: {seen[name]!r} and {v!r} share the name "
                            f"'{name}' of their files and metrics; give values that differ in 6 significant digits, "
-                           f"each once")
+                           f"each value at most once")
         seen[name] = v
     return values
 

@@ -11,7 +11,7 @@ from typing import Callable
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import add_device_options, add_json_option, device_params, emit
 from gyroval.validation.cli.inputs import CliError
-from gyroval.validation.tasks.task import atomic_write_json
+from gyroval.validation.files import atomic_write_json
 
 NAME = "regress"
 HELP = "compare a run's metrics with a stored baseline; exit 1 if worse"

@@ -13,7 +13,7 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import add_device_options, add_json_option, check_range, device_params, emit
 from gyroval.validation.jsonutil import jsonable
-from gyroval.validation.tasks.task import atomic_write_text, save_figure
+from gyroval.validation.files import atomic_write_text, save_figure
 
 NAME = 'tune'
 HELP = ("mode matching by electrostatic tuning: both first frequencies against one electrode's bias, "

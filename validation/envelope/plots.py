@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gyroval.validation.tasks.task import save_figure
+from gyroval.validation.files import save_figure
 
 HATCH = {"dynamic-pull-in": ("////", "tab:red"), "no-equilibrium": ("xx", "0.4"), "failed": ("..", "k")}
 

@@ -30,7 +30,7 @@ from gyroval.validation.models import model_for
 from gyroval.validation.ranges import ELEMENTS, MODES
 from gyroval.validation.report.run import Report
 from gyroval.validation.report.settings import ReportSettings
-from gyroval.validation.tasks.task import atomic_write_json, atomic_write_text, save_figure
+from gyroval.validation.files import atomic_write_json, atomic_write_text, save_figure
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ Dask client's (:func:`dask_executor`); finished results go to the cache as they 
 
 from __future__ import annotations
 
+import asyncio
 import ctypes
 import os
 import signal
@@ -200,8 +201,6 @@ def _probe_scheduler(scheduler: str, timeout_s: float) -> None:
     """Dask's ``identity`` call on ``scheduler`` in a private event loop, ``timeout_s`` in all:
     a server that does not answer it as a scheduler is a UsageError (a Client on it would wait
     without end)."""
-    import asyncio
-
     from distributed.core import rpc
 
     async def identity():

@@ -1,6 +1,5 @@
 """A task: a named top-level function (``"package.module:function"``) and its JSON inputs; its
-key (function, inputs, code version), the result check (:class:`ResultSpec`) and the atomic
-file write the cache and every output use."""
+key (function, inputs, code version) and the result check (:class:`ResultSpec`)."""
 
 from __future__ import annotations
 
@@ -10,12 +9,13 @@ import importlib
 import importlib.metadata
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
+
+# the one atomic write of every output, used by the cache (and re-exported for the writers)
+from gyroval.validation.files import atomic_write_bytes, atomic_write_json, atomic_write_text, save_figure  # noqa: F401
 
 
 @dataclass(frozen=True)
@@ -62,57 +62,6 @@ def code_version() -> str:
         except importlib.metadata.PackageNotFoundError:
             h.update(f"{dist} absent".encode())
     return h.hexdigest()[:16]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see either the old file or the whole new one."""
-    atomic_write_bytes(path, text.encode())
-
-
-def atomic_write_json(path: Path, obj: Any, indent: int = 1) -> None:
-    """``obj`` as JSON (numpy values to Python, NaN and inf to null: never a bare ``NaN``), atomically."""
-    from gyroval.validation.jsonutil import jsonable
-
-    atomic_write_text(path, json.dumps(jsonable(obj), indent=indent, allow_nan=False))
-
-
-def save_figure(fig, path: Path, **savefig_kw) -> Path:
-    """A matplotlib figure rendered in memory (format from the suffix) and written atomically."""
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", **savefig_kw)
-    atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Every output's one write: a temporary file in the target's directory, flushed and synced,
-    then ``os.replace``; on any error (ENOSPC, EFBIG, EACCES, ...) the temporary file is removed
-    and the error raised with ``filename`` = ``path``, so nothing half-written is left."""
-    path = Path(path)
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:200]}.", suffix=".tmp")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp's 0600 would make results private to this user
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-        if exc.filename is None or exc.filename == tmp:
-            exc.filename = str(path)
-        raise
-    except BaseException:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 @dataclass(frozen=True)
