@@ -1,6 +1,5 @@
 """A task: a named top-level function (``"package.module:function"``) and its JSON inputs; its
-key (function, inputs, code version), the result check (:class:`ResultSpec`) and the atomic
-file write the cache and every output use."""
+key (function, inputs, code version) and the result check (:class:`ResultSpec`)."""
 
 from __future__ import annotations
 
@@ -10,12 +9,13 @@ import importlib
 import importlib.metadata
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
+
+# the one atomic write of every output, used by the cache (and re-exported for the writers)
+from gyroval.validation.files import atomic_write_bytes, atomic_write_json, atomic_write_text, save_figure  # noqa: F401
 
 
 @dataclass(frozen=True)
@@ -62,25 +62,6 @@ def code_version() -> str:
         except importlib.metadata.PackageNotFoundError:
             h.update(f"{dist} absent".encode())
     return h.hexdigest()[:16]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see either the old file or the whole new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)  # mkstemp's 0600 would make results private to this user
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 @dataclass(frozen=True)
