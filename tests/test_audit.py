@@ -177,8 +177,10 @@ CASES = {
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     """Every case of CASES run once, four at a time (each waits mostly on its imports)."""
+    tmps = {name: tmp_path_factory.mktemp("case") for name in CASES}   # mktemp is not thread-safe
+
     def one(name: str) -> subprocess.CompletedProcess:
-        tmp = tmp_path_factory.mktemp("case")
+        tmp = tmps[name]
         argv = CASES[name][0](tmp)
         try:
             return _gyroval(argv, tmp)
