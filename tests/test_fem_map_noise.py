@@ -66,6 +66,8 @@ def test_fem_orbit_task_restarts_on_the_full_newton_map(start):
     k = rom.kappa_s
     r = fem_orbit(p.to_dict(), F_HZ, VAC, 2, [x[0], x[1], x[2] / k, x[3] / k], 300, 1e-8, 60)
     assert r["outcome"] == "converged" and r["residual"] <= 1e-8, r
+    # the periods spent, by purpose: the Newton iterations plus the multipliers make up the total
+    assert r["periods"] == r["newton_periods"] + r["multiplier_periods"] and r["other_periods"] == 0, r
     from gyroval.rom.continuation import Shooting
     from gyroval.rom.frc import gyroscope_problem
     problem, par = gyroscope_problem(rom), rom.par(F_HZ, VAC)

@@ -18,7 +18,7 @@ def _sh_blocks():
 
 def test_ci_runs_the_readme_test_command():
     test_cmd = _sh_blocks()[1].strip()
-    assert test_cmd == "pip install '.[test]' && pytest"
+    assert test_cmd == "pip install '.[test]' && pytest -n 2"
     assert test_cmd in (ROOT / ".ci" / "run").read_text()
 
 

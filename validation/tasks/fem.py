@@ -122,7 +122,9 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
     on the one-period map with the full-Newton finish, fem.orbit; docs/fem-model.md), started
     from ``initial`` = a ROM orbit (p, q, dp/dt, dq/dt in 1/s) mapped onto the beam, with its 6
     dominant Floquet multipliers. Outcomes: "converged", "not-converged" (residual given),
-    "pull-in", "failed" (error given). Extrema / g."""
+    "pull-in", "failed" (error given). Extrema / g. One-period integrations: ``periods`` =
+    ``newton_periods`` + ``multiplier_periods`` (checking and refining the multipliers), and
+    ``other_periods`` besides them (e.g. an end state)."""
 
     from gyroval.fem import RomState
 
@@ -135,6 +137,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
            "residual": _finite(res.residual), "multipliers": mu,
            "mu_max": float(np.max(np.abs(res.multipliers))) if mu else None,
            "periods": int(res.periods_integrated), "newton_periods": int(res.newton_periods),
+           "multiplier_periods": int(res.multiplier_periods), "other_periods": int(res.other_periods),
            "full_newton": res.full_newton,
            "newton_steps": int(res.newton_steps), "message": res.message, "wall_s": res.wall_s}
     if outcome == "failed":
