@@ -58,6 +58,15 @@ class Trigger:
         return user_function
 
 
+@pytest.fixture(autouse=True)
+def python_sigint_handler():
+    """Python's own SIGINT handler (KeyboardInterrupt) during each test, whatever the process had
+    (a pytest-xdist worker, or a test before, may leave SIG_IGN), restored afterwards."""
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, saved)
+
+
 @pytest.fixture
 def trigger(monkeypatch):
     t = Trigger()

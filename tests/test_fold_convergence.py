@@ -29,8 +29,9 @@ def test_rates_recover_a_known_power_law():
     assert rt["fold1_hz"]["reference_elements"] == 16
 
 
+@pytest.mark.slow
 def test_peak_drive_amplitude_on_2_and_4_elements_against_the_rom():
-    """Peak drive amplitude at 1 V, 300 steps per period (common to both meshes). Against the
+    """Slow (FEM continuations on two meshes: a mesh study). Peak drive amplitude at 1 V, 300 steps per period (common to both meshes). Against the
     ROM's peak: FEM-ROM differences of orbit extrema are 1e-4 .. 1e-3 of the amplitude (report,
     docs/validation.md): tolerance 2e-3 relative. 2 vs 4 elements: the 2-element mesh error of
     the first frequency is 2e-5 and the amplitude is taken at equal detuning, so the meshes

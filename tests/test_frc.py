@@ -88,8 +88,10 @@ def test_two_discretisations_agree_on_folds(curve_1v):
         np.testing.assert_allclose(folds[0].xmin[:2], sp.xmin[:2], atol=1e-8)
 
 
+@pytest.mark.slow
 def test_both_stable_branches_against_brute_force_integration(curve_1v):
-    """Inside the bistable band, long ROM integrations reproduce both stable orbits of the branch
+    """Slow (long ROM integrations; the continuation itself is checked against shooting in the
+    default tests of this file). Inside the bistable band, long ROM integrations reproduce both stable orbits of the branch
     (<= 1e-6): the lower one from the linear response, the upper one by stepping down
     from 34700 Hz, just above the band where only the upper orbit exists."""
     br = curve_1v.branch

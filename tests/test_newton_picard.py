@@ -65,8 +65,10 @@ def test_duffing_folds_through_the_picard_complement():
         assert abs(np.max(np.abs(sp.multipliers)) - 1.0) < 1e-4   # a multiplier +1 at a fold
 
 
+@pytest.mark.slow
 def test_coupled_corrector_against_the_1998_scheme_on_duffing():
-    """The Duffing map above with the 1998 corrector (coupled=False: Q M V neglected, every
+    """Slow (a second continuation with the non-default corrector; the default one is checked
+    against collocation by test_duffing_folds_through_the_picard_complement). The Duffing map above with the 1998 corrector (coupled=False: Q M V neglected, every
     step linearised at its predictor): the same folds to 1e-5 in omega (both are within 1e-5 of
     collocation's; they differ by 3e-6 at the large-amplitude fold, measured: the Rayleigh-Ritz
     S that defines the fold test depends on the subspace's path, which differs with the

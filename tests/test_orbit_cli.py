@@ -53,7 +53,10 @@ def test_orbit_usage_errors(capsys):
     assert "--freq-hz" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_rom_orbit_modes_three_equals_its_transient(capsys):
+    """Slow (a long 3-mode ROM transient): the CLI's 3-mode ROM orbit is the orbit a plain
+    transient of the same ROM settles on; the single-mode orbit commands stay in the default run."""
     # --modes 3: the 3-mode ROM's orbit, echoed; 34.7 kHz is above the 1 V bistable band (one
     # orbit), so a plain transient of the same ROM must settle on it: extrema to 1e-7 relative
     # (the transient's steady tolerance; measured 5e-9)

@@ -159,7 +159,10 @@ def test_regress_cli_exit_codes(tmp_path):
     assert r.returncode == 1 and f"WORSE {key}" in r.stdout
 
 
+@pytest.mark.slow
 def test_mini_report_with_sweeps(tmp_path):
+    """Slow (stepwise FEM and ROM sweeps; --sweep is off by default): the report's --sweep glue
+    end to end, its jumps bounded by the ROM folds."""
     # the --sweep glue end to end on a miniature (2 elements, 100 steps per period, 10 Hz grid,
     # bisection to 5 Hz, <= 3 x 150 periods per step): files, metrics and one physical bound.
     # A stepwise sweep cannot jump before the branch it rides ends: the ROM's up jump lies at
