@@ -88,3 +88,23 @@ def test_a_looser_tolerance_moves_the_verdict(quick):
     v = build_verdict(base, ref["linear"], ref["static"], ref["mesh"], frc, 5e-3)
     assert all(r["status"] == "within" for r in v["rows"]), [r for r in v["rows"] if r["status"] != "within"]
     assert v["limit"].startswith("All within tolerance; the largest error relative to it:")
+
+
+def test_model_form_sentence_quotes_the_solid_section_and_judges_against_the_tolerance():
+    """The verdict's model-form sentence reads the solid section's metrics: the worst |ROM - solid|
+    per quantity (frequencies: worst of sense and drive), the beam's part beside it, outside when
+    it exceeds the tolerance; no solid metrics, no sentence (a report run with --no-solid)."""
+    from gyroval.validation.report.verdict import model_form_sentence
+
+    def v(x):
+        return {"kind": "error", "value": x}
+
+    m = {"solid.sense_hz.omega0_vdc0.rom_vs_solid": v(-2.6e-4), "solid.drive_hz.omega0_vdc0.rom_vs_solid": v(-3.1e-4),
+         "solid.sense_hz.omega0_vdc0.model_form": v(-2.5e-4), "solid.pullin.rom_vs_solid": v(1.9e-3),
+         "solid.frc.max_rel_err.rom_vs_solid.vac1": v(None), "solid.mesh_freq_rel_error": {"kind": "value", "value": 9e-5}}
+    s = model_form_sentence(m, 1e-3)
+    assert "first frequencies -3.1e-04 (beam model -2.5e-04)" in s
+    assert "pull-in +1.9e-03" in s and "FRC" not in s            # a missing value is left out, not scored
+    assert s.endswith("outside the tolerance in pull-in.") and "mesh error 9e-05" in s
+    assert model_form_sentence(m, 3e-3).endswith(": within the tolerance.")
+    assert model_form_sentence({"frc.x": v(1.0)}, 1e-3) is None

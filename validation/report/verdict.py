@@ -243,7 +243,46 @@ def build_verdict(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, t
         r.pop("key", None)
         r.setdefault("wider_error", None)
         r.setdefault("wider_modes", None)
-    return {"tolerance": tolerance, "modes": n, "rows": rows, "limit": limit_sentence(rows, n, tolerance)}
+    return {"tolerance": tolerance, "modes": n, "rows": rows, "limit": limit_sentence(rows, n, tolerance),
+            "model_form": model_form_sentence(metrics.get("metrics", {}), tolerance)}
+
+
+#: the model-form section's metrics the verdict quotes (validation.report.solid): the ROM's error
+#: against the 3D solid, the beam's (model form) and the calibrated ROM's
+_SOLID_ROWS = (("first frequencies", ("solid.sense_hz.omega0_vdc0", "solid.drive_hz.omega0_vdc0")),
+               ("pull-in", ("solid.pullin",)),
+               ("1 V FRC extrema (equal frequency, of the orbit scale)", ("solid.frc.max_rel_err",)))
+
+
+def _solid_value(m: dict, stem: str, pair: str) -> float | None:
+    key = f"{stem}.{pair}" if not stem.startswith("solid.frc.") else f"{stem}.{pair}.vac1"
+    v = (m.get(key) or {}).get("value")
+    return v if isinstance(v, (int, float)) and math.isfinite(v) else None
+
+
+def model_form_sentence(m: dict, tolerance: float) -> str | None:
+    """One sentence on the ROM against the device as a 3D solid (the model-form section's
+    ``solid.*`` metrics; None without them): per quantity the worst |ROM - solid| and the beam's
+    own part of it (model form), against ``tolerance``, beside the solid's mesh error."""
+    if not any(k.startswith("solid.") for k in m):
+        return None
+    parts, outside = [], []
+    for name, stems in _SOLID_ROWS:
+        rom = [v for st in stems if (v := _solid_value(m, st, "rom_vs_solid")) is not None]
+        beam = [v for st in stems if (v := _solid_value(m, st, "model_form")) is not None]
+        if not rom:
+            continue
+        worst = max(rom, key=abs)
+        text = f"{name} {worst:+.1e}" + (f" (beam model {max(beam, key=abs):+.1e})" if beam else "")
+        parts.append(text)
+        if abs(worst) > tolerance:
+            outside.append(name)
+    if not parts:
+        return None
+    mesh = (m.get("solid.mesh_freq_rel_error") or {}).get("value")
+    verdict = (f"outside the tolerance in {', '.join(outside)}" if outside else "within the tolerance")
+    return (f"Against the device as a 3D solid (model form, section \"Model form\"; the solid's own mesh error "
+            f"{fmt(mesh, '.0e')}): ROM - solid {'; '.join(parts)}: {verdict}.")
 
 
 def error_source(row: dict) -> tuple[str, float]:
@@ -298,7 +337,7 @@ def render_verdict(verdict: dict) -> list[str]:
          f"**{'Within' if within else 'Not within'} tolerance {tol:g}** (relative, `--tolerance`): "
          f"{counts['within']} of {len(rows)} quantities within"
          + "".join(f", {counts[s]} {s}" for s in ("outside", "undecided", "missing") if counts[s]) + ". "
-         + verdict["limit"], "",
+         + verdict["limit"] + (" " + verdict["model_form"] if verdict.get("model_form") else ""), "",
          "| quantity | where | ROM error | FEM residual | tolerance | verdict |",
          "|---|---|---:|---:|---:|---|"]
     for r in rows:
@@ -319,6 +358,8 @@ def verdict_text(verdict: dict) -> str:
         out.append(f"  {r['status']:<9} {r['quantity']:<{w}}  {fmt(r['rom_error'], '+.2e'):>10}  "
                    f"(FEM {r['residual_source']} {fmt(r['fem_residual'], '.1e')})  {r['where']}")
     out.append("  " + verdict["limit"].replace("**", ""))
+    if verdict.get("model_form"):
+        out.append("  " + verdict["model_form"])
     return "\n".join(out)
 
 
