@@ -118,7 +118,7 @@ def test_readme_model_form_paragraph_is_the_shipped_default_report():
         "solid.frc.max_rel_err.rom_vs_solid.vac1": "6.2e-2",
         "solid.frc.max_multiplier_diff.rom_vs_solid.vac1": "5.7e-3",
         "solid.frc.max_rel_err.calibrated_vs_solid.vac1": "2.0e-3",
-        "solid.frc.max_multiplier_diff.calibrated_vs_solid.vac1": "5.5e-4",
+        "solid.frc.max_multiplier_diff.calibrated_vs_solid.vac1": "5.6e-4",
         "solid.pullin.calibrated_vs_solid": "1.5e-3",
     }
     for key, text in quoted.items():
