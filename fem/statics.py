@@ -167,7 +167,11 @@ class PullinResult:
         return "" if self.has_pullin else f"no pull-in below {self.search_bound_v:g} V"
 
 
-def static_pullin(device: Device, n_elements: int = 8, rtol: float = 1e-5,
+#: relative width of the pull-in bisection's final bracket (static_pullin's default rtol)
+PULLIN_RTOL = 1e-5
+
+
+def static_pullin(device: Device, n_elements: int = 8, rtol: float = PULLIN_RTOL,
                   v_start_v: float = 5.0, max_v: float = 1e6) -> PullinResult:
     """Bisection on V_DC (one bias on both electrodes) for the end of the stable static
     branch (relative width ``rtol``).

@@ -77,16 +77,24 @@ ALLOWED = {
     ("gyroval.fem.orbit", "ORBIT_MAX_PERIODS"): _TYPES,
     ("gyroval.fem.orbit", "RomOrbitFinder"): "ROM orbits on its FRC (continuation) as the FEM orbits' starts",
     **{("gyroval.fem.convergence", n): "the mesh study: many meshes and formulations, not one model's analysis"
-       for n in ("FORMULATIONS", "rates", "run_study", "write_outputs")},
+       for n in ("FORMULATIONS", "rates", "run_study")},
     ("gyroval.fem.fold_convergence", "fold_rates"): "the FEM fold's mesh study (continuation over meshes)",
     ("gyroval.fem.fold_convergence", "fold_study"): "the FEM fold's mesh study (continuation over meshes)",
     ("gyroval.fem.frc", "fem_fold"): "the FEM's fold continuation (Newton-Picard), not a protocol analysis",
     ("gyroval.fem.frc", "fem_frequency_response"): "the FEM's FRC continuation, not a protocol analysis",
     ("gyroval.fem.frc", "rom_fold_starts"): "the fold continuation's ROM starts",
+    ("gyroval.fem.statics", "PULLIN_RTOL"): _TYPES,
+    ("gyroval.rom.continuation.newton_krylov", "RITZ_TOL"): _TYPES,
+    ("gyroval.fem.solid", "_ngsolve"): "the optional extra's presence check (a one-line error naming it)",
+    ("gyroval.fem.solid.basis_cache", "default_cache_dir"): "the basis cache's default folder (a path)",
+    ("gyroval.fem.solid.settings", "SolidSettings"): _TYPES,
+    ("gyroval.rom.calibration", "Calibration"): _TYPES,
+    ("gyroval.rom.calibration", "calibrated_rom"): "the solid-calibrated ROM's parameters (rom.calibration: a fit "
+                                                   "to a reference's frequencies); its analyses run through the protocol",
 }
 
 #: not through the protocol yet, and why (each entry is a known gap, reported, not a reason)
-PENDING: dict = {}  # every analysis of validation/ goes through the protocol (tune_check since session 5)
+PENDING: dict = {}  # every analysis of validation/ goes through the protocol
 
 
 def imports_of(source: str) -> list[tuple[str, str]]:

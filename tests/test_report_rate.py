@@ -80,8 +80,10 @@ def test_report_cli_passes_rate_to_the_settings(tmp_path, monkeypatch, capsys):
 
     seen = []
 
-    def fake_run(self):
+    def fake_run(self):   # a report writes verdict.json, which the CLI prints
         seen.append(self.settings)
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "verdict.json").write_text('{"tolerance": 0.001, "rows": [], "limit": ""}')
         return {"metrics": {"cost.total_s": {"value": 0.0}}}
     monkeypatch.setattr(report.Report, "run", fake_run)
     assert main(["report", "--quick", "--rate", "--out", str(tmp_path / "a"), "--json"]) == 0

@@ -8,6 +8,7 @@ on first use and raise one UsageError naming the extra when it is missing.
 * ``full``     - the full solid: K, M, eigenfrequencies, static and electrostatic statics, pull-in.
 """
 
+from . import _ngsolve   # the optional extra's lazy loader (no NGSolve import here)
 from .settings import SolidSettings
 
 __all__ = ["SolidSettings"]

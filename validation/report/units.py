@@ -24,6 +24,13 @@ RATIO_UNITS = (
     ("rate.scale_factor_rel_diff.*", "FEM/ROM - 1"),
     ("rate.max_*_rel_diff.*", "FEM/ROM - 1"),
     ("rate.max_fem_residual.*", "||P(z) - z|| / ||z||"),
+    ("solid.frc.max_rel_err.*", "of the orbit scale"),
+    ("solid.frc.max_multiplier_diff.*", "abs(mu), absolute"),
+    ("solid.mesh_*_rel_error", "solid/converged solid - 1"),
+    ("solid.*.truncation", "ROM/beam FEM - 1"),
+    ("solid.*.model_form", "beam FEM/solid - 1"),
+    ("solid.*.rom_vs_solid", "ROM/solid - 1"),
+    ("solid.*.calibrated_vs_solid", "calibrated ROM/solid - 1"),
 )
 
 _PREFIX = re.compile(r"^modes\.N\d+\.")

@@ -13,7 +13,6 @@ for the FRC extrema the per-N rows of ``report --modes`` when the report ran wit
 from __future__ import annotations
 
 import copy
-import inspect
 import math
 
 from gyroval.rom.continuation.newton_krylov import RITZ_TOL
@@ -30,9 +29,9 @@ COLUMNS = ("quantity", "where", "rom_error", "fem_residual", "residual_source", 
 
 def _pullin_rtol() -> float:
     """Relative bracket width of the FEM's pull-in bisection (fem.statics.static_pullin's rtol)."""
-    from gyroval.fem.statics import static_pullin
+    from gyroval.fem.statics import PULLIN_RTOL   # fem loads exudyn
 
-    return float(inspect.signature(static_pullin).parameters["rtol"].default)
+    return float(PULLIN_RTOL)
 
 
 def status(error: float | None, residual: float | None, tolerance: float) -> str:
