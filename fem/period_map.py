@@ -262,6 +262,11 @@ class FemPeriodMap(AlphaStateVector):
         return MapSpec(self.device, self.op, self.freq_hz, self.n_elements, self.steps_per_period,
                        self.period_correction, self.newton_rtol, self.full_newton)
 
+    @property
+    def batch_width(self) -> int:
+        """Periods that run at once in :meth:`map_many` (the runner's workers; 1 serial)."""
+        return int(self.runner.workers) if self.runner is not None else 1
+
     def map_many(self, items) -> list[PeriodMapValue]:
         """[self(z) for (z,) in items] (rom.continuation.batch), on ``runner`` if set: the same
         values (a period depends on z only)."""

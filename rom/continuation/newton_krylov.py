@@ -44,20 +44,20 @@ from typing import Callable
 
 import numpy as np
 
-from .batch import evaluate_many
+from .krylov import gmres as _gmres, ritz_pairs  # noqa: F401  (re-exported)
+from .newton_steps import (MULTIPLIER_CHECK_TOL, ArnoldiStep, BlockStep, Counter as _Counter,  # noqa: F401
+                           MapFailed as _MapFailed, MonodromyEstimate, PreconditionedStep,
+                           fd_product as _fd_monodromy_product, floquet_multipliers_arnoldi,
+                           leading_multiplier_confirmed as _leading_multiplier_confirmed, scale as _scale)
 
 __all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",
-           "flow_period_map", "RITZ_TOL", "MULTIPLIER_CHECK_TOL", "ritz_pairs"]
+           "flow_period_map", "RITZ_TOL", "MULTIPLIER_CHECK_TOL", "ritz_pairs", "MonodromyEstimate"]
 
 #: Ritz residual ||(I - M) v - theta v|| (unit v) below which a multiplier counts as converged in
 #: the Krylov space: the accuracy of one finite-difference product, ~1e-5 of its norm (noise
 #: ~1e-9 / step 1e-5 .. 1e-4 and truncation; docs/fem-model.md, "Multipliers")
 RITZ_TOL = 1e-5
 
-#: largest difference between the leading Krylov multiplier and its central-difference check
-#: (step 10x the Newton products'): 3x the ~1e-5 accuracy of a finite-difference Arnoldi
-#: multiplier; a larger one means the Newton products carried the map's noise (module docstring)
-MULTIPLIER_CHECK_TOL = 3e-5
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,8 @@ class OrbitResult:
     ritz_residuals: tuple = ()
     multipliers_converged: bool = False
     map_value: object = field(default=None, repr=False, compare=False)
+    period_rounds: int = 0     # rounds of parallel periods (the wall-time unit; = periods on one worker)
+    newton_rounds: int = 0     # those of the Newton iteration
 
     @property
     def stable(self) -> bool | None:
@@ -101,203 +103,6 @@ class OrbitResult:
         if len(self.multipliers) == 0:
             return None
         return bool(np.max(np.abs(self.multipliers)) < 1.0)
-
-
-class _MapFailed(Exception):
-    """Internal: the map returned a non-ok outcome during a product (caught in this module)."""
-
-    def __init__(self, outcome: str):
-        super().__init__(outcome)
-        self.outcome = outcome
-
-
-class _Counter:
-    """Wraps the map: counts evaluations, raises _MapFailed on a failed evaluation."""
-
-    def __init__(self, fmap: Callable[[np.ndarray], MapValue]):
-        self.fmap, self.count = fmap, 0
-
-    def __call__(self, x: np.ndarray) -> MapValue:
-        self.count += 1
-        return self._checked(self.fmap(x))
-
-    def many(self, xs) -> list[MapValue]:
-        """Independent evaluations at each x of xs (batch.evaluate_many: in parallel if the map can)."""
-        self.count += len(xs)
-        return [self._checked(v) for v in evaluate_many(self.fmap, [(x,) for x in xs])]
-
-    @staticmethod
-    def _checked(val: MapValue) -> MapValue:
-        if val.outcome != "ok" or val.state is None:
-            raise _MapFailed(val.outcome or "failed")
-        if not np.all(np.isfinite(val.state)):
-            raise _MapFailed("failed")
-        return val
-
-
-def _arnoldi(matvec, b: np.ndarray, m: int, tol: float = 0.0):
-    """Modified Gram-Schmidt Arnoldi: V (N, k+1), H (k+1, k) with A V_k = V_{k+1} H, k <= m;
-    stops early at a (near) breakdown or once the GMRES residual estimate is <= tol ||b||."""
-    beta = float(np.linalg.norm(b))
-    if beta == 0.0:
-        return np.zeros((len(b), 1)), np.zeros((1, 0)), beta
-    V = (np.asarray(b, dtype=float) / beta)[:, None]
-
-    def gmres_done(V, H):
-        k = H.shape[1]
-        e1 = np.zeros(k + 1)
-        e1[0] = beta
-        y, *_ = np.linalg.lstsq(H, e1, rcond=None)
-        return bool(np.linalg.norm(e1 - H @ y) <= tol * beta)
-
-    V, H = _arnoldi_extend(matvec, V, np.zeros((1, 0)), m, gmres_done if tol > 0.0 else None)
-    return V, H, beta
-
-
-def _arnoldi_extend(matvec, V: np.ndarray, H: np.ndarray, m: int, done=None):
-    """Continue the Arnoldi relation A V_k = V_{k+1} H (V (N, k+1), H (k+1, k)) to at most m
-    columns of H; ``done(V, H)`` -> True ends it early; so does a (near) breakdown (then the last
-    column of V is zero and h_{k+1,k} ~ 0: span V_k is invariant)."""
-    k0 = H.shape[1]
-    if k0 >= m or (k0 > 0 and not np.any(V[:, -1])):
-        return V, H
-    n = V.shape[0]
-    Vn = np.zeros((n, m + 1))
-    Hn = np.zeros((m + 1, m))
-    Vn[:, :k0 + 1], Hn[:k0 + 1, :k0] = V, H
-    scale = max(float(np.max(np.abs(H))) if H.size else 0.0, 1.0)
-    k = k0
-    for k in range(k0 + 1, m + 1):
-        w = matvec(Vn[:, k - 1])
-        for _ in range(2):  # modified Gram-Schmidt, one re-orthogonalisation pass
-            for i in range(k):
-                c = Vn[:, i] @ w
-                Hn[i, k - 1] += c
-                w = w - c * Vn[:, i]
-        Hn[k, k - 1] = np.linalg.norm(w)
-        if Hn[k, k - 1] <= 1e-14 * scale:
-            break
-        Vn[:, k] = w / Hn[k, k - 1]
-        if done is not None and done(Vn[:, :k + 1], Hn[:k + 1, :k]):
-            break
-    return Vn[:, :k + 1], Hn[:k + 1, :k]
-
-
-def _gmres(matvec, b: np.ndarray, m: int, tol: float):
-    """GMRES(m) without restart: x minimising ||b - A x|| over the Krylov space; also V, H."""
-    V, H, beta = _arnoldi(matvec, b, m, tol)
-    k = H.shape[1]
-    if k == 0:
-        return np.zeros_like(b), V, H
-    e1 = np.zeros(k + 1)
-    e1[0] = beta
-    y, *_ = np.linalg.lstsq(H, e1, rcond=None)
-    return V[:, :k] @ y, V, H
-
-
-def _scale(x: np.ndarray, px: np.ndarray) -> float:
-    """State norm for relative residuals and difference steps: max(||x||, ||P(x)||) (not 0 at rest)."""
-    return max(float(np.linalg.norm(x)), float(np.linalg.norm(px)), 1e-300)
-
-
-def _fd_monodromy_product(P, x: np.ndarray, px: np.ndarray, fd_step: float, central: bool = False):
-    """v -> M v by a forward (or central) difference of the map at x (P(x) = px given)."""
-    xn = _scale(x, px)
-
-    def mv(v: np.ndarray) -> np.ndarray:
-        vn = float(np.linalg.norm(v))
-        if vn == 0.0:
-            return np.zeros_like(v)
-        eps = fd_step * xn / vn
-        if central:   # two independent periods: one batch
-            plus, minus = P.many([x + eps * v, x - eps * v])
-            return (plus.state - minus.state) / (2.0 * eps)
-        return (P(x + eps * v).state - px) / eps
-
-    return mv
-
-
-def _ritz_multipliers(H: np.ndarray, n_mult: int) -> np.ndarray:
-    """Ritz values of M from the Arnoldi relation of A = I - M: mu = 1 - eig(H_k), largest
-    modulus first."""
-    return ritz_pairs(H)[0][:n_mult]
-
-
-def ritz_pairs(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(mu, rho) of the Arnoldi relation A V_k = V_{k+1} H (H (k+1, k)) of A = I - M: the Ritz
-    multipliers mu = 1 - theta (k,), largest modulus first, and their Ritz residuals
-    rho = ||A V_k y - theta V_k y|| = |h_{k+1,k}| |e_k^T y| (unit y; module docstring)."""
-    k = H.shape[1]
-    if k == 0:
-        return np.zeros(0, complex), np.zeros(0)
-    theta, Y = np.linalg.eig(H[:k, :k])
-    Y = Y / np.linalg.norm(Y, axis=0)
-    rho = np.abs(H[k, k - 1]) * np.abs(Y[k - 1, :]) if H.shape[0] > k else np.zeros(k)
-    mu = 1.0 - theta
-    order = np.argsort(-np.abs(mu), kind="stable")
-    return mu[order], rho[order]
-
-
-def _krylov_multipliers(mv, V: np.ndarray, H: np.ndarray, n_mult: int, n_more: int, ritz_tol: float):
-    """The ``n_mult`` leading Ritz multipliers of the Arnoldi relation (V, H) of I - M, the
-    relation continued with ``mv`` (v -> M v) by at most ``n_more`` steps while one of them has a
-    Ritz residual > ritz_tol. Returns (mu, rho, converged)."""
-    n = V.shape[0]
-    m = min(H.shape[1] + n_more, n)
-
-    def done(V, H):
-        return bool(np.all(ritz_pairs(H)[1][:n_mult] <= ritz_tol))
-
-    if H.shape[1] == 0 or not done(V, H):
-        V, H = _arnoldi_extend(lambda v: v - mv(v), V, H, m, done)
-    mu, rho = ritz_pairs(H)
-    k = H.shape[1]
-    z = None
-    if k:
-        theta, Y = np.linalg.eig(H[:k, :k])
-        j = int(np.argmin(np.abs((1.0 - theta) - mu[0])))
-        z = V[:, :k] @ Y[:, j]
-        z = z / np.linalg.norm(z)
-    return mu[:n_mult], rho[:n_mult], bool(np.all(rho[:n_mult] <= ritz_tol)), z
-
-
-def _leading_multiplier_confirmed(P, x: np.ndarray, px: np.ndarray, mu0: complex, z: np.ndarray | None,
-                                  step: float) -> bool:
-    """The leading Ritz multiplier mu0 checked by central-difference products at ``step`` (10x
-    the Newton products' step, so the map's noise enters 10x less) on its Ritz vector z: the
-    Rayleigh quotient z^H M z must lie within MULTIPLIER_CHECK_TOL of mu0. 2 periods for a real
-    pair, 4 for a complex one (real and imaginary part of z)."""
-    if z is None or not np.all(np.isfinite(z)):
-        return False
-    mv = _fd_monodromy_product(P, x, px, step, central=True)
-    zr, zi = np.real(z), np.imag(z)
-    mz = mv(zr) + (1j * mv(zi) if np.any(zi) else 0.0)
-    mu_check = complex(np.vdot(z, mz) / np.vdot(z, z))
-    return bool(abs(mu_check - mu0) <= MULTIPLIER_CHECK_TOL)
-
-
-def floquet_multipliers_arnoldi(fmap: Callable[[np.ndarray], MapValue], x: np.ndarray, n_arnoldi: int = 16,
-                                n_multipliers: int = 6, fd_step: float = 1e-4, start: np.ndarray | None = None,
-                                px: np.ndarray | None = None, central: bool = True) -> tuple[np.ndarray, int]:
-    """Dominant Floquet multipliers (largest modulus first, <= n_multipliers) of the fixed point
-    x of ``fmap``: Ritz values of an ``n_arnoldi``-step Arnoldi run on the finite-difference
-    monodromy, started from ``start`` (default: a fixed pseudo-random vector). Returns
-    (multipliers, map evaluations).
-
-    Central differences (default; 2 evaluations per product) with step 1e-4 of the state norm:
-    truncation O(step^2) and noise / step both ~1e-8 .. 1e-5 for a map with noise ~1e-9. Near a
-    fold two real multipliers come from a complex pair that has just split, and such a pair is
-    sensitive to errors of the operator: on the FEM at 2 elements next to the fold,
-    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6."""
-    P = fmap if isinstance(fmap, _Counter) else _Counter(fmap)
-    c0 = P.count
-    x = np.asarray(x, dtype=float)
-    if px is None:
-        px = P(x).state
-    mv = _fd_monodromy_product(P, x, px, fd_step, central)
-    b = start if start is not None else np.random.default_rng(12345).standard_normal(len(x))
-    V, H, _ = _arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), min(n_arnoldi, len(x)))
-    return _ritz_multipliers(H, n_multipliers), P.count - c0
 
 
 def _extrema_change(e0, e1) -> float:
@@ -308,12 +113,49 @@ def _extrema_change(e0, e1) -> float:
     return float(np.max(np.abs(e1 - e0)) / spread)
 
 
+def _deflation(known):
+    """m(z) = prod (1 / r_i^2 + 1), r_i = ||z - z_i|| / ||z_i||, and the deflated step
+    tau dx, tau = 1 / (1 - grad(log m) . dx) (Farrell et al., SIAM J. Sci. Comput. 37 (2015) A2026)."""
+
+    def factor(z):
+        return float(np.prod([1.0 / (np.linalg.norm(z - k) / np.linalg.norm(k)) ** 2 + 1.0 for k in known]))
+
+    def step(x, dx):
+        glog = sum(-2.0 * (x - kz) / (np.linalg.norm(x - kz) ** 2 * (1.0 + (np.linalg.norm(x - kz)
+                                                                           / np.linalg.norm(kz)) ** 2))
+                   for kz in known)
+        return dx / (1.0 - float(glog @ dx))
+
+    return factor, step
+
+
+def _expect_converged(res0: float, hist: list, tol: float) -> bool:
+    """Newton's contraction res_k = C res_{k-1}^2, C from the last step: is the next res <= tol?"""
+    if not hist:
+        return False
+    prev = hist[-2] if len(hist) > 1 else res0
+    return hist[-1] ** 3 / max(prev, 1e-300) ** 2 <= tol
+
+
+def _step_solver(fmap, n: int, fd_step: float, block_size, preconditioner, n_mult: int):
+    """The Newton step's linear solver (rom.continuation.newton_steps) and the batch width."""
+    width = getattr(fmap, "batch_width", 1) if block_size is None else block_size
+    if isinstance(width, bool) or int(width) != width or width < 1:
+        raise ValueError(f"block_size = {block_size!r}: must be None or an integer >= 1")
+    width = int(width)
+    if preconditioner is not None:
+        return PreconditionedStep(fd_step, preconditioner), width
+    return (BlockStep(fd_step, width, n, n_mult) if width > 1 else ArnoldiStep(fd_step)), width
+
+
 def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, tol: float = 1e-8,
                         extrema_tol: float = 1e-6, max_newton: int = 12, max_periods: int = 200,
                         krylov_dim: int = 20, fd_step: float = 1e-5, n_multipliers: int = 6,
                         n_arnoldi: int = 16, multipliers: bool = True,
                         multiplier_fd_step: float = 1e-4, multiplier_method: str = "krylov",
-                        ritz_tol: float = RITZ_TOL) -> OrbitResult:
+                        ritz_tol: float = RITZ_TOL, block_size: int | None = 1,
+                        preconditioner: MonodromyEstimate | None = None, deflate: tuple = (),
+                        failed_trial: str = "stop") -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
@@ -323,25 +165,50 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     (the last Newton step's Arnoldi data, continued by at most ``n_arnoldi`` forward products
     while a leading Ritz residual exceeds ``ritz_tol``; module docstring) or "arnoldi" (a fresh
     ``n_arnoldi``-step run of central products, step ``multiplier_fd_step``, 2 n_arnoldi periods:
-    floquet_multipliers_arnoldi)."""
+    floquet_multipliers_arnoldi).
+    ``block_size``: products per round (block GMRES, rom.continuation.block_krylov; 1: GMRES;
+    None: the map's ``batch_width``, its parallel periods). ``preconditioner``: a
+    MonodromyEstimate M_est: GMRES on (I - M)(I - M_est)^-1, M_est updated on every Krylov
+    space and its trust bound applied to the step; the multipliers then by Rayleigh-Ritz on
+    M_est's leading eigenvectors, at a converged point only (newton_steps.PreconditionedStep).
+    ``deflate``: known fixed points (N,) to stay away from (deflated Newton).
+    ``failed_trial``: "stop" (a trial the map fails ends the solve with the map's outcome) or
+    "reject" (halve the step)."""
     if multiplier_method not in ("krylov", "arnoldi"):
         raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
+    if failed_trial not in ("stop", "reject"):
+        raise ValueError(f"failed_trial = {failed_trial!r}: must be 'stop' or 'reject'")
     if not (tol > 0 and math.isfinite(tol)):
         raise ValueError(f"tol = {tol!r}: must be finite and > 0")
     if not (0 < fd_step < 1):
         raise ValueError(f"fd_step = {fd_step!r}: must be in (0, 1)")
-    P = _Counter(fmap)
     x = np.array(x0, dtype=float)
+    step, width = _step_solver(fmap, len(x), fd_step, block_size, preconditioner, n_multipliers)
+    P = _Counter(fmap, width)
+    known = [np.asarray(k, dtype=float) for k in deflate]
+    deflation, deflated = _deflation(known)
     res_hist: list[float] = []
     count_hist: list[int] = []
+
+    def evaluate(xt, px_near):
+        """The period at xt and the step solver's seed products (one batch)."""
+        extra = step.trial_points(xt, px_near)
+        if not extra:
+            return P(xt), []
+        vals = P.many([xt] + extra)
+        return vals[0], vals[1:]
+
     try:
-        val = P(x)
+        val, seeds = evaluate(x, x)
     except _MapFailed as exc:
-        return OrbitResult(x, math.nan, P.count, exc.outcome, message="map failed at the start")
+        return OrbitResult(x, math.nan, P.count, exc.outcome, message="map failed at the start",
+                           period_rounds=P.rounds)
     px, ext = val.state, val.extrema
-    res = float(np.linalg.norm(px - x) / _scale(x, px))
+    step.accepted(x, px, seeds)
+    step.krylov = None
+    res = res0 = float(np.linalg.norm(px - x) / _scale(x, px))
     outcome, message, dx, steps = "not-converged", "", None, 0
-    ext_prev, krylov = None, None
+    ext_prev = None
     try:
         while True:
             if res <= tol and steps > 0 and _extrema_change(ext_prev, ext) <= extrema_tol:
@@ -350,18 +217,26 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
             if steps >= max_newton or P.count >= max_periods:
                 message = f"budget used up ({steps} Newton steps, {P.count} periods)"
                 break
-            mv = _fd_monodromy_product(P, x, px, fd_step)
             r = px - x
             # inexact Newton: relative GMRES tolerance well below the contraction wanted
             eta = min(1e-2, max(1e-6, 0.1 * tol / max(res, 1e-300)))
-            dx, Vk, Hk = _gmres(lambda v: v - mv(v), r, min(krylov_dim, len(x), max(1, max_periods - P.count - 1)),
-                                eta)
-            lam, accepted = 1.0, False
+            # Newton's contraction res_k ~ C res_{k-1}^2: is this step expected to converge?
+            final = _expect_converged(res0, res_hist, tol)
+            dx = step.solve(P, x, px, r, eta, min(krylov_dim, len(x), max(1, max_periods - P.count - 1)), final)
+            if known:
+                dx = deflated(x, dx)
+            dx = step.limit(x, dx)
+            lam, accepted, rt = 1.0, False, math.inf
             for _ in range(4):  # backtracking on the residual norm
                 xt = x + lam * dx
-                vt = P(xt)
-                rt = float(np.linalg.norm(vt.state - xt) / _scale(xt, vt.state))
-                if rt < res or rt <= tol:
+                try:
+                    vt, seeds = evaluate(xt, px)
+                    rt = float(np.linalg.norm(vt.state - xt) / _scale(xt, vt.state))
+                except _MapFailed:
+                    if failed_trial == "stop":
+                        raise
+                    rt = math.inf
+                if (rt * deflation(xt) < res * deflation(x) if known else rt < res) or rt <= tol:
                     accepted = True
                     break
                 lam *= 0.5
@@ -370,34 +245,40 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                 message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
                 break
             ext_prev, x, px, ext, res, val = ext, xt, vt.state, vt.extrema, rt, vt
-            krylov = (Vk, Hk)
+            step.accepted(x, px, seeds)
             res_hist.append(res)
             count_hist.append(P.count)
     except _MapFailed as exc:
         return OrbitResult(x, res, P.count, exc.outcome, newton_steps=steps, residuals=tuple(res_hist),
                            extrema=ext, message="the map failed during the Newton iteration",
-                           newton_periods=P.count, periods_at_step=tuple(count_hist))
-    newton_periods = P.count
+                           newton_periods=P.count, periods_at_step=tuple(count_hist), period_rounds=P.rounds,
+                           newton_rounds=P.rounds)
+    newton_periods, newton_rounds = P.count, P.rounds
     mu, rho, mconv = np.zeros(0, complex), np.zeros(0), False
-    if multipliers:
+    start = dx if dx is not None and np.any(dx) else None
+    if multipliers and (preconditioner is None or outcome == "converged"):
         try:
-            if multiplier_method == "krylov" and krylov is not None:
-                mu, rho, mconv, z = _krylov_multipliers(_fd_monodromy_product(P, x, px, fd_step), *krylov,
-                                                        n_multipliers, n_arnoldi, ritz_tol)
+            if preconditioner is not None:
+                mu, rho, _, z = step.ritz(P, x, px, n_multipliers, 0, ritz_tol)
+                mconv = _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step)
+                if not mconv and not message:
+                    message = "leading multiplier not confirmed by central products"
+            elif multiplier_method == "krylov" and step.krylov is not None:
+                mu, rho, mconv, z = step.ritz(P, x, px, n_multipliers, n_arnoldi, ritz_tol)
                 if mu.size and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
                     # the forward products at fd_step carried the map's noise: fall back to the
                     # central Arnoldi at multiplier_fd_step (module docstring)
                     mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
-                                                        start=dx if dx is not None and np.any(dx) else None,
-                                                        px=px)
+                                                        start=start, px=px)
                     rho, mconv = np.zeros(0), False
             else:
                 mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
-                                                    start=dx if dx is not None and np.any(dx) else None, px=px)
+                                                    start=start, px=px)
         except _MapFailed as exc:
             message = (message + "; " if message else "") + f"multipliers not computed: map {exc.outcome}"
     return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(res_hist), message, newton_periods,
-                       tuple(count_hist), P.count - newton_periods, tuple(float(v) for v in rho), mconv, val)
+                       tuple(count_hist), P.count - newton_periods, tuple(float(v) for v in rho), mconv, val,
+                       P.rounds, newton_rounds)
 
 
 def flow_period_map(problem, p, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853"):
