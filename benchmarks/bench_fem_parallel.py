@@ -7,12 +7,19 @@ orbit next to the upper fold, converged first by Newton-Krylov):
 * ``linearise``: one Newton-Picard linearisation (p = 8, central products: P(x), then one
   batch of 2 p + 1 = 17 periods, then M Q Jp, 2 periods), serial vs the pool (warm: imports and
   the exudyn build done), best of ``--repeat``; the values must be equal bit for bit;
+* ``orbit``: one FEM orbit (fem.orbit.periodic_orbit) at each of the two check points
+  (34 669.114 Hz from rom-unstable, 34 681.439 Hz from rom-lower), serial (one worker: GMRES)
+  and on the pool (block GMRES, ``--workers`` products per round), alternating, best of
+  ``--repeat``: wall and CPU time (this process plus the pool's workers), periods and rounds,
+  residual and multipliers of both; then the same orbit with block sizes 4, 8 and 16 on the
+  serial map (rounds counted, periods integrated), and the wall on W workers modelled as
+  rounds x (one period + the pool's measured per-round overhead);
 * ``fold``: the upper fold by fem.frc.fem_fold, serial vs the pool; every map call is logged
   with its batch size, so the wall time on W workers is modelled as
   sum over calls of ceil(size / W) x (period + per-task overhead), with the period and the
   overhead measured here (the 16-worker statement of docs/fem-model.md).
 
-    python benchmarks/bench_fem_parallel.py [linearise|fold|all] [--workers 2] [--repeat 3]
+    python benchmarks/bench_fem_parallel.py [linearise|orbit|fold|all] [--workers 2] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -131,9 +138,64 @@ def fold(p: DeviceParams, n: int, pool: PeriodPool) -> None:
               f"(speed-up {o1['periods'] / rounds:.2f}, task overhead not included)")
 
 
+def _cpu(pool: PeriodPool) -> float:
+    """CPU seconds (user + sys) of this process and the pool's worker processes so far."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = time.process_time()
+    for proc in getattr(pool._pool, "_processes", {}).values():
+        try:
+            with open(f"/proc/{proc.pid}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except OSError:
+            pass
+    return total
+
+
+def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
+    from gyroval.fem.orbit import periodic_orbit
+    from gyroval.rom.orbit import RomOrbitFinder
+
+    device, op = p.replace(v_ac_v=1.0).parts
+    finder = RomOrbitFinder(GyroscopeROM(p))
+    for f, start in ((34669.114, "rom-unstable"), (34681.439, "rom-lower")):
+        periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=pool)   # warm: imports, builds
+        best = {}
+        for _ in range(repeat):   # alternating, so both see the same load
+            for name, runner in (("serial", None), (f"pool of {pool.workers}", pool)):
+                c0, t0 = _cpu(pool), time.perf_counter()
+                o = periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=runner)
+                wall, cpu = time.perf_counter() - t0, _cpu(pool) - c0
+                if name not in best or wall < best[name][1]:
+                    best[name] = (o, wall, cpu)
+        (o1, w1, c1), (o2, w2, c2) = best.values()
+        for name, (o, w, c) in best.items():
+            print(f"{f:.3f} Hz {start}, {name}: {o.outcome}, residual {o.residual:.2e}, {o.periods_integrated} "
+                  f"periods ({o.newton_periods} Newton + {o.multiplier_periods} multipliers + {o.other_periods} "
+                  f"other) in {o.period_rounds} rounds; wall {w:.2f} s, CPU {c:.2f} s; |mu| "
+                  + ", ".join(f"{abs(m):.6f}" for m in o.multipliers[:4]) + f" (converged {o.multipliers_converged})")
+        dq = max(abs(o1.q_max - o2.q_max), abs(o1.q_min - o2.q_min), abs(o1.p_max - o2.p_max))
+        dmu = float(np.max(np.abs(np.abs(o1.multipliers[:4]) - np.abs(o2.multipliers[:4]))))
+        t = w1 / o1.period_rounds
+        over = (w2 - o2.period_rounds * t) / o2.period_rounds
+        print(f"  wall ratio serial / pool: {w1 / w2:.2f} (rounds {o1.period_rounds} / {o2.period_rounds} = "
+              f"{o1.period_rounds / o2.period_rounds:.2f}); CPU ratio {c2 / c1:.2f}; extrema differ by {dq:.1e} g, "
+              f"leading |mu| by {dmu:.1e}; {t:.3f} s per serial period, pool overhead {over:+.3f} s per round; "
+              f"{_load()}")
+        m = FemPeriodMap(device, op, f, n_elements=n)
+        z0 = m.vector_from_state(rom_state_of(finder.rom, rom_orbits_at(finder.rom, f, 1.0)[start]))
+        for w in (4, 8, 16):
+            r = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, n_multipliers=6,
+                                    block_size=w)
+            print(f"  block size {w:2d} (serial map): {r.outcome}, residual {r.residual:.1e}, {r.periods_integrated} "
+                  f"periods ({r.newton_periods} Newton), {r.period_rounds} rounds: on {w} workers "
+                  f"~{r.period_rounds * (t + max(over, 0.0)):.1f} s against {w1:.1f} s serial "
+                  f"(speed-up {w1 / (r.period_rounds * (t + max(over, 0.0))):.2f})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", nargs="?", default="linearise", choices=("linearise", "fold", "all"))
+    ap.add_argument("what", nargs="?", default="linearise", choices=("linearise", "orbit", "fold", "all"))
     ap.add_argument("--elements", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
@@ -143,6 +205,8 @@ def main() -> None:
     with PeriodPool(a.workers) as pool:
         if a.what in ("linearise", "all"):
             linearise(p, a.elements, pool, a.repeat)
+        if a.what in ("orbit", "all"):
+            orbit(p, a.elements, pool, a.repeat)
         if a.what in ("fold", "all"):
             fold(p, a.elements, pool)
 

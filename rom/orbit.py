@@ -63,6 +63,7 @@ class OrbitSummary:
     multiplier_periods: int = 0    # period-map evaluations spent on refining the multipliers (newton_krylov)
     other_periods: int = 0         # any other period-map evaluations of the solve (e.g. an end state)
     multipliers_converged: bool = False   # every multiplier's Ritz residual <= newton_krylov.RITZ_TOL
+    period_rounds: int = 0         # rounds of parallel periods (the wall-time unit; 0: not counted)
 
     @property
     def stable(self) -> bool | None:

@@ -63,3 +63,32 @@ def test_newton_picard_linearisation_and_multipliers_equal_serial(pool, start):
                                                     runner=runner), z0, n_arnoldi=4, n_multipliers=2)
            for runner in (None, pool)]
     assert np.array_equal(mus[0][0], mus[1][0]) and mus[0][1] == mus[1][1] == 2 * 4 + 1
+
+
+def test_block_gmres_orbit_on_the_pool_is_the_serial_orbit(pool, start):
+    """One FEM orbit (2 elements, 300 steps, 1 V, next to the upper fold) by block GMRES on the
+    pool (2 products per round, ``block_size=None``: the map's 2 workers) is the same run bit for
+    bit as block size 2 on the serial map (the pool's periods are the serial ones), and the same
+    orbit as the serial GMRES one to the solver's resolution: both converge to residual <= 1e-8,
+    the extrema agree to 1e-6 g (1e-8 amplified by 1 / |1 - mu| ~ 300 at the fold, on values
+    ~0.1 g) and the leading |multiplier| to 3e-5 (each within MULTIPLIER_CHECK_TOL of its central
+    check); the pool's run takes fewer rounds than the serial run's periods."""
+    from gyroval.fem.orbit import EXTREMA_TOL
+    from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+
+    p, z0 = start
+
+    def run(runner, block_size):
+        fmap = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300, runner=runner)
+        return newton_krylov_orbit(fmap, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL,
+                                   block_size=block_size)
+
+    serial, block, par = run(None, 1), run(None, 2), run(pool, None)
+    assert serial.outcome == block.outcome == par.outcome == "converged"
+    assert np.array_equal(block.state, par.state) and np.array_equal(block.multipliers, par.multipliers)
+    assert block.period_rounds == par.period_rounds and block.periods_integrated == par.periods_integrated
+    assert max(serial.residual, par.residual) <= 1e-8
+    assert np.max(np.abs(serial.extrema[:4] - par.extrema[:4])) < 1e-6
+    assert len(par.multipliers) >= 4 and abs(abs(serial.multipliers[0]) - abs(par.multipliers[0])) < 3e-5
+    assert serial.period_rounds == serial.periods_integrated
+    assert par.period_rounds < serial.periods_integrated

@@ -30,14 +30,10 @@ Ritz vector (rom.continuation.newton_krylov's check, 2 or 4 periods).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from gyroval.fem.period_map import generalized_alpha_coefficients
-from gyroval.rom.continuation.newton_krylov import (OrbitResult, _Counter, _MapFailed, _extrema_change,
-                                                    _fd_monodromy_product, _gmres, _leading_multiplier_confirmed,
-                                                    _scale)
+from gyroval.rom.continuation.newton_krylov import MonodromyEstimate, OrbitResult, newton_krylov_orbit
 
 #: largest slow-direction component of a Newton step, relative to the state's norm
 TRUST = 0.15
@@ -72,138 +68,21 @@ def alpha_monodromy(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray
     return restart @ np.linalg.matrix_power(step, int(steps)) @ start
 
 
-def _slow_pair(m_est: np.ndarray):
-    """(mu, right eigenvector w (unit), left eigenvector l with l.w = 1) of M_est's eigenvalue
-    closest to 1 among the real ones of modulus > 0.9 (None if none)."""
-    mu, vec = np.linalg.eig(m_est)
-    real = [k for k in range(len(mu)) if abs(mu[k].imag) < 1e-9 and abs(mu[k]) > 0.9]
-    if not real:
-        return None
-    k = min(real, key=lambda j: abs(1.0 - mu[j].real))
-    w = np.real(vec[:, k])
-    w = w / np.linalg.norm(w)
-    left = np.real(np.linalg.solve(vec.T, np.eye(len(mu))[:, k]))   # row k of vec^-1
-    left = left / (left @ w)
-    return float(mu[k].real), w, left
-
-
-def _ritz_multipliers(P, x, px, m_est: np.ndarray, p: int, fd_step: float):
-    """Rayleigh-Ritz of M on the span of M_est's ``p`` leading eigenvectors (real and imaginary
-    parts, orthonormalised): p forward products, S = Q^T M Q; (its eigenvalues, largest modulus
-    first, and the leading Ritz vector)."""
-    ev, vec = np.linalg.eig(m_est)
-    order = np.argsort(-np.abs(ev), kind="stable")
-    cols = []
-    for k in order:
-        if ev[k].imag < 0:          # a conjugate: its pair's real and imaginary parts are in already
-            continue
-        for part in (np.real(vec[:, k]), np.imag(vec[:, k])):
-            if np.any(part) and len(cols) < p:
-                cols.append(part)
-        if len(cols) >= p:
-            break
-    Q, _ = np.linalg.qr(np.column_stack(cols))
-    mv = _fd_monodromy_product(P, x, px, fd_step)
-    MQ = np.column_stack([mv(Q[:, j]) for j in range(Q.shape[1])])
-    theta, Y = np.linalg.eig(Q.T @ MQ)
-    o = np.argsort(-np.abs(theta), kind="stable")
-    z = Q @ Y[:, o[0]]
-    return theta[o], z / np.linalg.norm(z)
-
-
 def preconditioned_orbit(fmap, z0: np.ndarray, m_lin: np.ndarray, tol: float = 1e-8, max_periods: int = 200,
                          max_newton: int = 12, extrema_tol: float = 1e-5, fd_step: float = 1e-5,
                          n_multipliers: int = 6, trust: float = TRUST, multiplier_fd_step: float = 1e-4,
                          deflate: tuple = ()) -> OrbitResult:
-    """Fixed point of ``fmap`` near z0 by the module docstring's method; outcomes and fields as
-    rom.continuation.newton_krylov.newton_krylov_orbit (``multiplier_periods``: the
+    """Fixed point of ``fmap`` near z0 by the module docstring's method: the generic engine
+    (rom.continuation.newton_krylov_orbit) with the preconditioner M_est = ``m_lin``
+    (a MonodromyEstimate with the ``trust`` bound), every GMRES space the whole state, a trial
+    the map fails rejected; outcomes and fields as there (``multiplier_periods``: the
     multipliers' products and check). ``deflate``: known fixed points (z vectors) to stay
-    away from (deflated Newton, module docstring)."""
-    P = _Counter(fmap)
-    x = np.array(z0, dtype=float)
-    dim = len(x)
-    eye = np.eye(dim)
-    m_est = np.array(m_lin, dtype=float)
-    try:
-        val = P(x)
-    except _MapFailed as exc:
-        return OrbitResult(x, math.nan, P.count, exc.outcome, message="map failed at the start")
-    px, ext = val.state, val.extrema
-    res = float(np.linalg.norm(px - x) / _scale(x, px))
-    known = [np.asarray(k, dtype=float) for k in deflate]
-
-    def deflation(z):              # m(z) = prod (1 / r_i^2 + 1), r_i = ||z - z_i|| / ||z_i||
-        return float(np.prod([1.0 / (np.linalg.norm(z - k) / np.linalg.norm(k)) ** 2 + 1.0 for k in known]))
-    outcome, message, steps, ext_prev = "not-converged", "", 0, None
-    hist, counts = [], []
-    try:
-        while True:
-            if res <= tol and steps > 0 and _extrema_change(ext_prev, ext) <= extrema_tol:
-                outcome = "converged"
-                break
-            if steps >= max_newton or P.count >= max_periods:
-                message = f"budget used up ({steps} Newton steps, {P.count} periods)"
-                break
-            r = px - x
-            pre = np.linalg.inv(eye - m_est)
-            mv = _fd_monodromy_product(P, x, px, fd_step)
-            eta = min(1e-2, max(1e-6, 0.1 * tol / max(res, 1e-300)))
-            y, V, H = _gmres(lambda v: (lambda u: u - mv(u))(pre @ v), r,
-                             min(dim, max(1, max_periods - P.count - 1)), eta)
-            dx = pre @ y
-            if known:                  # deflated Newton step tau dx, tau = 1 / (1 - grad(log m) . dx)
-                glog = sum(-2.0 * (x - kz) / (np.linalg.norm(x - kz) ** 2
-                                              * (1.0 + (np.linalg.norm(x - kz) / np.linalg.norm(kz)) ** 2))
-                           for kz in known)
-                dx = dx / (1.0 - float(glog @ dx))
-            k = H.shape[1]
-            if k:                                   # M_est exact on W = pre V_k: M W = W - V_{k+1} H
-                W = pre @ V[:, :k]
-                m_est = m_est + (W - V[:, :k + 1] @ H - m_est @ W) @ np.linalg.pinv(W)
-            slow = _slow_pair(m_est)
-            if slow is not None:                    # bound the near-fold component of the step
-                _, w, left = slow
-                s = float(left @ dx)
-                bound = trust * float(np.linalg.norm(x))
-                if abs(s) > bound:
-                    dx = dx + (math.copysign(bound, s) - s) * w
-            lam, accepted, rt, vt = 1.0, False, math.inf, None
-            for _ in range(4):                      # backtracking; a failed trial is a rejected one
-                xt = x + lam * dx
-                try:
-                    vt = P(xt)
-                    rt = float(np.linalg.norm(vt.state - xt) / _scale(xt, vt.state))
-                except _MapFailed:
-                    rt = math.inf
-                if (rt * deflation(xt) < res * deflation(x) if known else rt < res) or rt <= tol:
-                    accepted = True
-                    break
-                lam *= 0.5
-            steps += 1
-            if not accepted:
-                message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
-                break
-            ext_prev, x, px, ext, res, val = ext, xt, vt.state, vt.extrema, rt, vt
-            hist.append(res)
-            counts.append(P.count)
-    except _MapFailed as exc:
-        return OrbitResult(x, res, P.count, exc.outcome, newton_steps=steps, residuals=tuple(hist), extrema=ext,
-                           message="the map failed during the Newton iteration", newton_periods=P.count,
-                           periods_at_step=tuple(counts))
-    newton_periods = P.count
-    mu = np.zeros(0, complex)
-    confirmed = False
-    if outcome == "converged":
-        try:
-            mu, z = _ritz_multipliers(P, x, px, m_est, n_multipliers, fd_step)
-            confirmed = _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step)
-        except _MapFailed as exc:
-            message = f"multipliers not computed: map {exc.outcome}"
-        if not confirmed and not message:
-            message = "leading multiplier not confirmed by central products"
-    return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(hist), message, newton_periods,
-                       tuple(counts), P.count - newton_periods, (), confirmed, val)
-
+    away from (deflated Newton)."""
+    return newton_krylov_orbit(fmap, z0, tol=tol, extrema_tol=extrema_tol, max_newton=max_newton,
+                               max_periods=max_periods, krylov_dim=len(z0), fd_step=fd_step,
+                               n_multipliers=n_multipliers, multiplier_fd_step=multiplier_fd_step,
+                               preconditioner=MonodromyEstimate(m_lin, trust=trust), deflate=deflate,
+                               failed_trial="reject")
 
 
 def linearised_matrices(basis, electrodes, device, op, static, damping: bool = True):

@@ -8,8 +8,8 @@ point P(x) = x is found by Newton's method; each step solves
 
 by GMRES (Saad & Schultz 1986) with finite-difference Jacobian-vector products
 M v ~ (P(x + eps v) - P(x)) / eps, eps = fd_step * ||x|| / ||v|| (Kelley, Solving Nonlinear
-Equations with Newton's Method, SIAM 2003, ch. 3). GMRES is written out here (modified
-Gram-Schmidt Arnoldi) because its Arnoldi basis V and Hessenberg matrix H are needed
+Equations with Newton's Method, SIAM 2003, ch. 3). GMRES is written out (rom.continuation.krylov,
+modified Gram-Schmidt Arnoldi) because its Arnoldi basis V and Hessenberg matrix H are needed
 afterwards: scipy's gmres does not return them. The Floquet multipliers are the Ritz values of
 M on that Krylov space, mu = 1 - eig(H_m) (the Krylov spaces of I - M and M coincide). They are
 taken from the last Newton step's GMRES, at no cost (Lust et al., Int. J. Bifurcation Chaos 8
@@ -27,6 +27,23 @@ forward product at step 1e-5 carries noise / step ~ 1e-4..5e-3. So the leading m
 checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods);
 when the check differs by more than MULTIPLIER_CHECK_TOL the multipliers are taken from a fresh
 central Arnoldi run instead (floquet_multipliers_arnoldi, 2 n_arnoldi periods).
+
+Parallel periods (``block_size`` > 1, or None with a map whose ``batch_width`` > 1): block GMRES
+(rom.continuation.block_krylov) expands ``block_size`` directions per round, their products one
+batch of independent periods (rom.continuation.batch). Its start block is seeded with products
+computed in the same batch as the trial's period: at the first step along x itself (a
+pseudo-random direction is a poor seed: on the FEM the map amplifies one 200-fold, an
+inconsistent acceleration), then along the previous step's leading Ritz vectors, and, when
+Newton's contraction predicts the step converges, along the Ritz residual of the least converged
+leading pair, which then serves the multipliers. Seed products use the multiplier step (1e-4,
+below it the map's noise dominates a forward difference), the rest ``fd_step``. The multipliers
+are the Ritz pairs of the last step's space (block_krylov.subspace_ritz), checked as below.
+``block_size`` 1 is the plain GMRES above, evaluation for evaluation.
+
+Preconditioning (``preconditioner``, a MonodromyEstimate M_est, e.g. a closed-form linear
+monodromy): GMRES on (I - M)(I - M_est)^-1, M_est updated on every Krylov space, the step's
+component along M_est's slow eigenvector bounded (newton_steps.PreconditionedStep;
+docs/solid-model.md). ``deflate``: known fixed points to stay away from (deflated Newton).
 
 Stopping (all outcomes are results, never exceptions):
 * "converged": ||P(x) - x|| <= tol ||x||  and the per-period extrema changed by <= extrema_tol
