@@ -125,6 +125,48 @@ def test_arnoldi_multipliers_of_a_known_matrix():
     assert evals == 2 * 12 + 1   # central differences, plus P(x)
 
 
+def _affine_map(n=40, seed=5):
+    """P(x) = A x + b, A with 6 dominant eigenvalues (two complex pairs) and 34 of modulus <= 0.01
+    (the FEM's spectrum in miniature); the fixed point (I - A)^-1 b is known exactly."""
+    rng = np.random.default_rng(seed)
+    blocks = [np.array([[0.98, 0.05], [-0.05, 0.98]]), np.array([[0.3, 0.2], [-0.2, 0.3]]),
+              np.diag([0.995, 0.9]), np.diag(0.01 * rng.random(n - 6))]
+    D = np.zeros((n, n))
+    k = 0
+    for b in blocks:
+        D[k:k + len(b), k:k + len(b)] = b
+        k += len(b)
+    q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    A, b = q @ D @ q.T, rng.standard_normal(n)
+    return A, b, np.linalg.solve(np.eye(n) - A, b)
+
+
+@pytest.mark.parametrize("block_size", [2, 3])
+def test_block_gmres_orbit_of_an_affine_map(block_size):
+    """Block GMRES (block_size products per round): on an affine map the Newton step is exact up
+    to the GMRES tolerance and the difference products' rounding, so the orbit is the exact fixed
+    point to 1e-8 relative; the 6 leading multipliers are A's eigenvalues to 1e-6 (forward
+    products are exact on a linear map: only rounding / fd_step ~ 1e-11 remains, and the Ritz
+    residuals <= RITZ_TOL); fewer rounds than the plain GMRES solve's periods, which give the
+    same point."""
+    from gyroval.rom.continuation.newton_krylov import RITZ_TOL
+
+    A, b, x_ref = _affine_map()
+    fmap = lambda x: MapValue(A @ x + b)   # noqa: E731
+    x0 = x_ref + 0.05 * np.linalg.norm(x_ref) * np.random.default_rng(7).standard_normal(len(b)) / np.sqrt(len(b))
+    plain = newton_krylov_orbit(fmap, x0, tol=1e-10, n_multipliers=6)
+    block = newton_krylov_orbit(fmap, x0, tol=1e-10, n_multipliers=6, block_size=block_size)
+    assert plain.outcome == block.outcome == "converged"
+    for res in (plain, block):
+        assert np.linalg.norm(res.state - x_ref) <= 1e-8 * np.linalg.norm(x_ref)
+    ev = np.linalg.eigvals(A)
+    ev = ev[np.argsort(-np.abs(ev))][:6]
+    np.testing.assert_allclose(np.sort_complex(block.multipliers), np.sort_complex(ev), atol=1e-6)
+    assert block.multipliers_converged and max(block.ritz_residuals) <= RITZ_TOL
+    assert plain.period_rounds == plain.periods_integrated
+    assert block.period_rounds < plain.periods_integrated
+
+
 # --- matrix-free bordered solver (rom.continuation.linalg) -----------------------------------
 def test_bordered_solver_matrix_free_matches_dense():
     """GMRES on [[Ju, B], [C, D]] with Ju a LinearOperator against the dense LU, including a

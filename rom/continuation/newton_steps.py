@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .batch import evaluate_many
-from .block_krylov import Subspace, block_gmres, expand, leading_directions, subspace_ritz
+from .block_krylov import Subspace, block_gmres, leading_directions, subspace_ritz
 from .krylov import arnoldi, arnoldi_extend, gmres, ritz_multipliers, ritz_pairs
 
 #: largest difference between the leading Krylov multiplier and its central-difference check
@@ -243,14 +243,23 @@ class BlockStep(ArnoldiStep):
             if w is not None and abs(float(w @ u)) > 1.0 - 1e-8:   # outside span Z (a residual direction)
                 sub.add(u, y)
 
-        def done(s):
-            return bool(np.all(subspace_ritz(s)[1][:n_mult] <= ritz_tol))
-
-        def apply_many(vs):
-            return [v - mv for v, mv in zip(vs, fd_products(P, x, px, self.fd_step, vs))]
-
-        expand(sub, apply_many, self.width, min(sub.k + n_more, len(x)), done)
+        m = min(sub.k + n_more, len(x))
         mu, rho, vec = subspace_ritz(sub)
+        while sub.k < m and np.any(rho[:n_mult] > ritz_tol):
+            # expand along the Ritz residuals (A - theta) z of the unconverged leading pairs,
+            # worst first: orthogonal to Z, they are the Krylov directions those pairs lack
+            bad = [j for j in np.argsort(-rho[:n_mult], kind="stable") if rho[j] > ritz_tol]
+            res = np.column_stack([sub.Y @ (sub.Z.T @ vec[:, j]) - (1.0 - mu[j]) * vec[:, j] for j in bad])
+            block = []
+            for d in leading_directions(res, min(self.width, m - sub.k)):
+                w = sub.orthogonal_part(d, block)
+                if w is not None:
+                    block.append(w)
+            if not block:
+                break
+            for z, y in zip(block, fd_products(P, x, px, self.fd_step, block)):
+                sub.add(z, z - y)
+            mu, rho, vec = subspace_ritz(sub)
         return mu[:n_mult], rho[:n_mult], bool(np.all(rho[:n_mult] <= ritz_tol)), (vec[:, 0] if vec.size else None)
 
 
