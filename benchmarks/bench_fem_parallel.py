@@ -12,8 +12,8 @@ orbit next to the upper fold, converged first by Newton-Krylov):
   and on the pool (block GMRES, ``--workers`` products per round), alternating, best of
   ``--repeat``: wall and CPU time (this process plus the pool's workers), periods and rounds,
   residual and multipliers of both; then the same orbit with block sizes 4, 8 and 16 on the
-  serial map (rounds counted, periods integrated), and the wall on W workers modelled as
-  rounds x (one period + the pool's measured per-round overhead);
+  serial map (rounds counted, periods integrated; a budget of 20 W periods), and the wall on
+  W workers modelled as rounds x (one period + the pool's measured per-round overhead);
 * ``fold``: the upper fold by fem.frc.fem_fold, serial vs the pool; every map call is logged
   with its batch size, so the wall time on W workers is modelled as
   sum over calls of ceil(size / W) x (period + per-task overhead), with the period and the
@@ -185,7 +185,7 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
         m = FemPeriodMap(device, op, f, n_elements=n)
         z0 = m.vector_from_state(rom_state_of(finder.rom, rom_orbits_at(finder.rom, f, 1.0)[start]))
         for w in (4, 8, 16):
-            r = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, n_multipliers=6,
+            r = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=20 * w, extrema_tol=EXTREMA_TOL, n_multipliers=6,
                                     block_size=w)
             print(f"  block size {w:2d} (serial map): {r.outcome}, residual {r.residual:.1e}, {r.periods_integrated} "
                   f"periods ({r.newton_periods} Newton), {r.period_rounds} rounds: on {w} workers "
