@@ -138,7 +138,7 @@ def _affine_map(n=40, seed=5):
         k += len(b)
     q, _ = np.linalg.qr(rng.standard_normal((n, n)))
     A, b = q @ D @ q.T, rng.standard_normal(n)
-    return A, b, np.linalg.solve(np.eye(n) - A, b)
+    return A, b, np.linalg.solve(np.eye(n) - A, b), q
 
 
 @pytest.mark.parametrize("block_size", [2, 3])
@@ -151,7 +151,7 @@ def test_block_gmres_orbit_of_an_affine_map(block_size):
     same point."""
     from gyroval.rom.continuation.newton_krylov import RITZ_TOL
 
-    A, b, x_ref = _affine_map()
+    A, b, x_ref, _ = _affine_map()
     fmap = lambda x: MapValue(A @ x + b)   # noqa: E731
     x0 = x_ref + 0.05 * np.linalg.norm(x_ref) * np.random.default_rng(7).standard_normal(len(b)) / np.sqrt(len(b))
     plain = newton_krylov_orbit(fmap, x0, tol=1e-10, n_multipliers=6)
@@ -165,6 +165,29 @@ def test_block_gmres_orbit_of_an_affine_map(block_size):
     assert block.multipliers_converged and max(block.ritz_residuals) <= RITZ_TOL
     assert plain.period_rounds == plain.periods_integrated
     assert block.period_rounds < plain.periods_integrated
+
+
+def test_preconditioned_engine_on_an_affine_map():
+    """preconditioner=MonodromyEstimate(M_est): with M_est = A without its 0.98 +- 0.05i pair
+    (the resonant part a closed-form linear monodromy misses), GMRES on (I - A)(I - M_est)^-1 resolves only
+    that low-rank difference, and the rank updates make M_est exact on each Krylov space: the same
+    fixed point (1e-8 relative) in fewer Newton periods than plain GMRES, and the 6 multipliers
+    by Rayleigh-Ritz on M_est's leading eigenvectors equal A's to 1e-6 (exact products)."""
+    from gyroval.rom.continuation.newton_krylov import MonodromyEstimate
+
+    A, b, x_ref, q = _affine_map()
+    fmap = lambda x: MapValue(A @ x + b)   # noqa: E731
+    x0 = x_ref + 0.05 * np.linalg.norm(x_ref) * np.random.default_rng(7).standard_normal(len(b)) / np.sqrt(len(b))
+    m_est = A - q[:, :2] @ np.array([[0.98, 0.05], [-0.05, 0.98]]) @ q[:, :2].T   # without the 0.98 pair
+    plain = newton_krylov_orbit(fmap, x0, tol=1e-10, n_multipliers=6)
+    pre = newton_krylov_orbit(fmap, x0, tol=1e-10, n_multipliers=6, preconditioner=MonodromyEstimate(m_est),
+                              krylov_dim=len(b), failed_trial="reject")
+    assert pre.outcome == "converged" and pre.multipliers_converged
+    assert np.linalg.norm(pre.state - x_ref) <= 1e-8 * np.linalg.norm(x_ref)
+    assert pre.newton_periods < plain.newton_periods
+    ev = np.linalg.eigvals(A)
+    np.testing.assert_allclose(np.sort_complex(pre.multipliers), np.sort_complex(ev[np.argsort(-np.abs(ev))][:6]),
+                               atol=1e-6)
 
 
 # --- matrix-free bordered solver (rom.continuation.linalg) -----------------------------------
