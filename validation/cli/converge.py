@@ -1,5 +1,6 @@
 """`gyroval converge`: the beam-element convergence study of the exudyn model against exact values
-(gyroval.fem.convergence), optionally the FEM folds and peak amplitude against elements."""
+(gyroval.fem.convergence), optionally the FEM folds and peak amplitude against elements;
+``--model solid``: the solid model's p-, h- and mode-count study (validation.cli.converge_solid)."""
 
 from __future__ import annotations
 
@@ -10,18 +11,26 @@ from dataclasses import asdict
 from pathlib import Path
 
 from gyroval.validation.cli import inputs as checks
+from gyroval.validation.cli.converge_solid import add_solid_arguments, run_solid
 from gyroval.validation.cli.common import (
     add_device_options, add_json_option, check_range, device_params, emit, progress_note)
 from gyroval.validation.cli.inputs import CliError
 from gyroval.validation.files import atomic_write_json, atomic_write_text, save_figure
 
 NAME = "converge"
-HELP = "beam-element convergence study of the exudyn model vs exact values"
+HELP = "beam-element convergence study of the exudyn model vs exact values (--model solid: the solid's study)"
+
+#: options of the solid study only (the beam study refuses them)
+SOLID_ONLY = ("orders", "mesh_size", "mesh_sizes", "order", "mode_order", "grading_levels", "solid_modes", "mode_counts",
+              "sequences", "freq_hz", "steps_per_period", "no_orbits", "folds", "cache_dir")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_device_options(p)
     add_json_option(p)
+    p.add_argument("--model", choices=("fem", "solid"), default="fem",
+                   help="fem: the beam elements against exact values (default); solid: the 3D solid's p-, h- and "
+                        "mode-count study against its extrapolated limits (optional extra 'solid')")
     p.add_argument("--elements", dest="elements_list", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
                    metavar="N", help="meshes (default 2 4 8 16 32 64)")
     p.add_argument("--formulations", nargs="+", choices=("cable", "cable2d", "ancf_beam", "ge_beam"),
@@ -31,11 +40,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nonlinear-elements", type=int, nargs="+", metavar="N",
                    help="meshes of --nonlinear (default 2 4 8 16; errors against the finest)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_solid_arguments(p)
 
 
 def run(args: argparse.Namespace) -> None:
     from gyroval.validation.ranges import ELEMENTS
 
+    if args.model == "solid":
+        beam = [o for o, v in (("--formulations", args.formulations), ("--nonlinear", args.nonlinear or None),
+                               ("--nonlinear-elements", args.nonlinear_elements)) if v is not None]
+        if beam or args.elements_list != [2, 4, 8, 16, 32, 64]:
+            raise CliError(f"{(beam or ['--elements'])[0]}: an option of the beam study, not of --model solid")
+        return run_solid(args, device_params(args))
+    given = [o for o in SOLID_ONLY if getattr(args, o) not in (None, False)]
+    if given:
+        raise CliError(f"--{given[0].replace('_', '-')}: an option of --model solid, not of the beam study")
     from gyroval.fem.convergence import FORMULATIONS, rates, run_study  # exudyn loads here
 
     unused = [opt for opt, v in (("--vdc", args.vdc), ("--vdc-drive", args.vdc_drive), ("--vac", args.vac),
