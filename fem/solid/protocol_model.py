@@ -253,6 +253,22 @@ class SolidProtocolModel:
         details = orbit_details(summary) | self._echo()
         return orbit_from_summary(summary, details, end)
 
+    def fold(self, op: OperatingPoint, freq_hz: float, initial, **options):
+        """The fold of the solid's frequency response nearest to the start ``initial`` (a
+        SolidState, or a RomState mapped onto the first modes, e.g. the ROM's fold orbit at equal
+        detuning) at ``freq_hz``, on this mesh and step (fem.solid.folds.locate_fold; ``options``
+        its keywords): a fem.solid.folds.SolidFold."""
+        from .dynamics import start_vector
+        from .folds import locate_fold
+        from .frc import SolidMapInFrequency
+
+        if initial is None:
+            raise UsageError("initial = None: a fold search needs a start state (SolidState or RomState)")
+        state, _, _ = self._start(op, freq_hz, "rest", initial)
+        z0 = start_vector(self._map(op, freq_hz), state)
+        scale = float(np.max(np.abs(z0)))
+        return locate_fold(SolidMapInFrequency(self, op, freq_hz, scale), z0 / scale, 1.0, **options)
+
     def frequency_response(self, op: OperatingPoint, options=None):
         """The solid's FRC at op by Newton-Picard continuation of its orbits on this mesh and
         step (fem.solid.frc) over ``options``' range (a rom.frc.FrcOptions; default the ROM's
