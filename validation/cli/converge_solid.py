@@ -39,8 +39,8 @@ def add_solid_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--steps-per-period", type=int, metavar="N", help="time steps per period of orbits and "
                    "folds (default 600)")
     g.add_argument("--no-orbits", action="store_true", help="skip the check-point orbits (and folds)")
-    g.add_argument("--folds", action="store_true", help="also the solid FRC's upper fold at --vac (slow: minutes "
-                   "per setting)")
+    g.add_argument("--folds", action="store_true", help="also the two folds of the solid's FRC at --vac "
+                   "(fem.solid.folds, from the ROM's folds at equal detuning; ~100 periods per setting)")
     g.add_argument("--cache-dir", metavar="DIR", help="disk cache of the reduced basis (default "
                    "$XDG_CACHE_HOME/gyroval/solid); 'none': no cache")
 
@@ -112,14 +112,15 @@ def run_solid(args: argparse.Namespace, params) -> None:
     n = sum(len(study.solid(s)) for s in study.sequences)
     progress_note(args, f"{n} solid settings (resumed from {out / 'rows'} where finished)")
     lines = [f"settings: {_echo(study)}", f"{'setting':<12} {'dofs':>8} {'sense (Hz)':>16} {'drive (Hz)':>16} "
-             f"{'CoM y (m)':>14} {'pull-in (V)':>12} {'q_max up':>10} {'fold (Hz)':>12}  basis"]
+             f"{'CoM y (m)':>14} {'pull-in (V)':>12} {'q_max up':>10} {'fold lo (Hz)':>12} {'fold up (Hz)':>12}  basis"]
 
     def line(row, resumed: bool) -> None:
         v = row.values
         lines.append(f"{row.sequence + ':' + row.label:<12} {row.ndof:>8} {_f(v.get('sense_hz'), '.6f'):>16} "
                      f"{_f(v.get('drive_hz'), '.6f'):>16} {_f(v.get('sense_deflection_m'), '.8e'):>14} "
                      f"{_f(v.get('pullin_v'), '.7f'):>12} {_f(v.get('upper_q_max'), '.6f'):>10} "
-                     f"{_f(v.get('upper_fold_hz'), '.4f'):>12}  {'resumed' if resumed else row.basis_source}")
+                     f"{_f(v.get('lower_fold_hz'), '.4f'):>12} {_f(v.get('upper_fold_hz'), '.4f'):>12}  "
+                     f"{'resumed' if resumed else row.basis_source}")
 
     data = run_study(params.device, study, out / "rows", cache, line)
     for seq, res in data["sequences"].items():

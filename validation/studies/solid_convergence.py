@@ -13,11 +13,11 @@ from the disk cache fem.solid.basis_cache), each measured at the same operating 
 Per setting: the first sense / drive frequencies at rest (V = 0, Omega = 0; Hz); the static CoM
 deflections at ``v_dc_v`` (Omega = 0; m); the common-bias static pull-in (V); the 1 V check-point
 orbits' extrema (Newton-Krylov from the ROM's upper and lower orbits at ``check_freq_hz`` and
-equal detuning, op = (v_dc_v, v_ac_v, omega_rad_s)); optionally (``folds``) the fold of the
-solid's FRC at v_ac next to the ROM's upper fold (fem.solid.frc.solid_frequency_response on a
-window around it: that route starts on the lower branch, which ends at the upper fold; the lower
-fold ends the upper branch and is not reached from it). Each quantity of each sequence gets both
-rate fits of validation.studies.rate_fit.
+equal detuning, op = (v_dc_v, v_ac_v, omega_rad_s)); optionally (``folds``) the two folds of the
+solid's FRC at v_ac (fem.solid.folds via SolidProtocolModel.fold, each started from the ROM's
+fold orbit at equal detuning, f_ROM x f_drive,solid / f_drive,ROM at op). Orbits and folds at
+``steps_per_period`` for every setting, so the integrator's period error is common to them.
+Each quantity of each sequence gets both rate fits of validation.studies.rate_fit.
 
 Resumable: every finished setting is one JSON file in ``rows_dir`` holding its request (device,
 solid settings, operating points, steps per period, what was measured); a rerun reads a file
@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from gyroval.fem.solid.protocol_model import SolidProtocolModel
+from gyroval.fem.states import RomState
 from gyroval.fem.solid.settings import SolidSettings
 from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.frc import FrcOptions
@@ -45,9 +46,8 @@ from .rate_fit import fit_rates
 
 #: the quantities of every row (units in the names), in table order
 QUANTITIES = ("sense_hz", "drive_hz", "sense_deflection_m", "drive_deflection_m", "pullin_v",
-              "upper_p_max", "upper_q_max", "lower_p_max", "lower_q_max", "upper_fold_hz")
-#: half-width (Hz) below / above the ROM's upper fold (equal detuning) of the solid FRC window
-FOLD_WINDOW_HZ = (12.0, 3.0)
+              "upper_p_max", "upper_q_max", "lower_p_max", "lower_q_max", "lower_fold_hz",
+              "upper_fold_hz")
 
 
 @dataclass(frozen=True)
@@ -112,16 +112,27 @@ def _request(device: Device, study: StudySettings, solid: SolidSettings) -> dict
             "steps_per_period": study.steps_per_period, "orbits": study.orbits, "folds": study.folds}
 
 
-def _rom_upper_fold_hz(device: Device, op: OperatingPoint) -> float:
+def rom_folds(device: Device, op: OperatingPoint) -> list[tuple[float, RomState]]:
+    """(frequency Hz, ROM state) of each fold of the ROM's FRC at op, lowest first (the starts of
+    the solid's fold searches)."""
+    from gyroval.rom.model import GyroscopeROM
+
+    rom = GyroscopeROM.of(device, op)
     curve = RomModel(device).frequency_response(op, FrcOptions())
-    folds = [sp["freq_hz"] for sp in curve.folds()]
-    if not folds:
-        raise RuntimeError(f"the ROM's FRC at v_ac = {op.v_ac_v:g} V has no fold")
-    return float(max(folds))
+    points = sorted((sp for sp in curve.branch.special_points if sp.type == "fold"), key=lambda sp: sp.par)
+    freqs = sorted(d["freq_hz"] for d in curve.folds())   # the same folds in Hz (par: a scaled frequency)
+    if len(points) != 2 or len(freqs) != 2:
+        raise RuntimeError(f"the ROM's FRC at v_ac = {op.v_ac_v:g} V has {len(freqs)} folds, not the two of a "
+                           "bistable band")
+    out = []
+    for f, sp in zip(freqs, points):
+        rs = RomState.from_rom(sp.x0, rom.kappa_s)
+        out.append((float(f), RomState(rs.p, rs.q, rs.dp_dt, rs.dq_dt)))
+    return out
 
 
 def measure(device: Device, study: StudySettings, sequence: str, label: str, solid: SolidSettings,
-            cache_dir, rom_upper_fold_hz: float | None) -> Row:
+            cache_dir, folds: list | None) -> Row:
     """One setting's Row (module docstring); the basis from ``cache_dir`` (None: built in memory)."""
     t0, c0 = time.perf_counter(), time.process_time()
     model = SolidProtocolModel(device, solid, steps_per_period=study.steps_per_period, cache_dir=cache_dir)
@@ -140,16 +151,13 @@ def measure(device: Device, study: StudySettings, sequence: str, label: str, sol
         vals[f"{branch}_p_max"] = o.p_max if ok else None
         vals[f"{branch}_q_max"] = o.q_max if ok else None
         notes[f"{branch}_orbit"] = f"{o.outcome.value}, residual {o.residual:.3g}, {o.periods_integrated} periods"
-    vals["upper_fold_hz"] = None
-    if study.folds and study.orbits and rom_upper_fold_hz is not None:
-        ratio = model.frequencies(op).drive_hz / RomModel(device).frequencies(op).drive_hz
-        f_c = rom_upper_fold_hz * ratio
-        curve = model.frequency_response(op, FrcOptions(freq_min_hz=f_c - FOLD_WINDOW_HZ[0],
-                                                        freq_max_hz=f_c + FOLD_WINDOW_HZ[1]))
-        folds = [sp["freq_hz"] for sp in curve.folds()]
-        vals["upper_fold_hz"] = float(min(folds, key=lambda f: abs(f - f_c))) if folds else None
-        notes["fold"] = f"{len(folds)} fold(s) on [{f_c - FOLD_WINDOW_HZ[0]:.3f}, {f_c + FOLD_WINDOW_HZ[1]:.3f}] Hz; " \
-                        f"{curve.stop_reason}"
+    if study.folds and study.orbits and folds:
+        ratio = RomModel(device).frequencies(op).drive_hz / model.frequencies(op).drive_hz
+        for name, (f_rom, start) in zip(("lower", "upper"), folds):
+            fold = model.fold(op, f_rom / ratio, start)
+            vals[f"{name}_fold_hz"] = fold.freq_hz if fold.outcome == "fold" else None
+            notes[f"{name}_fold"] = (f"{fold.outcome}, mu {fold.mu}, vertex change {fold.vertex_change_hz} Hz, "
+                                     f"{fold.periods} periods {fold.message}").strip()
     vals = {k: (float(v) if v is not None and math.isfinite(v) else None) for k, v in vals.items()}
     ndof = int(info.get("free_dofs", info.get("ndof", 0)))
     return Row(sequence, label, solid.to_dict(), ndof, int(info.get("mesh_elements", 0)), ndof ** (-1.0 / 3.0),
@@ -163,11 +171,10 @@ def run_study(device: Device, study: StudySettings, rows_dir: Path, cache_dir=No
     ``progress``: callable(Row, resumed: bool) after each setting."""
     rows_dir = Path(rows_dir)
     rows_dir.mkdir(parents=True, exist_ok=True)
-    upper = None
+    folds = None
     if study.folds:
-        upper = _rom_upper_fold_hz(device, OperatingPoint(study.v_dc_v, v_ac_v=study.v_ac_v,
-                                                          omega_rad_s=study.omega_rad_s))
-    out = {"settings": study.to_dict(), "rom_upper_fold_hz": upper, "sequences": {}}
+        folds = rom_folds(device, OperatingPoint(study.v_dc_v, v_ac_v=study.v_ac_v, omega_rad_s=study.omega_rad_s))
+    out = {"settings": study.to_dict(), "rom_folds_hz": [f for f, _ in folds] if folds else None, "sequences": {}}
     for seq in study.sequences:
         rows = []
         for label, solid in study.solid(seq):
@@ -176,7 +183,7 @@ def run_study(device: Device, study: StudySettings, rows_dir: Path, cache_dir=No
             row = _read_row(path, req)
             resumed = row is not None
             if row is None:
-                row = measure(device, study, seq, label, solid, cache_dir, upper)
+                row = measure(device, study, seq, label, solid, cache_dir, folds)
                 atomic_write_json(path, {"request": req, "row": asdict(row)}, indent=1)
             rows.append(row)
             if progress is not None:
