@@ -34,6 +34,16 @@ def test_fits_recover_known_geometric_and_algebraic_sequences():
     assert fit_rates([1.0, 2.0], [2, 1], [1, 2])["best"] is None
 
 
+def test_mode_counts_are_differences_against_the_largest_count_not_a_fit():
+    """Mode truncation is not an asymptotic sequence: the mode sequence gives the relative
+    differences against the largest count (None where a count has no value), no rate."""
+    from gyroval.validation.studies.solid_convergence import mode_differences
+
+    d = mode_differences([2.0, None, 1.001, 1.0], [1, 2, 4, 8])
+    assert d["best"] is None and d["reference_modes"] == 8 and d["errors"][1] is None
+    assert d["errors"][0] == pytest.approx(1.0) and d["max_from_2"] == pytest.approx(1e-3)
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--orders", "2", "3"], "--orders = 2 3: give at least 3 different values"),
     (["--orders", "2", "3", "9"], "--orders = 9: out of range"),

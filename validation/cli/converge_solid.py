@@ -144,6 +144,9 @@ def _f(v, spec: str) -> str:
 
 
 def _fit_text(fit: dict) -> str:
+    if "reference_modes" in fit:
+        return (f"against {fit['reference_modes']} modes: " + " ".join("-" if e is None else f"{e:+.1e}"
+                                                                     for e in fit["errors"]))
     if fit.get("best") is None:
         return f"no fit ({fit.get('reason')})"
     b = fit[fit["best"]]
@@ -173,7 +176,7 @@ def write_solid_outputs(data: dict, out: Path) -> dict[str, Path]:
             for q in QUANTITIES:
                 fit = res["fits"].get(q, {})
                 row[q] = r["values"].get(q)
-                row[f"{q}_rel_error"] = fit["errors"][i] if fit.get("errors") else None
+                row[f"{q}_rel_error"] = fit["errors"][i] if fit.get("errors") else None   # modes: vs the largest count
             w.writerow({k: ("" if v is None else v) for k, v in row.items()})
     atomic_write_text(paths["csv"], buf.getvalue())
     _plot(data, paths["png"])
@@ -193,12 +196,12 @@ def _plot(data: dict, path: Path) -> None:
         for q, fit in res["fits"].items():
             if not fit.get("errors"):
                 continue
-            e = [abs(x) for x in fit["errors"]]
-            pts = [(x, y) for x, y in zip(xs, e) if y > 0 and math.isfinite(y)]
+            e = [None if x is None else abs(x) for x in fit["errors"]]
+            pts = [(x, y) for x, y in zip(xs, e) if y is not None and y > 0 and math.isfinite(y)]
             if pts:
                 ax.loglog(*zip(*pts), "o-", label=q)
         ax.set_xlabel("DOFs" if seq != "modes" else "clamped modes")
-        ax.set_ylabel("|relative error| vs the extrapolated limit")
+        ax.set_ylabel("|relative error| vs the limit" if seq != "modes" else "|relative difference| vs the most modes")
         ax.set_title(f"solid, {seq} sequence")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6)

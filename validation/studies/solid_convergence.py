@@ -145,13 +145,18 @@ def measure(device: Device, study: StudySettings, sequence: str, label: str, sol
             "drive_deflection_m": st.drive_deflection_m, "pullin_v": st.pullin_voltage_v}
     notes = {"pullin": st.details.get("pullin_message", "")}
     op = OperatingPoint(study.v_dc_v, v_ac_v=study.v_ac_v, omega_rad_s=study.omega_rad_s)
-    for branch in ("upper", "lower") if study.orbits else ():
+    # a ROM orbit starts on the solid's first sense and drive clamped modes: with one clamped
+    # mode the drive plane has only its static mode, so no orbit or fold is started
+    dynamic = study.orbits and solid.solid_modes >= 2
+    if study.orbits and not dynamic:
+        notes["orbits"] = "not started: solid_modes = 1 has no clamped drive mode to start a ROM orbit on"
+    for branch in ("upper", "lower") if dynamic else ():
         o = model.periodic_orbit(op, study.check_freq_hz, f"rom-{branch}", end_state=False)
         ok = o.outcome.value == "converged"
         vals[f"{branch}_p_max"] = o.p_max if ok else None
         vals[f"{branch}_q_max"] = o.q_max if ok else None
         notes[f"{branch}_orbit"] = f"{o.outcome.value}, residual {o.residual:.3g}, {o.periods_integrated} periods"
-    if study.folds and study.orbits and folds:
+    if study.folds and dynamic and folds:
         ratio = RomModel(device).frequencies(op).drive_hz / model.frequencies(op).drive_hz
         for name, (f_rom, start) in zip(("lower", "upper"), folds):
             fold = model.fold(op, f_rom / ratio, start)
@@ -193,13 +198,36 @@ def run_study(device: Device, study: StudySettings, rows_dir: Path, cache_dir=No
 
 
 def fits_of(sequence: str, rows: list[Row]) -> dict:
-    """fit_rates of every quantity over the rows: h = DOFs^(-1/3); the geometric variable the
-    order p (p sequence), DOFs^(1/3) (h sequence) or the mode count (modes sequence)."""
-    h = [r.h for r in rows]
-    s = {"p": [r.settings["order"] for r in rows], "h": [1.0 / r.h for r in rows],
-         "modes": [r.settings["solid_modes"] for r in rows]}[sequence]
-    return {q: fit_rates([r.values.get(q) if r.values.get(q) is not None else math.nan for r in rows], h, s)
-            for q in QUANTITIES if any(r.values.get(q) is not None for r in rows)}
+    """Per quantity: for the p and h sequences fit_rates over the rows (h = DOFs^(-1/3); the
+    geometric variable the order p, or DOFs^(1/3)); for the mode sequence the relative
+    differences against the largest count (a truncation, not an asymptotic sequence in a
+    smooth parameter: no rate is fitted)."""
+    out = {}
+    for q in QUANTITIES:
+        vals = [r.values.get(q) for r in rows]
+        if all(v is None for v in vals):
+            continue
+        if sequence == "modes":
+            out[q] = mode_differences(vals, [r.settings["solid_modes"] for r in rows])
+            continue
+        h = [r.h for r in rows]
+        s = [r.settings["order"] for r in rows] if sequence == "p" else [1.0 / r.h for r in rows]
+        out[q] = fit_rates([math.nan if v is None else v for v in vals], h, s)
+    return out
+
+
+def mode_differences(values, counts) -> dict:
+    """{"best": None, "reference_modes", "reference", "errors" (relative to the largest count's
+    value, None where not measured), "max_from_2" (largest |error| of the counts >= 2 below the
+    reference; None with fewer than one)}."""
+    ref = values[-1]
+    if ref is None or ref == 0:
+        return {"best": None, "reason": "no value at the largest mode count", "errors": None}
+    errs = [None if v is None else float((v - ref) / abs(ref)) for v in values]
+    tail = [abs(e) for e, n in zip(errs[:-1], counts[:-1]) if e is not None and n >= 2]
+    return {"best": None, "reason": f"differences against {counts[-1]} clamped modes (no rate: a truncation)",
+            "reference_modes": int(counts[-1]), "reference": float(ref), "errors": errs,
+            "max_from_2": max(tail) if tail else None}
 
 
 def _read_row(path: Path, request: dict) -> Row | None:
