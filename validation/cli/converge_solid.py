@@ -151,8 +151,13 @@ def _fit_text(fit: dict) -> str:
         return f"no fit ({fit.get('reason')})"
     b = fit[fit["best"]]
     shape = f"rate {b['rate']:.2f} in h" if fit["best"] == "algebraic" else f"contraction {b['contraction']:.3f}"
-    return (f"{fit['best']} ({shape}, fit residual {b['residual']:.2g}), limit {fit['limit']:.10g}, "
+    text = (f"{fit['best']} ({shape}, fit residual {b['residual']:.2g}), limit {fit['limit']:.10g}, "
             f"finest error {fit['errors'][-1]:+.2e}, two-fit spread {fit['spread']:.1e}")
+    if not fit.get("contracting", True):
+        text += "; the steps do not shrink: pre-asymptotic, the limit is not to be trusted"
+    if fit.get("errors_vs_p_limit"):
+        text += f"; finest vs the p limit {fit['errors_vs_p_limit'][-1]:+.2e}"
+    return text
 
 
 def write_solid_outputs(data: dict, out: Path) -> dict[str, Path]:
@@ -194,14 +199,16 @@ def _plot(data: dict, path: Path) -> None:
         res = data["sequences"][seq]
         xs = [r["ndof"] if seq != "modes" else r["settings"]["solid_modes"] for r in res["rows"]]
         for q, fit in res["fits"].items():
-            if not fit.get("errors"):
+            errs = fit.get("errors_vs_p_limit") or fit.get("errors")   # h: against the p limit when there is one
+            if not errs:
                 continue
-            e = [None if x is None else abs(x) for x in fit["errors"]]
+            e = [None if x is None else abs(x) for x in errs]
             pts = [(x, y) for x, y in zip(xs, e) if y is not None and y > 0 and math.isfinite(y)]
             if pts:
                 ax.loglog(*zip(*pts), "o-", label=q)
         ax.set_xlabel("DOFs" if seq != "modes" else "clamped modes")
-        ax.set_ylabel("|relative error| vs the limit" if seq != "modes" else "|relative difference| vs the most modes")
+        ax.set_ylabel({"p": "|relative error| vs the limit", "h": "|relative error| vs the p sequence's limit",
+                       "modes": "|relative difference| vs the most modes"}[seq])
         ax.set_title(f"solid, {seq} sequence")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6)

@@ -12,7 +12,8 @@ steps), a scale of that setting's own error, so every setting counts alike and t
 error. The better fit (smaller residual; with three settings both fits are exact and the one
 with the larger error estimate of the last setting is kept) gives the limit and the error of
 every setting against it; ``spread`` is the two fits' limits' difference, a second estimate of
-the limit's uncertainty.
+the limit's uncertainty. ``contracting``: every step smaller than the one before (otherwise the
+sequence is pre-asymptotic and neither limit is to be trusted).
 """
 
 from __future__ import annotations
@@ -81,7 +82,8 @@ def fit_rates(values, h, s) -> dict:
     limit = out[best]["limit"]
     scale = abs(limit) if limit != 0 else 1.0
     out.update(best=best, limit=limit, errors=[float((v - limit) / scale) for v in x],
-               spread=float(abs(alg["limit"] - geo["limit"]) / scale), monotone=bool(_monotone(x)))
+               spread=float(abs(alg["limit"] - geo["limit"]) / scale), monotone=bool(_monotone(x)),
+               contracting=bool(np.all(np.abs(np.diff(x))[1:] < np.abs(np.diff(x))[:-1])))
     return out
 
 

@@ -194,6 +194,12 @@ def run_study(device: Device, study: StudySettings, rows_dir: Path, cache_dir=No
             if progress is not None:
                 progress(row, resumed)
         out["sequences"][seq] = {"rows": [asdict(r) for r in rows], "fits": fits_of(seq, rows)}
+    p_fits = out["sequences"].get("p", {}).get("fits", {})
+    for q, fit in out["sequences"].get("h", {}).get("fits", {}).items():
+        ref = p_fits.get(q, {}).get("limit") if p_fits.get(q, {}).get("best") else None
+        if ref:   # the h settings against the p sequence's limit (a second, converged reference)
+            fit["errors_vs_p_limit"] = [None if r["values"].get(q) is None else (r["values"][q] - ref) / abs(ref)
+                                        for r in out["sequences"]["h"]["rows"]]
     return out
 
 
