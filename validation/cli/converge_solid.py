@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from gyroval.validation.cli import inputs as checks
-from gyroval.validation.cli.common import check_range, emit, progress_note
+from gyroval.validation.cli.common import emit, progress_note
 from gyroval.validation.cli.inputs import CliError
 from gyroval.validation.cli.solid import _cache_dir
 from gyroval.validation.files import atomic_write_json, atomic_write_text, save_figure
@@ -47,14 +47,15 @@ def add_solid_arguments(p: argparse.ArgumentParser) -> None:
 
 def _distinct(values, option: str, rng, least: int) -> tuple:
     for v in values:
-        check_range(rng, v, option) if isinstance(v, int) else _check_float(rng, v, option)
+        _checked(rng, v, option)
     if len(set(values)) != len(values) or len(values) < least:
         raise CliError(f"{option} = {' '.join(f'{v:g}' for v in values)}: give at least {least} different "
                        f"values, each once (a rate and a limit are fitted across them)")
     return tuple(values)
 
 
-def _check_float(rng, value, option: str) -> float:
+def _checked(rng, value, option: str):
+    """``value`` in the validation.ranges range ``rng`` (CliError naming ``option`` otherwise)."""
     from gyroval.rom.errors import UsageError
 
     try:
@@ -83,7 +84,7 @@ def study_settings(args: argparse.Namespace, params):
                           ("--steps-per-period", "steps_per_period", STEPS_PER_PERIOD)):
         v = getattr(args, opt[2:].replace("-", "_"))
         if v is not None:
-            kw[key] = check_range(rng, v, opt) if isinstance(v, int) else _check_float(rng, v, opt)
+            kw[key] = _checked(rng, v, opt)
     if args.mesh_size is not None:
         kw["mode_mesh_size_m"] = kw["mesh_size_m"]
     if args.freq_hz is not None:

@@ -32,14 +32,13 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from gyroval.fem.solid.protocol_model import SolidProtocolModel
-from gyroval.fem.states import RomState
 from gyroval.fem.solid.settings import SolidSettings
+from gyroval.fem.states import RomState
 from gyroval.rom.device import Device, OperatingPoint
 from gyroval.rom.frc import FrcOptions
 from gyroval.rom.interface import RomModel
+from gyroval.rom.model import GyroscopeROM
 from gyroval.validation.files import atomic_write_json
 
 from .rate_fit import fit_rates
@@ -115,8 +114,6 @@ def _request(device: Device, study: StudySettings, solid: SolidSettings) -> dict
 def rom_folds(device: Device, op: OperatingPoint) -> list[tuple[float, RomState]]:
     """(frequency Hz, ROM state) of each fold of the ROM's FRC at op, lowest first (the starts of
     the solid's fold searches)."""
-    from gyroval.rom.model import GyroscopeROM
-
     rom = GyroscopeROM.of(device, op)
     curve = RomModel(device).frequency_response(op, FrcOptions())
     points = sorted((sp for sp in curve.branch.special_points if sp.type == "fold"), key=lambda sp: sp.par)
@@ -248,7 +245,3 @@ def _read_row(path: Path, request: dict) -> Row | None:
         return Row(**data["row"])
     except TypeError:
         return None
-
-
-def finite_or_none(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
