@@ -102,3 +102,17 @@ def test_orbit_keys_and_the_upper_orbit(coarse, capsys):
     assert keys <= set(o), keys - set(o)
     assert o["outcome"] == "converged" and o["residual"] <= 1e-8
     assert 0.1 < o["q_max"] < 0.9        # resonant drive amplitude below the 0.9 g pull-in criterion
+
+
+@pytest.mark.parametrize("argv", [a for a in COMMANDS if a[0] in ("simulate", "orbit", "frc")], ids=lambda a: a[0])
+def test_one_mode_basis_with_a_rom_start_is_one_usage_error(argv, tmp_path, capsys, monkeypatch):
+    """A ROM start maps the ROM's sense and drive motion onto the solid's first sense and drive
+    modes: one clamped mode has no drive mode, so the command is refused before any basis."""
+    import gyroval.fem.solid.reduced as reduced
+
+    monkeypatch.setattr(reduced, "device_basis", lambda *a, **k: pytest.fail("a basis was built"))
+    argv = [a.replace("{out}", str(tmp_path / "o")) for a in argv]
+    assert main([*argv, "--model", "solid", "--solid-modes", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--solid-modes 1" in err and ">= 2" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()

@@ -48,8 +48,11 @@ def first_mode_columns(basis: ReducedBasis) -> tuple[int, int]:
     """Columns of the first sense-like (CoM along y) and drive-like (along z) eigenmode."""
     com = basis.points["com"]
     cols = range(basis.n_modes)
-    sense = next(j for j in cols if abs(com[1, j]) >= abs(com[2, j]))
-    drive = next(j for j in cols if abs(com[2, j]) > abs(com[1, j]))
+    sense = next((j for j in cols if abs(com[1, j]) >= abs(com[2, j])), None)
+    drive = next((j for j in cols if abs(com[2, j]) > abs(com[1, j])), None)
+    if sense is None or drive is None:
+        raise ValueError(f"the reduced basis ({basis.n_modes} clamped modes) has no "
+                         f"{'sense' if sense is None else 'drive'}-like mode to map a ROM state onto")
     return sense, drive
 
 

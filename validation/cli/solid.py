@@ -55,6 +55,10 @@ def _cache_dir(value: str | None) -> str | None:
     return str(default_cache_dir())
 
 
+ROM_STARTED = ("orbit", "frc", "simulate")   # commands whose solid runs start from a ROM state
+                                             # (unless --start rest)
+
+
 def solid_settings(args: argparse.Namespace) -> dict:
     """model_for('solid') settings of the solid options given (the others: SolidSettings'
     defaults), each checked against its range; a missing NGSolve is the one-line usage error
@@ -67,6 +71,11 @@ def solid_settings(args: argparse.Namespace) -> dict:
         value = getattr(args, attr, None)
         if value is not None:
             out[key] = _checked(rng, value, option)
+    if (getattr(args, "command", None) in ROM_STARTED and getattr(args, "start", None) != "rest"
+            and out.get("solid_modes") == 1):
+        raise CliError(f"--solid-modes 1: {args.command} maps the ROM's sense and drive motion onto the "
+                       "solid's first sense and drive modes; give >= 2 clamped modes"
+                       + (" (or --start rest)" if hasattr(args, "start") else ""))
     for attr in ("material", "electrode_patch"):
         if getattr(args, attr, None) is not None:
             out[attr] = getattr(args, attr)
