@@ -83,6 +83,8 @@ ALLOWED = {
     ("gyroval.fem.frc", "fem_fold"): "the FEM's fold continuation (Newton-Picard), not a protocol analysis",
     ("gyroval.fem.frc", "fem_frequency_response"): "the FEM's FRC continuation, not a protocol analysis",
     ("gyroval.fem.frc", "rom_fold_starts"): "the fold continuation's ROM starts",
+    ("gyroval.fem.solid.folds", "locate_fold"): "the fold locator (bordered Newton on a one-period map) run on the "
+                                                "ROMs' flows in the model-form section: a continuation tool",
     ("gyroval.fem.statics", "PULLIN_RTOL"): _TYPES,
     ("gyroval.rom.continuation.newton_krylov", "RITZ_TOL"): _TYPES,
     ("gyroval.fem.solid", "_ngsolve"): "the optional extra's presence check (a one-line error naming it)",

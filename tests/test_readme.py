@@ -129,3 +129,23 @@ def test_readme_model_form_paragraph_is_the_shipped_default_report():
     assert v["solid.pullin.calibrated_vs_solid"] > 0
     ratio = abs(v["solid.sense_hz.omega0_vdc0.model_form"] / v["solid.sense_hz.omega0_vdc0.truncation"])
     assert ratio > 1e3 and "over 10³ times" in README
+
+
+def test_readme_model_form_folds_and_detuning_are_the_shipped_default_report():
+    # the same paragraph's equal-detuning and fold numbers (validation/report/solid.py,
+    # validation/report/solid_folds.py) as shipped in validation/baselines/default.json
+    import json
+
+    m = json.loads((ROOT / "validation" / "baselines" / "default.json").read_text())["metrics"]
+    if "solid.fold1.model_form.detuning.vac1" not in m:
+        pytest.skip("validation/baselines/default.json predates the model-form folds: regenerate it")
+    v = {k: e["value"] for k, e in m.items()}
+    assert f"{v['solid.frc.max_rel_err.detuning.model_form.vac1']:.1e}".replace("e-0", "e-") == "2.0e-2"
+    assert "within 2.0e-2 of the solid's" in README
+    # beam - solid > 0 at equal detuning: the solid's folds lie lower
+    lower = [f"{v[f'solid.fold{i}.model_form.detuning.vac1']:.1f}" for i in (1, 2)]
+    assert lower == ["3.8", "1.2"] and "folds lie 3.8 and 1.2 Hz lower than the beam's" in README
+    assert f"{v['solid.fold1.calibrated_vs_solid.equal_freq.vac1']:.1f}" == "2.1"
+    assert 0 < v["solid.fold2.calibrated_vs_solid.equal_freq.vac1"] < 0.5 and "2.1 and under 0.5 Hz above" in README
+    # wider: the lower fold moves down more than the upper one
+    assert v["solid.fold1.model_form.detuning.vac1"] > v["solid.fold2.model_form.detuning.vac1"] > 0

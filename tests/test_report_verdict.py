@@ -108,3 +108,10 @@ def test_model_form_sentence_quotes_the_solid_section_and_judges_against_the_tol
     assert s.endswith("outside the tolerance in pull-in.") and "mesh error 9e-05" in s
     assert model_form_sentence(m, 3e-3).endswith(": within the tolerance.")
     assert model_form_sentence({"frc.x": v(1.0)}, 1e-3) is None
+    # the folds: ROM - solid at equal detuning over the ROM fold's shift from f_lin, the beam's part beside it
+    folds = {"solid.fold1.rom_shift_hz.vac1": v(-200.0), "solid.fold1.rom_vs_solid.detuning.vac1": v(4.0),
+             "solid.fold1.model_form.detuning.vac1": v(3.8), "solid.fold2.rom_shift_hz.vac1": v(-170.0),
+             "solid.fold2.rom_vs_solid.detuning.vac1": v(1.7), "solid.fold2.model_form.detuning.vac1": v(1.1)}
+    s = model_form_sentence(m | folds, 3e-3)
+    assert "1 V folds (equal detuning, of their shift from f_lin) -2.0e-02 (beam model -1.9e-02)" in s
+    assert s.endswith("outside the tolerance in folds.")

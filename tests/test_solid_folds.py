@@ -7,16 +7,36 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("ngsolve")
-
-from gyroval.fem.states import RomState  # noqa: E402
-from gyroval.rom.device import Device, OperatingPoint  # noqa: E402
+from gyroval.fem.states import RomState
+from gyroval.rom.device import Device, OperatingPoint
 
 OP = OperatingPoint(10.0, v_ac_v=1.0, omega_rad_s=100.0)
 
 
+def test_the_locator_on_the_roms_flow_is_the_roms_continuation_fold():
+    """A second method, on the ROM: the locator on the ROM's one-period flow (DOP853, rtol 1e-12;
+    validation.report.solid_folds.rom_fold), started from each fold orbit of the ROM's FRC
+    0.5 Hz off its fold, lands on the fold event of the ROM's pseudo-arclength continuation
+    (rom.frc, collocation) to 2e-3 Hz: the two discretisations of the same orbits differ by
+    ~1e-8 relative in the fold (0.3 mHz), the vertex settles to 1e-4 Hz."""
+    from gyroval.rom.frc import FrcOptions, frequency_response
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.validation.report.solid_folds import rom_fold
+
+    rom = GyroscopeROM.of(Device(), OP)
+    curve = frequency_response(rom, OP.v_ac_v, FrcOptions())
+    sps = [sp for sp in curve.branch.special_points if sp.type == "fold"]
+    assert len(sps) == 2
+    for d, sp in zip(curve.folds(), sps):
+        res = rom_fold(rom, OP.v_ac_v, d["freq_hz"] + 0.5, sp.x0)
+        assert res["outcome"] == "fold", res["message"]
+        assert res["freq_hz"] == pytest.approx(d["freq_hz"], abs=2e-3)
+        assert res["q_pp"] == pytest.approx(d["q_max"] - d["q_min"], rel=1e-3)
+
+
 @pytest.fixture(scope="module")
 def coarse(tmp_path_factory):
+    pytest.importorskip("ngsolve")
     from gyroval.fem.solid.protocol_model import SolidProtocolModel
     from gyroval.fem.solid.settings import SolidSettings
 

@@ -74,11 +74,15 @@ def coarse_section(tmp_path_factory):
     from gyroval.validation.report.run import Report
     from gyroval.validation.report.settings import ReportSettings
 
+    from gyroval.rom.frc import FrcOptions, frequency_response
+
     ref = BASELINE["reference"]
     checks = [r for r in ref["frc_checks"] if r["vac_v"] == 1.0 and r["role"] in ("bistable-lower", "bistable-upper")]
     s = ReportSettings(solid_order=2)
     r = Report(default_params(), s, tmp_path_factory.mktemp("solid"), workers=1, progress=False)
-    return r.solid(copy.deepcopy(ref["linear"]), copy.deepcopy(ref["static"]), {"checks": checks}), checks
+    r.rom_curves[1.0] = frequency_response(r.rom, 1.0, FrcOptions())   # the ROM folds the section starts from
+    frc = {"checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"], "folds": ref["fem_folds"]}
+    return r.solid(copy.deepcopy(ref["linear"]), copy.deepcopy(ref["static"]), frc), checks
 
 
 def test_section_model_form_is_the_convergence_studys(coarse_section):
@@ -116,6 +120,38 @@ def test_section_calibrated_rom_removes_the_frequency_model_form(coarse_section)
     assert abs(rows["sense_deflection.vdc10"]["errors"]["calibrated_vs_solid"]) > 5e-4
 
 
+def test_section_at_equal_detuning_removes_the_linear_offset(coarse_section):
+    """Equal detuning (every model at the beam orbit's detuning from its own linear drive
+    frequency) takes the solid's +2e-4 frequency offset out of the 1 V orbits: the beam-vs-solid
+    extrema difference falls to <= 1/4 of the equal-frequency one at both bistable points
+    (measured 4.7e-3 vs 6.1e-2, 2.4e-3 vs 1.8e-2); the ROM-vs-beam part is the FRC section's own
+    equal-detuning error (the same ROM orbits reused, to 1e-12)."""
+    sol, checks = coarse_section
+    for c, row in zip(sol["checks"], checks):
+        assert c["solid_detuned"]["outcome"] == "converged" and c["solid_detuned"]["residual"] <= 1e-8
+        assert c["errors_detuned"]["model_form"] <= 0.25 * c["errors"]["model_form"]
+        assert c["errors_detuned"]["truncation"] == pytest.approx(row["detuning"]["max_rel"], abs=1e-12)
+
+
+def test_section_folds_are_the_solids_and_the_calibration_moves_them(coarse_section):
+    """Both 1 V folds: the solid's located fold has a real multiplier 1 (to 1e-4); the ROM's, by
+    the same locator on its flow, is its continuation's fold (1e-3 Hz); the beam's is its fold
+    continuation. At equal frequency the solid's folds lie above the beam's (it is stiffer:
+    beam - solid < 0) and the solid-calibrated ROM's folds are nearer the solid's than the
+    ROM's (the calibration removes the frequency offset; measured 2.1 / 0.37 Hz against 4.1 /
+    6.7 Hz at this setting)."""
+    sol, _ = coarse_section
+    folds = sol["folds"]
+    assert [fd["index"] for fd in folds] == [1, 2]
+    rom_folds = {1: BASELINE["metrics"]["frc.rom_fold1_hz.vac1"]["value"],
+                 2: BASELINE["metrics"]["frc.rom_fold2_hz.vac1"]["value"]}
+    for fd in folds:
+        assert fd["solid"]["outcome"] == "fold" and abs(fd["solid"]["mu_max"] - 1.0) <= 1e-4
+        assert fd["hz"]["rom"] == pytest.approx(rom_folds[fd["index"]], abs=1e-3)
+        assert fd["diff_hz"]["model_form"] < 0
+        assert abs(fd["diff_hz"]["calibrated_vs_solid"]) < abs(fd["diff_hz"]["rom_vs_solid"])
+
+
 def test_section_metrics_and_regress_rescore(coarse_section):
     """The solid.* metrics exist with the baseline format's kinds, and the regress re-score
     (the ROM side against the stored solid and beam values) gives back every value."""
@@ -125,7 +161,7 @@ def test_section_metrics_and_regress_rescore(coarse_section):
     m = solid_metrics(sol)
     assert m["solid.sense_hz.omega0_vdc0.model_form"]["kind"] == "error"
     assert m["solid.frc.orbits_converged.vac1"]["value"] == 2
-    assert all(v["kind"] in ("error", "value", "count") for v in m.values())
+    assert all(v["kind"] in ("error", "value", "count", "cost") for v in m.values())
     again = solid_metrics(rescore_solid(default_params(), RomModel(default_params().device), copy.deepcopy(sol),
                                         checks))
     for k, v in m.items():

@@ -125,6 +125,11 @@ def _finite(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+#: a fold frequency difference of the model-form section (solid.fold<i>.<pair>.<mode>.<vac>, Hz)
+#: resolves no less than 10 x the fold locator's vertex tolerance (fem.solid.folds, 1e-4 Hz)
+SOLID_FOLD_FLOOR_HZ = 1e-3
+_SOLID_FOLD = re.compile(r"^solid\.fold\d+\.[a-z_]+\.(?:equal_freq|detuning)\.vac.*$")
+
 _RESIDUAL_OF = re.compile(r"(?:^|\.)frc\.max_rel_err(?:_unstable)?\.(?:abs_freq|detuning)\.(vac.*)$")
 
 
@@ -135,9 +140,12 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     * ``frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference Arnoldi);
     * ``[modes.N<n>.]frc.max_rel_err*.<mode>.<vac>``: ORBIT_RESIDUAL_GAIN x the run's
       ``frc.max_orbit_residual.<vac>`` (the FEM orbits' fixed-point residual);
-    * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``.
+    * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``;
+    * ``solid.fold<i>.<pair>.<mode>.<vac>`` (Hz): SOLID_FOLD_FLOOR_HZ.
     """
     metrics, settings = doc["metrics"], doc.get("settings") or {}
+    if _SOLID_FOLD.match(name):
+        return SOLID_FOLD_FLOOR_HZ, "10 x the fold locator's vertex tolerance (fem.solid.folds)"
     if name.startswith("frc.max_multiplier_diff."):
         return 2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy"
     m = _RESIDUAL_OF.search(name)

@@ -140,12 +140,15 @@ def simulate(fmap: SolidPeriodMap, z0: np.ndarray, max_periods: int, min_periods
                           time.perf_counter() - t0, fmap.excitation_hz, msg)
 
 
-def orbit(fmap: SolidPeriodMap, z0: np.ndarray, tol: float, max_periods: int, m_lin: np.ndarray | None = None):
-    """Newton-Krylov on the map from z0 with 6 dominant multipliers: preconditioned by the linear
-    monodromy ``m_lin`` (fem.solid.orbit_solver), or plain (rom.continuation) without it."""
+def orbit(fmap: SolidPeriodMap, z0: np.ndarray, tol: float, max_periods: int, m_lin: np.ndarray | None = None,
+          multipliers: bool = True):
+    """Newton-Krylov on the map from z0 with 6 dominant multipliers (none without ``multipliers``,
+    preconditioned solver only): preconditioned by the linear monodromy ``m_lin``
+    (fem.solid.orbit_solver), or plain (rom.continuation) without it."""
     if m_lin is not None:
         from .orbit_solver import preconditioned_orbit
 
-        return preconditioned_orbit(fmap, z0, m_lin, tol=tol, max_periods=max_periods, extrema_tol=EXTREMA_TOL)
+        return preconditioned_orbit(fmap, z0, m_lin, tol=tol, max_periods=max_periods, extrema_tol=EXTREMA_TOL,
+                                    n_multipliers=6 if multipliers else 0)
     return newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6, extrema_tol=EXTREMA_TOL,
                                krylov_dim=fmap.dim)

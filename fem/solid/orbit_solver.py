@@ -193,7 +193,7 @@ def preconditioned_orbit(fmap, z0: np.ndarray, m_lin: np.ndarray, tol: float = 1
     newton_periods = P.count
     mu = np.zeros(0, complex)
     confirmed = False
-    if outcome == "converged":
+    if outcome == "converged" and n_multipliers > 0:
         try:
             mu, z = _ritz_multipliers(P, x, px, m_est, n_multipliers, fd_step)
             confirmed = _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step)
@@ -201,6 +201,8 @@ def preconditioned_orbit(fmap, z0: np.ndarray, m_lin: np.ndarray, tol: float = 1
             message = f"multipliers not computed: map {exc.outcome}"
         if not confirmed and not message:
             message = "leading multiplier not confirmed by central products"
+    elif outcome == "converged":
+        message = "multipliers not computed (n_multipliers = 0)"
     return OrbitResult(x, res, P.count, outcome, mu, ext, steps, tuple(hist), message, newton_periods,
                        tuple(counts), P.count - newton_periods, (), confirmed, val)
 

@@ -221,10 +221,11 @@ class SolidProtocolModel:
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper", *,
                        initial=None, tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS,
-                       end_state: bool = True) -> Orbit:
+                       end_state: bool = True, multipliers: bool = True) -> Orbit:
         """Newton-Krylov on the solid's one-period map (fem.solid.dynamics.orbit) from the ROM
         orbit ``start`` mapped onto the first modes, or from ``initial``; ``state``: the
-        converged SolidState one period on (``end_state``)."""
+        converged SolidState one period on (``end_state``); no Floquet multipliers (and none of
+        their periods) without ``multipliers``."""
         import time
 
         from .dynamics import orbit, start_vector, state_of
@@ -235,7 +236,7 @@ class SolidProtocolModel:
         fmap = self._map(op, freq_hz)
         st = self._static(op)
         m_lin = linear_monodromy(fmap, self.device, op, st) if st.stable else None
-        res = orbit(fmap, start_vector(fmap, state), tol, max_periods, m_lin)
+        res = orbit(fmap, start_vector(fmap, state), tol, max_periods, m_lin, multipliers)
         e = res.extrema if res.extrema is not None else np.full(8, math.nan)
         end = None
         if res.outcome == "converged" and end_state:   # P(state): the solver's last evaluation

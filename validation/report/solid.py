@@ -17,6 +17,8 @@ from gyroval.rom.frc import gyroscope_problem
 from gyroval.rom.interface import RomModel
 from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
+from gyroval.validation.report.solid_folds import (PAIRS, beam_fold, fold_requests, name_beyond_solid_fold,
+                                                   render_solid_folds, score_folds, solid_fold_metrics)
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
@@ -31,12 +33,8 @@ CONVERGED_DEFAULT = {"sense_hz": 35185.0869, "drive_hz": 35192.2756, "pullin_v":
 #: the orbits one solid task solves before the section splits them over two tasks (a basis each)
 SPLIT_ORBITS = 4
 
-#: the pairs of the table: (key, model, reference, what the difference is)
-PAIRS = (("truncation", "rom", "beam", "ROM vs beam FEM: truncation (+ beam mesh)"),
-         ("model_form", "beam", "solid", "beam FEM vs solid: model form (+ solid mesh)"),
-         ("rom_vs_solid", "rom", "solid", "ROM vs solid: truncation + model form"),
-         ("calibrated_vs_solid", "calibrated", "solid", "solid-calibrated ROM vs solid: what the calibration leaves"))
-
+#: orbits the second solid task gives up for the folds (a fold costs about two orbits' periods)
+FOLD_ORBITS = 4
 
 class SolidSection(ReportBase):
     """The model-form section (beam FEM vs solid, the ROM against both)."""
@@ -53,28 +51,47 @@ class SolidSection(ReportBase):
             return {"skipped": "NGSolve is not installed (pip install 'gyroval[solid]')"}
         vac = max(s.vacs)
         checks = [r for r in frc["checks"] if r["vac_v"] == vac]
+        beam_lin = frc.get("fem_linear_drive_hz")
         orbits = [{"freq_hz": r["freq_hz"], "v_ac_v": vac, "initial": self._beam_initial(r["rom_x0"])}
                   for r in checks] if s.solid_orbits else []
+        # the stable points again at equal detuning from the beam's linear drive frequency (the
+        # metrics' points; their multipliers are the equal-frequency orbits')
+        detune = [i for i, r in enumerate(checks) if r["rom_stable"]] if orbits and beam_lin else []
+        orbits += [{**orbits[i], "detune_ref_hz": beam_lin, "multipliers": False} for i in detune]
+        curve = self.rom_curves.get(vac)
+        rom_lin = self.rom_model.frequencies(self.op).drive_hz
+        folds = fold_requests(curve, vac, rom_lin, self._beam_initial) if curve is not None and s.solid_orbits else []
         solid = {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
                  "grading_levels": s.solid_grading_levels}
         common = {"device": self.device, "solid": solid, "steps_per_period": s.solid_steps_per_period,
                   "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
                   "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
-        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits)
-        half = (len(orbits) + 1) // 2 if len(orbits) > SPLIT_ORBITS else 0
-        tasks = [Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[half:], "linear": True},
+        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits;
+        # the second, without the linear analyses, takes the folds and FOLD_ORBITS fewer orbits)
+        half = max(0, (len(orbits) + 1) // 2 - (FOLD_ORBITS if folds else 0)) if len(orbits) > SPLIT_ORBITS else 0
+        two = bool(orbits[:half])
+        tasks = [Task(f"{SOLID_TASKS}:solid_analyses",
+                      {**common, "orbits": orbits[half:], "linear": True,
+                       "folds": [] if two else [f["request"] for f in folds]},
                       "solid linear, statics and orbits (1)")]
-        if orbits[:half]:
-            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[:half], "linear": False},
-                              "solid orbits (2)"))
+        if two:
+            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses",
+                              {**common, "orbits": orbits[:half], "linear": False,
+                               "folds": [f["request"] for f in folds]}, "solid orbits and folds (2)"))
         res = self._run(tasks, "solid")
         bad = [r for r in res if r.get("outcome") != "ok"]
         if bad:
             return {"skipped": f"solid task failed: {bad[0].get('error') or bad[0].get('outcome')}"}
         sol_orbits = (res[1]["orbits"] if len(res) > 1 else []) + res[0]["orbits"]
+        sol_folds = res[-1]["folds"]
+        n = len(checks)
+        detuned = [None] * n
+        for i, o in zip(detune, sol_orbits[n:]):
+            detuned[i] = o
         sol = {"settings": {**solid, "steps_per_period": s.solid_steps_per_period}, "vac_v": vac,
                "dofs": res[0]["dofs"], "basis_size": res[0]["basis_size"],
                "basis_s": [r["basis_s"] for r in res],
+               "linear_drive_hz": {"beam": beam_lin, "solid": res[0]["linear_drive_hz"]},
                "solid": {"linear": res[0]["linear"], "static": res[0]["static"], "pullin_v": res[0]["pullin_v"]},
                "beam": {"linear": [{k: r[k] for k in ("omega_rad_s", "v_dc_v", "fem_sense_hz", "fem_drive_hz", "method")}
                                    for r in lin["rows"]],
@@ -83,8 +100,11 @@ class SolidSection(ReportBase):
                         "pullin_v": stat["fem_pullin_v"]},
                "checks": [{"freq_hz": r["freq_hz"], "role": r["role"], "rom_stable": r["rom_stable"],
                            "rom_x0": r["rom_x0"], "beam_outcome": r["fem_outcome"], "beam_mu": r.get("fem_multiplier"),
-                           **{f"beam_{k}": r[f"fem_{k}"] for k in EXTREMA}, "solid": o}
-                          for r, o in zip(checks, sol_orbits)],
+                           **{f"beam_{k}": r[f"fem_{k}"] for k in EXTREMA}, "solid": o, "solid_detuned": od}
+                          for r, o, od in zip(checks, sol_orbits, detuned)],
+               "folds": [{k: f[k] for k in ("index", "rom_fold_hz", "rom_x0", "band_side")}
+                         | {"beam": beam_fold(frc.get("folds") or [], vac, f["rom_fold_hz"]), "solid": sf}
+                         for f, sf in zip(folds, sol_folds)],
                "mesh": mesh_error(self.params, res[0]["linear"], res[0]["pullin_v"], solid)}
         return score_solid(self.params, self.rom_model, sol, checks)
 
@@ -160,6 +180,13 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     sol["rows"] = rows
     by_f = {round(r["freq_hz"], 9): r for r in rom_checks}
     problem = gyroscope_problem(cal_rom) if cal_rom else None
+    lin_hz = {**(sol.get("linear_drive_hz") or {}), "rom": rom_model.frequencies(params.operating).drive_hz,
+              "calibrated": cal_model.frequencies(params.operating).drive_hz if cal_model else None}
+    sol["linear_drive_hz"] = lin_hz
+    for c in sol["checks"]:
+        _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), cal_rom, problem, sol["vac_v"], lin_hz)
+    score_folds(sol, rom_model.rom(params.operating), cal_rom, lin_hz)
+    name_beyond_solid_fold(sol)
     for c in sol["checks"]:
         rc = by_f.get(round(c["freq_hz"], 9), {})
         ext = {"rom": {k: rc.get(f"rom_{k}") for k in EXTREMA}, "beam": {k: c[f"beam_{k}"] for k in EXTREMA},
@@ -189,6 +216,30 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     return sol
 
 
+def _score_detuned(c: dict, rc: dict, cal_rom, problem, vac: float, lin_hz: dict) -> None:
+    """A check point at equal detuning (``detuned``, ``errors_detuned``): every model at the
+    detuning of the beam orbit's frequency f from the beam's linear drive frequency (the ROM's
+    orbit at f x f_lin,ROM / f_lin,beam: the FRC section's, ``rom_detuned`` of its row; the
+    solid's and the calibrated ROM's at f x their own f_lin / f_lin,beam)."""
+    od = c.get("solid_detuned")
+    c["detuned"], c["errors_detuned"] = None, {key: None for key, *_ in PAIRS}
+    if od is None or not lin_hz.get("beam"):
+        return
+    ext = {"beam": {k: c[f"beam_{k}"] for k in EXTREMA}, "solid": {k: od.get(k) for k in EXTREMA},
+           "rom": rc.get("rom_detuned") if isinstance(rc.get("rom_detuned"), dict) else None}
+    ok = {"beam": c["beam_outcome"] in SETTLED, "solid": od["outcome"] in SETTLED, "rom": ext["rom"] is not None}
+    if cal_rom is not None and lin_hz.get("calibrated"):
+        f = c["freq_hz"] * lin_hz["calibrated"] / lin_hz["beam"]
+        try:
+            _, ext["calibrated"] = rom_orbit_from(cal_rom, problem, f, vac, c.get("calibrated_x") or c["rom_x0"])
+            ok["calibrated"] = True
+        except (RuntimeError, FloatingPointError):
+            ok["calibrated"] = False
+    c["detuned"] = {"solid_freq_hz": od["freq_hz"], "extrema": ext}
+    c["errors_detuned"] = {key: (extrema_errors(ext[a], ext[b])["max_rel"] if ok.get(a) and ok.get(b) else None)
+                           for key, a, b, _ in PAIRS}
+
+
 def solid_metrics(sol: dict | None) -> dict[str, dict]:
     """``solid.<tag>.<pair>`` (model/reference - 1 of every row, PAIRS), per v_ac the largest
     check-point extrema error and multiplier difference of each pair over the stable points
@@ -216,6 +267,18 @@ def solid_metrics(sol: dict | None) -> dict[str, dict]:
             max_abs(c["mu_diff"][key] for c in sol["checks"] if c["mu_diff"][key] is not None), "1",
             f"{text}: largest |max|mu| - max|mu|| (Floquet multiplier moduli) over the check points where both exist",
             "error")
+    for key, _, _, text in PAIRS:
+        m[f"solid.frc.max_rel_err.detuning.{key}.vac{vac:g}"] = metric(
+            max_abs(c["errors_detuned"][key] for c in stable if (c.get("errors_detuned") or {}).get(key) is not None),
+            "1", f"{text}: as solid.frc.max_rel_err.{key}, every model at equal detuning (the beam orbit's "
+            "detuning from its linear drive frequency at the bias)", "error")
+    m[f"solid.frc.orbits_converged_detuning.vac{vac:g}"] = metric(
+        sum((c.get("solid_detuned") or {}).get("outcome") in SETTLED for c in sol["checks"]), "count",
+        f"check points (v_ac = {vac:g} V) where the solid's periodic orbit at equal detuning converged", "count")
+    m[f"solid.frc.beyond_solid_fold.vac{vac:g}"] = metric(
+        sum(c.get("solid_outcome") == "beyond-solid-fold" for c in sol["checks"]), "count",
+        "check points past a fold of the solid at equal frequency (no solid orbit on that branch there)", "value")
+    m.update(solid_fold_metrics(sol))
     m[f"solid.frc.orbits_converged.vac{vac:g}"] = metric(
         sum(c["solid"]["outcome"] in SETTLED for c in sol["checks"]), "count",
         f"check points (v_ac = {vac:g} V) where the solid's periodic orbit converged", "count")
@@ -272,18 +335,26 @@ def render_solid(sol: dict | None) -> list[str]:
                  f"{fmt(r['rom'], spec)} | {fmt(r['beam'], spec)} | {fmt(r['solid'], spec)} | "
                  f"{fmt(r['calibrated'], spec)} | {_e(e['truncation'])} | {_e(e['model_form'])} | "
                  f"{_e(e['rom_vs_solid'])} | {_e(e['calibrated_vs_solid'])} |")
-    L += ["", f"Periodic orbits at the check points of v_ac = {sol['vac_v']:g} V, equal excitation frequency "
-              "(solid: Newton-Krylov on its one-period map from the ROM orbit mapped onto its first modes; integrator "
-              "period error corrected in the excitation; residual <= the report's orbit tolerance). Errors: the "
-              "largest of the four extrema's |model - reference| / reference orbit scale; mu: the largest Floquet "
-              "multiplier modulus.", "",
-          "| f (Hz) | role | solid outcome | q_max ROM / beam / solid / calibrated | mu ROM / beam / solid / "
-          "calibrated | ROM vs beam | beam vs solid | ROM vs solid | calibrated vs solid |",
+    L += ["", f"Periodic orbits at the check points of v_ac = {sol['vac_v']:g} V, at equal excitation frequency and at "
+              "equal detuning (every model at the beam orbit's detuning from the beam's linear drive frequency at the "
+              "bias: the ROM at f x f_lin,ROM / f_lin,beam as in section 3, the solid and the calibrated ROM at f x "
+              "their own f_lin / f_lin,beam; solid: Newton-Krylov on its one-period map from the ROM orbit mapped "
+              "onto its first modes; integrator period error corrected in the excitation; residual <= the report's "
+              "orbit tolerance). Errors: the largest of the four extrema's |model - reference| / reference orbit "
+              "scale, at equal frequency / at equal detuning; mu: the largest Floquet multiplier modulus (equal "
+              "frequency). A point past a fold of the solid (beyond-solid-fold) has no solid orbit on its branch at "
+              "that frequency: it is compared at equal detuning only.", "",
+          "| f (Hz) | role | solid outcome (equal f / equal detuning) | q_max ROM / beam / solid / calibrated | "
+          "mu ROM / beam / solid / calibrated | ROM vs beam | beam vs solid | ROM vs solid | calibrated vs solid |",
           "|---:|---|---|---|---|---:|---:|---:|---:|"]
     for c in sol["checks"]:
         q = " / ".join(fmt((c["extrema"].get(k) or {}).get("q_max"), ".5f") for k in ("rom", "beam", "solid", "calibrated"))
         mu = " / ".join(fmt(c["mu"].get(k), ".5f") for k in ("rom", "beam", "solid", "calibrated"))
-        e = c["errors"]
-        L.append(f"| {c['freq_hz']:.3f} | {c['role']} | {c['solid']['outcome']} | {q} | {mu} | {_e(e['truncation'])} | "
-                 f"{_e(e['model_form'])} | {_e(e['rom_vs_solid'])} | {_e(e['calibrated_vs_solid'])} |")
-    return L + [""]
+        e, ed = c["errors"], c.get("errors_detuned") or {}
+        out = c.get("solid_outcome", c["solid"]["outcome"])
+        if c.get("solid_detuned"):
+            out += f" / {c['solid_detuned']['outcome']}"
+        cells = " | ".join(f"{_e(e[k])} / {_e(ed.get(k))}" for k in ("truncation", "model_form", "rom_vs_solid",
+                                                                     "calibrated_vs_solid"))
+        L.append(f"| {c['freq_hz']:.3f} | {c['role']} | {out} | {q} | {mu} | {cells} |")
+    return L + render_solid_folds(sol) + [""]

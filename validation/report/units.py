@@ -27,6 +27,7 @@ RATIO_UNITS = (
     ("solid.frc.max_rel_err.*", "of the orbit scale"),
     ("solid.frc.max_multiplier_diff.*", "abs(mu), absolute"),
     ("solid.mesh_*_rel_error", "solid/converged solid - 1"),
+    ("solid.fold*.solid_mu.*", "multiplier (1 at a fold)"),
     ("solid.*.truncation", "ROM/beam FEM - 1"),
     ("solid.*.model_form", "beam FEM/solid - 1"),
     ("solid.*.rom_vs_solid", "ROM/solid - 1"),

@@ -250,13 +250,35 @@ def build_verdict(metrics: dict, lin: dict, stat: dict, mesh: dict, frc: dict, t
 #: against the 3D solid, the beam's (model form) and the calibrated ROM's
 _SOLID_ROWS = (("first frequencies", ("solid.sense_hz.omega0_vdc0", "solid.drive_hz.omega0_vdc0")),
                ("pull-in", ("solid.pullin",)),
-               ("1 V FRC extrema (equal frequency, of the orbit scale)", ("solid.frc.max_rel_err",)))
+               ("1 V FRC extrema (equal frequency, of the orbit scale)", ("solid.frc.max_rel_err",)),
+               ("at equal detuning", ("solid.frc.max_rel_err.detuning",)))
 
 
 def _solid_value(m: dict, stem: str, pair: str) -> float | None:
     key = f"{stem}.{pair}" if not stem.startswith("solid.frc.") else f"{stem}.{pair}.vac1"
     v = (m.get(key) or {}).get("value")
     return v if isinstance(v, (int, float)) and math.isfinite(v) else None
+
+
+def _solid_fold_part(m: dict) -> tuple[str, float] | None:
+    """(text, worst) of the 1 V folds (validation.report.solid_folds): ROM - solid at equal
+    detuning relative to the ROM fold's shift from its linear drive frequency (as the FEM folds'
+    rows), the beam model's part beside it; None without solid folds."""
+    def v(key):
+        x = (m.get(key) or {}).get("value")
+        return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+    rom, beam = [], []
+    for i in (1, 2):
+        shift = v(f"solid.fold{i}.rom_shift_hz.vac1")
+        r, b = v(f"solid.fold{i}.rom_vs_solid.detuning.vac1"), v(f"solid.fold{i}.model_form.detuning.vac1")
+        if shift:
+            rom += [r / shift] if r is not None else []
+            beam += [b / shift] if b is not None else []
+    if not rom:
+        return None
+    worst = max(rom, key=abs)
+    return (f"1 V folds (equal detuning, of their shift from f_lin) {worst:+.1e}"
+            + (f" (beam model {max(beam, key=abs):+.1e})" if beam else ""), worst)
 
 
 def model_form_sentence(m: dict, tolerance: float) -> str | None:
@@ -276,6 +298,11 @@ def model_form_sentence(m: dict, tolerance: float) -> str | None:
         parts.append(text)
         if abs(worst) > tolerance:
             outside.append(name)
+    fold = _solid_fold_part(m)
+    if fold:
+        parts.append(fold[0])
+        if abs(fold[1]) > tolerance:
+            outside.append("folds")
     if not parts:
         return None
     mesh = (m.get("solid.mesh_freq_rel_error") or {}).get("value")
