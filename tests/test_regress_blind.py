@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from gyroval.rom.errors import EXIT_FAILURE, EXIT_USAGE
-from gyroval.validation.baseline import (MULTIPLIER_ACCURACY, ORBIT_RESIDUAL_GAIN, compare_to_baseline,
-                                         make_baseline, noise_floor)
+from gyroval.validation.baseline import (MULTIPLIER_ACCURACY, ORBIT_RESIDUAL_GAIN, SOLID_FOLD_FLOOR_HZ,
+                                         compare_to_baseline, make_baseline, noise_floor)
 from gyroval.validation.cli import main
 
 BASELINES = Path(__file__).resolve().parents[1] / "validation" / "baselines"
@@ -111,6 +111,11 @@ def test_noise_floors_come_from_the_runs_own_residuals():
     # the modes baseline's per-N FRC errors take the same run's residual
     assert noise_floor("modes.N2.frc.max_rel_err.detuning.vac1", MODES)[0] == pytest.approx(
         ORBIT_RESIDUAL_GAIN * MODES["metrics"]["frc.max_orbit_residual.vac1"]["value"])
+    # the model-form section's fold differences (Hz): the fold locator's resolution; its folds themselves none
+    floor = noise_floor("solid.fold1.rom_vs_solid.detuning.vac1", QUICK)
+    assert floor[0] == SOLID_FOLD_FLOOR_HZ and "fold locator" in floor[1]
+    assert noise_floor("solid.fold2.model_form.equal_freq.vac1", QUICK)[0] == SOLID_FOLD_FLOOR_HZ
+    assert noise_floor("solid.fold1.solid_hz.vac1", QUICK) is None
 
 
 def _bumped(base: dict, key: str, value: float) -> dict:

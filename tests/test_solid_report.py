@@ -125,12 +125,16 @@ def test_section_at_equal_detuning_removes_the_linear_offset(coarse_section):
     frequency) takes the solid's +2e-4 frequency offset out of the 1 V orbits: the beam-vs-solid
     extrema difference falls to <= 1/4 of the equal-frequency one at both bistable points
     (measured 4.7e-3 vs 6.1e-2, 2.4e-3 vs 1.8e-2); the ROM-vs-beam part is the FRC section's own
-    equal-detuning error (the same ROM orbits reused, to 1e-12)."""
+    equal-detuning orbit (the same ROM orbits reused: to 1e-12)."""
+    from gyroval.validation.scoring.errors import extrema_errors
+
     sol, checks = coarse_section
     for c, row in zip(sol["checks"], checks):
         assert c["solid_detuned"]["outcome"] == "converged" and c["solid_detuned"]["residual"] <= 1e-8
         assert c["errors_detuned"]["model_form"] <= 0.25 * c["errors"]["model_form"]
-        assert c["errors_detuned"]["truncation"] == pytest.approx(row["detuning"]["max_rel"], abs=1e-12)
+        beam = {k: row[f"fem_{k}"] for k in ("p_max", "p_min", "q_max", "q_min")}
+        same = extrema_errors(row["rom_detuned"], beam)["max_rel"]   # relative to the reference's (beam's) scale
+        assert c["errors_detuned"]["truncation"] == pytest.approx(same, abs=1e-12)
 
 
 def test_section_folds_are_the_solids_and_the_calibration_moves_them(coarse_section):

@@ -33,6 +33,9 @@ CONVERGED_DEFAULT = {"sense_hz": 35185.0869, "drive_hz": 35192.2756, "pullin_v":
 #: the orbits one solid task solves before the section splits them over two tasks (a basis each)
 SPLIT_ORBITS = 4
 
+#: the pairs compared at equal detuning as well (PAIRS keys)
+DETUNED_PAIRS = ("truncation", "model_form", "rom_vs_solid")
+
 #: orbits the second solid task gives up for the folds (a fold costs about two orbits' periods)
 FOLD_ORBITS = 4
 
@@ -91,7 +94,8 @@ class SolidSection(ReportBase):
         sol = {"settings": {**solid, "steps_per_period": s.solid_steps_per_period}, "vac_v": vac,
                "dofs": res[0]["dofs"], "basis_size": res[0]["basis_size"],
                "basis_s": [r["basis_s"] for r in res],
-               "linear_drive_hz": {"beam": beam_lin, "solid": res[0]["linear_drive_hz"]},
+               "linear_drive_hz": {"beam": beam_lin, "solid": next((r["linear_drive_hz"] for r in res
+                                                                    if r.get("linear_drive_hz") is not None), None)},
                "solid": {"linear": res[0]["linear"], "static": res[0]["static"], "pullin_v": res[0]["pullin_v"]},
                "beam": {"linear": [{k: r[k] for k in ("omega_rad_s", "v_dc_v", "fem_sense_hz", "fem_drive_hz", "method")}
                                    for r in lin["rows"]],
@@ -184,7 +188,7 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
               "calibrated": cal_model.frequencies(params.operating).drive_hz if cal_model else None}
     sol["linear_drive_hz"] = lin_hz
     for c in sol["checks"]:
-        _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), cal_rom, problem, sol["vac_v"], lin_hz)
+        _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), lin_hz)
     score_folds(sol, rom_model.rom(params.operating), cal_rom, lin_hz)
     name_beyond_solid_fold(sol)
     for c in sol["checks"]:
@@ -216,28 +220,22 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     return sol
 
 
-def _score_detuned(c: dict, rc: dict, cal_rom, problem, vac: float, lin_hz: dict) -> None:
-    """A check point at equal detuning (``detuned``, ``errors_detuned``): every model at the
-    detuning of the beam orbit's frequency f from the beam's linear drive frequency (the ROM's
-    orbit at f x f_lin,ROM / f_lin,beam: the FRC section's, ``rom_detuned`` of its row; the
-    solid's and the calibrated ROM's at f x their own f_lin / f_lin,beam)."""
+def _score_detuned(c: dict, rc: dict, lin_hz: dict) -> None:
+    """A check point at equal detuning (``detuned``, ``errors_detuned``): the beam orbit at f, the
+    ROM's at f x f_lin,ROM / f_lin,beam (the FRC section's, ``rom_detuned`` of its row ``rc``) and
+    the solid's at f x f_lin,solid / f_lin,beam: every model at the beam orbit's detuning from
+    its own linear drive frequency. The calibrated ROM, whose f_lin is the solid's to 1e-6, is
+    compared at equal frequency only (DETUNED_PAIRS)."""
     od = c.get("solid_detuned")
-    c["detuned"], c["errors_detuned"] = None, {key: None for key, *_ in PAIRS}
+    c["detuned"], c["errors_detuned"] = None, {key: None for key in DETUNED_PAIRS}
     if od is None or not lin_hz.get("beam"):
         return
     ext = {"beam": {k: c[f"beam_{k}"] for k in EXTREMA}, "solid": {k: od.get(k) for k in EXTREMA},
            "rom": rc.get("rom_detuned") if isinstance(rc.get("rom_detuned"), dict) else None}
     ok = {"beam": c["beam_outcome"] in SETTLED, "solid": od["outcome"] in SETTLED, "rom": ext["rom"] is not None}
-    if cal_rom is not None and lin_hz.get("calibrated"):
-        f = c["freq_hz"] * lin_hz["calibrated"] / lin_hz["beam"]
-        try:
-            _, ext["calibrated"] = rom_orbit_from(cal_rom, problem, f, vac, c.get("calibrated_x") or c["rom_x0"])
-            ok["calibrated"] = True
-        except (RuntimeError, FloatingPointError):
-            ok["calibrated"] = False
     c["detuned"] = {"solid_freq_hz": od["freq_hz"], "extrema": ext}
-    c["errors_detuned"] = {key: (extrema_errors(ext[a], ext[b])["max_rel"] if ok.get(a) and ok.get(b) else None)
-                           for key, a, b, _ in PAIRS}
+    c["errors_detuned"] = {key: (extrema_errors(ext[a], ext[b])["max_rel"] if ok[a] and ok[b] else None)
+                           for key, a, b, _ in PAIRS if key in DETUNED_PAIRS}
 
 
 def solid_metrics(sol: dict | None) -> dict[str, dict]:
@@ -267,7 +265,7 @@ def solid_metrics(sol: dict | None) -> dict[str, dict]:
             max_abs(c["mu_diff"][key] for c in sol["checks"] if c["mu_diff"][key] is not None), "1",
             f"{text}: largest |max|mu| - max|mu|| (Floquet multiplier moduli) over the check points where both exist",
             "error")
-    for key, _, _, text in PAIRS:
+    for key, _, _, text in (p for p in PAIRS if p[0] in DETUNED_PAIRS):
         m[f"solid.frc.max_rel_err.detuning.{key}.vac{vac:g}"] = metric(
             max_abs(c["errors_detuned"][key] for c in stable if (c.get("errors_detuned") or {}).get(key) is not None),
             "1", f"{text}: as solid.frc.max_rel_err.{key}, every model at equal detuning (the beam orbit's "
@@ -337,8 +335,8 @@ def render_solid(sol: dict | None) -> list[str]:
                  f"{_e(e['rom_vs_solid'])} | {_e(e['calibrated_vs_solid'])} |")
     L += ["", f"Periodic orbits at the check points of v_ac = {sol['vac_v']:g} V, at equal excitation frequency and at "
               "equal detuning (every model at the beam orbit's detuning from the beam's linear drive frequency at the "
-              "bias: the ROM at f x f_lin,ROM / f_lin,beam as in section 3, the solid and the calibrated ROM at f x "
-              "their own f_lin / f_lin,beam; solid: Newton-Krylov on its one-period map from the ROM orbit mapped "
+              "bias: the ROM at f x f_lin,ROM / f_lin,beam as in section 3, the solid at f x f_lin,solid / "
+              "f_lin,beam; the calibrated ROM, whose f_lin is the solid's, at equal frequency only; solid: Newton-Krylov on its one-period map from the ROM orbit mapped "
               "onto its first modes; integrator period error corrected in the excitation; residual <= the report's "
               "orbit tolerance). Errors: the largest of the four extrema's |model - reference| / reference orbit "
               "scale, at equal frequency / at equal detuning; mu: the largest Floquet multiplier modulus (equal "

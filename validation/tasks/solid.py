@@ -91,13 +91,13 @@ def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs:
     ``static_vdcs`` and the common-bias static pull-in; then the periodic orbit at each of
     ``orbits`` (see :func:`_orbit`) and the fold nearest to each of ``folds`` (:func:`_fold`);
     ``linear_drive_hz``: the solid's linear drive frequency at the device's operating point (the
-    reference of equal detuning). Frequencies in Hz, deflections in m, extrema / g."""
+    reference of equal detuning; null when no request is detuned). Frequencies in Hz, deflections in m, extrema / g."""
     t0, c0 = time.perf_counter(), time.process_time()
     model, op = task_model("solid", device, steps_per_period=steps_per_period, **solid)
     basis = model.basis
     out = {"outcome": "ok", "basis_s": time.perf_counter() - t0, "basis_size": int(basis.size),
            "dofs": int(basis.psi.shape[0]), "linear": [], "static": [], "pullin_v": None, "orbits": [],
-           "folds": [], "linear_drive_hz": _frequencies(model, op)["drive_hz"]}
+           "folds": [], "linear_drive_hz": None}
     if linear:
         points = [op.replace(omega_rad_s=0.0, v_dc_v=v) for v in modes_vdcs]
         for o in points + ([op] if op.omega_rad_s != 0.0 else []):
@@ -109,6 +109,8 @@ def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs:
                                   "drive_deflection_m": _finite(st.drive_deflection_m)})
         pi = model.statics(op.replace(omega_rad_s=0.0))
         out["pullin_v"] = _finite(pi.pullin_voltage_v)
+    if any(o.get("detune_ref_hz") is not None for o in [*orbits, *(folds or [])]):
+        out["linear_drive_hz"] = _frequencies(model, op)["drive_hz"]
     lin = out["linear_drive_hz"]
     out["orbits"] = [_orbit(model, op, o, orbit_tol, orbit_max_periods, lin) for o in orbits]
     out["folds"] = [_fold(model, op, o, lin) for o in folds or []]
