@@ -31,7 +31,8 @@ def test_the_locator_on_the_roms_flow_is_the_roms_continuation_fold():
         res = rom_fold(rom, OP.v_ac_v, d["freq_hz"] + 0.5, sp.x0)
         assert res["outcome"] == "fold", res["message"]
         assert res["freq_hz"] == pytest.approx(d["freq_hz"], abs=2e-3)
-        assert res["q_pp"] == pytest.approx(d["q_max"] - d["q_min"], rel=1e-3)
+        # the flow's extrema are the largest of 65 samples per period: low by up to 1 - cos(pi/64) = 1.2e-3
+        assert res["q_pp"] == pytest.approx(d["q_max"] - d["q_min"], rel=2e-3)
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,8 @@ interpolation error of the vertex enters the fold frequency, c (s - s*)^2 at the
 Newton on (F1) with the Jacobian [M - I, P_lam] by forward differences once at the start (n + 1
 periods; n = the map's dimension, 12 at 2 + 2 modes), then Broyden updates from every step; a
 trial that pulls in or fails is halved. The leading multiplier at the fold (-> 1) is checked on
-a forward-difference monodromy there (``check_multiplier``: n more periods).
+a forward-difference monodromy there (``check_multiplier``: n more periods; further than MU_TOL
+from 1, the vertex is no fold).
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ import numpy as np
 
 #: forward-difference steps of the start Jacobian: state (relative to |x|) and lam
 FD_STEP, LAM_STEP = 1e-6, 1e-8
+
+#: a located vertex whose leading real multiplier is further than this from 1 is no fold (the
+#: difference monodromy is good to ~1e-5; measured |mu - 1| <= 6e-7 at the solid's folds)
+MU_TOL = 1e-3
 
 
 class _Failed(Exception):
@@ -184,7 +189,7 @@ def locate_fold(pmap, x0: np.ndarray, lam0: float, *, tol: float = 1e-10, freq_t
         for s in (s0 - d, s0 + d):
             base = min(pts, key=lambda p: abs(p[0] - s))
             pts.append((s, *_solved(solver, s, base, solver.tangent())))
-        near, prev = s0, None
+        near, prev = s0, math.nan
         for _ in range(max_vertices):
             sv, lv = _vertex([(p[0], p[1]) for p in pts], near)
             sv = near + float(np.clip(sv - near, -max_step * d, max_step * d))
@@ -206,6 +211,9 @@ def locate_fold(pmap, x0: np.ndarray, lam0: float, *, tol: float = 1e-10, freq_t
             mu = np.linalg.eigvals(_jacobian(P, best[2], best[1], best[3].state)[:, :-1])
             real = mu[np.abs(mu.imag) < 1e-9].real
             out.mu = float(real[np.argmin(np.abs(real - 1.0))]) if real.size else None
+            if out.mu is None or abs(out.mu - 1.0) > MU_TOL:
+                out.outcome = "no-fold"
+                out.message = f"the vertex's leading real multiplier is {out.mu} (not 1 to {MU_TOL:g}): no fold"
     except (_Failed, np.linalg.LinAlgError) as exc:
         out.message = str(exc)
     out.points = [(p[1] * f_ref, p[0], p[4]) for p in pts]
