@@ -156,6 +156,25 @@ def test_section_folds_are_the_solids_and_the_calibration_moves_them(coarse_sect
         assert abs(fd["diff_hz"]["calibrated_vs_solid"]) < abs(fd["diff_hz"]["rom_vs_solid"])
 
 
+def test_a_point_between_the_roms_fold_and_the_solids_is_beyond_the_solid_fold():
+    """The report's lower near-fold point (34 647.765 Hz, 0.51 Hz inside the ROM's band above its
+    fold at 34 647.259 Hz) lies below the solid's lower fold (34 648.437 Hz at the report's
+    setting): the solid's upper branch has ended there, a non-converged solid orbit is named
+    beyond-solid-fold (0.672 Hz past). A converged one keeps its outcome; so does a point more
+    than 1 Hz outside the ROM's band (its ROM branch is another one) or on the band's side."""
+    from gyroval.validation.report.solid_folds import name_beyond_solid_fold
+
+    folds = [{"band_side": 1.0, "rom_fold_hz": 34647.259, "solid": {"freq_hz": 34648.437}},
+             {"band_side": -1.0, "rom_fold_hz": 34683.139, "solid": {"freq_hz": 34687.070}}]
+    pts = [(34647.765, "not-converged"), (34647.765, "converged"), (34645.0, "not-converged"),
+           (34660.0, "not-converged"), (34684.0, "pull-in")]
+    sol = {"vac_v": 1.0, "folds": folds, "checks": [{"freq_hz": f, "solid": {"outcome": o}} for f, o in pts]}
+    name_beyond_solid_fold(sol)
+    got = [(c["solid_outcome"], c["solid_beyond_fold_hz"]) for c in sol["checks"]]
+    assert got[0][0] == "beyond-solid-fold" and got[0][1] == pytest.approx(0.672)
+    assert [g[0] for g in got[1:]] == ["converged", "not-converged", "not-converged", "pull-in"]
+
+
 def test_section_metrics_and_regress_rescore(coarse_section):
     """The solid.* metrics exist with the baseline format's kinds, and the regress re-score
     (the ROM side against the stored solid and beam values) gives back every value."""

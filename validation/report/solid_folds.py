@@ -17,7 +17,7 @@ from gyroval.rom.continuation.newton_krylov import flow_period_map
 from gyroval.rom.frc import gyroscope_problem
 from gyroval.validation.report.base import fmt
 from gyroval.validation.scoring.errors import SETTLED
-from gyroval.validation.scoring.folds import beyond_fem_fold
+from gyroval.validation.scoring.folds import BEYOND_FOLD_MAX_HZ
 from gyroval.validation.scoring.metric import metric
 
 #: the pairs of the section's tables (validation.report.solid): (key, model, reference, what the difference is)
@@ -118,14 +118,20 @@ def score_folds(sol: dict, rom, cal_rom, lin_hz: dict) -> None:
 
 def name_beyond_solid_fold(sol: dict) -> None:
     """A check point whose solid orbit did not converge at equal frequency and lies past a fold
-    of the solid (on the side where the fold's branches end, within scoring.folds.BEYOND_FOLD_MAX_HZ)
-    has no solid orbit on its branch there: ``solid_outcome`` "beyond-solid-fold" (else the solid
-    orbit's own outcome); its comparison is the one at equal detuning."""
-    folds = [{"vac_v": sol["vac_v"], "band_side": fd["band_side"], "fem": {"freq_hz": fd["solid"].get("freq_hz")}}
-             for fd in sol.get("folds") or []]
+    of the solid (on the side where the fold's branches end) but not more than
+    scoring.folds.BEYOND_FOLD_MAX_HZ outside the ROM's band there (between the two folds: the
+    ROM's branch exists, the solid's has ended) has no solid orbit on its branch:
+    ``solid_outcome`` "beyond-solid-fold", ``solid_beyond_fold_hz`` how far past (else the
+    solid orbit's own outcome); its comparison is the one at equal detuning."""
     for c in sol["checks"]:
-        out = c["solid"]["outcome"]
-        past = beyond_fem_fold(c["freq_hz"], sol["vac_v"], folds) if out not in SETTLED else None
+        out, past = c["solid"]["outcome"], None
+        for fd in sol.get("folds") or [] if out not in SETTLED else []:
+            fs, side = fd["solid"].get("freq_hz"), fd["band_side"]
+            if fs is None or not side:
+                continue
+            d = (fs - c["freq_hz"]) * side
+            if d > 0 and (c["freq_hz"] - fd["rom_fold_hz"]) * side >= -BEYOND_FOLD_MAX_HZ:
+                past = float(d)
         c["solid_outcome"] = "beyond-solid-fold" if past is not None else out
         c["solid_beyond_fold_hz"] = past
 
