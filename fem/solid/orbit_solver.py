@@ -80,7 +80,8 @@ def preconditioned_orbit(fmap, z0: np.ndarray, m_lin: np.ndarray, tol: float = 1
     away from (deflated Newton)."""
     return newton_krylov_orbit(fmap, z0, tol=tol, extrema_tol=extrema_tol, max_newton=max_newton,
                                max_periods=max_periods, krylov_dim=len(z0), fd_step=fd_step,
-                               n_multipliers=n_multipliers, multiplier_fd_step=multiplier_fd_step,
+                               n_multipliers=max(n_multipliers, 1), multipliers=n_multipliers > 0,
+                               multiplier_fd_step=multiplier_fd_step,
                                preconditioner=MonodromyEstimate(m_lin, trust=trust), deflate=deflate,
                                failed_trial="reject")
 
