@@ -58,10 +58,13 @@ class FrcOptions:
     max_step_hz: float | None = None        # default: range / 150
     gap_limit: float = DEFAULT_GAP_LIMIT
     max_points: int = 2000
+    sweep: str = "up"                       # "down": start at freq_max_hz, continue to lower frequencies
 
     def __post_init__(self) -> None:
         if self.discretisation not in ("collocation", "shooting"):
             raise UsageError(f"discretisation = {self.discretisation!r}: must be 'collocation' or 'shooting'")
+        if self.sweep not in ("up", "down"):
+            raise UsageError(f"sweep = {self.sweep!r}: must be 'up' or 'down'")
         if not 0 < self.span < 0.5:
             raise UsageError(f"span = {self.span!r}: must be in (0, 0.5)")
         if not 0 < self.gap_limit <= 1:
@@ -176,21 +179,24 @@ def frequency_response(rom: GyroscopeROM, v_ac_v: float, options: FrcOptions = F
         raise UsageError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
     problem = gyroscope_problem(rom)
     disc = options.discretise()
-    par0 = rom.par(f_lo, v_ac)
+    down = options.sweep == "down"
+    f_start = f_hi if down else f_lo
+    par0 = rom.par(f_start, v_ac)
     t_start = time.perf_counter()
     try:
         u0 = start_orbit(rom, par0, disc, problem)
     except START_FAILURES as exc:
         # neither Newton from the linear response nor the homotopy from v_ac = 0 reaches an
         # orbit: an outcome (near static or dynamic pull-in), the curve has no points
-        return FrcCurve(v_ac, [], [], f"no orbit reachable at {f_lo:.6f} Hz (start failed: {exc})", disc.name,
+        return FrcCurve(v_ac, [], [], f"no orbit reachable at {f_start:.6f} Hz (start failed: {exc})", disc.name,
                         time.perf_counter() - t_start, None)
     om_lo, om_hi = float(rom.om_from_hz(f_lo)), float(rom.om_from_hz(f_hi))
     max_step = float(rom.om_from_hz(options.max_step_hz or (f_hi - f_lo) / 150))
     # ds is measured in the weighted (orbit, parameter) norm, where the orbit dominates near
     # resonance: cap the frequency change per step by max_dpar instead (the curve's resolution)
-    opts = ContinuationOptions(ds=max_step, ds_max=0.05, ds_min=1e-9, direction=1,
-                               par_min=om_lo * (1 - 1e-12), par_max=om_hi, max_dpar=max_step,
+    opts = ContinuationOptions(ds=max_step, ds_max=0.05, ds_min=1e-9, direction=-1 if down else 1,
+                               par_min=om_lo * (1 - 1e-12), par_max=om_hi * (1 + 1e-12) if down else om_hi,
+                               max_dpar=max_step,
                                max_steps=options.max_points, stop=_gap_stop(rom, options.gap_limit))
     br = continuation(problem, u0, par0, "om_e", disc, opts)
     hz = rom.hz_from_om

@@ -14,9 +14,10 @@ from gyroval.validation.tasks import executors as tasks_module
 
 #: the miniature: V_DC = 10 V (the device's) and 39.3 V (0.5 % below the FEM's static pull-in
 #: 39.503 V, where the report test finds no orbit inside the gap), v_ac below and above the cusp
-#: (0.906 V at 10 V), N = 1, 2 elements
+#: (0.906 V at 10 V), N = 1, 2 elements; the FRC's +-3 % window only (--frc-max-span 0.03: the
+#: widened FRC is tested under -m slow in tests/test_envelope_capture.py)
 ARGS = ["envelope", "--vdc", "10", "39.3", "--vac", "0.1", "1.0", "--modes", "1", "--elements", "2",
-        "--workers", "1"]
+        "--frc-max-span", "0.03", "--workers", "1"]
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +36,9 @@ def test_cli_json_keys_files_and_outcomes(mini):
     assert {"points", "tolerance", "settings"} <= set(doc)
     assert doc["tolerance"] == 1e-3 and doc["settings"]["elements"] == 2
     assert len(doc["points"]) == 4
+    # no cell's corners disagree (N = 1 is outside the tolerance at every biased point): nothing refined
+    assert doc["refined_points"] == [] and doc["refinement"]["new_points"] == 0
+    assert doc["refinement"]["contour"] == {"N1": []} and not doc["refinement"]["budget_exhausted"]
     for p in doc["points"]:
         assert {"v_dc_v", "v_ac_v", "omega_rad_s", "modes", "errors", "worst_rel_error", "within_tolerance",
                 "bistable", "outcome"} <= set(p)
@@ -50,6 +54,7 @@ def test_cli_json_keys_files_and_outcomes(mini):
     # small), FRC errors missing, not within tolerance
     weak = _point(doc, 39.3, 0.1)
     assert weak["outcome"] == "ok" and {"peak_drive_amplitude", "peak_sense_amplitude"} <= set(weak["missing"])
+    assert weak["frc"]["peak_at"] == "out-of-range" and "lower end" in weak["message"]   # named, never silent
     assert weak["errors"]["pullin_margin"] == pytest.approx(
         (1 - 39.3 / doc["static_pullin_v"]["rom_N1"]) / (1 - 39.3 / doc["static_pullin_v"]["fem"]) - 1, rel=1e-9)
     assert weak["errors"]["pullin_margin"] > 0.1 and not weak["within_tolerance"]

@@ -140,6 +140,11 @@ GRADING_LEVELS = IntRange(0, 8, "solid mesh grading layers")
 
 #: relative error tolerance (report and envelope --tolerance)
 TOLERANCE = FloatRange(0.0, 1.0, "relative error tolerance", "relative", lo_open=True, hi_open=True)
+#: new points of the envelope's contour refinement (envelope --budget) and its widest FRC window
+#: (envelope --frc-max-span: detuning from the linear resonance; rom.frc.FrcOptions' span < 0.5)
+REFINE_BUDGET = IntRange(0, 10000, "new points of the contour refinement", "points")
+FRC_MAX_SPAN = FloatRange(0.03, 0.5, "widest FRC window, detuning from the linear resonance", "relative",
+                          hi_open=True)
 #: FEM time steps per forcing period (report --steps-per-period)
 STEPS_PER_PERIOD = IntRange(20, None, "FEM time steps per forcing period", "steps")
 #: forcing periods of one run (simulate --max-periods; report --max-periods, --sweep-max-periods)
@@ -183,6 +188,7 @@ RANGES = {"--elements": ELEMENTS, "--frc-elements": ELEMENTS, "--sweep-elements"
           "simulate --max-periods": DeviceRange(f"[n_min, {MAX_PERIODS_LIMIT}] (n_min: the model's fewest periods)",
                                                 "transient length", "periods"),
           "report --vac": POSITIVE_VOLTAGE, "envelope --vac": POSITIVE_VOLTAGE,
+          "envelope --budget": REFINE_BUDGET, "envelope --frc-max-span": FRC_MAX_SPAN,
           "envelope --vdc": DeviceRange(f"[0, {VOLTAGE_LIMIT_PULLINS:g} V_pi]", "DC bias", "V")}
 
 

@@ -25,8 +25,8 @@ RECIPES = {
     "quick.json": (["report", "--quick"], "metrics.json"),
     "modes.json": (["report", "--quick", "--modes", "1", "2", "3"], "metrics.json"),
     "default.json": (["report"], "metrics.json"),
-    "envelope_small.json": (["envelope", "--vdc", "10", "30", "--vac", "0.1", "1.0", "--elements", "4"],
-                            "envelope_metrics.json"),
+    "envelope_small.json": (["envelope", "--vdc", "10", "30", "--vac", "0.1", "1.0", "--elements", "4",
+                             "--budget", "0"], "envelope_metrics.json"),
     "envelope_default.json": (["envelope"], "envelope_metrics.json"),
 }
 

@@ -26,7 +26,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--omega", type=float, nargs="+", metavar="RAD_S", help="spin rates, rad/s (default: the device's)")
     p.add_argument("--modes", type=int, nargs="+", metavar="N", help="ROM modes per plane (default 1 3)")
     p.add_argument("--tolerance", type=float, metavar="T", help="relative error tolerance (default 1e-3)")
-    p.add_argument("--elements", type=int, metavar="N", help="FEM beam elements (default 4)")
+    p.add_argument("--elements", type=int, metavar="N", help="FEM beam elements (default 8)")
+    p.add_argument("--resolution", metavar="DV,DA", default="1V,10%",
+                   help="the tolerance contour's refinement target: V_DC step in V and v_ac step in %% "
+                        "(default 1V,10%%)")
+    p.add_argument("--budget", type=int, metavar="POINTS", help="new points the refinement may add "
+                   "(each scored for every N; default 80, 0: the grid alone)")
+    p.add_argument("--frc-max-span", type=float, metavar="X", help="widest FRC window, detuning from the linear "
+                   "resonance (default 0.36; 0.03: the +-3 %% window only)")
     p.add_argument("--model", choices=("fem", "solid"), default="fem",
                    help="the reference model: the beam FEM (default) or the 3D solid (extra 'solid')")
     p.add_argument("--mesh-size", type=float, metavar="M", help="solid: Netgen maxh, m (default 5e-6)")
@@ -73,8 +80,13 @@ def command(args: argparse.Namespace) -> tuple[dict, str]:
         lim = checks.spin_limit_rad_s(params)
         if not abs(om) < lim:
             raise CliError(f"--omega = {om}: out of range, |Omega| must be below the spin limit {lim:.6g} rad/s")
+    from gyroval.validation.envelope.settings import parse_resolution
+
+    res_v, res_vac = parse_resolution(args.resolution)
     settings = default_settings(params, vdcs=args.vdc, vacs=args.vac, omegas=args.omega, modes=args.modes,
                                 tolerance=args.tolerance, elements=args.elements, model=args.model,
+                                resolution_v=res_v, resolution_vac=res_vac, refine_budget=args.budget,
+                                frc_max_span=args.frc_max_span,
                                 solid_mesh_size_m=args.mesh_size, solid_order=args.order, solid_modes=args.solid_modes)
     if settings.model == "solid":
         from gyroval.fem.solid import _ngsolve
@@ -100,5 +112,13 @@ def summary_lines(doc: dict) -> list[str]:
         lines.append(f"N = {n}: {ok} of {len(pts)} points within {doc['tolerance']:g}; "
                      + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
                      + (f"; worst error {max(worst):.3g}, best {min(worst):.3g}" if worst else ""))
+    rf = doc.get("refinement") or {}
+    if rf:
+        res = rf["resolution"]
+        contour = rf["contour"]
+        lines.append(f"refinement to {res['v_dc_v']:g} V, x{res['v_ac_ratio']:g} in v_ac: {rf['new_points']} of "
+                     f"{rf['budget_points']} new points in {len(rf['rounds'])} rounds; contour cells resolved: "
+                     + ", ".join(f"{k} {sum(c['resolved'] for c in v)} of {len(v)}" for k, v in contour.items())
+                     + ("; budget exhausted" if rf["budget_exhausted"] else ""))
     lines.append(f"wall time {doc['cost_s']['total']:.1f} s; wrote " + ", ".join(doc["files"].values()))
     return lines

@@ -1,7 +1,8 @@
 """Figures of `gyroval envelope` (from envelope.json alone): per N the worst relative error as a
 colour map over (V_DC, v_ac) with a log v_ac axis, the tolerance contour, the static pull-in
 line, the bistable region above the fold map's cusp, the dynamic pull-in (and no-equilibrium)
-cells, "?" on cells with a missing error, and the default operating point; the same side by side; the smallest N within tolerance."""
+cells, "?" on cells with a missing error, the refinement's points and contour cells, and the
+default operating point; the same side by side; the smallest N within tolerance."""
 
 from __future__ import annotations
 
@@ -70,6 +71,7 @@ def draw_map(ax, doc: dict, n: int, omega: float):
         cx, cy = np.array(cusp).T
         ax.plot(cx, cy, "w-.", lw=1.5, label="cusp (bistable above)")
         ax.fill_between(cx, cy, ye[-1], facecolor="none", hatch="\\\\", edgecolor="w", lw=0, alpha=0.5)
+    _draw_refined(ax, doc, n, omega, mesh)
     d = doc["default_point"]
     ax.plot(d["v_dc_v"], d["v_ac_v"], marker="*", ms=14, color="tab:orange", mec="k", ls="", label="default point")
     ax.set_yscale("log")
@@ -79,6 +81,27 @@ def draw_map(ax, doc: dict, n: int, omega: float):
     ax.set_ylabel("v_ac (V)")
     ax.set_title(f"N = {n}, Omega = {omega:g} rad/s (white: tolerance {tol:g})", fontsize=9)
     return mesh
+
+
+def _draw_refined(ax, doc: dict, n: int, omega: float, mesh) -> None:
+    """The refinement's points (filled by worst error: circle within tolerance, cross not) and
+    its contour cells for N (thin white outlines; dashed: left at the budget, not resolved)."""
+    from matplotlib.patches import Rectangle
+
+    rf = doc.get("refinement") or {}
+    for c in (rf.get("contour") or {}).get(f"N{n}", []):
+        if c["omega_rad_s"] == omega:
+            (v0, v1), (a0, a1) = c["v_dc_v"], c["v_ac_v"]
+            ax.add_patch(Rectangle((v0, a0), v1 - v0, a1 - a0, fill=False, edgecolor="w", lw=0.5,
+                                   ls="-" if c["resolved"] else "--"))
+    pts = [p for p in doc.get("refined_points") or [] if p["modes"] == n and p["omega_rad_s"] == omega]
+    for within, marker in ((True, "o"), (False, "X")):
+        sel = [p for p in pts if p["within_tolerance"] == within]
+        if sel:
+            w = [max(p["worst_rel_error"], 1e-12) if p["worst_rel_error"] is not None else 1.0 for p in sel]
+            ax.scatter([p["v_dc_v"] for p in sel], [p["v_ac_v"] for p in sel], c=w, cmap=mesh.cmap, norm=mesh.norm,
+                       marker=marker, s=18, edgecolors="w", linewidths=0.5, zorder=4,
+                       label="refined: within" if within else "refined: not within")
 
 
 def _suffix(doc: dict, omega: float) -> str:

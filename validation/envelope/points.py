@@ -25,11 +25,12 @@ import math
 import numpy as np
 
 from gyroval.rom.continuation import Shooting, periodic_orbit
-from gyroval.rom.frc import FrcOptions, fold_map, frequency_response, gyroscope_problem, NoFoldError
+from gyroval.rom.frc import fold_map, gyroscope_problem, NoFoldError
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
 
+from gyroval.validation.envelope.capture import SAME_FOLD_RTOL, SPANS, all_folds, captured_frc
 from gyroval.validation.models import model_for
 from gyroval.validation.tasks.fem import beam_initial, orbit_task
 from gyroval.validation.tasks.task import Task, task_result
@@ -42,6 +43,8 @@ PEAK_PROBE_FRACTION = 1.0 / 40.0
 #: error names of a point (docs/validation.md, "Envelope")
 STATIC_ERRORS = ("sense_freq", "drive_freq", "static_deflection", "pullin_margin")
 FRC_ERRORS = ("peak_drive_amplitude", "peak_sense_amplitude")
+#: peak classes (validation.envelope.capture) where the FRC has no resonance peak: peak errors undefined
+NO_PEAK = ("stability-loss", "gap-limit")
 
 
 def _shooting(rom: GyroscopeROM) -> Shooting | None:
@@ -98,11 +101,11 @@ def _statics_values(params: DeviceParams, n_modes: int) -> dict:
     return out
 
 
-def _peak_probes(rom, problem, curve, v_ac: float) -> list[dict]:
-    """ROM orbits at f_c and f_c +- h, f_c the vertex of the parabola through the curve's largest
-    q amplitude and its neighbours; [] when that point ends the curve (no peak in the range)."""
+def _peak_probes(rom, problem, curve, v_ac: float, i: int | None = None) -> list[dict]:
+    """ROM orbits at f_c and f_c +- h, f_c the vertex of the parabola through the curve's point
+    ``i`` (default: its largest q amplitude) and its neighbours; [] when that point ends the curve."""
     f, q = curve.array("freq_hz"), curve.array("q_max") - curve.array("q_min")
-    i = int(np.argmax(q))
+    i = int(np.argmax(q)) if i is None else int(i)
     if i == 0 or i == len(q) - 1:
         return []
     c2, c1, _ = np.polyfit(f[i - 1:i + 2] - f[i], q[i - 1:i + 2], 2)
@@ -125,15 +128,23 @@ FOLD_OFFSETS_HZ = (*FOLD_PROBE_OFFSETS_HZ, 1.2)
 LABEL_MIN_OFFSET_HZ = 0.6
 
 
-def _fold_probes(rom, problem, curve, v_ac: float) -> list[dict]:
-    """ROM orbits on both sides of each fold (fold_probes; stable side first), labelled by
-    side; a side whose Newton solve lands on the other side's orbit is dropped."""
-    f = sorted(sp["freq_hz"] for sp in curve.folds())
+def _fold_probes(rom, problem, curves, v_ac: float) -> list[dict]:
+    """ROM orbits on both sides of each fold of ``curves`` (fold_probes; stable side first; a
+    fold seen by two sweeps, or matched to two stability changes, probed once: its first),
+    labelled by side; a side whose Newton solve lands on the other side's orbit is dropped."""
+    f = sorted(sp["freq_hz"] for sp in all_folds(curves))
     width = f[-1] - f[0] if len(f) > 1 else math.inf
     scale = min(1.0, width / (3 * FOLD_OFFSETS_HZ[-1]))  # a narrow band (near the cusp): offsets scaled
     offsets = tuple(o * scale for o in FOLD_OFFSETS_HZ)
+    found = []
+    for c in curves:
+        for fp in fold_probes(c, offsets):
+            if all(abs(fp["fold"]["freq_hz"] - g["fold"]["freq_hz"]) > SAME_FOLD_RTOL * g["fold"]["freq_hz"]
+                   for g in found):
+                found.append(fp)
     out = []
-    for j, fp in enumerate(sorted(fold_probes(curve, offsets), key=lambda d: d["fold"]["freq_hz"])):
+    for fp in found:
+        j = min(range(len(f)), key=lambda i: abs(f[i] - fp["fold"]["freq_hz"]))   # its index in the sorted folds
         for off, (fq, guesses) in zip(offsets, fp["probes"]):
             pair = [_orbit(rom, problem, fq, v_ac, g) for g in guesses]
             if all(pair) and abs(pair[0]["q_pp"] - pair[1]["q_pp"]) <= 1e-6 * pair[0]["q_pp"]:
@@ -145,37 +156,45 @@ def _fold_probes(rom, problem, curve, v_ac: float) -> list[dict]:
     return out
 
 
-@task_result(nullable=("statics.*", "peak.*", "folds.*", "message"),
+@task_result(nullable=("statics.*", "peak.*", "folds.*", "message", "frc.reason"),
              required={"ok": ("statics", "probes")})
-def rom_point(device: dict, n_modes: int, probes: bool) -> dict:
+def rom_point(device: dict, n_modes: int, probes: bool, frc_max_span: float = SPANS[-1]) -> dict:
     """The ROM at one grid point (device's V_DC, v_ac, Omega) with ``n_modes`` per plane: statics,
     Omega = 0 linear frequencies, FRC peak and folds; with ``probes`` also the orbits at which the
-    FEM is checked (their start states for tasks.fem.fem_orbit). Outcomes: ok, no-equilibrium,
+    FEM is checked (their start states for tasks.fem.fem_orbit). The FRC is continued until its
+    peak and folds are captured, to detunings of at most ``frc_max_span`` (envelope.capture). Outcomes: ok, no-equilibrium,
     dynamic-pull-in (no orbit within the gap, or the FRC reaches the gap limit)."""
     params = DeviceParams.from_dict(device)
     statics = _statics_values(params, n_modes)
     if not statics["has_equilibrium"]:
         return {"outcome": "no-equilibrium", "statics": statics, "message": "no static equilibrium at V_DC"}
     rom = GyroscopeROM(params, n_modes=n_modes)
-    curve = frequency_response(rom, params.v_ac_v, FrcOptions())
-    if not curve.points or curve.stop_reason.startswith("pull-in"):
-        return {"outcome": "dynamic-pull-in", "statics": statics, "message": curve.stop_reason}
+    # V_DC = 0: no resonance peak to capture (the force (v_ac cos)^2 has no component at the excitation)
+    frc = captured_frc(rom, params.v_ac_v, extend=params.v_dc_v > 0, max_span=frc_max_span)
+    curve = frc["curves"][0]
+    if frc["peak"] is None:
+        return {"outcome": "dynamic-pull-in", "statics": statics, "message": frc["stop_reason"]}
     problem = gyroscope_problem(rom)
-    folds = sorted(curve.folds(), key=lambda sp: sp["freq_hz"])
-    if folds:
+    folds, pk = frc["folds"], frc["peak"]
+    peak = {"q_pp": None, "p_pp": None, "at": pk["at"], "reason": pk["reason"]}
+    peak_probes = []
+    if pk["at"] == "fold":
         top = max(folds, key=lambda sp: sp["q_max"] - sp["q_min"])
-        peak = {"q_pp": top["q_max"] - top["q_min"], "p_pp": top["p_max"] - top["p_min"], "at": "fold"}
-    else:
-        pk = _peak_probes(rom, problem, curve, params.v_ac_v)
-        q_pp, p_pp = peak_from_orbits(*([o[k] for o in pk] for k in ("freq_hz", "q_pp", "p_pp")))
-        peak = {"q_pp": q_pp, "p_pp": p_pp, "at": "vertex"}
+        peak.update(q_pp=top["q_max"] - top["q_min"], p_pp=top["p_max"] - top["p_min"])
+    elif pk["at"] == "vertex":
+        c = frc["curves"][pk["curve"]]
+        peak_probes = _peak_probes(rom, problem, c, params.v_ac_v, pk["index"])
+        peak["q_pp"], peak["p_pp"] = peak_from_orbits(*([o[k] for o in peak_probes] for k in ("freq_hz", "q_pp", "p_pp")))
+        if peak["q_pp"] is None:
+            peak["reason"] = "no parabola vertex inside the peak probes"
     plan = []
     if probes:
-        plan = _fold_probes(rom, problem, curve, params.v_ac_v) if folds else \
-            _peak_probes(rom, problem, curve, params.v_ac_v)
+        plan = _fold_probes(rom, problem, frc["curves"], params.v_ac_v) if folds else peak_probes
     return {"outcome": "ok", "statics": statics, "peak": peak, "bistable": bool(folds),
             "folds": [{"freq_hz": sp["freq_hz"], "q_pp": sp["q_max"] - sp["q_min"]} for sp in folds],
-            "probes": plan, "message": curve.stop_reason}
+            "probes": plan, "message": frc["stop_reason"],
+            "frc": {"window_hz": list(frc["window_hz"]), "spans": list(frc["spans"]), "sweeps": len(frc["curves"]),
+                    "peak_at": pk["at"], "reason": pk["reason"]}}
 
 
 @task_result(nullable=("cusp_v_ac_v", "message"))
@@ -287,7 +306,7 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
     ratio = freq_ratio(s, fem_modes)
     if rom["bistable"]:
         top = max(range(len(rom["folds"])), key=lambda i: rom["folds"][i]["q_pp"])
-        ftop = fem["folds"].get(f"fold{top + 1}", {})
+        ftop = fem["folds"].get(f"fold{top + 1}", {}) if rom["peak"].get("at", "fold") == "fold" else {}
         e["peak_drive_amplitude"] = rel_diff(rom["peak"]["q_pp"], ftop.get("q_pp"))
         e["peak_sense_amplitude"] = rel_diff(rom["peak"]["p_pp"], ftop.get("p_pp"))
         for i, fd in enumerate(rom["folds"]):
@@ -303,5 +322,7 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
     # component at the excitation frequency, so the FRC has no resonance peak in its range (and no
     # FEM orbits whose stability could be compared)
     undefined = ["static_deflection", *FRC_ERRORS, "stability"] if v_dc_v == 0 else []
+    if rom["peak"].get("at") in NO_PEAK:   # the response has no resonance peak (validation.envelope.capture)
+        undefined += [k for k in FRC_ERRORS if k not in undefined]
     return {"errors": e, "undefined": undefined, "fem_orbits_converged": fem["converged"], "fem_orbits": fem["orbits"],
             "fem_pull_in": fem["pull_in"]}

@@ -21,7 +21,10 @@ def rom_against_reference(baseline: dict, params: DeviceParams | None = None) ->
         dev = params.replace(v_dc_v=rp["v_dc_v"], v_ac_v=rp["v_ac_v"], omega_rad_s=rp["omega_rad_s"]).to_dict()
         fem = ref["fem_by_vdc"][f"{rp['v_dc_v']:g}"]
         for n in s.modes:
-            rom = execute("gyroval.validation.envelope.points:rom_point", {"device": dev, "n_modes": n, "probes": False})
+            inp = {"device": dev, "n_modes": n, "probes": False}
+            if s.frc_max_span != EnvelopeSettings.frc_max_span:
+                inp["frc_max_span"] = s.frc_max_span
+            rom = execute("gyroval.validation.envelope.points:rom_point", inp)
             points.append(score_point(rom, rp["rom_ref"], fem["modes"], fem["static"], ref["fem_pullin_v"], rp["orbits"],
                                       (rp["v_dc_v"], rp["v_ac_v"], rp["omega_rad_s"], n), s.tolerance))
     return {"metrics": metrics_of(points, s.modes)}

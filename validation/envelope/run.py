@@ -21,6 +21,7 @@ from pathlib import Path
 
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.envelope import points as ep
+from gyroval.validation.envelope import refine as rf
 from gyroval.validation.envelope import solid as es
 from gyroval.validation.envelope.metrics import envelope_metrics, trim_orbit
 from gyroval.validation.envelope.plots import plot_all
@@ -52,32 +53,37 @@ class _Batch:
         return {name: res[key] for name, key in self.names.items()}
 
 
-def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, workers: int = 1,
-                 executor=None, progress: bool = True) -> dict:
-    """Compute the envelope (cached in ``out``/cache) and write its outputs; returns envelope.json."""
-    out = Path(out)
-    cache = TaskCache(out / "cache")
-    kw = {"workers": workers, "executor": executor, "progress": progress}
-    s = settings
-    t0 = time.perf_counter()
-    grid = [(vdc, vac, om) for om in s.omegas for vdc in s.vdcs for vac in s.vacs]
+def _rom_inputs(params, s, vdc, vac, om, n, n_ref) -> dict:
+    inp = {"device": _device(params, vdc, vac, om), "n_modes": n, "probes": n == n_ref}
+    if s.frc_max_span != EnvelopeSettings.frc_max_span:   # the default's task keys stay those of the grid
+        inp["frc_max_span"] = s.frc_max_span
+    return inp
+
+
+def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, kw: dict, keys: list[tuple],
+                  cusps: bool, stage: str = "") -> dict:
+    """Score the points ``keys`` = [(V_DC, v_ac, Omega)]: the ROM tasks and FEM statics, then the FEM
+    orbits at the reference ROM's probes (two task batches); with ``cusps`` also the cusp per V_DC."""
+    vdcs = list(dict.fromkeys(k[0] for k in keys))
     first = _Batch()
     n_ref = max(s.modes)  # the FEM is checked at this ROM's probes
     # the longest tasks first (cusp continuations: up to ~30 s, ROM points <= ~10 s, FEM statics
     # < 1 s), so that no long task is left running alone at the end of the batch
-    for vdc in s.vdcs:
-        for om in s.omegas:
-            for n in s.modes:
-                first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope.points:rom_cusp", {
-                    "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
-                    "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)}, f"cusp V_DC={vdc:g} N={n}"))
-    for vdc, vac, om in grid:
+    if cusps:
+        for vdc in vdcs:
+            for om in s.omegas:
+                for n in s.modes:
+                    first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope.points:rom_cusp", {
+                        "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
+                        "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)},
+                        f"cusp V_DC={vdc:g} N={n}"))
+    for vdc, vac, om in keys:
         for n in s.modes:
-            first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point", {
-                "device": _device(params, vdc, vac, om), "n_modes": n, "probes": n == n_ref},
-                f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
+            first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point",
+                                                     _rom_inputs(params, s, vdc, vac, om, n, n_ref),
+                                                     f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
     solid = s.model == "solid"   # the reference: the solid's tasks (validation.envelope.solid), else the beam's
-    for vdc in s.vdcs:
+    for vdc in vdcs:
         if solid:
             first.add(("solid_static", vdc), es.static_task(_device(params, vdc, 0.0, 0.0), s))
             continue
@@ -86,16 +92,17 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
         first.add(("fem_static", vdc), static)
     if not solid:
         first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
-    r1 = first.run(cache, "ROM points, FEM statics", **kw)
+    t1 = time.perf_counter()
+    r1 = first.run(cache, f"ROM points, FEM statics{stage}", **kw)
+    t_first = time.perf_counter() - t1
     if solid:
         v_pi = []
-        for vdc in s.vdcs:
+        for vdc in vdcs:
             r1[("fem_modes", vdc)], r1[("fem_static", vdc)], v = es.static_results(r1[("solid_static", vdc)])
             v_pi.append(v)
         r1["fem_pullin"] = {"pullin_voltage_v": next((v for v in v_pi if v is not None), None)}
-    t_rom = time.perf_counter() - t0
     second, n_orbits = _Batch(), {}
-    for vdc, vac, om in grid:
+    for vdc, vac, om in keys:
         ref = r1[("rom", vdc, vac, om, n_ref)]
         ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
         ready = ref["outcome"] == "ok" and ratio
@@ -110,10 +117,10 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
         n_orbits[(vdc, vac, om)] = len(tasks)
         for i, t in enumerate(tasks):
             second.add(("orbit", vdc, vac, om, i), t)
-    r2 = second.run(cache, "FEM orbits", **kw)
+    r2 = second.run(cache, f"FEM orbits{stage}", **kw)
     pullin = r1["fem_pullin"].get("pullin_voltage_v")
     points, orbits_by_point = [], {}
-    for vdc, vac, om in grid:
+    for vdc, vac, om in keys:
         if solid:
             orbits = es.orbit_results(r2.get(("solid_orbits", vdc, vac, om)), n_orbits[(vdc, vac, om)])
         else:
@@ -124,6 +131,59 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
             points.append(score_point(r1[("rom", vdc, vac, om, n)], r1[("rom", vdc, vac, om, n_ref)],
                                       r1[("fem_modes", vdc)], r1[("fem_static", vdc)], pullin, orbits,
                                       (vdc, vac, om, n), s.tolerance))
+    reference = [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
+                  "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k) for k in ("outcome", "bistable", "probes", "folds")},
+                  "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]} for vdc, vac, om in keys]
+    return {"r1": r1, "points": points, "reference": reference, "pullin": pullin, "vdcs": vdcs,
+            "tasks": (len(first.tasks), len(second.tasks)), "t_first": t_first}
+
+
+def _refine(params, s: EnvelopeSettings, cache: TaskCache, kw: dict, points: list[dict]) -> dict:
+    """The refinement rounds (validation.envelope.refine) after the grid's ``points``: the
+    refined points (scored as the grid's), the rounds and the contour's cells per N."""
+    within: dict = {}
+    for p in points:
+        within.setdefault((p["v_dc_v"], p["v_ac_v"], p["omega_rad_s"]), {})[p["modes"]] = p["within_tolerance"]
+    cells = rf.coarse_cells(s.vdcs, s.vacs, s.omegas)
+    left, refined, rounds, unresolved, tasks, fem_by_vdc, ref = s.refine_budget, [], [], [], [0, 0], {}, []
+    while True:
+        keep, split, new, unres = rf.plan_round(cells, within, s.modes, s.resolution_v, s.resolution_vac, left)
+        unresolved = unres
+        if not split:
+            break
+        res = _score_points(params, s, cache, kw, new, cusps=False, stage=f" (refinement round {len(rounds) + 1})")
+        for p in res["points"]:
+            within.setdefault((p["v_dc_v"], p["v_ac_v"], p["omega_rad_s"]), {})[p["modes"]] = p["within_tolerance"]
+        refined += res["points"]
+        ref += res["reference"]
+        fem_by_vdc.update({f"{v:g}": {"modes": res["r1"][("fem_modes", v)], "static": res["r1"][("fem_static", v)]}
+                           for v in res["vdcs"]})
+        tasks = [tasks[0] + res["tasks"][0], tasks[1] + res["tasks"][1]]
+        left -= len(new)
+        cells = keep + unres + [c for _, subs in split for c in subs]
+        rounds.append({"cells_split": len(split), "new_points": len(new), "cells_unresolved": len(unres)})
+    return {"points": refined, "reference": ref, "fem_by_vdc": fem_by_vdc, "tasks": tasks,
+            "summary": {"resolution": {"v_dc_v": s.resolution_v, "v_ac_ratio": 1 + s.resolution_vac},
+                        "budget_points": s.refine_budget, "new_points": s.refine_budget - left, "rounds": rounds,
+                        "cells": [{"v_dc_v": [c[0], c[1]], "v_ac_v": [c[2], c[3]], "omega_rad_s": c[4]}
+                                  for c in sorted(cells)],
+                        "contour": rf.leaf_summary(cells, within, s.modes, s.resolution_v, s.resolution_vac),
+                        "budget_exhausted": bool(unresolved)}}
+
+
+def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, workers: int = 1,
+                 executor=None, progress: bool = True) -> dict:
+    """Compute the envelope (cached in ``out``/cache) and write its outputs; returns envelope.json."""
+    out = Path(out)
+    cache = TaskCache(out / "cache")
+    kw = {"workers": workers, "executor": executor, "progress": progress}
+    s = settings
+    t0 = time.perf_counter()
+    grid = [(vdc, vac, om) for om in s.omegas for vdc in s.vdcs for vac in s.vacs]
+    g = _score_points(params, s, cache, kw, grid, cusps=True)
+    r1, points, pullin = g["r1"], g["points"], g["pullin"]
+    t_grid = time.perf_counter() - t0
+    rfd = _refine(params, s, cache, kw, points)
     doc = {"points": points, "tolerance": s.tolerance, "settings": asdict(s), "device": params.to_dict(),
            "code_version": code_version(),
            "static_pullin_v": {"fem": pullin, **{f"rom_N{n}": (r1[("rom", s.vdcs[0], s.vacs[0], s.omegas[0], n)]
@@ -132,16 +192,15 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
                      for vdc in s.vdcs for om in s.omegas for n in s.modes],
            "default_point": {"v_dc_v": params.v_dc_v, "v_ac_v": params.v_ac_v, "omega_rad_s": params.omega_rad_s},
            "smallest_modes": smallest_modes(points),
-           "cost_s": {"rom_and_statics": t_rom, "total": time.perf_counter() - t0},
-           "tasks": {"rom_and_statics": len(first.tasks), "fem_orbits": len(second.tasks)}}
+           "refined_points": rfd["points"], "refinement": rfd["summary"],
+           "cost_s": {"rom_and_statics": g["t_first"], "grid": t_grid, "refinement": time.perf_counter() - t0 - t_grid,
+                      "total": time.perf_counter() - t0},
+           "tasks": {"rom_and_statics": g["tasks"][0], "fem_orbits": g["tasks"][1],
+                     "refinement_rom_and_statics": rfd["tasks"][0], "refinement_fem_orbits": rfd["tasks"][1]}}
     reference = {"fem_pullin_v": pullin,
                  "fem_by_vdc": {f"{vdc:g}": {"modes": r1[("fem_modes", vdc)], "static": r1[("fem_static", vdc)]}
                                 for vdc in s.vdcs},
-                 "points": [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
-                             "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k)
-                                         for k in ("outcome", "bistable", "probes", "folds")},
-                             "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]}
-                            for vdc, vac, om in grid]}
+                 "points": g["reference"]}
     doc["files"] = write_outputs(doc, reference, out)
     return doc
 
@@ -173,9 +232,16 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     vals = [abs(v) for v in errs.values() if v is not None]
     rec["worst_rel_error"] = max(vals) if vals else None
     rec["within_tolerance"] = bool(vals) and max(vals) <= tolerance and not rec["missing"]
-    if "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
+    at = rom["peak"].get("at")
+    if "peak_drive_amplitude" in rec["missing"] and at == "out-of-range":
+        rec["message"] = (f"no resonance peak inside the FRC's widest window ({rom['peak']['reason']}): "
+                          "the FRC errors are missing, the point is not within tolerance")
+    elif "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
         rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
                           "the FRC errors are missing, the point is not within tolerance")
+    elif at in ep.NO_PEAK:
+        rec["message"] = f"the FRC has no resonance peak, its errors are undefined: {rom['peak']['reason']}"
+    rec["frc"] = rom.get("frc")
     rec["fem_orbits_converged"], rec["fem_orbits"] = sc["fem_orbits_converged"], sc["fem_orbits"]
     return rec
 
