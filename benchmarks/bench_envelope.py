@@ -1,9 +1,10 @@
 """Speed-up of `gyroval envelope` from 1 to 2 local worker processes (same run, fresh caches),
 and the cold cost per grid point, from which the default envelope's cost is estimated.
 
-Run: python benchmarks/bench_envelope.py [--vdc V ...] [--vac V ...] [--modes N ...] [--elements N].
-Default: a 2 x 2 grid (V_DC 10, 30 V; v_ac 0.1, 1 V), N = 1 and 3, 4 elements (the default
-envelope's mesh and modes). The envelope runs twice, with 1 and 2 workers, each in a fresh
+Run: python benchmarks/bench_envelope.py [--vdc V ...] [--vac V ...] [--modes N ...] [--elements N]
+[--budget POINTS].
+Default: a 2 x 2 grid (V_DC 10, 30 V; v_ac 0.1, 1 V), N = 1 and 3, 4 elements, no refinement
+(--budget 0; the default envelope refines with 80 points at 8 elements). The envelope runs twice, with 1 and 2 workers, each in a fresh
 directory; printed: wall and CPU of each, the ratio, the tasks, and the default 6 x 6 envelope's
 cold wall time on 2 workers extrapolated from the 2-worker run per grid point (the grid mixes
 points below and above the cusp as the default does; near pull-in points cost less: an upper
@@ -30,9 +31,11 @@ def main() -> None:
     ap.add_argument("--vac", type=float, nargs="+", default=[0.1, 1.0])
     ap.add_argument("--modes", type=int, nargs="+", default=[1, 3])
     ap.add_argument("--elements", type=int, default=4)
+    ap.add_argument("--budget", type=int, default=0, help="refinement points (default 0: the grid's cost alone)")
     args = ap.parse_args()
     params = default_params()
-    s = default_settings(params, vdcs=args.vdc, vacs=args.vac, modes=args.modes, elements=args.elements)
+    s = default_settings(params, vdcs=args.vdc, vacs=args.vac, modes=args.modes, elements=args.elements,
+                         refine_budget=args.budget)
     times = {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as d:

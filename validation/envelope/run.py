@@ -151,7 +151,8 @@ def _refine(params, s: EnvelopeSettings, cache: TaskCache, kw: dict, points: lis
         unresolved = unres
         if not split:
             break
-        res = _score_points(params, s, cache, kw, new, cusps=False, stage=f" (refinement round {len(rounds) + 1})")
+        res = _score_points(params, s, cache, kw, new, cusps=False, stage=f" (refinement round {len(rounds) + 1})") \
+            if new else {"points": [], "reference": [], "r1": {}, "vdcs": [], "tasks": (0, 0)}
         for p in res["points"]:
             within.setdefault((p["v_dc_v"], p["v_ac_v"], p["omega_rad_s"]), {})[p["modes"]] = p["within_tolerance"]
         refined += res["points"]
