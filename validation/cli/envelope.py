@@ -109,8 +109,10 @@ def summary_lines(doc: dict) -> list[str]:
         counts = {o: sum(p["outcome"] == o for p in pts) for o in OUTCOMES}
         ok = sum(p["within_tolerance"] for p in pts)
         worst = [p["worst_rel_error"] for p in pts if p["worst_rel_error"] is not None]
+        unscored = sum(p["outcome"] == "ok" and bool(p.get("missing")) for p in pts)
         lines.append(f"N = {n}: {ok} of {len(pts)} points within {doc['tolerance']:g}; "
                      + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+                     + f"; {unscored} unscored (an error missing)"
                      + (f"; worst error {max(worst):.3g}, best {min(worst):.3g}" if worst else ""))
     rf = doc.get("refinement") or {}
     if rf:
