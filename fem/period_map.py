@@ -87,10 +87,33 @@ class PeriodMapValue:
 
 
 class AlphaStateVector:
-    """The period map's vector z = (q, v / w_e, w h^2) of a generalized-alpha state and the
-    restart equivalent to an integrator state (module docstring); the map provides n (positions),
-    dim = 3 n, w_e (velocity scale, 1/s), h (step, s) and ``coefficients`` (alpha_m, alpha_f,
-    gamma, beta)."""
+    """The period map's vector z = (q, v / w_e, w h^2) of a generalized-alpha state, the
+    restart equivalent to an integrator state (module docstring), the start with consistent
+    accelerations and the map's Newton mode; the map provides n (positions), dim = 3 n, w_e
+    (velocity scale, 1/s), h (step, s), ``coefficients`` (alpha_m, alpha_f, gamma, beta) and
+    ``settings`` (the exudyn SimulationSettings of its periods)."""
+
+    @property
+    def full_newton(self) -> bool:
+        """Full (True) or modified (False) Newton in the map's steps."""
+        return not self.settings.timeIntegration.newton.useModifiedNewton
+
+    @full_newton.setter
+    def full_newton(self, value: bool) -> None:
+        self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
+
+    def consistent_vector(self, mbs, settings, q: np.ndarray, v: np.ndarray, coordinates=slice(None)) -> np.ndarray:
+        """z of a start at (q, v) with the consistent accelerations exudyn computes at the
+        start of a plain transient (x''0 = a0): ``mbs``'s initial ODE2 state must hold the
+        start; ``settings``: a one-step SimulationSettings of the map (initial accelerations
+        switched on here); ``coordinates``: the map's coordinates among mbs's ODE2 ones."""
+        settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        solver = exu.MainSolverImplicitSecondOrder()
+        with Quiet(), Interruptible():
+            solver.InitializeSolver(mbs, settings)
+            acc = np.array(mbs.systemData.GetODE2Coordinates_tt(exu.ConfigurationType.Current))[coordinates]
+            solver.FinalizeSolver(mbs, settings)
+        return self.pack(q, v, acc)
 
     def pack(self, q: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         return np.concatenate([q, v / self.w_e, w * self.h**2])
@@ -160,15 +183,6 @@ class FemPeriodMap(AlphaStateVector):
         self._run: dict = {}
         self.model.mbs.SetPostStepUserFunction(self._post_step)
 
-    @property
-    def full_newton(self) -> bool:
-        """Full (True) or modified (False) Newton in the map's steps."""
-        return not self.settings.timeIntegration.newton.useModifiedNewton
-
-    @full_newton.setter
-    def full_newton(self, value: bool) -> None:
-        self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
-
     # --- state <-> vector -------------------------------------------------------------
     def vector_from_state(self, state: FemState | RomState) -> np.ndarray:
         """z for a start at ``state`` (velocities and positions), with the consistent initial
@@ -181,15 +195,9 @@ class FemPeriodMap(AlphaStateVector):
         q = np.array(sd.GetODE2Coordinates(exu.ConfigurationType.Initial))
         v = np.array(sd.GetODE2Coordinates_t(exu.ConfigurationType.Initial))
         ss = dynamic_settings(self.n_elements, self.h, 1)
-        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
         # EXUdense: the only solver with which exudyn adds the (C_q v)_q v term of moving constraints
         ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
-        solver = exu.MainSolverImplicitSecondOrder()
-        with Quiet(), Interruptible():
-            solver.InitializeSolver(self.model.mbs, ss)
-            acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))
-            solver.FinalizeSolver(self.model.mbs, ss)
-        return self.pack(q, v, acc)
+        return self.consistent_vector(self.model.mbs, ss, q, v)
 
     # --- one period -------------------------------------------------------------------------
     def _post_step(self, mbs, t) -> bool:

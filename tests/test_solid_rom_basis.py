@@ -14,7 +14,7 @@ from gyroval.fem.solid.settings import SolidSettings
 
 ngs = pytest.importorskip("ngsolve")
 
-from gyroval.fem.solid.body import ElectrostaticLoad, SolidBody  # noqa: E402
+from gyroval.fem.solid.body import MIN_GAP_FRACTION, ElectrostaticLoad, SolidBody  # noqa: E402
 from gyroval.fem.solid.geometry import PATCHES, solid_mesh  # noqa: E402
 from gyroval.fem.solid.material import energy_density, stiffness_voigt  # noqa: E402
 from gyroval.fem.solid.reduced import cross_columns, device_basis  # noqa: E402
@@ -147,6 +147,33 @@ def test_rigid_untilted_patch_force_equals_the_rom_force(basis):
             f_solid = load.force(np.array([u * d.gap_m]), 0.0)[0]
             f_rom = rom.coeffs.nu * 10.0**2 / (1.0 - u) ** 2 * scale
             assert f_solid == pytest.approx(f_rom, rel=1e-13)
+
+
+def test_load_force_and_jacobian_are_the_per_point_sums():
+    """ElectrostaticLoad's force (points grouped by electrode, sense bias folded in) equals the
+    per-point sum Phi^T (eps0 w V^2 / (2 gap^2)) of (S3) for interleaved electrodes, at a drive
+    phase with v_ac on, to round-off (1e-14); its analytic Jacobian equals that sum's,
+    Phi^T diag(2 p / gap) Phi with the floored points left out (1e-14), and the central
+    difference of the force (1e-7: the difference's truncation at step 1e-6 of the gap), also
+    with a point on the floor."""
+    rng = np.random.default_rng(7)
+    n_qp, n, gap, eps0 = 200, 5, 2.0, 8.854e-6
+    phi, w = rng.normal(size=(n_qp, n)) * 0.3, rng.random(n_qp) * 1e-2
+    electrode = rng.integers(0, 2, n_qp)
+    load = ElectrostaticLoad(phi, w, electrode, gap, eps0, 9.0, 11.0, 1.5, 0.7)
+    for t, zeta in ((0.0, rng.normal(size=n) * 0.5), (2.1, rng.normal(size=n) * 0.5)):
+        v2 = np.where(electrode == 1, (11.0 + 1.5 * math.cos(0.7 * t)) ** 2, 81.0)
+        g = gap - phi @ zeta
+        f_ref = phi.T @ (0.5 * eps0 * w * v2 / g**2)
+        k_ref = phi.T @ ((eps0 * w * v2 / g**3)[:, None] * phi)
+        np.testing.assert_allclose(load.force(zeta, t), f_ref, rtol=0, atol=1e-14 * np.abs(f_ref).max())
+        np.testing.assert_allclose(load.stiffness(zeta, t), k_ref, rtol=0, atol=1e-14 * np.abs(k_ref).max())
+    zeta = np.linalg.lstsq(phi[:1], [gap * (1 - 0.5 * MIN_GAP_FRACTION)], rcond=None)[0]   # point 0 floored
+    assert load.local_gaps(zeta)[0] == load.gmin
+    k = load.stiffness(zeta, 0.3)
+    e = 1e-6 * gap
+    fd = np.column_stack([(load.force(zeta + e * u, 0.3) - load.force(zeta - e * u, 0.3)) / (2 * e) for u in np.eye(n)])
+    np.testing.assert_allclose(k, fd, rtol=0, atol=1e-7 * np.abs(k).max())
 
 
 def test_real_patch_force_against_the_rom_force_at_10v(basis):

@@ -60,7 +60,6 @@ def test_period_map_restart_equals_a_continuous_run(model):
     z0 = start_vector(fmap, SolidState(tuple(np.full(fmap.n, 1e-8)), tuple(np.zeros(fmap.n))))
     z2 = fmap(fmap(z0).state).state
     fmap._set_start(*fmap.unpack(z0))
-    fmap._run = {"samples": [], "outcome": ""}
     ti = fmap.settings.timeIntegration
     ti.numberOfSteps, ti.endTime = 2 * fmap.steps_per_period, 2 * fmap.steps_per_period * fmap.h
     fmap.solver.SolveSystem(fmap.body.mbs, fmap.settings)
@@ -71,6 +70,52 @@ def test_period_map_restart_equals_a_continuous_run(model):
     for k in range(3):
         blk = slice(k * n, (k + 1) * n)
         assert np.linalg.norm(zc[blk] - z2[blk]) <= 1e-9 * np.linalg.norm(z2[blk])
+
+
+def _stepwise_record(fmap, z):
+    """One period of fmap from z with a Python post-step that records the observed channels
+    (p, q, CoM y, z, patch extreme points; / g) at the start and after every step: (k, channels)."""
+    rows = []
+
+    def post(mbs, t):
+        rows.append(np.array(mbs.systemData.GetODE2Coordinates())[fmap._sl] @ fmap._observe_t)
+        return True
+
+    fmap.body.mbs.SetPostStepUserFunction(post)
+    fmap(z)
+    fmap.body.mbs.SetPostStepUserFunction(0)
+    return np.array(rows)
+
+
+def test_period_extrema_and_pull_in_come_from_every_step(model):
+    """The map reads the steps from an exudyn sensor after the period (no Python per step): its
+    extrema equal those of a per-step Python record of the same period (the start and all 300
+    steps; 1e-14 of the channel's range), and a period that drives the sense electrode past
+    DYNAMIC_PULLIN_FRACTION of the gap ends as 'pull-in' with the extrema of the steps up to the
+    first one at or beyond it, as if the run had stopped there."""
+    from gyroval.fem.settings import DYNAMIC_PULLIN_FRACTION
+    from gyroval.fem.solid.dynamics import from_rom_state
+    from gyroval.fem.solid.period_map import refined_extrema
+    from gyroval.fem.states import RomState
+
+    op = OperatingPoint(10.0, v_ac_v=1.0)
+    fmap = model._map(op, 34700.0)
+    statics = model._statics_pair(op)
+    w = 2 * math.pi * 34700.0
+    for rom_state, outcome in ((RomState(0.05, 0.2, 0.0, 0.1 * w), "ok"), (RomState(0.3, 0.0, 0.8 * w, 0.0), "pull-in")):
+        z = start_vector(fmap, from_rom_state(model.basis, DEVICE.gap_m, rom_state, statics))
+        value = fmap(z)
+        assert value.outcome == outcome
+        rec = _stepwise_record(fmap, z)
+        if outcome == "ok":
+            assert len(rec) == fmap.steps_per_period + 1
+        else:
+            first = int(np.flatnonzero(rec[:, 2:].max(axis=1) >= DYNAMIC_PULLIN_FRACTION)[0])
+            assert 0 < first < fmap.steps_per_period and value.state is None
+            rec = rec[:first + 1]
+        expect = refined_extrema(rec[:, :4])
+        span = np.repeat(rec[:, :4].max(axis=0) - rec[:, :4].min(axis=0), 2)
+        assert np.all(np.abs(value.extrema - expect) <= 1e-14 * span)
 
 
 def test_small_drive_orbit_equals_the_harmonic_response(model):

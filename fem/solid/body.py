@@ -57,8 +57,11 @@ class ElectrostaticLoad:
 
     ``phi`` (n_qp, n): normal displacement per unit coordinate at all patch quadrature points
     (the electrodes' patches stacked), ``weights`` (n_qp,), ``electrode`` (n_qp,): 0 sense,
-    1 drive. ``force(zeta, t)`` (n,), ``stiffness(zeta, t)`` = d force / d zeta (n, n). Written
-    for speed (called at every Newton residual): a handful of numpy operations."""
+    1 drive. ``force(zeta, t)`` (n,), ``stiffness(zeta, t)`` = d force / d zeta (n, n).
+
+    ``force`` runs at every Newton residual of a period (~1800 per period): seven numpy calls,
+    on the points grouped by electrode, F = W_s (V_s^2 / gap_s^2) + V_d(t)^2 W_d (1 / gap_d^2)
+    with W_e = phi_e^T diag(eps0 w / 2) (the sense voltage folded into W_s), into one buffer."""
 
     def __init__(self, phi: np.ndarray, weights: np.ndarray, electrode: np.ndarray, gap: float, eps0: float,
                  v_dc_sense_v: float, v_dc_drive_v: float, v_ac_v: float, omega_e: float):
@@ -72,6 +75,14 @@ class ElectrostaticLoad:
         self.v_dc_sense_v, self.v_dc_drive_v = float(v_dc_sense_v), float(v_dc_drive_v)
         self.v_ac_v, self.omega_e = float(v_ac_v), float(omega_e)
         self.points = None   # quadrature points (n_qp, 3), set by electrostatic_load
+        # the points grouped by electrode (sense first) for force and stiffness
+        group = np.argsort(drive, kind="stable")
+        self._ns = int(np.count_nonzero(~drive))
+        self._phi_g = np.ascontiguousarray(self.phi[group])
+        w_g = (self._phi_g * half_eps_w[group][:, None]).T
+        w_g[:, :self._ns] *= self.v_dc_sense_v * self.v_dc_sense_v
+        self._w_g = np.ascontiguousarray(w_g)            # (n, n_qp): W_s V_s^2 | W_d
+        self._buf = np.empty(len(group))
 
     def coefficients(self, t: float) -> np.ndarray:
         """eps0 w V(t)^2 / 2 per quadrature point (n_qp,): the force at unit gap."""
@@ -88,14 +99,24 @@ class ElectrostaticLoad:
         gap = self.local_gaps(zeta)
         return self.coefficients(t) / (gap * gap)
 
+    def _drive_v2(self, t: float) -> float:
+        vd = self.v_dc_drive_v + self.v_ac_v * math.cos(self.omega_e * t)
+        return vd * vd
+
     def force(self, zeta, t: float) -> np.ndarray:
-        gap = self.local_gaps(zeta)
-        return self.phi_t @ (self.coefficients(t) / (gap * gap))
+        r = np.dot(self._phi_g, np.asarray(zeta, dtype=float), out=self._buf)   # u_n
+        np.subtract(self.gap, r, out=r)
+        np.maximum(r, self.gmin, out=r)                  # the floored local gap
+        np.multiply(r, r, out=r)
+        np.reciprocal(r, out=r)
+        r[self._ns:] *= self._drive_v2(t)
+        return self._w_g @ r
 
     def stiffness(self, zeta, t: float) -> np.ndarray:
-        gap = self.local_gaps(zeta)
-        dp = 2.0 * self.coefficients(t) / (gap * gap * gap) * (gap > self.gmin)
-        return self.phi_t @ (dp[:, None] * self.phi)
+        gap = self.gap - self._phi_g @ np.asarray(zeta, dtype=float)
+        d = 2.0 * (gap > self.gmin) / np.maximum(gap, self.gmin) ** 3
+        d[self._ns:] *= self._drive_v2(t)
+        return (self._w_g * d) @ self._phi_g
 
     def max_normal_displacement(self, zeta) -> float:
         """Largest u_n over the patch points / g (the dynamic pull-in measure)."""

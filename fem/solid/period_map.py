@@ -8,6 +8,12 @@ coordinates are not part of z: they are prescribed (psi0 = Omega t), and every p
 t = 0 with psi0 = 0, so the map is autonomous (the modal coordinates live in the base frame,
 which is the body's frame: no rotation of the end state is needed). A patch point reaching
 0.9 g is the outcome "pull-in", an exudyn failure "solver-failure".
+
+No Python runs per step but the electrode load (fem.solid.body): the modal coordinates of
+every step are recorded by an exudyn sensor (internal storage) and the observed channels, the
+extrema and the pull-in test are computed from them after the period (a period that reaches
+0.9 g is cut there, as if it had stopped). The steps' modified Newton method takes a fresh
+Jacobian when a step needs a third iteration (``maxModifiedNewtonIterations`` = 1, below).
 """
 
 from __future__ import annotations
@@ -18,19 +24,29 @@ from dataclasses import dataclass
 
 import numpy as np
 import exudyn as exu
+from exudyn.itemInterface import SensorNode
 
 from gyroval.fem import units as U
+from gyroval.fem.interrupt import Interruptible
 from gyroval.fem.period_map import AlphaStateVector, generalized_alpha_coefficients
 from gyroval.fem.settings import DYNAMIC_PULLIN_FRACTION, SPECTRAL_RADIUS, Quiet
 
 from .body import SolidBody
 
 #: Newton tolerances of the map's steps (model units: uN; the modal forces are O(1e-2) uN).
-#: Modified Newton at rtol 1e-8 takes 2.0 iterations per step against 2.9 at 1e-10 and moves
-#: the period's end state by 5e-13 of its norm (measured at 1 V AC, 10 V DC): far below the
-#: orbit solver's 1e-8.
+#: rtol 1e-8 against 1e-10 moves the period's end state by 5e-13 of its norm (1 V AC, 10 V
+#: DC): far below the orbit solver's 1e-8.
 NEWTON_RTOL = 1e-8
 NEWTON_ATOL = 1e-12
+#: Jacobian refresh of the steps' modified Newton method: exudyn takes a fresh Jacobian for a
+#: step's iteration beyond this count. The residual includes the frame's reactions (exudyn
+#: starts every step from zero Lagrange multipliers), whose Jacobian rows follow the vibrating
+#: body (the mass matrix's coupling terms); a Jacobian k steps old contracts the first
+#: iteration by only ~1e-3 k, so that after some 30 steps two iterations no longer reach
+#: NEWTON_RTOL under a bias. With 1, the third iteration of such a step uses a fresh Jacobian
+#: (2.0 iterations per step and ~8 Jacobians per period instead of 2.75 and 1, at 10 V DC);
+#: the end state moves by 3e-13 of its norm (docs/solid-model.md, "Cost of a period").
+JACOBIAN_AFTER_ITERATIONS = 1
 
 
 @dataclass(frozen=True)
@@ -60,9 +76,11 @@ def dynamic_settings(step: float, n_steps: int, full_newton: bool = False) -> ex
     ti.newton.absoluteTolerance = NEWTON_ATOL
     ti.newton.useModifiedNewton = not full_newton
     ti.newton.modifiedNewtonContractivity = 0.01
+    ti.newton.maxModifiedNewtonIterations = JACOBIAN_AFTER_ITERATIONS
     ss.linearSolver.solverType = exu.LinearSolverType.EigenDense
     ss.solution.file.write = False
-    ss.solution.sensors.active = False
+    ss.solution.sensors.active = True        # the map's sensor: internal storage, no file
+    ss.solution.sensors.writePeriod = 0.0    # every step (and the start)
     ss.show.computationTime = False
     return ss
 
@@ -111,7 +129,6 @@ class SolidPeriodMap(AlphaStateVector):
         self.settings = dynamic_settings(self.h, self.steps_per_period)
         self.solver = exu.MainSolverImplicitSecondOrder()
         self.evaluations = 0
-        self._run: dict = {}
         sd = body.mbs.systemData
         self.n_ode2 = len(sd.GetODE2Coordinates(exu.ConfigurationType.Initial))
         self.mi = body.modal_index
@@ -122,17 +139,12 @@ class SolidPeriodMap(AlphaStateVector):
         rows = [shapes[names.index("beam_end")][1:], shapes[names.index("com")][1:]]
         if body.load is not None:
             rows.append(body.load.phi[extreme_points(body.load.points)])
-        self._observe = np.vstack(rows) / body.gap
+        self._observe_t = np.ascontiguousarray((np.vstack(rows) / body.gap).T)   # (n, channels)
         self._sl = slice(self.mi, self.mi + self.n)
-        body.mbs.SetPostStepUserFunction(self._post_step)
-
-    @property
-    def full_newton(self) -> bool:
-        return not self.settings.timeIntegration.newton.useModifiedNewton
-
-    @full_newton.setter
-    def full_newton(self, value: bool) -> None:
-        self.settings.timeIntegration.newton.useModifiedNewton = not bool(value)
+        self.sensor = body.mbs.AddSensor(SensorNode(nodeNumber=body.modal_node, storeInternal=True,
+                                                    writeToFile=False,
+                                                    outputVariableType=exu.OutputVariableType.Coordinates))
+        body.mbs.Assemble()
 
     # --- state <-> vector ---------------------------------------------------------------
     def vector_from_state(self, q, v) -> np.ndarray:
@@ -140,25 +152,21 @@ class SolidPeriodMap(AlphaStateVector):
         exudyn computes at the start of a plain transient (x''0 = a0)."""
         q, v = np.asarray(q, float), np.asarray(v, float)
         self._set_start(q, v, np.zeros(self.n))
-        ss = dynamic_settings(self.h, 1)
-        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
-        solver = exu.MainSolverImplicitSecondOrder()
-        sd = self.body.mbs.systemData
-        with Quiet():
-            solver.InitializeSolver(self.body.mbs, ss)
-            acc = np.array(sd.GetODE2Coordinates_tt(exu.ConfigurationType.Current))[self.mi:self.mi + self.n]
-            solver.FinalizeSolver(self.body.mbs, ss)
-        return self.pack(q, v, acc)
+        return self.consistent_vector(self.body.mbs, dynamic_settings(self.h, 1), q, v, self._sl)
 
     # --- one period ---------------------------------------------------------------------
-    def _post_step(self, mbs, t) -> bool:
-        r = self._run
-        obs = self._observe @ mbs.systemData.GetODE2Coordinates()[self._sl]
-        r["samples"].append(obs[:4])
-        if obs[2:].max() >= DYNAMIC_PULLIN_FRACTION:
-            r["outcome"] = "pull-in"
-            return False
-        return True
+    def _samples(self) -> tuple[np.ndarray, bool]:
+        """(observed channels p, q, CoM y, z (/ g) at the start and after every step (k, 4),
+        pull-in): the sensor's record, cut after the first step with a patch point or the CoM
+        at DYNAMIC_PULLIN_FRACTION of the gap."""
+        rec = np.asarray(self.body.mbs.GetSensorStoredData(self.sensor))
+        if rec.ndim != 2 or len(rec) == 0:
+            return np.zeros((0, 4)), False
+        obs = rec[:, 1:] @ self._observe_t
+        hit = np.flatnonzero(obs[:, 2:].max(axis=1) >= DYNAMIC_PULLIN_FRACTION)
+        if len(hit):
+            return obs[:hit[0] + 1, :4], True
+        return obs[:, :4], False
 
     def _set_start(self, q0, v0, w0) -> None:
         sd = self.body.mbs.systemData
@@ -173,23 +181,22 @@ class SolidPeriodMap(AlphaStateVector):
     def __call__(self, z: np.ndarray) -> SolidMapValue:
         q0, v0, w0 = self.unpack(z)
         self._set_start(q0, v0, w0)
-        self._run = {"samples": [], "outcome": ""}
         t0 = time.perf_counter()
         message = ""
         try:
-            with Quiet():
+            with Quiet(), Interruptible():
                 ok = self.solver.SolveSystem(self.body.mbs, self.settings)
         except exu.ExudynError as exc:
             ok, message = False, (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         self.evaluations += 1
         wall = time.perf_counter() - t0
-        s = np.array(self._run["samples"])
+        s, pulled_in = self._samples()
         extrema = refined_extrema(s)
         sd = self.body.mbs.systemData
         t_end = sd.GetTime()
-        done = ok and not self._run["outcome"] and abs(t_end - self.period) <= 1e-6 * self.h
+        done = ok and not pulled_in and abs(t_end - self.period) <= 1e-6 * self.h
         if not done:
-            outcome = self._run["outcome"] or "solver-failure"
+            outcome = "pull-in" if pulled_in else "solver-failure"
             return SolidMapValue(None, extrema, outcome, None, message or "period not completed", wall)
         sl = slice(self.mi, self.mi + self.n)
         q1 = np.array(sd.GetODE2Coordinates())[sl]
