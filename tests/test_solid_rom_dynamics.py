@@ -102,7 +102,8 @@ def test_period_extrema_and_pull_in_come_from_every_step(model):
     fmap = model._map(op, 34700.0)
     statics = model._statics_pair(op)
     w = 2 * math.pi * 34700.0
-    for rom_state, outcome in ((RomState(0.05, 0.2, 0.0, 0.1 * w), "ok"), (RomState(0.3, 0.0, 0.8 * w, 0.0), "pull-in")):
+    starts = ((RomState(0.05, 0.2, 0.0, 0.1 * w), "ok"), (RomState(0.3, 0.0, 0.8 * w, 0.0), "pull-in"))
+    for rom_state, outcome in starts:
         z = start_vector(fmap, from_rom_state(model.basis, DEVICE.gap_m, rom_state, statics))
         value = fmap(z)
         assert value.outcome == outcome
@@ -184,3 +185,29 @@ def test_transient_from_a_converged_orbit_stays_on_it(model):
     amp = orb.q_max - orb.q_min
     for a, b in ((tr.q_max, orb.q_max), (tr.q_min, orb.q_min), (tr.p_max, orb.p_max), (tr.p_min, orb.p_min)):
         assert abs(a - b) <= 1e-6 * amp
+
+
+def test_frc_start_below_the_roms_range_is_the_linear_response(model):
+    """The solid FRC starts at the low end of the ROM's default range: there the ROM orbit at
+    equal detuning (f x f_drive,ROM / f_drive,solid < f) lies below the ROM FRC's range, so the
+    start is the ROM's linear response at f (fem.solid.frc). From it the preconditioned solver
+    converges (residual <= 1e-8 in <= 30 periods) onto a stable orbit whose drive amplitude is the
+    ROM's at f to 5 %: 3 % below resonance the response is linear-dominated; measured 2.0 %
+    smaller, the solid's resonance above the ROM's at this coarse setting and its model form."""
+    from gyroval.fem.solid.frc import _start_state
+    from gyroval.fem.solid.orbit_solver import linear_monodromy
+    from gyroval.rom.errors import UsageError
+    from gyroval.rom.frc import default_range_hz
+    from gyroval.rom.interface import RomModel
+    from gyroval.rom.model import GyroscopeROM
+
+    op = OperatingPoint(10.0, v_ac_v=1.0)
+    f_lo = default_range_hz(GyroscopeROM.of(DEVICE, op))[0]
+    with pytest.raises(UsageError, match="no such orbit"):
+        model._start(op, f_lo, "rom-lower", None)
+    fmap = model._map(op, f_lo)
+    res = orbit(fmap, start_vector(fmap, _start_state(model, op, f_lo)), 1e-8, 30,
+                linear_monodromy(fmap, DEVICE, op, model._static(op)))
+    assert res.outcome == "converged" and res.residual <= 1e-8 and res.stable
+    rom = RomModel(DEVICE).periodic_orbit(op, f_lo, "rom-lower")
+    assert res.extrema[2] - res.extrema[3] == pytest.approx(rom.q_max - rom.q_min, rel=0.05)

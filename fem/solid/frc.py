@@ -4,7 +4,8 @@ frequency by the engine's Newton-Picard pseudo-arclength continuation
 gyroval.fem.frc does for the beam (docs/solid-model.md, "Frequency response").
 
 lam = freq_hz / f_lo, x = z / z_scale (z the SolidPeriodMap vector, one exudyn system per
-frequency, the last few kept); started from the ROM's lower orbit at equal detuning, converged by
+frequency, the last few kept); started from the ROM's lower orbit at equal detuning (or, where
+that frequency lies below the ROM FRC's range, the ROM's linear response), converged by
 Newton-Krylov. The result is a rom.frc.FrcCurve (the ROM's schema).
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 from gyroval.fem.frc import FD_STEP, MIN_POINTS, NEWTON_TOL, N_DOMINANT
 from gyroval.rom.continuation import ContinuationOptions
 from gyroval.rom.continuation.newton_picard import map_continuation
+from gyroval.rom.errors import UsageError
 from gyroval.rom.frc import FrcCurve, FrcPoint, default_range_hz
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import ORBIT_MAX_PERIODS, ORBIT_TOL
@@ -51,18 +53,29 @@ class SolidMapInFrequency:
         return SolidMapValue(v.state / self.z_scale, v.extrema, v.outcome, v.modal, v.message, v.wall_s)
 
 
+def _start_state(model, op, freq_hz: float):
+    """The solid's start at freq_hz: the ROM's lower orbit at equal detuning, or, where the
+    detuned frequency lies outside the ROM's FRC (the solid's resonance above the ROM's, at the
+    low end of the range), the ROM's linear response at freq_hz (off resonance the two agree to
+    the ROM's nonlinearity)."""
+    try:
+        return model._start(op, freq_hz, "rom-lower", None)[0]
+    except UsageError:
+        return model._start(op, freq_hz, "linear", None)[0]
+
+
 def solid_frequency_response(model, op, freq_min_hz: float | None = None, freq_max_hz: float | None = None,
                              max_points: int = 2000) -> FrcCurve:
     """The solid's FRC of p, q (beam end / g) at op (v_ac, biases, spin) from freq_min_hz to
-    freq_max_hz (default the ROM's +-3 % range), continued upwards; a failed start ends the
-    curve with its stop reason (never an exception)."""
+    freq_max_hz (default the ROM's +-3 % range), continued upwards from _start_state; a failed
+    start ends the curve with its stop reason (never an exception)."""
     rom = GyroscopeROM.of(model.device, op)
     lo_def, hi_def = default_range_hz(rom)
     f_lo, f_hi = freq_min_hz or lo_def, freq_max_hz or hi_def
     if not (0 < f_lo < f_hi):
         raise ValueError(f"frequency range [{f_lo}, {f_hi}] Hz is empty")
     fmap0 = model._map(op, f_lo)
-    state, _, _ = model._start(op, f_lo, "rom-lower", None)
+    state = _start_state(model, op, f_lo)
     static = model._static(op)
     m_lin = linear_monodromy(fmap0, model.device, op, static) if static.stable else None
     start = orbit(fmap0, start_vector(fmap0, state), ORBIT_TOL, ORBIT_MAX_PERIODS, m_lin)
