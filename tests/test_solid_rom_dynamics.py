@@ -60,7 +60,6 @@ def test_period_map_restart_equals_a_continuous_run(model):
     z0 = start_vector(fmap, SolidState(tuple(np.full(fmap.n, 1e-8)), tuple(np.zeros(fmap.n))))
     z2 = fmap(fmap(z0).state).state
     fmap._set_start(*fmap.unpack(z0))
-    fmap._run = {"samples": [], "outcome": ""}
     ti = fmap.settings.timeIntegration
     ti.numberOfSteps, ti.endTime = 2 * fmap.steps_per_period, 2 * fmap.steps_per_period * fmap.h
     fmap.solver.SolveSystem(fmap.body.mbs, fmap.settings)
@@ -71,6 +70,53 @@ def test_period_map_restart_equals_a_continuous_run(model):
     for k in range(3):
         blk = slice(k * n, (k + 1) * n)
         assert np.linalg.norm(zc[blk] - z2[blk]) <= 1e-9 * np.linalg.norm(z2[blk])
+
+
+def _stepwise_record(fmap, z):
+    """One period of fmap from z with a Python post-step that records the observed channels
+    (p, q, CoM y, z, patch extreme points; / g) at the start and after every step: (k, channels)."""
+    rows = []
+
+    def post(mbs, t):
+        rows.append(np.array(mbs.systemData.GetODE2Coordinates())[fmap._sl] @ fmap._observe_t)
+        return True
+
+    fmap.body.mbs.SetPostStepUserFunction(post)
+    fmap(z)
+    fmap.body.mbs.SetPostStepUserFunction(0)
+    return np.array(rows)
+
+
+def test_period_extrema_and_pull_in_come_from_every_step(model):
+    """The map reads the steps from an exudyn sensor after the period (no Python per step): its
+    extrema equal those of a per-step Python record of the same period (the start and all 300
+    steps; 1e-14 of the channel's range), and a period that drives the sense electrode past
+    DYNAMIC_PULLIN_FRACTION of the gap ends as 'pull-in' with the extrema of the steps up to the
+    first one at or beyond it, as if the run had stopped there."""
+    from gyroval.fem.settings import DYNAMIC_PULLIN_FRACTION
+    from gyroval.fem.solid.dynamics import from_rom_state
+    from gyroval.fem.solid.period_map import refined_extrema
+    from gyroval.fem.states import RomState
+
+    op = OperatingPoint(10.0, v_ac_v=1.0)
+    fmap = model._map(op, 34700.0)
+    statics = model._statics_pair(op)
+    w = 2 * math.pi * 34700.0
+    starts = ((RomState(0.05, 0.2, 0.0, 0.1 * w), "ok"), (RomState(0.3, 0.0, 0.8 * w, 0.0), "pull-in"))
+    for rom_state, outcome in starts:
+        z = start_vector(fmap, from_rom_state(model.basis, DEVICE.gap_m, rom_state, statics))
+        value = fmap(z)
+        assert value.outcome == outcome
+        rec = _stepwise_record(fmap, z)
+        if outcome == "ok":
+            assert len(rec) == fmap.steps_per_period + 1
+        else:
+            first = int(np.flatnonzero(rec[:, 2:].max(axis=1) >= DYNAMIC_PULLIN_FRACTION)[0])
+            assert 0 < first < fmap.steps_per_period and value.state is None
+            rec = rec[:first + 1]
+        expect = refined_extrema(rec[:, :4])
+        span = np.repeat(rec[:, :4].max(axis=0) - rec[:, :4].min(axis=0), 2)
+        assert np.all(np.abs(value.extrema - expect) <= 1e-14 * span)
 
 
 def test_small_drive_orbit_equals_the_harmonic_response(model):
@@ -139,3 +185,29 @@ def test_transient_from_a_converged_orbit_stays_on_it(model):
     amp = orb.q_max - orb.q_min
     for a, b in ((tr.q_max, orb.q_max), (tr.q_min, orb.q_min), (tr.p_max, orb.p_max), (tr.p_min, orb.p_min)):
         assert abs(a - b) <= 1e-6 * amp
+
+
+def test_frc_start_below_the_roms_range_is_the_linear_response(model):
+    """The solid FRC starts at the low end of the ROM's default range: there the ROM orbit at
+    equal detuning (f x f_drive,ROM / f_drive,solid < f) lies below the ROM FRC's range, so the
+    start is the ROM's linear response at f (fem.solid.frc). From it the preconditioned solver
+    converges (residual <= 1e-8 in <= 30 periods) onto a stable orbit whose drive amplitude is the
+    ROM's at f to 5 %: 3 % below resonance the response is linear-dominated; measured 2.0 %
+    smaller, the solid's resonance above the ROM's at this coarse setting and its model form."""
+    from gyroval.fem.solid.frc import _start_state
+    from gyroval.fem.solid.orbit_solver import linear_monodromy
+    from gyroval.rom.errors import UsageError
+    from gyroval.rom.frc import default_range_hz
+    from gyroval.rom.interface import RomModel
+    from gyroval.rom.model import GyroscopeROM
+
+    op = OperatingPoint(10.0, v_ac_v=1.0)
+    f_lo = default_range_hz(GyroscopeROM.of(DEVICE, op))[0]
+    with pytest.raises(UsageError, match="no such orbit"):
+        model._start(op, f_lo, "rom-lower", None)
+    fmap = model._map(op, f_lo)
+    res = orbit(fmap, start_vector(fmap, _start_state(model, op, f_lo)), 1e-8, 30,
+                linear_monodromy(fmap, DEVICE, op, model._static(op)))
+    assert res.outcome == "converged" and res.residual <= 1e-8 and res.stable
+    rom = RomModel(DEVICE).periodic_orbit(op, f_lo, "rom-lower")
+    assert res.extrema[2] - res.extrema[3] == pytest.approx(rom.q_max - rom.q_min, rel=0.05)
