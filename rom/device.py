@@ -170,35 +170,36 @@ _DENSITY = (0.1, 1e5, "solids from aerogels, ~0.2 kg/m^3, to beyond osmium, 22 6
 _PERMITTIVITY = (8.8e-12, 1e-9, "a gap medium: relative permittivity from 1 (vacuum, gas) to ~110 (liquids)")
 
 
+def _positive(default: float, doc: str, physical: tuple[float, float, str] | None = None, **spec: Any) -> Any:
+    """A real field > 0 (``spec``: more field_spec keywords) with its ``physical`` range."""
+    return field(default=default, metadata=_S(doc, "float", 0.0, physical=physical, **spec))
+
+
+def _length(default: float, doc: str, physical: tuple[float, float, str] = _LENGTH, **spec: Any) -> Any:
+    """A length field, m: > 0, physically within _LENGTH unless ``physical`` says otherwise."""
+    return _positive(default, doc, physical, **spec)
+
+
 @dataclass(frozen=True)
 class Device(DeviceGeometry):
     """What is built: geometry, material, Q and the rotary-inertia switch (SI)."""
 
-    beam_length_m: float = field(default=300e-6, metadata=_S("beam length L", "float", 0.0, physical=_LENGTH))
-    beam_width_m: float = field(default=5e-6, metadata=_S("beam width a (along y, sense)", "float", 0.0,
-                                                          physical=_LENGTH))
-    beam_thickness_m: float = field(default=5e-6, metadata=_S("beam thickness b (along z, drive)", "float", 0.0,
-                                                              physical=_LENGTH))
-    tip_length_m: float = field(default=50e-6, metadata=_S("tip body length L_M (along x)", "float", 0.0,
-                                                           physical=_LENGTH))
-    tip_width_m: float = field(default=20e-6, metadata=_S("tip body width a_M (along y)", "float", 0.0,
-                                                          physical=_LENGTH))
-    tip_thickness_m: float = field(default=5e-6, metadata=_S("tip body thickness b_M (along z)", "float", 0.0,
-                                                             physical=_LENGTH))
-    electrode_height_m: float = field(default=5e-6, metadata=_S("electrode height h (area = e*h)", "float", 0.0,
-                                                                physical=_LENGTH))
-    gap_m: float = field(default=2e-6, metadata=_S("electrode gap g at the tip-body CoM", "float", 0.0,
-                                                   physical=_LENGTH))
-    eccentricity_m: float = field(default=25e-6, metadata=_S("beam end to tip-body CoM distance e", "float", 0.0,
-                                                             lo_open=False, physical=_ECCENTRICITY))
-    youngs_modulus_pa: float = field(default=160e9, metadata=_S("Young's modulus E", "float", 0.0,
-                                                                physical=_MODULUS))
+    beam_length_m: float = _length(300e-6, "beam length L")
+    beam_width_m: float = _length(5e-6, "beam width a (along y, sense)")
+    beam_thickness_m: float = _length(5e-6, "beam thickness b (along z, drive)")
+    tip_length_m: float = _length(50e-6, "tip body length L_M (along x)")
+    tip_width_m: float = _length(20e-6, "tip body width a_M (along y)")
+    tip_thickness_m: float = _length(5e-6, "tip body thickness b_M (along z)")
+    electrode_height_m: float = _length(5e-6, "electrode height h (area = e*h)")
+    gap_m: float = _length(2e-6, "electrode gap g at the tip-body CoM")
+    eccentricity_m: float = _length(25e-6, "beam end to tip-body CoM distance e", lo_open=False,
+                                    physical=_ECCENTRICITY)
+    youngs_modulus_pa: float = _positive(160e9, "Young's modulus E", _MODULUS)
     poissons_ratio: float = field(default=0.22, metadata=_S("Poisson's ratio nu (isotropic stand-in for silicon; "
                                                             "the 3D solid only)", "float", -1.0, hi=0.5, hi_open=True))
-    density_kg_m3: float = field(default=2330.0, metadata=_S("density rho", "float", 0.0, physical=_DENSITY))
-    permittivity_f_m: float = field(default=8.854e-12, metadata=_S("permittivity eps0", "float", 0.0,
-                                                                   physical=_PERMITTIVITY))
-    quality_factor: float = field(default=200.0, metadata=_S("mechanical Q of each first mode", "float", 0.0))
+    density_kg_m3: float = _positive(2330.0, "density rho", _DENSITY)
+    permittivity_f_m: float = _positive(8.854e-12, "permittivity eps0", _PERMITTIVITY)
+    quality_factor: float = _positive(200.0, "mechanical Q of each first mode")
     rotary_inertia: bool = field(default=True, metadata=_S("include beam rotary inertia (Rayleigh beam)", "bool"))
 
     def __post_init__(self) -> None:

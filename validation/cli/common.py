@@ -38,13 +38,41 @@ def add_modes_option(p: argparse.ArgumentParser) -> None:
                    help="ROM modes per bending plane, 1..8 (default 1: the seed's single-mode model)")
 
 
+def add_elements_option(p: argparse.ArgumentParser, default: int = 8, what: str = "FEM beam elements") -> None:
+    p.add_argument("--elements", type=int, default=default, metavar="N", help=f"{what} (default {default})")
+
+
+def add_out_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+
 def add_model_options(p: argparse.ArgumentParser) -> None:
     """--model, --elements and --modes of the commands that run any model, and the solid's options."""
     p.add_argument("--model", choices=("rom", "fem", "solid"), default="rom",
                    help="ROM (default), exudyn beam FEM or the reduced 3D solid (optional extra 'solid')")
-    p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
+    add_elements_option(p)
     add_modes_option(p)
     add_solid_options(p)
+
+
+def add_model_command_options(p: argparse.ArgumentParser, freq_hz: bool = False) -> None:
+    """What the commands that run one model at one point (modes, static, simulate, orbit) start
+    with: the device options, --json, the model options, and with ``freq_hz`` the required
+    excitation frequency --freq-hz (model_from_args checks it)."""
+    add_device_options(p)
+    add_json_option(p)
+    add_model_options(p)
+    if freq_hz:
+        p.add_argument("--freq-hz", type=float, required=True, metavar="F", help="excitation frequency, Hz")
+
+
+def add_fem_check_options(p: argparse.ArgumentParser, elements: int, what: str, **fem_check: Any) -> None:
+    """The tail of the ROM commands with an optional FEM check (rate, tune): --fem-check
+    (``fem_check``: its add_argument keywords), the check's --elements (default ``elements``,
+    help ``what``) and the output directory --out."""
+    p.add_argument("--fem-check", **fem_check)
+    add_elements_option(p, elements, what)
+    add_out_option(p)
 
 
 def add_range_options(p: argparse.ArgumentParser) -> None:
@@ -52,7 +80,7 @@ def add_range_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--freq-min-hz", type=float, metavar="F", help="lower end (default: -3 %% of resonance)")
     p.add_argument("--freq-max-hz", type=float, metavar="F", help="upper end (default: +3 %% of resonance)")
     p.add_argument("--discretisation", choices=("collocation", "shooting"), default="collocation")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_out_option(p)
 
 
 def device_params(args: argparse.Namespace, vac: float | None = None, check_vac: bool = True) -> DeviceParams:
@@ -95,6 +123,15 @@ def check_elements(args: argparse.Namespace, option: str = "--elements") -> int:
     return check_range(ELEMENTS, args.elements, option)
 
 
+def check_int_options(args: argparse.Namespace, *options: str) -> None:
+    """Each integer ``option`` (e.g. "--modes") of the command in its range of validation.ranges
+    (range_for), in the order given: a usage error naming the first one out of range."""
+    from gyroval.validation.ranges import range_for
+
+    for option in options:
+        check_range(range_for(args.command, option), getattr(args, option.lstrip("-").replace("-", "_")), option)
+
+
 def rom_of(args: argparse.Namespace, params: DeviceParams) -> GyroscopeROM:
     """The ROM with ``--modes`` modes per bending plane."""
     from gyroval.rom.model import GyroscopeROM
@@ -118,6 +155,20 @@ def model_of(args: argparse.Namespace, params: DeviceParams, fem_steps_per_perio
                 "fem": lambda: {"elements": check_elements(args), "start_modes": args.modes,
                                 **({} if fem_steps_per_period is None else {"steps_per_period": fem_steps_per_period})}}
     return model_for(args.model, params.device, **settings[args.model]())
+
+
+def model_from_args(args: argparse.Namespace, equilibrium_for: str | None = None,
+                    fem_steps_per_period: int | None = None) -> tuple[DeviceParams, Any]:
+    """(device, model) of a command that runs one model (add_model_command_options), checked in this
+    order: the device and its operating point (device_params); with ``equilibrium_for`` (the
+    command's name, for the message) a static equilibrium; the command's --freq-hz where it has
+    one; then the ``--model`` options (model_of)."""
+    params = device_params(args)
+    if equilibrium_for is not None:
+        checks.need_equilibrium(params, equilibrium_for)
+    if hasattr(args, "freq_hz"):
+        checks.check_frequency(args.freq_hz, "--freq-hz", params)
+    return params, model_of(args, params, fem_steps_per_period)
 
 
 def frc_options(args: argparse.Namespace, params: DeviceParams) -> FrcOptions:

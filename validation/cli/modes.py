@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from gyroval.validation.cli import inputs as checks
-from gyroval.validation.cli.common import (
-    add_device_options, add_json_option, add_model_options, device_params, emit, mesh_note, model_of)
+from gyroval.validation.cli.common import add_model_command_options, emit, mesh_note, model_from_args
 
 NAME = 'modes'
 HELP = 'first linear natural frequencies (gyroscopic, about the static state)'
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_device_options(p)
-    add_json_option(p)
-    add_model_options(p)
+    add_model_command_options(p)
 
 
 def _frequency_line(d: dict, axis: str) -> str:
@@ -25,9 +21,7 @@ def _frequency_line(d: dict, axis: str) -> str:
 
 
 def run(args: argparse.Namespace) -> None:
-    params = device_params(args)
-    checks.need_equilibrium(params, "modes")
-    model = model_of(args, params)
+    params, model = model_from_args(args, equilibrium_for="modes")
     d = model.frequencies(params.operating).details | model.settings
     text = "\n".join(_frequency_line(d, ax) for ax in ("sense", "drive"))
     text += "  " + mesh_note(d, d["method"]) if "elements" in d or "mesh_size_m" in d else ""

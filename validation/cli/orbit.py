@@ -5,28 +5,21 @@ from __future__ import annotations
 import argparse
 
 from gyroval.rom.errors import NumericalFailure
-from gyroval.validation.cli import inputs as checks
-from gyroval.validation.cli.common import (
-    add_device_options, add_json_option, add_model_options, bias_keys, device_params, emit, model_of)
+from gyroval.validation.cli.common import add_model_command_options, bias_keys, emit, model_from_args
 
 NAME = 'orbit'
 HELP = 'periodic orbit at one excitation frequency (Newton-Krylov) and its multipliers'
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_device_options(p)
-    add_json_option(p)
-    add_model_options(p)
-    p.add_argument("--freq-hz", type=float, required=True, metavar="F", help="excitation frequency, Hz")
+    add_model_command_options(p, freq_hz=True)
     p.add_argument("--start", choices=("rom-upper", "rom-lower", "rom-unstable", "rest"), default="rom-upper",
                    help="start: a ROM orbit at F (default: the upper, resonant branch) or rest")
 
 
 def run(args: argparse.Namespace) -> None:
     """Periodic orbit at one frequency by Newton-Krylov shooting (the model's periodic_orbit)."""
-    params = device_params(args)
-    checks.check_frequency(args.freq_hz, "--freq-hz", params)
-    model = model_of(args, params)
+    params, model = model_from_args(args)
     res = model.periodic_orbit(params.operating, args.freq_hz, start=args.start)
     d = res.details | {"modes": args.modes} | bias_keys(params)
     mu = ", ".join(f"{abs(m):.6f}" for m in res.multipliers[:4])

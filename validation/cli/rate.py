@@ -13,7 +13,8 @@ import numpy as np
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.inputs import CliError
-from gyroval.validation.cli.common import add_device_options, add_json_option, check_range, device_params, emit
+from gyroval.validation.cli.common import (
+    add_device_options, add_fem_check_options, add_json_option, check_int_options, device_params, emit)
 from gyroval.validation.jsonutil import jsonable
 from gyroval.validation.files import atomic_write_text, save_figure
 
@@ -32,10 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fit-max", type=float, metavar="R", help="scale-factor fit over 0..R rad/s (default --omega-max)")
     p.add_argument("--freq-hz", type=float, metavar="F", help="drive frequency, Hz (default: the drive resonance)")
     p.add_argument("--modes", type=int, default=1, metavar="N", help="ROM modes per bending plane, 1..8 (default 1)")
-    p.add_argument("--fem-check", type=int, default=0, metavar="N",
-                   help="check N rates against FEM periodic orbits (default 0: none)")
-    p.add_argument("--elements", type=int, default=4, metavar="N", help="FEM beam elements of the check (default 4)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_fem_check_options(p, 4, "FEM beam elements of the check", type=int, default=0, metavar="N",
+                          help="check N rates against FEM periodic orbits (default 0: none)")
 
 
 def run(args: argparse.Namespace) -> None:
@@ -46,12 +45,9 @@ def _run(args: argparse.Namespace, params: DeviceParams) -> tuple[dict, str]:
     """(JSON data, text) of one rate response; files written to --out."""
     from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.rate import RateOptions, rate_response
-    from gyroval.validation.ranges import ELEMENTS, FEM_CHECK_RATES, MODES
 
     out = checks.check_out_dir(args.out)
-    check_range(MODES, args.modes, "--modes")
-    check_range(FEM_CHECK_RATES, args.fem_check, "--fem-check")
-    check_range(ELEMENTS, args.elements, "--elements")
+    check_int_options(args, "--modes", "--fem-check", "--elements")
     if args.freq_hz is not None:
         checks.check_frequency(args.freq_hz, "--freq-hz", params)
     lim = checks.spin_limit_rad_s(params)

@@ -6,27 +6,21 @@ import argparse
 
 from gyroval.validation.cli import inputs as checks
 from gyroval.validation.cli.common import (
-    add_device_options, add_json_option, add_model_options, bias_keys, device_params, emit, mesh_note, model_of,
-    progress_note, raise_if_failed)
+    add_model_command_options, bias_keys, emit, mesh_note, model_from_args, progress_note, raise_if_failed)
 
 NAME = 'simulate'
 HELP = 'transient to steady state at one excitation frequency'
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_device_options(p)
-    add_json_option(p)
-    add_model_options(p)
-    p.add_argument("--freq-hz", type=float, required=True, metavar="F", help="excitation frequency, Hz")
+    add_model_command_options(p, freq_hz=True)
     p.add_argument("--max-periods", type=int, default=5000, metavar="N", help="give up after N periods")
     p.add_argument("--start", choices=("linear", "rest"), default="linear",
                    help="initial state: linear steady response (default) or rest")
 
 
 def run(args: argparse.Namespace) -> None:
-    params = device_params(args)
-    checks.check_frequency(args.freq_hz, "--freq-hz", params)
-    model = model_of(args, params)
+    params, model = model_from_args(args)
     checks.check_count(args.max_periods, "--max-periods", model.fewest_periods, checks.MAX_PERIODS_LIMIT)
     mesh = "elements" in model.settings or model.name == "solid"   # an exudyn run (always long), its step counts
     where = ("ROM transient (scipy solve_ivp)" if not mesh else "exudyn transient"

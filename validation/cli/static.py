@@ -4,22 +4,18 @@ from __future__ import annotations
 
 import argparse
 
-from gyroval.validation.cli.common import (
-    add_device_options, add_json_option, add_model_options, device_params, emit, mesh_note, model_of)
+from gyroval.validation.cli.common import add_model_command_options, emit, mesh_note, model_from_args
 
 NAME = 'static'
 HELP = 'static equilibrium under V_DC and the static pull-in voltage'
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_device_options(p)
-    add_json_option(p)
-    add_model_options(p)
+    add_model_command_options(p)
 
 
 def run(args: argparse.Namespace) -> None:
-    params = device_params(args)
-    model = model_of(args, params)
+    params, model = model_from_args(args)
     st = model.statics(params.operating)
     data = st.details | model.settings
     state = (f"sense CoM deflection {st.sense_deflection_m:.6e} m, drive CoM deflection "

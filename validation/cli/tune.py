@@ -11,7 +11,8 @@ import numpy as np
 
 from gyroval.rom.params import DeviceParams
 from gyroval.validation.cli import inputs as checks
-from gyroval.validation.cli.common import add_device_options, add_json_option, check_range, device_params, emit
+from gyroval.validation.cli.common import (
+    add_device_options, add_fem_check_options, add_json_option, check_int_options, device_params, emit)
 from gyroval.validation.jsonutil import jsonable
 from gyroval.validation.files import atomic_write_text, save_figure
 
@@ -30,10 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vdc-from", type=float, metavar="A", help="sweep start, V (default 0.9 V_DC)")
     p.add_argument("--vdc-to", type=float, metavar="B", help="sweep end, V (default 1.1 V_DC)")
     p.add_argument("--points", type=int, default=41, metavar="N", help="biases in the sweep (default 41)")
-    p.add_argument("--fem-check", action="store_true",
-                   help="the FEM's matching bias at Omega = 0 (eigen); spinning also its split (ring-down)")
-    p.add_argument("--elements", type=int, default=8, metavar="N", help="FEM beam elements (default 8)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_fem_check_options(p, 8, "FEM beam elements", action="store_true",
+                          help="the FEM's matching bias at Omega = 0 (eigen); spinning also its split (ring-down)")
 
 
 def run(args: argparse.Namespace) -> None:
@@ -44,10 +43,9 @@ def _run(args: argparse.Namespace, params: DeviceParams) -> tuple[dict, str]:
     from gyroval.rom.model import GyroscopeROM
     from gyroval.rom.tune import tune
     from gyroval.validation.checks.tune import fem_matching_check, fem_split_check
-    from gyroval.validation.ranges import ELEMENTS
 
     out = checks.check_out_dir(args.out)
-    check_range(ELEMENTS, args.elements, "--elements")
+    check_int_options(args, "--elements")
     checks.need_equilibrium(params, "tune")
     res = tune(GyroscopeROM(params), args.sweep, args.vdc_from, args.vdc_to, args.points)
     checks.make_out_dir(out)
