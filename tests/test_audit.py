@@ -219,6 +219,94 @@ def test_full_disk_is_one_line_exit_1_and_nothing_half_written(tmp_path, argv):
     assert all(p.stat().st_size < limit for p in out.rglob("*") if p.is_file())
 
 
+#: `python -c` program: gyroval with every write of validation.files on a full disk: the
+#: temporary file takes half of the bytes, then the write fails with ENOSPC (as the kernel's
+#: write does when the disk fills up mid-file)
+_FULL_DISK = """
+import errno, os, sys
+from gyroval.validation import files
+from gyroval.validation.cli.main import main
+
+
+class FullDiskFile:
+    def __init__(self, fh):
+        self.fh = fh
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()
+
+    def write(self, data):
+        self.fh.write(data[:len(data) // 2])
+        self.fh.flush()
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    def __getattr__(self, name):
+        return getattr(self.fh, name)
+
+
+class FullDiskOs:
+    def __getattr__(self, name):
+        return getattr(os, name)
+
+    def fdopen(self, fd, *args, **kw):
+        return FullDiskFile(os.fdopen(fd, *args, **kw))
+
+
+files.os = FullDiskOs()
+sys.exit(main(sys.argv[1:]))
+"""
+
+#: every command that writes files, at its cheapest setting: (argv before --out / --baseline, where it
+#: writes); report and envelope with --json, which turns their progress bars off
+WRITERS = {
+    "report": (["report", "--quick", "--elements", "2", "--workers", "1", "--no-solid", "--json"], "--out"),
+    "rate": (["rate", "--omega-max", "10"], "--out"),
+    "tune": (["tune", "--points", "5"], "--out"),
+    "converge": (["converge", "--elements", "2", "4", "--formulations", "cable"], "--out"),
+    "envelope": (["envelope", "--vdc", "10", "--vac", "0.1", "--modes", "1", "--elements", "2", "--workers", "1",
+                  "--json"], "--out"),
+    "regress --create": (["regress", "--create", "--metrics", str(BASELINES / "quick.json")], "--baseline"),
+    "frc": (["frc"], "--out"),
+    "modes-study": (["modes-study", "--no-fem"], "--out"),
+}
+
+
+@pytest.fixture(scope="module")
+def full_disk_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.CompletedProcess]]:
+    """Every command of WRITERS on a full disk (_FULL_DISK), four at a time: (its --out, the run)."""
+    tmps = {name: tmp_path_factory.mktemp("full") for name in WRITERS}
+
+    def one(name: str):
+        argv, option = WRITERS[name]
+        out = tmps[name] / "o"
+        target = out / "baseline.json" if option == "--baseline" else out
+        argv = [*argv, option, str(target)]
+        try:
+            r = subprocess.run([sys.executable, "-c", _FULL_DISK, *argv], cwd=tmps[name], capture_output=True,
+                               text=True, timeout=150, env={**os.environ, "MPLBACKEND": "Agg"})
+        except subprocess.TimeoutExpired:
+            r = subprocess.CompletedProcess(argv, None, "", "(hung: killed after the timeout)")
+        return out, r
+
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        return dict(zip(WRITERS, pool.map(one, WRITERS)))
+
+
+@pytest.mark.parametrize("name", list(WRITERS))
+def test_every_writing_command_on_a_full_disk_is_one_line_exit_1_and_leaves_nothing(full_disk_runs, name):
+    """ENOSPC at the first write a command makes (its first cache entry or output file, half of
+    it on disk): exit 1, one line naming ENOSPC and the file in --out, and no file left in --out
+    (no temporary, no partial output a later run would trust)."""
+    out, r = full_disk_runs[name]
+    _assert_class(r, FAILURE, "ENOSPC")
+    assert str(out) in r.stderr.strip().splitlines()[-1], r.stderr
+    left = [str(p) for p in out.rglob("*") if p.is_file()] if out.exists() else []
+    assert left == [], left
+
+
 @pytest.mark.parametrize("err, code", [(errno.ENOSPC, FAILURE), (errno.EDQUOT, FAILURE), (errno.EACCES, USAGE),
                                        (errno.EROFS, USAGE)])
 def test_write_faults_are_one_line_with_the_documented_code(tmp_path, capsys, monkeypatch, err, code):
