@@ -103,6 +103,9 @@ def test_noise_floors_come_from_the_runs_own_residuals():
     m = base["metrics"]
     mult = m["frc.max_multiplier_diff.vac0.1"]["tolerance"]
     assert mult["abs"] == 2 * MULTIPLIER_ACCURACY and "Arnoldi" in mult["floor"]
+    # the solid section's multiplier differences: an Arnoldi multiplier on one side at least
+    for k in [k for k in m if k.startswith("solid.frc.max_multiplier_diff.")] or pytest.fail("no solid multiplier"):
+        assert m[k]["tolerance"]["abs"] == 2 * MULTIPLIER_ACCURACY, k
     res = QUICK["metrics"]["frc.max_orbit_residual.vac1"]["value"]
     for k in ("frc.max_rel_err.abs_freq.vac1", "frc.max_rel_err_unstable.detuning.vac1"):
         assert m[k]["tolerance"]["abs"] == pytest.approx(ORBIT_RESIDUAL_GAIN * res)

@@ -125,6 +125,9 @@ def _finite(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+#: every multiplier difference: the report's, the solid section's (ROM, beam and calibrated ROM
+#: against FEM or solid multipliers) and each N's
+_MULTIPLIER = re.compile(r"(?:^|\.)frc\.max_multiplier_diff\.")
 _RESIDUAL_OF = re.compile(r"(?:^|\.)frc\.max_rel_err(?:_unstable)?\.(?:abs_freq|detuning)\.(vac.*)$")
 
 
@@ -132,13 +135,14 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     """(floor, source) of metric ``name`` in metrics file ``doc``: the smallest change its run's own
     residuals resolve (docs/validation.md, "Regression"); None: only DEFAULT_TOLERANCE's abs.
 
-    * ``frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference Arnoldi);
+    * ``[<section>.]frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference
+      Arnoldi; the solid section's ``solid.frc.max_multiplier_diff.<pair>.*`` too);
     * ``[modes.N<n>.]frc.max_rel_err*.<mode>.<vac>``: ORBIT_RESIDUAL_GAIN x the run's
       ``frc.max_orbit_residual.<vac>`` (the FEM orbits' fixed-point residual);
     * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``.
     """
     metrics, settings = doc["metrics"], doc.get("settings") or {}
-    if name.startswith("frc.max_multiplier_diff."):
+    if _MULTIPLIER.search(name):
         return 2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy"
     m = _RESIDUAL_OF.search(name)
     if m:

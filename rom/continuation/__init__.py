@@ -16,8 +16,8 @@ from .options import ContinuationOptions
 from .palc import continuation
 from .problem import PeriodicForcedProblem
 from .shooting import Shooting
-from .start import amplitude_homotopy, periodic_orbit
+from .start import amplitude_homotopy, chord_orbit, periodic_orbit
 
 __all__ = ["PeriodicForcedProblem", "Shooting", "Collocation", "ContinuationOptions",
            "continuation", "fold_continuation", "Branch", "SpecialPoint", "PointInfo",
-           "FoldCurve", "periodic_orbit", "amplitude_homotopy"]
+           "FoldCurve", "periodic_orbit", "chord_orbit", "amplitude_homotopy"]

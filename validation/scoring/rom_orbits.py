@@ -1,12 +1,15 @@
 """The ROM side of a check, recomputed from stored results: the ROM orbit re-solved by shooting
 Newton from a stored ROM state, and a check row scored at equal excitation frequency and at
-equal detuning (docs/validation.md, section 3)."""
+equal detuning (docs/validation.md, section 3). A check's orbits are re-solved by the chord
+method (rom.continuation.chord_orbit: one Jacobian per check, shared by its equal-frequency and
+equal-detuning orbits, which lie a frequency ratio of ~1e-6 apart), to Newton's tolerance."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gyroval.rom.continuation import periodic_orbit
+from gyroval.rom.continuation import chord_orbit, periodic_orbit
+from gyroval.rom.errors import NumericalFailure
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.simulate import orbit_extrema
 from gyroval.validation.scoring.errors import EXTREMA, extrema_errors
@@ -28,17 +31,32 @@ def embed_state(x, n_modes: int) -> np.ndarray:
 
 
 def rom_orbit_from(rom: GyroscopeROM, problem, freq_hz: float, v_ac_v: float, x_guess) -> tuple[np.ndarray, dict]:
-    """The ``rom`` orbit at (``freq_hz``, ``v_ac_v``) by shooting Newton from the stored ROM state
-    ``x_guess`` (of any mode count: embed_state): (state x (4N,), its extrema p_max .. q_min).
-    Raises RuntimeError or FloatingPointError where Newton finds no orbit."""
+    """The ``rom`` orbit at (``freq_hz``, ``v_ac_v``) by shooting from the stored ROM state
+    ``x_guess`` (of any mode count: embed_state), to Newton's tolerance by the chord method
+    (chord_orbit_from): (state x (4N,), its extrema p_max .. q_min). Raises RuntimeError or
+    FloatingPointError where it finds no orbit."""
+    x, ext, _ = chord_orbit_from(rom, problem, freq_hz, v_ac_v, x_guess)
+    return x, ext
+
+
+def chord_orbit_from(rom: GyroscopeROM, problem, freq_hz: float, v_ac_v: float, x_guess,
+                     jacobian: np.ndarray | None = None) -> tuple[np.ndarray, dict, np.ndarray]:
+    """rom_orbit_from by the chord method from ``jacobian`` (None: the variational equations at
+    the start; where the chord method does not converge, Newton: periodic_orbit): (state x (4N,),
+    its extrema, the shooting Jacobian (4N, 4N) for a nearby orbit, or None)."""
     par = rom.par(freq_hz, v_ac_v)
-    x = periodic_orbit(problem, par, x_guess=embed_state(x_guess, rom.n_modes))
-    return x, orbit_extrema(rom, x, par)
+    start = embed_state(x_guess, rom.n_modes)
+    try:
+        x, J = chord_orbit(problem, par, start, jacobian=jacobian)
+    except NumericalFailure:   # Newton's own iteration, as before the chord method
+        x, J = periodic_orbit(problem, par, x_guess=start), None
+    return x, orbit_extrema(rom, x, par), J
 
 
-def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
+def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float, jacobian: np.ndarray | None = None) -> dict:
     """Fill a check row's errors: at equal excitation frequency (ROM extrema of the row) and at
-    equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit)."""
+    equal detuning (the ROM orbit at f * ratio, solved from the row's ROM orbit by the chord
+    method from ``jacobian``, the shooting Jacobian of the row's orbit where known)."""
     fem = {k: row[f"fem_{k}"] for k in EXTREMA} | {"outcome": row["fem_outcome"]}
     rom_ext = {k: row[f"rom_{k}"] for k in EXTREMA}
     steady = row["fem_outcome"] in ("steady", "converged")
@@ -50,9 +68,10 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     row["detuning"] = None
     if scored:
         try:
-            _, row["rom_detuned"] = rom_orbit_from(rom, problem, row["freq_hz"] * ratio, row["vac_v"], row["rom_x0"])
+            _, row["rom_detuned"], _ = chord_orbit_from(rom, problem, row["freq_hz"] * ratio, row["vac_v"],
+                                                        row["rom_x0"], jacobian)
             row["detuning"] = extrema_errors(fem, row["rom_detuned"])
-        except (RuntimeError, FloatingPointError) as exc:
+        except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
             row["detuning"] = {"error": str(exc)}
     return row
 
@@ -61,11 +80,12 @@ def rescore_orbit_row(rom: GyroscopeROM, problem, row: dict, ratio: float) -> di
     """A stored check row with ``rom``'s own orbit at its point (re-solved from the row's stored
     ROM state; where ``rom`` has none its extrema are NaN, so its errors go missing), scored
     (score_check)."""
+    J = None
     try:
-        x, ext = rom_orbit_from(rom, problem, row["freq_hz"], row["vac_v"], row["rom_x0"])
+        x, ext, J = chord_orbit_from(rom, problem, row["freq_hz"], row["vac_v"], row["rom_x0"])
         row.update({f"rom_{k}": v for k, v in ext.items()})
         row["rom_x0"] = [float(v) for v in x]
-    except (RuntimeError, FloatingPointError):
+    except (RuntimeError, FloatingPointError, np.linalg.LinAlgError):
         row.update({f"rom_{k}": float("nan") for k in EXTREMA})
         row["rom_x0"] = list(embed_state(row["rom_x0"], rom.n_modes))
-    return score_check(rom, problem, row, ratio)
+    return score_check(rom, problem, row, ratio, J)
