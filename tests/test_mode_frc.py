@@ -95,7 +95,7 @@ def test_mode_count_usage_errors(capsys, tmp_path, argv):
 MODES_BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "modes.json"
 
 
-@pytest.mark.slow   # 86 s of CPU: every check point's orbit per N and the N = 2, 3 FRCs at 1 V
+@pytest.mark.slow   # ~40 s of CPU: every check point's orbit per N and the N = 2, 3 FRCs at 1 V
 def test_shipped_modes_baseline_passes_and_guards_every_mode_count():
     # `gyroval regress --baseline validation/baselines/modes.json`: the ROM side (N = 1 and the
     # per-N errors for N = 1, 2, 3) recomputed against the baseline's stored FEM results

@@ -31,7 +31,8 @@ from gyroval.rom.errors import UsageError
 
 
 #: Default tolerances for a new baseline: an error may grow by 5 % of itself or by its noise
-#: floor (at least 1e-8: eigen and static solves repeat to ~1e-12 relative across BLAS kernels)
+#: floor (at least 1e-8: eigen and static solves repeat to 2e-11 relative across OpenBLAS kernels,
+#: docs/validation.md "Across machines")
 DEFAULT_TOLERANCE = {"rel": 0.05, "abs": 1e-8}
 
 #: accuracy of a Floquet multiplier from the FEM's finite-difference Arnoldi projection
