@@ -73,10 +73,12 @@ def _rom_folds_hz(frc: dict, vac: float) -> list[float] | None:
 
 
 def _frc_rows(rom: GyroscopeROM, frc: dict, ratio: float, same_rom: bool) -> list[dict]:
-    """The FRC rows of ``rom``; the report's own ROM (``same_rom``) keeps its scored checks."""
+    """The FRC rows of ``rom``; the report's own ROM (``same_rom``) keeps the checks it scored
+    (rows with ``abs_freq``: a report's or regress's), others are re-solved (_check_rows)."""
     n, rows = rom.n_modes, []
-    checks = ([c for c in frc["checks"] if c["rom_stable"] and c["fem_outcome"] in SETTLED] if same_rom
-              else _check_rows(rom, frc["checks"], ratio))
+    settled = [c for c in frc["checks"] if c["rom_stable"] and c["fem_outcome"] in SETTLED]
+    scored = same_rom and all("abs_freq" in c for c in settled)
+    checks = settled if scored else _check_rows(rom, frc["checks"], ratio)
     for vac in sorted({c["vac_v"] for c in frc["checks"]}):
         at = [c for c in checks if c["vac_v"] == vac]
         res = [c["fem_residual"] for c in at if c.get("fem_residual") is not None]
