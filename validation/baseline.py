@@ -31,7 +31,8 @@ from gyroval.rom.errors import UsageError
 
 
 #: Default tolerances for a new baseline: an error may grow by 5 % of itself or by its noise
-#: floor (at least 1e-8: eigen and static solves repeat to ~1e-12 relative across BLAS kernels)
+#: floor (at least 1e-8: eigen and static solves repeat to 2e-11 relative across OpenBLAS kernels,
+#: docs/validation.md "Across machines")
 DEFAULT_TOLERANCE = {"rel": 0.05, "abs": 1e-8}
 
 #: accuracy of a Floquet multiplier from the FEM's finite-difference Arnoldi projection
@@ -130,6 +131,9 @@ def _finite(v) -> bool:
 SOLID_FOLD_FLOOR_HZ = 1e-3
 _SOLID_FOLD = re.compile(r"^solid\.fold\d+\.[a-z_]+\.(?:equal_freq|detuning)\.vac.*$")
 
+#: every multiplier difference: the report's, the solid section's (ROM, beam and calibrated ROM
+#: against FEM or solid multipliers) and each N's
+_MULTIPLIER = re.compile(r"(?:^|\.)frc\.max_multiplier_diff\.")
 _RESIDUAL_OF = re.compile(r"(?:^|\.)frc\.max_rel_err(?:_unstable)?\.(?:abs_freq|detuning)\.(vac.*)$")
 
 
@@ -137,7 +141,8 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     """(floor, source) of metric ``name`` in metrics file ``doc``: the smallest change its run's own
     residuals resolve (docs/validation.md, "Regression"); None: only DEFAULT_TOLERANCE's abs.
 
-    * ``frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference Arnoldi);
+    * ``[<section>.]frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference
+      Arnoldi; the solid section's ``solid.frc.max_multiplier_diff.<pair>.*`` too);
     * ``[modes.N<n>.]frc.max_rel_err*.<mode>.<vac>``: ORBIT_RESIDUAL_GAIN x the run's
       ``frc.max_orbit_residual.<vac>`` (the FEM orbits' fixed-point residual);
     * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``;
@@ -146,7 +151,7 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     metrics, settings = doc["metrics"], doc.get("settings") or {}
     if _SOLID_FOLD.match(name):
         return SOLID_FOLD_FLOOR_HZ, "10 x the fold locator's vertex tolerance (fem.solid.folds)"
-    if name.startswith("frc.max_multiplier_diff."):
+    if _MULTIPLIER.search(name):
         return 2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy"
     m = _RESIDUAL_OF.search(name)
     if m:
