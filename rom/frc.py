@@ -38,7 +38,8 @@ DEFAULT_GAP_LIMIT = 0.9
 def gyroscope_problem(rom: GyroscopeROM) -> PeriodicForcedProblem:
     """The forced ROM as a continuation problem (vectorised evaluation for collocation)."""
     return PeriodicForcedProblem(rom.rhs, rom.jac_x, rom.jac_par, n=rom.state_size, par_names=PAR_NAMES,
-                                 period="om_e", dfdt=rom.jac_t, vectorized=True, name="gyroscope ROM")
+                                 period="om_e", dfdt=rom.jac_t, vectorized=True, name="gyroscope ROM",
+                                 point=rom.point_derivatives)
 
 
 @dataclass(frozen=True)

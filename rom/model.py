@@ -284,6 +284,47 @@ class GyroscopeROM:
         out[n:] = _col(s.f_d, gd) * (nu * gd * 2.0 * vd * (-v_ac * om_e * np.sin(om_e * t)))
         return out
 
+    def point_derivatives(self, t: float, x: np.ndarray, par: np.ndarray) -> tuple:
+        """(f (4N,), df/dx (4N, 4N), df/dpar (4N, 6), df/dt_hat (4N,)) at one point (t_hat a
+        scalar): :meth:`rhs`, :meth:`jac_x`, :meth:`jac_par`, :meth:`jac_t` of the stacked x
+        (4N, 1) computed together (the shooting integrator's variational right-hand side), with
+        the same arithmetic, so the values are theirs bit for bit."""
+        s, nu, n = self.system, self.coeffs.nu, self.n_dof
+        x = np.asarray(x, dtype=float)[:, None]
+        t = np.array([t], dtype=float)
+        om_e, v_ac, v_s, v_d0, om = self.unpack(par)
+        acc_disp, acc_vel = self._acc(om)
+        z, dz = x[:n], x[n:]
+        cs, sn = np.cos(om_e * t), np.sin(om_e * t)
+        vd = v_d0 + v_ac * cs
+        gs, gd, u_s, u_d = self._forces(z)
+        # rhs
+        ddz = (_matvec(acc_disp, z) + _matvec(acc_vel, dz) + _col(s.f_s, gs) * (nu * v_s**2 * gs)
+               + _col(s.f_d, gd) * (nu * vd**2 * gd))
+        f = np.concatenate([dz, ddz])[:, 0]
+        # jac_x
+        ks = 2.0 * nu * v_s**2 / (1.0 - u_s) ** 3
+        kd = 2.0 * nu * vd**2 / (1.0 - u_d) ** 3
+        shape = (n, n, 1)
+        jx = np.zeros((2 * n, 2 * n, 1))
+        jx[:n, n:] = np.eye(n).reshape(shape)
+        jx[n:, :n] = (acc_disp.reshape(shape) + s.outer_s.reshape(shape) * ks + s.outer_d.reshape(shape) * kd)
+        jx[n:, n:] = acc_vel.reshape(shape)
+        # jac_par
+        jp = np.zeros((2 * n, len(PAR_NAMES), 1))
+        dfs = _col(s.f_s, gs) * (nu * gs * 2.0 * v_s)
+        dfd = _col(s.f_d, gd) * (nu * gd * 2.0 * vd)
+        jp[n:, 0] = dfd * (-v_ac * sn * t)
+        jp[n:, 1] = dfd * cs
+        jp[n:, 2] = dfs + dfd
+        jp[n:, 3] = _matvec(2.0 * om * s.acc_cent, z) + _matvec(s.acc_gyro, dz)
+        jp[n:, 4] = dfs
+        jp[n:, 5] = dfd
+        # jac_t
+        jt = np.zeros((2 * n, 1))
+        jt[n:] = _col(s.f_d, gd) * (nu * gd * 2.0 * vd * (-v_ac * om_e * sn))
+        return f, jx[:, :, 0], jp[:, :, 0], jt[:, 0]
+
     # --- gap -----------------------------------------------------------------------------
     def com_gap_fraction(self, x: np.ndarray) -> tuple[float, float]:
         """(u_p, u_q): tip-body CoM deflections toward the electrodes, in units of g."""

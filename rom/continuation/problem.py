@@ -37,12 +37,16 @@ class PeriodicForcedProblem:
         for harmonic forcing); it only affects Jacobians, never the converged solutions.
     vectorized : True: user functions accept stacked points (see module docstring); False:
         one point per call; None: detect per function.
+    point : optional (t, x, p) -> (f, dfdx, dfdp, dfdt) at one point, all four together (equal
+        to the separate functions'): the shooting integrator's variational right-hand side
+        then calls it once per stage instead of four functions.
     """
 
     def __init__(self, f: Callable, dfdx: Callable, dfdp: Callable, n: int,
                  par_names: Sequence[str], period, dfdt: Callable | None = None,
-                 vectorized: bool | None = None, name: str = "problem"):
+                 vectorized: bool | None = None, name: str = "problem", point: Callable | None = None):
         self.f, self.dfdx, self.dfdp, self._dfdt = f, dfdx, dfdp, dfdt
+        self.point = point
         self.n = int(n)
         self.par_names = tuple(par_names)
         self.npar = len(self.par_names)

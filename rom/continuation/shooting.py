@@ -69,16 +69,20 @@ def _point_rhs(problem: PeriodicForcedProblem, p, ip, n, with_var):
             return T * _user(f, problem, T * s, y, p)
         return rhs
 
+    point = getattr(problem, "point", None)
+
     def rhs(s, y):
         t = T * s
         x = y[:n]
-        fx = _user(f, problem, t, x, p)
-        A = _user(dfdx, problem, t, x, p)
+        if point is not None:   # f and its derivatives in one call (the same values)
+            fx, A, fp, ft = point(t, x, p)
+        else:
+            fx, A, fp = (_user(fun, problem, t, x, p) for fun in (f, dfdx, dfdp))
+            ft = problem.dfdt_many(np.array([t]), x[None, :], p)[0] if tdep else None
         W = y[n:].reshape(n, n + k)
         dW = T * (A @ W)
-        gp = T * _user(dfdp, problem, t, x, p)[:, ip]
+        gp = T * fp[:, ip]
         if tdep:
-            ft = problem.dfdt_many(np.array([t]), x[None, :], p)[0]
             gp += np.outer(fx + (T * s) * ft, dT)
         dW[:, n:] += gp
         out = np.empty_like(y)

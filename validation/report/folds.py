@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
 from gyroval.validation.report.base import ReportBase, fmt
 from gyroval.validation.report.linear import FEM_TASKS
 from gyroval.validation.scoring.folds import fold_from_orbits, fold_probes
 from gyroval.validation.scoring.metric import metric
-from gyroval.validation.scoring.rom_orbits import rom_orbit_from
+from gyroval.validation.tasks.rom import orbit_of, rom_orbit_task
 from gyroval.validation.tasks.task import Task
 
 
@@ -25,28 +24,30 @@ class FoldSection(ReportBase):
         sides (shooting Newton from the curve) with their multipliers, and the ROM's own fold fit
         (fold_from_orbits; its error against the continuation fold is the method's)."""
 
+        folds = [(vac, fp) for vac, curve in self.rom_curves.items() if len(curve.folds()) >= 2
+                 for fp in fold_probes(curve)]
+        # every probe orbit with its multipliers a cached task (validation.tasks.rom.rom_orbit), on the pool
+        tasks = [rom_orbit_task(self.device, self.rom.n_modes, f, vac, g, f"ROM fold probe v_ac={vac:g} f={f:.3f}",
+                                multipliers=True)
+                 for vac, fp in folds for f, guesses in fp["probes"] for g in guesses]
+        results = iter(self._run(tasks, "ROM orbits"))
         plan = []
-        for vac, curve in self.rom_curves.items():
-            if len(curve.folds()) < 2:
-                continue
-            for fp in fold_probes(curve):
-                probes, amp, mu, freq = [], [], [], []
-                for f, guesses in fp["probes"]:
-                    par = self.rom.par(f, vac)
-                    for g in guesses:
-                        try:
-                            x, e = rom_orbit_from(self.rom, problem, f, vac, g)
-                        except (RuntimeError, FloatingPointError):
-                            continue
-                        m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, par), x, 4, 4)
-                        probes.append((f, x))
-                        amp.append(e["q_max"] - e["q_min"])
-                        mu.append(float(np.max(np.abs(m))))
-                        freq.append(f)
-                sp = fp["fold"]
-                side = float(np.sign(fp["probes"][0][0] - sp["freq_hz"])) if fp["probes"] else 0.0
-                plan.append({"vac_v": vac, "band_side": side, "rom_fold_hz": sp["freq_hz"], "rom_fold_q_pp": sp["q_max"] - sp["q_min"],
-                             "probes": probes, "rom_fit": fold_from_orbits(amp, mu, freq)})
+        for vac, fp in folds:
+            probes, amp, mu, freq = [], [], [], []
+            for f, guesses in fp["probes"]:
+                for _ in guesses:
+                    r = next(results)
+                    if r.get("outcome") != "converged":
+                        continue
+                    x, e = orbit_of(r)
+                    probes.append((f, x))
+                    amp.append(e["q_max"] - e["q_min"])
+                    mu.append(r["mu_max"])
+                    freq.append(f)
+            sp = fp["fold"]
+            side = float(np.sign(fp["probes"][0][0] - sp["freq_hz"])) if fp["probes"] else 0.0
+            plan.append({"vac_v": vac, "band_side": side, "rom_fold_hz": sp["freq_hz"], "rom_fold_q_pp": sp["q_max"] - sp["q_min"],
+                         "probes": probes, "rom_fit": fold_from_orbits(amp, mu, freq)})
         return plan
 
     def _fold_continuation_tasks(self, ratio: float) -> tuple[list[Task], list[dict]]:

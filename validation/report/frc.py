@@ -22,12 +22,17 @@ from gyroval.validation.scoring.metric import metric
 from gyroval.validation.scoring.points import select_points
 from gyroval.validation.scoring.rom_orbits import score_check
 from gyroval.validation.tasks.fem import orbit_task
+from gyroval.validation.tasks.rom import orbit_of, rom_orbit_task
 from gyroval.validation.tasks.task import Task
 
 
 #: check-point roles that also get a plain FEM transient (the independent check of the orbits):
 #: one stable point per branch of the bistable band and the middle of the unstable branch
 TRANSIENT_ROLES = ("bistable-lower", "bistable-upper", "unstable")
+
+#: one-period integrations of a FEM fold continuation, about (~300-500 at 8 elements): a transient
+#: with a larger budget runs before them in the pool
+FOLD_CONTINUATION_PERIODS = 500
 
 
 class FrcSection(FoldSection):
@@ -65,14 +70,26 @@ class FrcSection(FoldSection):
         fold_tasks = [self._orbit_task(pl["vac_v"], f / ratio, x, f"fold orbit f={f / ratio:.3f}")
                       for pl in fold_plan for f, x in pl["probes"]]
         np_tasks, np_meta = self._fold_continuation_tasks(ratio)
-        # longest runs (fold continuations, then the transients) first: the pool's last task is a short one
+        # the ROM orbits at equal detuning of every check point (score_check), on the pool beside the FEM
+        detuned_tasks = [rom_orbit_task(self.device, self.rom.n_modes, cp.freq_hz * ratio, vac, cp.x0,
+                                        f"ROM orbit at equal detuning v_ac={vac:g} f={cp.freq_hz * ratio:.3f}")
+                         for vac, _, cp in checks]
+        # longest runs first (the transients by their period budget, the fold continuations,
+        # ~300-500 periods each), the solid's, the orbits, the ROM's last: the pool's last task is a short one
         order = sorted(transients, key=lambda i: -transients[i].inputs["max_periods"])
-        done = self._run(np_tasks + [transients[i] for i in order] + orbit_tasks + fold_tasks,
-                         "FEM orbits and transients")
-        np_res, done = done[:len(np_tasks)], done[len(np_tasks):]
-        tr = dict(zip(order, done[:len(order)]))
-        orbits = done[len(order):len(order) + len(orbit_tasks)]
-        fold_orbits = done[len(order) + len(orbit_tasks):]
+        long_tr = [i for i in order if transients[i].inputs["max_periods"] > FOLD_CONTINUATION_PERIODS]
+        order = long_tr + [i for i in order if i not in long_tr]
+        solid_tasks = self.solid_tasks(max(s.vacs), [(cp.freq_hz, cp.x0) for vac, _, cp in checks
+                                                                 if vac == max(s.vacs)])
+        head = [transients[i] for i in long_tr] + np_tasks + [transients[i] for i in order[len(long_tr):]]
+        done = self._run(head + solid_tasks + orbit_tasks + fold_tasks + detuned_tasks, "FEM orbits and transients")
+        by_task = dict(zip((id(t) for t in head), done[:len(head)]))
+        np_res = [by_task[id(t)] for t in np_tasks]
+        tr = {i: by_task[id(transients[i])] for i in order}
+        done = done[len(head) + len(solid_tasks):]
+        orbits = done[:len(orbit_tasks)]
+        fold_orbits = done[len(orbit_tasks):len(orbit_tasks) + len(fold_tasks)]
+        detuned = done[len(orbit_tasks) + len(fold_tasks):]
         folds = self._fem_folds(fold_plan, fold_orbits, ratio)
         self._attach_fold_continuations(folds, np_meta, np_res, ratio, fem_lin)
         rows = []
@@ -84,7 +101,7 @@ class FrcSection(FoldSection):
                 row["fem_beyond_fold_hz"] = beyond
             if i in tr:
                 self._transient_check(row, curve, cp, tr[i], transients[i])
-            rows.append(score_check(rom, problem, row, ratio))
+            rows.append(score_check(rom, problem, row, ratio, detuned=lambda r=detuned[i]: orbit_of(r)))
         self._beyond_fold_at_detuning([r for r in rows if r["fem_outcome"] == "beyond-fem-fold"], ratio)
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,

@@ -17,6 +17,7 @@ from gyroval.rom.frc import gyroscope_problem
 from gyroval.rom.interface import RomModel
 from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
+from gyroval.validation.tasks.rom import orbit_of, rom_orbit_task
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
@@ -53,21 +54,8 @@ class SolidSection(ReportBase):
             return {"skipped": "NGSolve is not installed (pip install 'gyroval[solid]')"}
         vac = max(s.vacs)
         checks = [r for r in frc["checks"] if r["vac_v"] == vac]
-        orbits = [{"freq_hz": r["freq_hz"], "v_ac_v": vac, "initial": self._beam_initial(r["rom_x0"])}
-                  for r in checks] if s.solid_orbits else []
-        solid = {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
-                 "grading_levels": s.solid_grading_levels}
-        common = {"device": self.device, "solid": solid, "steps_per_period": s.solid_steps_per_period,
-                  "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
-                  "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
-        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits)
-        half = (len(orbits) + 1) // 2 if len(orbits) > SPLIT_ORBITS else 0
-        tasks = [Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[half:], "linear": True},
-                      "solid linear, statics and orbits (1)")]
-        if orbits[:half]:
-            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[:half], "linear": False},
-                              "solid orbits (2)"))
-        res = self._run(tasks, "solid")
+        solid = self._solid_settings()
+        res = self._run(self.solid_tasks(vac, [(r["freq_hz"], r["rom_x0"]) for r in checks]), "solid")
         bad = [r for r in res if r.get("outcome") != "ok"]
         if bad:
             return {"skipped": f"solid task failed: {bad[0].get('error') or bad[0].get('outcome')}"}
@@ -86,7 +74,40 @@ class SolidSection(ReportBase):
                            **{f"beam_{k}": r[f"fem_{k}"] for k in EXTREMA}, "solid": o}
                           for r, o in zip(checks, sol_orbits)],
                "mesh": mesh_error(self.params, res[0]["linear"], res[0]["pullin_v"], solid)}
-        return score_solid(self.params, self.rom_model, sol, checks)
+        cal = _calibration(self.params, sol)
+        calibrated = None
+        if cal is not None:   # the calibrated ROM's orbits as tasks (cached, on the pool)
+            calibrated = self._run([rom_orbit_task(self.device, 1, c["freq_hz"], vac, c["rom_x0"],
+                                                   f"calibrated ROM orbit f={c['freq_hz']:.3f}", multipliers=True,
+                                                   calibration=cal.to_dict()) for c in sol["checks"]], "solid")
+        return score_solid(self.params, self.rom_model, sol, checks, calibrated)
+
+
+    def _solid_settings(self) -> dict:
+        s = self.settings
+        return {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
+                "grading_levels": s.solid_grading_levels}
+
+    def solid_tasks(self, vac: float, points: list) -> list[Task]:
+        """The section's solid tasks (each builds the basis once): its frequencies, statics,
+        pull-in and the orbits at ``points`` = [(freq_hz, ROM state x (4N,))] of drive level
+        ``vac``; none when the section is off or NGSolve is missing. The FRC section runs them in
+        its pool batch, beside the FEM tasks; :meth:`solid` then reads them from the cache."""
+        s = self.settings
+        if not s.solid or importlib.util.find_spec("ngsolve") is None:
+            return []
+        orbits = [{"freq_hz": f, "v_ac_v": vac, "initial": self._beam_initial(x)} for f, x in points] if s.solid_orbits else []
+        common = {"device": self.device, "solid": self._solid_settings(), "steps_per_period": s.solid_steps_per_period,
+                  "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
+                  "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
+        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits)
+        half = (len(orbits) + 1) // 2 if len(orbits) > SPLIT_ORBITS else 0
+        tasks = [Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[half:], "linear": True},
+                      "solid linear, statics and orbits (1)")]
+        if orbits[:half]:
+            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses", {**common, "orbits": orbits[:half], "linear": False},
+                              "solid orbits (2)"))
+        return tasks
 
 
 def mesh_error(params: DeviceParams, linear: list[dict], pullin_v: float | None, solid: dict) -> dict:
@@ -119,12 +140,15 @@ def _errors(values: dict) -> dict:
     return {key: rel_diff(values.get(a), values.get(b)) for key, a, b, _ in PAIRS}
 
 
-def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict]) -> dict:
+def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict],
+                calibrated: list[dict] | None = None) -> dict:
     """Fill the ROM and calibrated-ROM sides of a solid section ``sol`` (stored solid and beam
     values kept): linear, static and pull-in rows with their PAIRS errors and, at each check
     point, the extrema errors (max over the four, relative to the reference orbit's scale) and
     the largest multiplier of every model. ``rom_checks``: the FRC rows of the same points (the
-    report's ROM extrema and multiplier)."""
+    report's ROM extrema and multiplier). ``calibrated``: the calibrated ROM's orbits at the
+    check points already solved (validation.tasks.rom.rom_orbit results, in order; default:
+    solved here)."""
     op = params.operating.replace(omega_rad_s=0.0)
     cal = _calibration(params, sol)
     cal_rom = calibrated_rom(params, cal) if cal else None
@@ -160,7 +184,7 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     sol["rows"] = rows
     by_f = {round(r["freq_hz"], 9): r for r in rom_checks}
     problem = gyroscope_problem(cal_rom) if cal_rom else None
-    for c in sol["checks"]:
+    for i, c in enumerate(sol["checks"]):
         rc = by_f.get(round(c["freq_hz"], 9), {})
         ext = {"rom": {k: rc.get(f"rom_{k}") for k in EXTREMA}, "beam": {k: c[f"beam_{k}"] for k in EXTREMA},
                "solid": {k: c["solid"].get(k) for k in EXTREMA}}
@@ -171,12 +195,17 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
         if cal_rom is not None:
             try:
                 # from its own stored orbit where there is one (a re-score), else from the ROM's
-                guess = c.get("calibrated_x") or c["rom_x0"]
-                x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
+                if calibrated is not None:
+                    x, ext["calibrated"] = orbit_of(calibrated[i])
+                    mu["calibrated"] = calibrated[i]["mu_max"]
+                else:
+                    guess = c.get("calibrated_x") or c["rom_x0"]
+                    x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
+                    m, _ = floquet_multipliers_arnoldi(
+                        flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])), x, 4, 4)
+                    mu["calibrated"] = float(np.max(np.abs(m)))
                 c["calibrated_x"] = [float(v) for v in x]
-                m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])),
-                                                   x, 4, 4)
-                mu["calibrated"], ok["calibrated"] = float(np.max(np.abs(m))), True
+                ok["calibrated"] = True
                 c["calibrated_outcome"] = "converged"
             except (RuntimeError, FloatingPointError) as exc:
                 c["calibrated_outcome"] = f"no orbit ({exc})"

@@ -6,39 +6,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from gyroval.rom.continuation import periodic_orbit
 from gyroval.rom.model import GyroscopeROM
-from gyroval.rom.simulate import orbit_extrema
 from gyroval.validation.scoring.errors import EXTREMA, extrema_errors
+# the ROM orbit solve lives with the ROM orbit task (validation.tasks.rom), which runs it on the pool
+from gyroval.validation.tasks.rom import embed_state, rom_orbit_from  # noqa: F401
 
 
-def embed_state(x, n_modes: int) -> np.ndarray:
-    """A ROM state x (4M,) = (p, q, a_2..a_M, b_2..b_M, rates) as an n_modes state (4 n_modes,):
-    higher coordinates it lacks are 0, ones beyond n_modes dropped (rom.model's layout)."""
-    x = np.asarray(x, dtype=float)
-    m = len(x) // 4
-    out = np.zeros(4 * n_modes)
-    k = min(m, n_modes) - 1
-    for half in (0, 1):   # positions, then rates
-        src, dst = x[2 * m * half:2 * m * (half + 1)], out[2 * n_modes * half:2 * n_modes * (half + 1)]
-        dst[:2] = src[:2]
-        dst[2:2 + k] = src[2:2 + k]                                  # a_2 ..
-        dst[1 + n_modes:1 + n_modes + k] = src[1 + m:1 + m + k]      # b_2 ..
-    return out
-
-
-def rom_orbit_from(rom: GyroscopeROM, problem, freq_hz: float, v_ac_v: float, x_guess) -> tuple[np.ndarray, dict]:
-    """The ``rom`` orbit at (``freq_hz``, ``v_ac_v``) by shooting Newton from the stored ROM state
-    ``x_guess`` (of any mode count: embed_state): (state x (4N,), its extrema p_max .. q_min).
-    Raises RuntimeError or FloatingPointError where Newton finds no orbit."""
-    par = rom.par(freq_hz, v_ac_v)
-    x = periodic_orbit(problem, par, x_guess=embed_state(x_guess, rom.n_modes))
-    return x, orbit_extrema(rom, x, par)
-
-
-def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
+def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float, detuned=None) -> dict:
     """Fill a check row's errors: at equal excitation frequency (ROM extrema of the row) and at
-    equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit)."""
+    equal detuning (the ROM orbit at f * ratio, solved by Newton from the row's ROM orbit;
+    ``detuned``: a callable returning that solve's (x, extrema) or raising as it does, e.g. the
+    result of a validation.tasks.rom.rom_orbit task run on the pool)."""
     fem = {k: row[f"fem_{k}"] for k in EXTREMA} | {"outcome": row["fem_outcome"]}
     rom_ext = {k: row[f"rom_{k}"] for k in EXTREMA}
     steady = row["fem_outcome"] in ("steady", "converged")
@@ -50,7 +28,8 @@ def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float) -> dict:
     row["detuning"] = None
     if scored:
         try:
-            _, row["rom_detuned"] = rom_orbit_from(rom, problem, row["freq_hz"] * ratio, row["vac_v"], row["rom_x0"])
+            _, row["rom_detuned"] = (detuned() if detuned is not None else
+                                     rom_orbit_from(rom, problem, row["freq_hz"] * ratio, row["vac_v"], row["rom_x0"]))
             row["detuning"] = extrema_errors(fem, row["rom_detuned"])
         except (RuntimeError, FloatingPointError) as exc:
             row["detuning"] = {"error": str(exc)}

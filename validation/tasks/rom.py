@@ -1,12 +1,24 @@
 """ROM runs as task functions (JSON in, JSON out), the counterparts of validation.tasks.fem:
-each builds the ROM behind the model protocol (validation.models.task_model) and calls it."""
+a forced transient behind the model protocol (validation.models.task_model), and the ROM
+periodic orbit by shooting Newton from a stored ROM state (:func:`rom_orbit_from`, the one solve
+the report and its re-scoring use; as the task :func:`rom_orbit` it is cached and runs on the
+pool beside the FEM tasks)."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from gyroval.rom.calibration import Calibration, calibrated_rom
+from gyroval.rom.continuation import periodic_orbit
+from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
+from gyroval.rom.frc import gyroscope_problem
+from gyroval.rom.model import GyroscopeROM
+from gyroval.rom.params import DeviceParams
+from gyroval.rom.simulate import orbit_extrema
 from gyroval.validation.models import EXTREMA, task_model
-from gyroval.validation.tasks.task import task_result
+from gyroval.validation.tasks.task import Task, task_result
 
 
 
@@ -25,3 +37,72 @@ def rom_transient(device: dict, freq_hz: float, v_ac_v: float, initial_state: li
             **{k: (float(getattr(res, k)) if math.isfinite(getattr(res, k)) else None) for k in EXTREMA},
             "wall_s": res.wall_s, "message": res.message,
             "final_state": fin if all(math.isfinite(x) for x in fin) else None}
+
+
+def embed_state(x, n_modes: int) -> np.ndarray:
+    """A ROM state x (4M,) = (p, q, a_2..a_M, b_2..b_M, rates) as an n_modes state (4 n_modes,):
+    higher coordinates it lacks are 0, ones beyond n_modes dropped (rom.model's layout)."""
+    x = np.asarray(x, dtype=float)
+    m = len(x) // 4
+    out = np.zeros(4 * n_modes)
+    k = min(m, n_modes) - 1
+    for half in (0, 1):   # positions, then rates
+        src, dst = x[2 * m * half:2 * m * (half + 1)], out[2 * n_modes * half:2 * n_modes * (half + 1)]
+        dst[:2] = src[:2]
+        dst[2:2 + k] = src[2:2 + k]                                  # a_2 ..
+        dst[1 + n_modes:1 + n_modes + k] = src[1 + m:1 + m + k]      # b_2 ..
+    return out
+
+
+def rom_orbit_from(rom: GyroscopeROM, problem, freq_hz: float, v_ac_v: float, x_guess) -> tuple[np.ndarray, dict]:
+    """The ``rom`` orbit at (``freq_hz``, ``v_ac_v``) by shooting Newton from the stored ROM state
+    ``x_guess`` (of any mode count: embed_state): (state x (4N,), its extrema p_max .. q_min).
+    Raises RuntimeError or FloatingPointError where Newton finds no orbit."""
+    par = rom.par(freq_hz, v_ac_v)
+    x = periodic_orbit(problem, par, x_guess=embed_state(x_guess, rom.n_modes))
+    return x, orbit_extrema(rom, x, par)
+
+
+#: this module, as the Task function prefix
+ROM_TASKS = "gyroval.validation.tasks.rom"
+
+
+@task_result(nullable=("x", "mu_max", *EXTREMA))
+def rom_orbit(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_guess: list[float],
+              multipliers: bool = False, calibration: dict | None = None) -> dict:
+    """One ROM periodic orbit at (``freq_hz``, ``v_ac_v``) by shooting Newton from the ROM state
+    ``x_guess`` (scoring.rom_orbits.rom_orbit_from: the in-process solve, the same values), of
+    the ``n_modes`` ROM of ``device`` or, with ``calibration`` (rom.calibration.Calibration
+    fields), of the solid-calibrated single-mode ROM; with ``multipliers`` also its largest
+    Floquet multiplier modulus (Arnoldi on the flow, 4 of 4, as the report's). Outcomes
+    "converged" (state ``x`` (4N,), extrema / g) or "no-orbit" (``message``: Newton's)."""
+    params = DeviceParams.from_dict(device)
+    rom = (calibrated_rom(params, Calibration(**calibration)) if calibration is not None
+           else GyroscopeROM(params, n_modes=int(n_modes)))
+    problem = gyroscope_problem(rom)
+    try:
+        x, ext = rom_orbit_from(rom, problem, freq_hz, v_ac_v, x_guess)
+    except (RuntimeError, FloatingPointError) as exc:
+        return {"outcome": "no-orbit", "message": str(exc), "x": None, "mu_max": None, **{k: None for k in EXTREMA}}
+    mu = None
+    if multipliers:
+        m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, rom.par(freq_hz, v_ac_v)), x, 4, 4)
+        mu = float(np.max(np.abs(m)))
+    return {"outcome": "converged", "x": [float(v) for v in x], "mu_max": mu,
+            **{k: float(ext[k]) for k in EXTREMA}}
+
+
+def rom_orbit_task(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_guess, label: str,
+                   multipliers: bool = False, calibration: dict | None = None) -> Task:
+    """The one builder of a :func:`rom_orbit` task."""
+    return Task(f"{ROM_TASKS}:rom_orbit", {
+        "device": device, "n_modes": int(n_modes), "freq_hz": float(freq_hz), "v_ac_v": float(v_ac_v),
+        "x_guess": [float(v) for v in x_guess], "multipliers": bool(multipliers), "calibration": calibration}, label)
+
+
+def orbit_of(result: dict) -> tuple:
+    """(state x (4N,), extrema dict) of a converged :func:`rom_orbit` result; raises RuntimeError
+    with Newton's message for "no-orbit" (as the in-process solve raises)."""
+    if result.get("outcome") != "converged":
+        raise RuntimeError(result.get("message") or result.get("error") or f"ROM orbit {result.get('outcome')}")
+    return np.asarray(result["x"], dtype=float), {k: result[k] for k in EXTREMA}
