@@ -19,6 +19,7 @@ from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
 from gyroval.validation.report.solid_folds import (PAIRS, beam_fold, fold_requests, name_beyond_solid_fold,
                                                    render_solid_folds, score_folds, solid_fold_metrics)
+from gyroval.validation.tasks.rom import orbit_of, rom_orbit_task
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
@@ -55,33 +56,10 @@ class SolidSection(ReportBase):
         vac = max(s.vacs)
         checks = [r for r in frc["checks"] if r["vac_v"] == vac]
         beam_lin = frc.get("fem_linear_drive_hz")
-        orbits = [{"freq_hz": r["freq_hz"], "v_ac_v": vac, "initial": self._beam_initial(r["rom_x0"])}
-                  for r in checks] if s.solid_orbits else []
-        # the stable points again at equal detuning from the beam's linear drive frequency (the
-        # metrics' points; their multipliers are the equal-frequency orbits')
-        detune = [i for i, r in enumerate(checks) if r["rom_stable"]] if orbits and beam_lin else []
-        orbits += [{**orbits[i], "detune_ref_hz": beam_lin, "multipliers": False} for i in detune]
-        curve = self.rom_curves.get(vac)
-        rom_lin = self.rom_model.frequencies(self.op).drive_hz
-        folds = fold_requests(curve, vac, rom_lin, self._beam_initial) if curve is not None and s.solid_orbits else []
-        solid = {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
-                 "grading_levels": s.solid_grading_levels}
-        common = {"device": self.device, "solid": solid, "steps_per_period": s.solid_steps_per_period,
-                  "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
-                  "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
-        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits;
-        # the second, without the linear analyses, takes the folds and FOLD_ORBITS fewer orbits)
-        half = max(0, (len(orbits) + 1) // 2 - (FOLD_ORBITS if folds else 0)) if len(orbits) > SPLIT_ORBITS else 0
-        two = bool(orbits[:half])
-        tasks = [Task(f"{SOLID_TASKS}:solid_analyses",
-                      {**common, "orbits": orbits[half:], "linear": True,
-                       "folds": [] if two else [f["request"] for f in folds]},
-                      "solid linear, statics and orbits (1)")]
-        if two:
-            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses",
-                              {**common, "orbits": orbits[:half], "linear": False,
-                               "folds": [f["request"] for f in folds]}, "solid orbits and folds (2)"))
-        res = self._run(tasks, "solid")
+        solid = self._solid_settings()
+        plan = self._solid_plan(vac, [(r["freq_hz"], r["rom_x0"], r["rom_stable"]) for r in checks], beam_lin)
+        detune, folds = plan["detune"], plan["folds"]
+        res = self._run(plan["tasks"], "solid")
         bad = [r for r in res if r.get("outcome") != "ok"]
         if bad:
             return {"skipped": f"solid task failed: {bad[0].get('error') or bad[0].get('outcome')}"}
@@ -110,7 +88,61 @@ class SolidSection(ReportBase):
                          | {"beam": beam_fold(frc.get("folds") or [], vac, f["rom_fold_hz"]), "solid": sf}
                          for f, sf in zip(folds, sol_folds)],
                "mesh": mesh_error(self.params, res[0]["linear"], res[0]["pullin_v"], solid)}
-        return score_solid(self.params, self.rom_model, sol, checks)
+        cal = _calibration(self.params, sol)
+        calibrated = None
+        if cal is not None:   # the calibrated ROM's orbits as tasks (cached, on the pool)
+            calibrated = self._run([rom_orbit_task(self.device, 1, c["freq_hz"], vac, c["rom_x0"],
+                                                   f"calibrated ROM orbit f={c['freq_hz']:.3f}", multipliers=True,
+                                                   calibration=cal.to_dict()) for c in sol["checks"]], "solid")
+        return score_solid(self.params, self.rom_model, sol, checks, calibrated)
+
+
+    def _solid_settings(self) -> dict:
+        s = self.settings
+        return {"mesh_size_m": s.solid_mesh_size_m, "order": s.solid_order, "solid_modes": s.solid_modes,
+                "grading_levels": s.solid_grading_levels}
+
+    def solid_tasks(self, vac: float, points: list, beam_lin_hz: float | None) -> list[Task]:
+        """The section's solid tasks (each builds the basis once): its frequencies, statics,
+        pull-in, the orbits at ``points`` = [(freq_hz, ROM state x (4N,), ROM-stable)] of drive
+        level ``vac`` (the stable ones again at equal detuning from ``beam_lin_hz``, the beam's
+        linear drive frequency) and the folds; none when the section is off or NGSolve is
+        missing. The FRC section runs them in its pool batch, beside the FEM tasks; :meth:`solid`
+        then reads them from the cache."""
+        s = self.settings
+        if not s.solid or importlib.util.find_spec("ngsolve") is None:
+            return []
+        return self._solid_plan(vac, points, beam_lin_hz)["tasks"]
+
+    def _solid_plan(self, vac: float, points: list, beam_lin: float | None) -> dict:
+        """solid_tasks' tasks with what :meth:`solid` needs to read their results: ``detune``
+        (indices of the points solved again at equal detuning) and ``folds`` (fold_requests)."""
+        s = self.settings
+        orbits = ([{"freq_hz": f, "v_ac_v": vac, "initial": self._beam_initial(x)} for f, x, _ in points]
+                  if s.solid_orbits else [])
+        # the stable points again at equal detuning from the beam's linear drive frequency (the
+        # metrics' points; their multipliers are the equal-frequency orbits')
+        detune = [i for i, p in enumerate(points) if p[2]] if orbits and beam_lin else []
+        orbits += [{**orbits[i], "detune_ref_hz": beam_lin, "multipliers": False} for i in detune]
+        curve = self.rom_curves.get(vac)
+        rom_lin = self.rom_model.frequencies(self.op).drive_hz
+        folds = fold_requests(curve, vac, rom_lin, self._beam_initial) if curve is not None and s.solid_orbits else []
+        common = {"device": self.device, "solid": self._solid_settings(), "steps_per_period": s.solid_steps_per_period,
+                  "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
+                  "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
+        # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits;
+        # the second, without the linear analyses, takes the folds and FOLD_ORBITS fewer orbits)
+        half = max(0, (len(orbits) + 1) // 2 - (FOLD_ORBITS if folds else 0)) if len(orbits) > SPLIT_ORBITS else 0
+        two = bool(orbits[:half])
+        tasks = [Task(f"{SOLID_TASKS}:solid_analyses",
+                      {**common, "orbits": orbits[half:], "linear": True,
+                       "folds": [] if two else [f["request"] for f in folds]},
+                      "solid linear, statics and orbits (1)")]
+        if two:
+            tasks.append(Task(f"{SOLID_TASKS}:solid_analyses",
+                              {**common, "orbits": orbits[:half], "linear": False,
+                               "folds": [f["request"] for f in folds]}, "solid orbits and folds (2)"))
+        return {"tasks": tasks, "detune": detune, "folds": folds}
 
 
 def mesh_error(params: DeviceParams, linear: list[dict], pullin_v: float | None, solid: dict) -> dict:
@@ -143,12 +175,15 @@ def _errors(values: dict) -> dict:
     return {key: rel_diff(values.get(a), values.get(b)) for key, a, b, _ in PAIRS}
 
 
-def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict]) -> dict:
+def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict],
+                calibrated: list[dict] | None = None) -> dict:
     """Fill the ROM and calibrated-ROM sides of a solid section ``sol`` (stored solid and beam
     values kept): linear, static and pull-in rows with their PAIRS errors and, at each check
     point, the extrema errors (max over the four, relative to the reference orbit's scale) and
     the largest multiplier of every model. ``rom_checks``: the FRC rows of the same points (the
-    report's ROM extrema and multiplier)."""
+    report's ROM extrema and multiplier). ``calibrated``: the calibrated ROM's orbits at the
+    check points already solved (validation.tasks.rom.rom_orbit results, in order; default:
+    solved here)."""
     op = params.operating.replace(omega_rad_s=0.0)
     cal = _calibration(params, sol)
     cal_rom = calibrated_rom(params, cal) if cal else None
@@ -191,7 +226,7 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
         _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), lin_hz)
     score_folds(sol, rom_model.rom(params.operating), cal_rom, lin_hz)
     name_beyond_solid_fold(sol)
-    for c in sol["checks"]:
+    for i, c in enumerate(sol["checks"]):
         rc = by_f.get(round(c["freq_hz"], 9), {})
         ext = {"rom": {k: rc.get(f"rom_{k}") for k in EXTREMA}, "beam": {k: c[f"beam_{k}"] for k in EXTREMA},
                "solid": {k: c["solid"].get(k) for k in EXTREMA}}
@@ -202,14 +237,19 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
         if cal_rom is not None:
             try:
                 # from its own stored orbit where there is one (a re-score), else from the ROM's
-                guess = c.get("calibrated_x") or c["rom_x0"]
-                x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
+                if calibrated is not None:
+                    x, ext["calibrated"] = orbit_of(calibrated[i])
+                    mu["calibrated"] = calibrated[i]["mu_max"]
+                else:
+                    guess = c.get("calibrated_x") or c["rom_x0"]
+                    x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
+                    m, _ = floquet_multipliers_arnoldi(
+                        flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])), x, 4, 4)
+                    mu["calibrated"] = float(np.max(np.abs(m)))
                 c["calibrated_x"] = [float(v) for v in x]
-                m, _ = floquet_multipliers_arnoldi(flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])),
-                                                   x, 4, 4)
-                mu["calibrated"], ok["calibrated"] = float(np.max(np.abs(m))), True
+                ok["calibrated"] = True
                 c["calibrated_outcome"] = "converged"
-            except (RuntimeError, FloatingPointError) as exc:
+            except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
                 c["calibrated_outcome"] = f"no orbit ({exc})"
         c["extrema"] = {name: e for name, e in ext.items()}
         c["mu"] = mu
