@@ -55,6 +55,7 @@ ALLOWED = {
                                                "frequency_response", "gyroscope_problem")},
     ("gyroval.rom.continuation", "Shooting"): _CONT,
     ("gyroval.rom.continuation", "periodic_orbit"): _CONT,
+    ("gyroval.rom.continuation", "chord_orbit"): _CONT + " (the chord corrector of the report's and regress's ROM orbits)",
     ("gyroval.rom.continuation.newton_krylov", "flow_period_map"): _CONT + " (the multipliers of its orbits)",
     ("gyroval.rom.continuation.newton_krylov", "floquet_multipliers_arnoldi"): _CONT + " (the multipliers of its orbits)",
     ("gyroval.rom.modes", "first_frequencies_hz"): "the clamped beam's closed-form frequencies: the independent reference",

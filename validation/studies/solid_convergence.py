@@ -1,7 +1,7 @@
 """The solid model's convergence study (docs/solid-model.md, "The convergence study"): the beam
 elements' study (gyroval.fem.convergence) carried to the continuum.
 
-Three sequences of reduced-solid settings (fem.solid.protocol_model.SolidProtocolModel, the basis
+Three sequences of reduced-solid settings (the solid model of validation.models.model_for, the basis
 from the disk cache fem.solid.basis_cache), each measured at the same operating points:
 
 * ``p``: orders ``orders`` at one graded mesh (``mesh_size_m``, ``grading_levels``);
@@ -32,7 +32,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from gyroval.fem.solid.protocol_model import SolidProtocolModel
 from gyroval.fem.solid.settings import SolidSettings
 from gyroval.fem.states import RomState
 from gyroval.rom.device import Device, OperatingPoint
@@ -40,6 +39,7 @@ from gyroval.rom.frc import FrcOptions
 from gyroval.rom.interface import RomModel
 from gyroval.rom.model import GyroscopeROM
 from gyroval.validation.files import atomic_write_json
+from gyroval.validation.models import model_for
 
 from .rate_fit import fit_rates
 
@@ -132,7 +132,7 @@ def measure(device: Device, study: StudySettings, sequence: str, label: str, sol
             cache_dir, folds: list | None) -> Row:
     """One setting's Row (module docstring); the basis from ``cache_dir`` (None: built in memory)."""
     t0, c0 = time.perf_counter(), time.process_time()
-    model = SolidProtocolModel(device, solid, steps_per_period=study.steps_per_period, cache_dir=cache_dir)
+    model = model_for("solid", device, **asdict(solid), steps_per_period=study.steps_per_period, cache_dir=cache_dir)
     basis = model.basis
     info = basis.info
     rest = OperatingPoint(0.0, v_ac_v=0.0, omega_rad_s=0.0)
