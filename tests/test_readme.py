@@ -34,10 +34,14 @@ def _main_job(tmp_path, extra=()):
     return r
 
 
-def test_quick_start_main_job_runs_quick(tmp_path):
-    # the README's command with --quick (and a short FEM run) in the default test run
-    _main_job(tmp_path, ["--quick", "--elements", "2", "--points", "2", "--steps-per-period", "120",
-                         "--max-periods", "40"])
+def test_quick_start_main_job_runs_quick(quick_report):
+    """README's report command runs as written with --quick (exit 0, the HTML report written):
+    the session's one quick report (tests/conftest.py), whose metrics tests/test_report.py
+    also regresses against the shipped quick baseline."""
+    args, r, out = quick_report
+    assert args[:3] == ["report", "--out", str(out)] and args[3:] == ["--quick"]
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (out / "report.html").stat().st_size > 0
 
 
 @pytest.mark.slow

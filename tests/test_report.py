@@ -14,18 +14,40 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.report.run import Report
 from gyroval.validation.report.settings import ReportSettings
 
-# Miniature settings: 2 elements (mesh error 2e-5), 120 steps/period, 40 periods: seconds, not minutes
-# (the model-form section is left out: tests/test_solid_report.py)
-MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
-                      static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4), ringdown=False,
-                      quick=True, solid=False)
+CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3", "--elements", "2",
+            "--steps-per-period", "120", "--max-periods", "40", "--workers", "1"]
 
 
 @pytest.fixture(scope="module")
-def mini(tmp_path_factory):
-    out = tmp_path_factory.mktemp("report")
-    metrics = Report(DeviceParams(), MINI, out, workers=1, progress=False).run()
-    return out, metrics
+def killed_and_resumed(tmp_path_factory):
+    """A miniature `gyroval report` (2 elements, mesh error 2e-5; 120 steps per period, 40
+    periods; no model-form section: tests/test_solid_report.py) killed with SIGKILL once a few FEM
+    transients are done, then run again with --json: the report the tests of this module read.
+    Returns (output folder, cache mtimes before the resume, after it, the resumed run)."""
+    out = tmp_path_factory.mktemp("report") / "r"
+    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--no-solid", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    cache = out / "cache"
+    deadline = time.time() + 240
+    # kill once a few FEM transients are done (the cheap static/modal tasks come first)
+    while time.time() < deadline and len(list(cache.glob("*.json"))) < 9 and proc.poll() is None:
+        time.sleep(0.05)
+    finished_early = proc.poll() is not None
+    if not finished_early:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    killed = {"finished_early": finished_early, "metrics_before": (out / "metrics.json").exists()}
+    r = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=1800)
+    after = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    return out, killed, before, after, r
+
+
+@pytest.fixture(scope="module")
+def mini(killed_and_resumed):
+    out, _, _, _, r = killed_and_resumed
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out, json.loads((out / "metrics.json").read_text())
 
 
 def test_outputs_exist_and_html_is_self_contained(mini):
@@ -93,28 +115,12 @@ def test_report_rejects_bad_settings():
         ReportSettings(max_periods=5)
 
 
-CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3", "--elements", "2",
-            "--steps-per-period", "120", "--max-periods", "40", "--workers", "1"]
-
-
-def test_sigkill_then_resume_reuses_every_finished_task(tmp_path):
-    out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--no-solid", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    cache = out / "cache"
-    deadline = time.time() + 240
-    # kill once a few FEM transients are done (the cheap static/modal tasks come first)
-    while time.time() < deadline and len(list(cache.glob("*.json"))) < 9 and proc.poll() is None:
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run finished before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    before = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    assert before and not (out / "metrics.json").exists()
-    r = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=600)
+def test_sigkill_then_resume_reuses_every_finished_task(killed_and_resumed):
+    out, killed, before, after, r = killed_and_resumed
+    assert not killed["finished_early"], "the run finished before it could be killed"
+    assert before and not killed["metrics_before"]
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["metrics"]  # stdout is the JSON alone (exudyn's prints go to stderr)
-    after = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
     assert all(after[k] == v for k, v in before.items())  # finished tasks were reused, not rerun
     assert len(after) > len(before)
     assert json.loads((out / "metrics.json").read_text())["metrics"]["frc.points_checked.vac1"]["value"] >= 3
@@ -126,15 +132,19 @@ QUICK_BASELINE = BASELINES / "quick.json"
 
 
 @pytest.mark.parametrize("baseline", [BASELINE, QUICK_BASELINE], ids=["default", "quick"])
-def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline):
+def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline, capsys):
+    """`gyroval regress --baseline FILE` (the ROM re-scored on the baseline's stored FEM
+    numbers) passes each shipped baseline, and a 0.1 % stiffer ROM fails it."""
     from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.baseline import compare_to_baseline
+    from gyroval.validation.cli import main
     from gyroval.validation.report.metrics_file import load_json
     from gyroval.validation.report.rescore import rom_metrics_against_baseline
 
-    base = load_json(str(baseline), "--baseline")
-    ok = compare_to_baseline(rom_metrics_against_baseline(base), base)
+    assert main(["regress", "--baseline", str(baseline), "--json"]) == 0
+    ok = json.loads(capsys.readouterr().out)
     assert not ok["worse"] and not ok["missing"] and len(ok["checked"]) > 20
+    base = load_json(str(baseline), "--baseline")
     rom = GyroscopeROM(DeviceParams.from_dict(base["device"]))
     # drive stiffness +0.1 %: the drive frequency moves 0.05 % (17 Hz, half the bistable band)
     bumped = rom.with_coefficients(k_q=rom.coeffs.k_q * 1.001)
@@ -146,8 +156,10 @@ def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline):
 
 @pytest.mark.skipif(not BASELINE.exists(), reason="no shipped baseline")
 def test_regress_cli_exit_codes(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "regress", "--baseline", str(BASELINE)],
-                       capture_output=True, text=True, timeout=600)
+    # the process's exit codes: 0 for metrics within the baseline (its own), 1 for a worse one
+    # (the re-scoring path, `regress --baseline` alone: test_shipped_baseline_passes_... above)
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "regress", "--baseline", str(BASELINE),
+                        "--metrics", str(BASELINE)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     base = json.loads(BASELINE.read_text())
     worse = json.loads(json.dumps(base))
@@ -189,19 +201,16 @@ def test_mini_report_with_sweeps(tmp_path):
     assert "### Frequency sweeps, v_ac = 1 V" in (tmp_path / "report.md").read_text()
 
 
-def test_quick_report_passes_the_shipped_quick_baseline(tmp_path):
-    # CI's ROM-accuracy regression with FEM-side metrics: a fresh
-    # `gyroval report --quick` (about 30 s on 2 cores) compared with the shipped quick baseline.
-    # Its tolerances catch a ROM stiffness off by 0.1 % (test above: the linear, FRC-error and
-    # orbit-count metrics all fail). Regenerate it when metrics change on purpose:
-    # docs/validation.md, "Regression".
-    out = tmp_path / "quick"
-    cli = [sys.executable, "-m", "gyroval.validation.cli"]
-    r = subprocess.run([*cli, "report", "--quick", "--out", str(out), "--json"], capture_output=True, text=True,
-                       timeout=600)
+def test_quick_report_passes_the_shipped_quick_baseline(quick_report):
+    # CI's ROM-accuracy regression with FEM-side metrics: a fresh `gyroval report --quick`
+    # (README's command with --quick, run once for the session: tests/conftest.py) compared with
+    # the shipped quick baseline. Its tolerances catch a ROM stiffness off by 0.1 % (test above:
+    # the linear, FRC-error and orbit-count metrics all fail). Regenerate it when metrics change
+    # on purpose: docs/validation.md, "Regression".
+    _, r, out = quick_report
     assert r.returncode == 0, r.stderr[-3000:]
-    r = subprocess.run([*cli, "regress", "--baseline", str(QUICK_BASELINE), "--metrics", str(out / "metrics.json"),
-                        "--json"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "regress", "--baseline", str(QUICK_BASELINE),
+                        "--metrics", str(out / "metrics.json"), "--json"], capture_output=True, text=True, timeout=600)
     result = json.loads(r.stdout)
     assert r.returncode == 0 and result["worse"] == [] and result["missing"] == [], r.stdout
     assert len(result["checked"]) >= 20
