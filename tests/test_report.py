@@ -20,12 +20,16 @@ CLI_MINI = ["report", "--quick", "--vac", "0.1", "--vac", "1.0", "--points", "3"
 
 @pytest.fixture(scope="module")
 def killed_and_resumed(tmp_path_factory):
-    """A miniature `gyroval report` (2 elements, mesh error 2e-5; 120 steps per period, 40
-    periods; no model-form section: tests/test_solid_report.py) killed with SIGKILL once a few FEM
-    transients are done, then run again with --json: the report the tests of this module read.
-    Returns (output folder, cache mtimes before the resume, after it, the resumed run)."""
-    out = tmp_path_factory.mktemp("report") / "r"
-    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--no-solid", "--out", str(out)]
+    """A miniature `gyroval report` of a device from a TOML file (Table 1 with Q = 150; 2
+    elements, mesh error 2e-5; 120 steps per period, 40 periods; no model-form section:
+    tests/test_solid_report.py) killed with SIGKILL once a few FEM transients are done, then run
+    again with --json: the report the tests of this module read. Returns (output folder, device
+    file, kill facts, cache mtimes before the resume, after it, the resumed run)."""
+    tmp = tmp_path_factory.mktemp("report")
+    dev, out = tmp / "dev.toml", tmp / "r"
+    dev.write_text(DeviceParams(quality_factor=150.0).to_toml())
+    cmd = [sys.executable, "-m", "gyroval.validation.cli", *CLI_MINI, "--no-solid", "--params", str(dev),
+           "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     cache = out / "cache"
     deadline = time.time() + 240
@@ -40,12 +44,12 @@ def killed_and_resumed(tmp_path_factory):
     killed = {"finished_early": finished_early, "metrics_before": (out / "metrics.json").exists()}
     r = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=1800)
     after = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    return out, killed, before, after, r
+    return out, dev, killed, before, after, r
 
 
 @pytest.fixture(scope="module")
 def mini(killed_and_resumed):
-    out, _, _, _, r = killed_and_resumed
+    out, _, _, _, _, r = killed_and_resumed
     assert r.returncode == 0, r.stderr[-3000:]
     return out, json.loads((out / "metrics.json").read_text())
 
@@ -71,23 +75,18 @@ def test_html_is_rendered_markdown(mini):
     assert "<h1>gyroval report</h1>" in html and "<li>" in html
 
 
-def test_report_names_the_builtin_device(mini):
-    out, _ = mini
+def test_report_names_the_builtin_device(quick_report):
+    # README's quick report (tests/conftest.py) runs the built-in device
+    _, _, out = quick_report
     assert "Device: built-in Table 1, V_DC = 10 V" in (out / "report.md").read_text()
 
 
-def test_report_cli_json_names_its_device(tmp_path):
+def test_report_cli_json_names_its_device(killed_and_resumed):
     # a device from a TOML file (Q = 150): the report names the file and its content hash, never
     # "Table 1"; `report --json` prints one JSON document on stdout
     import hashlib
 
-    dev = tmp_path / "dev.toml"
-    dev.write_text(DeviceParams(quality_factor=150.0).to_toml())
-    out = tmp_path / "r"
-    r = subprocess.run([sys.executable, "-m", "gyroval.validation.cli", "report", "--quick", "--vac", "0.1",
-                        "--points", "2", "--elements", "2", "--steps-per-period", "120", "--max-periods", "40",
-                        "--workers", "1", "--no-solid", "--params", str(dev), "--out", str(out), "--json"],
-                       capture_output=True, text=True, timeout=900)
+    out, dev, _, _, _, r = killed_and_resumed
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["device"]["quality_factor"] == 150.0
     md = (out / "report.md").read_text()
@@ -116,7 +115,7 @@ def test_report_rejects_bad_settings():
 
 
 def test_sigkill_then_resume_reuses_every_finished_task(killed_and_resumed):
-    out, killed, before, after, r = killed_and_resumed
+    out, _, killed, before, after, r = killed_and_resumed
     assert not killed["finished_early"], "the run finished before it could be killed"
     assert before and not killed["metrics_before"]
     assert r.returncode == 0, r.stderr
@@ -131,10 +130,13 @@ BASELINE = BASELINES / "default.json"
 QUICK_BASELINE = BASELINES / "quick.json"
 
 
-@pytest.mark.parametrize("baseline", [BASELINE, QUICK_BASELINE], ids=["default", "quick"])
+@pytest.mark.parametrize("baseline", [pytest.param(BASELINE, id="default"),
+                                      pytest.param(QUICK_BASELINE, id="quick", marks=pytest.mark.slow)])
 def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline, capsys):
     """`gyroval regress --baseline FILE` (the ROM re-scored on the baseline's stored FEM
-    numbers) passes each shipped baseline, and a 0.1 % stiffer ROM fails it."""
+    numbers) passes each shipped baseline, and a 0.1 % stiffer ROM fails it. The quick one is
+    slow: the same code as the default one's, and the quick baseline is also checked in the
+    default run against a fresh quick report (test_quick_report_passes_the_shipped_quick_baseline)."""
     from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.baseline import compare_to_baseline
     from gyroval.validation.cli import main
