@@ -23,8 +23,11 @@ def killed_and_resumed(tmp_path_factory):
     """A miniature `gyroval report` of a device from a TOML file (Table 1 with Q = 150; 2
     elements, mesh error 2e-5; 120 steps per period, 40 periods; no model-form section:
     tests/test_solid_report.py) killed with SIGKILL once a few FEM transients are done, then run
-    again with --json: the report the tests of this module read. Returns (output folder, device
-    file, kill facts, cache mtimes before the resume, after it, the resumed run)."""
+    again with --json: the report the tests of this module read. At Q = 150 the 1 V curve has
+    no bistable band (no folds, no unstable orbits: a few FEM tasks, seconds); the report's fold
+    and unstable-orbit path runs on the built-in device in README's quick report
+    (test_quick_report_passes_the_shipped_quick_baseline). Returns (output folder, device file,
+    kill facts, cache mtimes before the resume, after it, the resumed run)."""
     tmp = tmp_path_factory.mktemp("report")
     dev, out = tmp / "dev.toml", tmp / "r"
     dev.write_text(DeviceParams(quality_factor=150.0).to_toml())
