@@ -129,11 +129,15 @@ def test_a_regressed_higher_mode_rom_fails_its_per_n_metrics(monkeypatch):
 
 
 def test_report_of_a_two_mode_rom_starts_the_fem_from_it(tmp_path):
-    # `report --modes 2` on the miniature settings of tests/test_report.py (2 elements): the FEM
-    # runs start from the 2-mode ROM orbits (their higher modal coordinates in the task input)
+    # `report --modes 2` on miniature settings (2 elements, mesh error 2e-5; 120 steps per
+    # period, 40 periods; no model-form section): the FEM runs start from the 2-mode ROM orbits
+    # (their higher modal coordinates in the task input)
     from gyroval.validation.report.run import Report
-    from test_report import MINI
+    from gyroval.validation.report.settings import ReportSettings
 
+    MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
+                          static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4), ringdown=False,
+                          quick=True, solid=False)
     metrics = Report(DeviceParams(), MINI, tmp_path, workers=1, progress=False, modes=(2,)).run()
     m = metrics["metrics"]
     assert metrics["modes"] == [2]
