@@ -66,7 +66,9 @@ def fold_requests(curve, v_ac_v: float, rom_lin_hz: float, initial) -> list[dict
     """Per fold of the ROM curve (rom.frc.FrcCurve at v_ac_v), by increasing frequency: its
     number, frequency, ROM fold state x0, band side (+1: the bistable band lies above) and the
     solid task's request (its fold orbit mapped by ``initial``, at equal detuning from the ROM's
-    linear drive frequency ``rom_lin_hz``)."""
+    linear drive frequency ``rom_lin_hz``); none for a curve without a branch (no ROM orbit)."""
+    if curve.branch is None:
+        return []
     sps = [sp for sp in curve.branch.special_points if sp.type == "fold"]   # curve.folds()' order (rom.frc)
     pairs = sorted(zip(curve.folds(), sps), key=lambda p: p[0]["freq_hz"])
     out = []
