@@ -13,7 +13,7 @@ from gyroval.rom.params import DeviceParams, default_params
 from gyroval.rom.simulate import orbit_extrema
 from gyroval.rom.statics import static_equilibrium
 from gyroval.validation.cli import main
-from gyroval.validation.scoring.rom_orbits import embed_state
+from gyroval.validation.tasks.rom import embed_state
 from gyroval.validation.report.mode_counts import metric_name, per_mode
 from gyroval.validation.baseline import compare_to_baseline
 from gyroval.validation.report.metrics_file import load_json

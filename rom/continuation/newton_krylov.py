@@ -61,10 +61,10 @@ from typing import Callable
 
 import numpy as np
 
-from .krylov import gmres as _gmres, ritz_pairs  # noqa: F401  (re-exported)
+from .krylov import ritz_pairs  # noqa: F401  (re-exported)
 from .newton_steps import (MULTIPLIER_CHECK_TOL, ArnoldiStep, BlockStep, Counter as _Counter,  # noqa: F401
                            MapFailed as _MapFailed, MonodromyEstimate, PreconditionedStep,
-                           fd_product as _fd_monodromy_product, floquet_multipliers_arnoldi,
+                           floquet_multipliers_arnoldi,
                            leading_multiplier_confirmed as _leading_multiplier_confirmed, scale as _scale)
 
 __all__ = ["MapValue", "OrbitResult", "newton_krylov_orbit", "floquet_multipliers_arnoldi",

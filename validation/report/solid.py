@@ -19,11 +19,10 @@ from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
 from gyroval.validation.report.solid_folds import (PAIRS, beam_fold, fold_requests, name_beyond_solid_fold,
                                                    render_solid_folds, score_folds, solid_fold_metrics)
-from gyroval.validation.tasks.rom import orbit_of, rom_orbit_task
+from gyroval.validation.tasks.rom import orbit_of, rom_orbit_from, rom_orbit_task
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
-from gyroval.validation.scoring.rom_orbits import rom_orbit_from
 from gyroval.validation.tasks.task import Task
 
 #: the converged solid of the default device (isotropic, nu = 0.22, electrode patch "rom-area"):

@@ -14,7 +14,7 @@ from gyroval.validation.checks import sweep as sw
 from gyroval.validation.report.base import ReportBase, fmt
 from gyroval.validation.report.linear import FEM_TASKS
 from gyroval.validation.scoring.metric import metric
-from gyroval.validation.scoring.rom_orbits import rom_orbit_from
+from gyroval.validation.tasks.rom import rom_orbit_from
 from gyroval.validation.tasks.task import Task
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from gyroval.rom.model import GyroscopeROM
 from gyroval.validation.scoring.errors import EXTREMA, extrema_errors
 # the ROM orbit solve lives with the ROM orbit task (validation.tasks.rom), which runs it on the pool
-from gyroval.validation.tasks.rom import chord_orbit_from, embed_state, rom_orbit_from  # noqa: F401
+from gyroval.validation.tasks.rom import chord_orbit_from, embed_state
 
 
 def score_check(rom: GyroscopeROM, problem, row: dict, ratio: float, jacobian: np.ndarray | None = None,

@@ -86,7 +86,7 @@ ROM_TASKS = "gyroval.validation.tasks.rom"
 def rom_orbit(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_guess: list[float],
               multipliers: bool = False, calibration: dict | None = None) -> dict:
     """One ROM periodic orbit at (``freq_hz``, ``v_ac_v``) by shooting from the ROM state
-    ``x_guess`` (scoring.rom_orbits.rom_orbit_from: the in-process solve, the same values), of
+    ``x_guess`` (:func:`rom_orbit_from`, the in-process solve: the same values), of
     the ``n_modes`` ROM of ``device`` or, with ``calibration`` (rom.calibration.Calibration
     fields), of the solid-calibrated single-mode ROM; with ``multipliers`` also its largest
     Floquet multiplier modulus (Arnoldi on the flow, 4 of 4, as the report's). Outcomes
