@@ -6,10 +6,13 @@ points: 34 669.114 Hz on the ROM's unstable middle branch (ROM multiplier 1.0046
 34 681.439 Hz on the stable lower branch next to the fold (0.9962). Both start from the ROM
 orbit of that branch mapped onto the beam.
 
-* orbit: ``newton_krylov_orbit`` on ``FemPeriodMap`` to residual <= 1e-8 and >= 4 multipliers
-  (target: within 30 one-period integrations), the multipliers from the Newton steps' Arnoldi
-  data (``multiplier_method="krylov"``, the default), side by side with a separate 16-step
-  central-difference Arnoldi run (``"arnoldi"``, 32 periods more) from the same Newton iterates;
+* orbit: the FEM's solver (``fem.orbit.solve_fem_orbit``: Newton-Krylov on ``FemPeriodMap``,
+  products at the multiplier step, the central check only near |mu| = 1, the predicted
+  extrema test) to residual <= 1e-8 and >= 4 multipliers (target: within 30 one-period
+  integrations), the multipliers from the Newton steps' Arnoldi data, side by side with the
+  engine's defaults (products at 1e-5, the check always, on failure a 16-step central Arnoldi
+  run) and with a separate 16-step central-difference Arnoldi run (``"arnoldi"``, 32 periods
+  more) after the same Newton iteration;
 * transient: ``gyroval.fem.simulate`` from the same warm start, the report's settings
   (Aitken steady-state estimate, steady_rtol 1e-5), at most ``--max-periods`` (600, the
   report's default);
@@ -29,7 +32,7 @@ import time
 import numpy as np
 
 from gyroval.fem import FemPeriodMap, simulate
-from gyroval.fem.orbit import EXTREMA_TOL, rom_orbits_at, rom_state_of
+from gyroval.fem.orbit import SOLVER_SETTINGS, EXTREMA_TOL, rom_orbits_at, rom_state_of
 from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
@@ -67,10 +70,13 @@ def main() -> None:
         m = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, f, n_elements=a.elements)
         z0 = m.vector_from_state(rom_state_of(rom, x))
         t0 = time.perf_counter()
-        ref = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL, multiplier_method="arnoldi")
+        ref = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, **(SOLVER_SETTINGS | {"multiplier_method": "arnoldi"}))
         wall_ref = time.perf_counter() - t0
         t0 = time.perf_counter()
-        res = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL)
+        old = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, extrema_tol=EXTREMA_TOL)
+        wall_old = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = newton_krylov_orbit(m, z0, tol=1e-8, max_periods=60, **SOLVER_SETTINGS)
         wall = time.perf_counter() - t0
         print(f"\n{f:.3f} Hz, start {start}: {res.outcome}, residual {res.residual:.2e} after "
               f"{res.newton_periods} one-period integrations ({res.newton_steps} Newton steps; residuals "
@@ -81,6 +87,11 @@ def main() -> None:
               f"{res.extrema[2]:.9f}]; |multipliers| " + ", ".join(f"{abs(mu):.6f}" for mu in res.multipliers[:4])
               + f" -> {'stable' if res.stable else 'unstable'} (Ritz residuals <= "
               f"{max(res.ritz_residuals):.1e}, converged: {res.multipliers_converged})")
+        print(f"  engine defaults (products 1e-5, check always): {old.outcome}, residual {old.residual:.2e}, "
+              f"{old.periods_integrated} periods ({old.newton_periods} Newton + {old.multiplier_periods} multipliers, "
+              f"{old.newton_steps} steps), {wall_old:.1f} s; |multipliers| "
+              + ", ".join(f"{abs(mu):.6f}" for mu in old.multipliers[:4])
+              + f"; ratio of periods {old.periods_integrated / res.periods_integrated:.2f}")
         print(f"  separate central Arnoldi: {ref.periods_integrated} periods in all ({ref.newton_periods} + "
               f"{ref.periods_integrated - ref.newton_periods}), {wall_ref:.1f} s; |multipliers| "
               + ", ".join(f"{abs(mu):.6f}" for mu in ref.multipliers[:4])

@@ -142,7 +142,7 @@ def _cpu(pool: PeriodPool) -> float:
     """CPU seconds (user + sys) of this process and the pool's worker processes so far."""
     tick = os.sysconf("SC_CLK_TCK")
     total = time.process_time()
-    for proc in getattr(pool._pool, "_processes", {}).values():
+    for proc in (getattr(getattr(pool, "_pool", None), "_processes", None) or {}).values():
         try:
             with open(f"/proc/{proc.pid}/stat") as fh:
                 fields = fh.read().rsplit(")", 1)[1].split()
@@ -152,23 +152,26 @@ def _cpu(pool: PeriodPool) -> float:
     return total
 
 
-def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
+def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple = (), skip_blocks: bool = False) -> None:
     from gyroval.fem.orbit import periodic_orbit
     from gyroval.rom.orbit import RomOrbitFinder
 
     device, op = p.replace(v_ac_v=1.0).parts
     finder = RomOrbitFinder(GyroscopeROM(p))
     for f, start in ((34669.114, "rom-unstable"), (34681.439, "rom-lower")):
-        periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=pool)   # warm: imports, builds
+        runners = [("serial", None), (f"pool of {pool.workers}" + (" (inline)" if pool.inline else ""), pool)]
+        runners += [(f"pool of {q.workers} ({'inline' if q.inline else f'{q.workers} processes'})", q) for q in others]
+        for _, q in runners[1:]:
+            periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=q)   # warm: imports, builds
         best = {}
-        for _ in range(repeat):   # alternating, so both see the same load
-            for name, runner in (("serial", None), (f"pool of {pool.workers}", pool)):
-                c0, t0 = _cpu(pool), time.perf_counter()
+        for _ in range(repeat):   # alternating, so all see the same load
+            for name, runner in runners:
+                c0, t0 = _cpu(runner), time.perf_counter()
                 o = periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=runner)
-                wall, cpu = time.perf_counter() - t0, _cpu(pool) - c0
+                wall, cpu = time.perf_counter() - t0, _cpu(runner) - c0
                 if name not in best or wall < best[name][1]:
                     best[name] = (o, wall, cpu)
-        (o1, w1, c1), (o2, w2, c2) = best.values()
+        (o1, w1, c1), (o2, w2, c2) = list(best.values())[:2]
         for name, (o, w, c) in best.items():
             print(f"{f:.3f} Hz {start}, {name}: {o.outcome}, residual {o.residual:.2e}, {o.periods_integrated} "
                   f"periods ({o.newton_periods} Newton + {o.multiplier_periods} multipliers + {o.other_periods} "
@@ -182,6 +185,10 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int) -> None:
               f"{o1.period_rounds / o2.period_rounds:.2f}); CPU ratio {c2 / c1:.2f}; extrema differ by {dq:.1e} g, "
               f"leading |mu| by {dmu:.1e}; {t:.3f} s per serial period, pool overhead {over:+.3f} s per round; "
               f"{_load()}")
+        for name, (o3, w3, c3) in list(best.items())[2:]:
+            print(f"  {name}: wall ratio serial / it {w1 / w3:.2f} (rounds {o3.period_rounds}), CPU ratio {c3 / c1:.2f}")
+        if skip_blocks:
+            continue
         m = FemPeriodMap(device, op, f, n_elements=n)
         z0 = m.vector_from_state(rom_state_of(finder.rom, rom_orbits_at(finder.rom, f, 1.0)[start]))
         for w in (4, 8, 16):
@@ -199,6 +206,9 @@ def main() -> None:
     ap.add_argument("--elements", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--compare-processes", action="store_true",
+                    help="orbit: also time a pool of --workers processes with an idle caller (inline=False)")
+    ap.add_argument("--skip-blocks", action="store_true", help="orbit: skip the block-size 4/8/16 runs")
     a = ap.parse_args()
     p = DeviceParams()
     print(f"{a.elements} elements, 600 steps per period, v_ac = 1 V; {os.cpu_count()} cores, {_load()}")
@@ -206,7 +216,11 @@ def main() -> None:
         if a.what in ("linearise", "all"):
             linearise(p, a.elements, pool, a.repeat)
         if a.what in ("orbit", "all"):
-            orbit(p, a.elements, pool, a.repeat)
+            if a.compare_processes:
+                with PeriodPool(a.workers, inline=False) as classic:
+                    orbit(p, a.elements, pool, a.repeat, (classic,), a.skip_blocks)
+            else:
+                orbit(p, a.elements, pool, a.repeat, skip_blocks=a.skip_blocks)
         if a.what in ("fold", "all"):
             fold(p, a.elements, pool)
 

@@ -43,6 +43,23 @@ def rom_state_of(rom: GyroscopeROM, x: np.ndarray) -> RomState:
 RESTART_BELOW = 1e-6
 
 
+#: Newton's finite-difference products on the FEM map, relative to the state norm: the multiplier
+#: step, so the Krylov multipliers carry the map's noise / 1e-4 (as a central Arnoldi run at that
+#: step does) while the forward difference's truncation stays ~1e-7 (docs/fem-model.md, "Multipliers")
+NEWTON_FD_STEP = 1e-4
+
+#: the leading Krylov multiplier is checked by central products (and refined on failure) only
+#: when | |mu| - 1 | <= this: 300x the Krylov multipliers' measured error (<= 3e-5 against
+#: central Arnoldi runs, the map's own noise at 0.1 V), so a stability verdict never rests on an
+#: unchecked value; it takes in every orbit near resonance (|mu| ~ 0.996 .. 1.005 at 1 V) and
+#: leaves out the well-damped ones off resonance (|mu| ~ 0.984)
+STABILITY_MARGIN = 1e-2
+
+#: the newton_krylov_orbit settings of every FEM orbit solve
+SOLVER_SETTINGS = dict(n_multipliers=6, extrema_tol=EXTREMA_TOL, block_size=None, fd_step=NEWTON_FD_STEP,
+               check_margin=STABILITY_MARGIN, predict_extrema=True)
+
+
 def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
                     max_periods: int = ORBIT_MAX_PERIODS):
     """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers (block GMRES
@@ -51,15 +68,13 @@ def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
     same total budget. Returns (newton_krylov result, periods integrated in all, whether the
     solve was finished on the full-Newton map, periods spent on the multipliers in all, rounds
     of parallel periods in all: the wall-time unit, = periods on one worker)."""
-    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
-                              extrema_tol=EXTREMA_TOL, block_size=None)
+    res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, **SOLVER_SETTINGS)
     periods, full_newton, mult, rounds = res.periods_integrated, False, res.multiplier_periods, res.period_rounds
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
         # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
         # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
         fmap.full_newton = True
-        res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
-                                  extrema_tol=EXTREMA_TOL, block_size=None)
+        res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, **SOLVER_SETTINGS)
         periods, full_newton, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
         rounds += res.period_rounds
     return res, periods, full_newton, mult, rounds

@@ -69,30 +69,49 @@ def serial_values(tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
 
 class PeriodPool:
     """``workers`` processes running one-period tasks (spec, z) -> PeriodMapValue. ``run``
-    keeps the order of the tasks. Start method "spawn" (no exudyn state inherited from the
-    parent); each worker pays its imports (~1 s) once, at the first task. ``executor``: any
-    concurrent.futures.Executor whose workers are processes that import gyroval instead (e.g. a
-    Dask cluster's ``Client.get_executor()``; ``workers`` then only sizes ``warm_up``), not
-    shut down by :meth:`close`. Close it (or use it as a context manager) when done."""
+    keeps the order of the tasks. ``inline`` (default): the calling process is one of the
+    ``workers`` (``workers - 1`` processes are spawned; :meth:`run` integrates the first task of
+    each batch here while the processes do the rest), so a batch of ``workers`` periods runs on
+    ``workers`` cores without an idle caller, and one period less per batch is pickled. Start
+    method "spawn" (no exudyn state inherited from the parent); each process pays its imports
+    (~1 s) once, at its first task. ``executor``: any concurrent.futures.Executor whose workers
+    are processes that import gyroval instead (e.g. a Dask cluster's ``Client.get_executor()``;
+    ``workers`` then only sizes the batches and ``warm_up``; no inline task), not shut down by
+    :meth:`close`. Close it (or use it as a context manager) when done."""
 
-    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None):
+    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None, inline: bool = True):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
         self.workers = workers
         self._owned = executor is None
-        self._pool = executor if executor is not None else ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context(start_method))
+        self.inline = bool(inline) and executor is None
+        processes = workers - 1 if self.inline else workers
+        self._pool = executor if executor is not None else (ProcessPoolExecutor(
+            max_workers=processes, mp_context=mp.get_context(start_method)) if processes > 0 else None)
 
-    def run(self, tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
-        futures = [self._pool.submit(_period, spec, np.asarray(z, dtype=float)) for spec, z in tasks]
-        return [f.result() for f in futures]
+    def run(self, tasks: Sequence[tuple[MapSpec, np.ndarray]], local=None) -> list:
+        """The tasks' values, in order. ``local``: the caller's own map of the tasks' spec (all
+        tasks of one spec; called as local(z)), used for the inline tasks instead of this
+        process's cache of maps."""
+        tasks = [(spec, np.asarray(z, dtype=float)) for spec, z in tasks]
+        if not tasks:
+            return []
+        head = 1 if self.inline else 0
+        futures = [self._pool.submit(_period, spec, z) for spec, z in tasks[head:]] if self._pool else []
+        first = []
+        if head:
+            spec, z = tasks[0]
+            first = [local(z) if local is not None else _period(spec, z)]
+        if self._pool is None:   # one worker: the caller alone
+            first += [local(z) if local is not None else _period(spec, z) for spec, z in tasks[1:]]
+        return first + [f.result() for f in futures]
 
     def warm_up(self, spec: MapSpec, z: np.ndarray) -> None:
         """One task per worker (imports and the exudyn build of ``spec``), e.g. before timing."""
         self.run([(spec, z)] * (2 * self.workers))
 
     def close(self) -> None:
-        if self._owned:
+        if self._owned and self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
     def __enter__(self) -> "PeriodPool":

@@ -276,10 +276,11 @@ class FemPeriodMap(AlphaStateVector):
         return int(self.runner.workers) if self.runner is not None else 1
 
     def map_many(self, items) -> list[PeriodMapValue]:
-        """[self(z) for (z,) in items] (rom.continuation.batch), on ``runner`` if set: the same
-        values (a period depends on z only)."""
+        """[self(z) for (z,) in items] (rom.continuation.batch), on ``runner`` if set (its inline
+        periods on this map itself): the same values (a period depends on z only)."""
         if self.runner is None:
             return [self(z) for (z,) in items]
-        self.evaluations += len(items)
-        spec = self.spec()
-        return self.runner.run([(spec, z) for (z,) in items])
+        spec, e0 = self.spec(), self.evaluations
+        out = self.runner.run([(spec, z) for (z,) in items], local=self.__call__)
+        self.evaluations = e0 + len(items)   # the inline periods (self.__call__) counted once
+        return out

@@ -112,6 +112,17 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(freq_hz, br
     assert len(nk.multipliers) >= 4
     for m_kr in nk.multipliers:
         assert np.min(np.abs(mu[:8] - m_kr)) <= TOL_MULT
+    # the FEM's own settings (fem.orbit.solve_fem_orbit: Newton's products at the multiplier step
+    # 1e-4, the central check only within STABILITY_MARGIN of |mu| = 1, the predicted extrema
+    # test): the same multipliers against the same monodromy, within 3 Newton steps of <= 13
+    # periods and a check (measured 24 and 34 at 2 elements; <= 30 at 8: test_fem_orbit_state)
+    from gyroval.fem.orbit import solve_fem_orbit
+
+    fem, periods, _, _, _ = solve_fem_orbit(FemPeriodMap(*p.replace(v_ac_v=1.0).parts, freq_hz, n_elements=2), z0)
+    assert fem.outcome == "converged" and fem.residual <= 1e-8 and periods <= 43
+    assert len(fem.multipliers) >= 4 and fem.stable is nk.stable
+    for m_kr in fem.multipliers:
+        assert np.min(np.abs(mu[:8] - m_kr)) <= TOL_MULT
 
 
 @pytest.mark.parametrize("frac", [0.98, 0.995])

@@ -214,3 +214,47 @@ def test_bordered_solver_matrix_free_matches_dense():
         np.testing.assert_allclose(free, dense, rtol=0, atol=1e-8 * np.max(np.abs(dense)))
     with pytest.raises(NotImplementedError):
         BorderedSolver(aslinearoperator(Ju), B, C, D).solve(r[:, 0], trans=True)
+
+
+def test_check_margin_skips_the_central_check_only_away_from_one():
+    """``check_margin``: the central-difference check of the leading Krylov multiplier (2 periods
+    for a real one, 4 for a complex pair) is made only when | |mu_0| - 1 | <= check_margin, where
+    the stability verdict hinges on it. On the stable Duffing orbits (|mu_0| ~ 0.6, well away
+    from 1) a margin of 1e-3 skips it: the same Newton iteration and the same multipliers bit for
+    bit, 0 multiplier periods against the default's check; a margin of 1 (every |mu| within it)
+    makes the check as the default does."""
+    pr, found = _duffing_orbits()
+    fmap = flow_period_map(pr, DUFFING_P)
+    x_ref, mu_ref = found[0]
+    assert abs(abs(mu_ref[0]) - 1.0) > 1e-3
+    base = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11)
+    skip = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11, check_margin=1e-3)
+    wide = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11, check_margin=1.0)
+    assert base.multiplier_periods in (2, 4) and skip.multiplier_periods == 0
+    assert wide.multiplier_periods == base.multiplier_periods
+    assert skip.newton_periods == base.newton_periods and np.array_equal(skip.state, base.state)
+    assert np.array_equal(skip.multipliers, base.multipliers)
+    np.testing.assert_allclose(np.sort_complex(skip.multipliers), np.sort_complex(mu_ref), atol=2e-5)
+
+
+def test_predicted_extrema_change_stops_one_newton_step_earlier_on_the_same_orbit():
+    """``predict_extrema``: the extrema test also passes when the change the next correction
+    would make (the last change x ||dx_next|| / ||dx_last||, dx_next on the last step's Krylov
+    space, no period) is <= extrema_tol. On the Duffing orbits from 2 % off, extrema_tol 1e-6:
+    never more Newton periods than the plain test, at least one orbit with fewer, and every
+    orbit the shooting reference's to 1e-9 with extrema within 1e-6 of their spread (the
+    tolerance the prediction stands for) of the plain run's."""
+    pr, found = _duffing_orbits()
+    fmap = flow_period_map(pr, DUFFING_P)
+    fewer = 0
+    for x_ref, _ in found:
+        plain = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-9, extrema_tol=1e-6, multipliers=False)
+        pred = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-9, extrema_tol=1e-6, multipliers=False,
+                                   predict_extrema=True)
+        assert plain.outcome == pred.outcome == "converged"
+        assert pred.newton_periods <= plain.newton_periods
+        fewer += pred.newton_periods < plain.newton_periods
+        np.testing.assert_allclose(pred.state, x_ref, atol=1e-9)
+        spread = np.max(plain.extrema) - np.min(plain.extrema)
+        assert np.max(np.abs(pred.extrema - plain.extrema)) <= 1e-6 * spread
+    assert fewer >= 1

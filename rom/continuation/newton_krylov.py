@@ -47,7 +47,12 @@ docs/solid-model.md). ``deflate``: known fixed points to stay away from (deflate
 
 Stopping (all outcomes are results, never exceptions):
 * "converged": ||P(x) - x|| <= tol ||x||  and the per-period extrema changed by <= extrema_tol
-  (relative to their spread) from the previous Newton iterate;
+  (relative to their spread) from the previous Newton iterate, or (``predict_extrema``) the
+  change the next correction would make is: the last change scaled by ||dx_next|| / ||dx_last||,
+  dx_next the correction of the new residual on the last step's Krylov space (the GMRES minimiser
+  there, no period; to first order the extrema move in proportion to the state along the
+  correction, which near the fixed point points the same way step after step, along the slow
+  Floquet directions);
 * "not-converged": the Newton steps or the period budget are used up, or a step stopped
   decreasing the residual; the residual is reported;
 * any outcome the map returns (e.g. "pull-in"): passed on as it is.
@@ -146,6 +151,18 @@ def _deflation(known):
     return factor, step
 
 
+def _predicted_change(step, r: np.ndarray, last_step, e0, e1) -> float:
+    """The extrema change the next Newton correction would make (module docstring, "Stopping"):
+    the last change times ||dx_next|| / ||dx_last||; inf without a prediction."""
+    if last_step is None or e0 is None or e1 is None:
+        return math.inf
+    dx = step.predict(r)
+    n_last = float(np.linalg.norm(last_step))
+    if dx is None or n_last == 0.0 or not np.all(np.isfinite(dx)):
+        return math.inf
+    return _extrema_change(e0, e1) * float(np.linalg.norm(dx)) / n_last
+
+
 def _expect_converged(res0: float, hist: list, tol: float) -> bool:
     """Newton's contraction res_k = C res_{k-1}^2, C from the last step: is the next res <= tol?"""
     if not hist:
@@ -172,7 +189,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                         multiplier_fd_step: float = 1e-4, multiplier_method: str = "krylov",
                         ritz_tol: float = RITZ_TOL, block_size: int | None = 1,
                         preconditioner: MonodromyEstimate | None = None, deflate: tuple = (),
-                        failed_trial: str = "stop") -> OrbitResult:
+                        failed_trial: str = "stop", check_margin: float | None = None,
+                        predict_extrema: bool = False) -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
@@ -190,7 +208,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     M_est's leading eigenvectors, at a converged point only (newton_steps.PreconditionedStep).
     ``deflate``: known fixed points (N,) to stay away from (deflated Newton).
     ``failed_trial``: "stop" (a trial the map fails ends the solve with the map's outcome) or
-    "reject" (halve the step)."""
+    "reject" (halve the step). ``check_margin``: check the leading Krylov multiplier by central
+    products only when | |mu_0| - 1 | <= check_margin, where the stability verdict hinges on it
+    (None: always). ``predict_extrema``: the extrema test also passes when the change the next
+    Newton correction would make, predicted without a period, is <= extrema_tol (module
+    docstring, "Stopping")."""
     if multiplier_method not in ("krylov", "arnoldi"):
         raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
     if failed_trial not in ("stop", "reject"):
@@ -225,10 +247,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     step.krylov = None
     res = res0 = float(np.linalg.norm(px - x) / _scale(x, px))
     outcome, message, dx, steps = "not-converged", "", None, 0
-    ext_prev = None
+    ext_prev, last_step = None, None
     try:
         while True:
-            if res <= tol and steps > 0 and _extrema_change(ext_prev, ext) <= extrema_tol:
+            if res <= tol and steps > 0 and (_extrema_change(ext_prev, ext) <= extrema_tol or (
+                    predict_extrema and _predicted_change(step, px - x, last_step, ext_prev, ext) <= extrema_tol)):
                 outcome = "converged"
                 break
             if steps >= max_newton or P.count >= max_periods:
@@ -261,7 +284,7 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
             if not accepted:
                 message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
                 break
-            ext_prev, x, px, ext, res, val = ext, xt, vt.state, vt.extrema, rt, vt
+            ext_prev, last_step, x, px, ext, res, val = ext, xt - x, xt, vt.state, vt.extrema, rt, vt
             step.accepted(x, px, seeds)
             res_hist.append(res)
             count_hist.append(P.count)
@@ -282,7 +305,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                     message = "leading multiplier not confirmed by central products"
             elif multiplier_method == "krylov" and step.krylov is not None:
                 mu, rho, mconv, z = step.ritz(P, x, px, n_multipliers, n_arnoldi, ritz_tol)
-                if mu.size and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
+                checked = mu.size and (check_margin is None or abs(abs(mu[0]) - 1.0) <= check_margin)
+                if checked and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
                     # the forward products at fd_step carried the map's noise: fall back to the
                     # central Arnoldi at multiplier_fd_step (module docstring)
                     mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,

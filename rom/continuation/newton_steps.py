@@ -177,6 +177,16 @@ class ArnoldiStep:
     def accepted(self, xt, pxt, seed_values) -> None:
         self.krylov = self._pending
 
+    def predict(self, r: np.ndarray) -> np.ndarray | None:
+        """The next Newton correction (I - M)^-1 r estimated on the accepted step's Krylov space,
+        no period: the GMRES minimiser over span V_k of ||r - A dx||, A V_k = V_{k+1} H (None
+        without a space)."""
+        if self.krylov is None or self.krylov[1].shape[1] == 0:
+            return None
+        V, H = self.krylov
+        y, *_ = np.linalg.lstsq(H, V.T @ r, rcond=None)
+        return V[:, :H.shape[1]] @ y
+
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         """(mu, rho, converged, leading Ritz vector) from the accepted step's data, continued at x."""
         if self.krylov is None:
@@ -233,6 +243,12 @@ class BlockStep(ArnoldiStep):
             sub.add(u, u - (v.state - pxt) / self._seed_eps)
         self._seeds = sub
         self._trial_seeds = [(sub.Z[:, j], sub.Y[:, j]) for j in range(sub.k)]
+
+    def predict(self, r: np.ndarray) -> np.ndarray | None:
+        """As ArnoldiStep.predict, on the accepted step's block space (dx = Z y, min ||r - Y y||)."""
+        if self.krylov is None or self.krylov.k == 0:
+            return None
+        return self.krylov.solve(r)[0]
 
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         sub = self.krylov
@@ -336,6 +352,9 @@ class PreconditionedStep(ArnoldiStep):
 
     def limit(self, x, dx):
         return self.estimate.limit(x, dx)
+
+    def predict(self, r):
+        return None
 
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         """Rayleigh-Ritz of M on the span Q of M_est's n_mult leading eigenvectors: n_mult
