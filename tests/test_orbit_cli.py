@@ -75,14 +75,19 @@ def test_rom_orbit_modes_three_equals_its_transient(capsys):
 
 def test_fem_orbit_warm_start_from_three_modes_is_the_same_orbit(capsys):
     # the FEM orbit does not depend on its start: from the 3-mode ROM orbit (all modes on the
-    # beam, fem.states) it converges to the one from the single-mode start, to the Newton
-    # tolerance (residual 1e-8: extrema to 1e-6; measured 1.7e-8)
+    # beam, fem.states) it converges to the one from the single-mode start, to the solver's
+    # tolerance: residual <= 1e-8 and extrema to EXTREMA_TOL (1e-5) of their spread each
+    # (measured 1.7e-8 g, 1e-7 of the spread)
+    from gyroval.fem.orbit import EXTREMA_TOL
+
     args = ("--freq-hz", "34681.439", "--start", "rom-lower", "--model", "fem", "--elements", "2")
     three = _orbit(capsys, *args, "--modes", "3")
     one = _orbit(capsys, *args)
     assert three["modes"] == 3 and three["outcome"] == "converged" and three["residual"] <= 1e-8
-    for k in ("p_max", "p_min", "q_max", "q_min"):
-        assert three[k] == pytest.approx(one[k], rel=1e-6)
+    keys = ("p_max", "p_min", "q_max", "q_min")
+    spread = max(one[k] for k in keys) - min(one[k] for k in keys)
+    for k in keys:
+        assert abs(three[k] - one[k]) <= 2 * EXTREMA_TOL * spread, k
 
 
 def test_fem_orbit_cli_finishes_a_stall_at_the_map_noise(capsys):

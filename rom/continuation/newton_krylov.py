@@ -24,7 +24,9 @@ converged point (forward products, at most ``n_arnoldi`` more) until they all ha
 (``multipliers_converged`` says whether they got there). The Ritz test judges the Krylov space,
 not the products: on a noisy map (the FEM at small drive, noise 2e-9..5e-8 of the state) a
 forward product at step 1e-5 carries noise / step ~ 1e-4..5e-3. So the leading multiplier is
-checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods);
+checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods;
+with ``check_margin`` only when | |mu_0| - 1 | <= check_margin, for a caller whose products are
+accurate enough elsewhere and who needs the check only for the stability verdict);
 when the check differs by more than MULTIPLIER_CHECK_TOL the multipliers are taken from a fresh
 central Arnoldi run instead (floquet_multipliers_arnoldi, 2 n_arnoldi periods).
 
