@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from gyroval.rom.continuation.newton_krylov import newton_krylov_orbit
+from gyroval.rom.continuation.newton_krylov import RITZ_TOL, newton_krylov_orbit
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.orbit import (EXTREMA_TOL, ORBIT_MAX_PERIODS, ORBIT_TOL, STARTS, OrbitSummary, RomOrbitFinder,
                                finder_for, rom_orbits_at, solver_outcome, start_state)
@@ -48,16 +48,9 @@ RESTART_BELOW = 1e-6
 #: step does) while the forward difference's truncation stays ~1e-7 (docs/fem-model.md, "Multipliers")
 NEWTON_FD_STEP = 1e-4
 
-#: the leading Krylov multiplier is checked by central products (and refined on failure) only
-#: when | |mu| - 1 | <= this: 300x the Krylov multipliers' measured error (<= 3e-5 against
-#: central Arnoldi runs, the map's own noise at 0.1 V), so a stability verdict never rests on an
-#: unchecked value; it takes in every orbit near resonance (|mu| ~ 0.996 .. 1.005 at 1 V) and
-#: leaves out the well-damped ones off resonance (|mu| ~ 0.984)
-STABILITY_MARGIN = 1e-2
-
 #: the newton_krylov_orbit settings of every FEM orbit solve
 SOLVER_SETTINGS = dict(n_multipliers=6, extrema_tol=EXTREMA_TOL, block_size=None, fd_step=NEWTON_FD_STEP,
-               check_margin=STABILITY_MARGIN, predict_extrema=True)
+                       predict_extrema=True, refine_tol=RITZ_TOL)
 
 
 def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,

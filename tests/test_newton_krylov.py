@@ -216,25 +216,33 @@ def test_bordered_solver_matrix_free_matches_dense():
         BorderedSolver(aslinearoperator(Ju), B, C, D).solve(r[:, 0], trans=True)
 
 
-def test_check_margin_skips_the_central_check_only_away_from_one():
-    """``check_margin``: the central-difference check of the leading Krylov multiplier (2 periods
-    for a real one, 4 for a complex pair) is made only when | |mu_0| - 1 | <= check_margin, where
-    the stability verdict hinges on it. On the stable Duffing orbits (|mu_0| ~ 0.6, well away
-    from 1) a margin of 1e-3 skips it: the same Newton iteration and the same multipliers bit for
-    bit, 0 multiplier periods against the default's check; a margin of 1 (every |mu| within it)
-    makes the check as the default does."""
-    pr, found = _duffing_orbits()
-    fmap = flow_period_map(pr, DUFFING_P)
-    x_ref, mu_ref = found[0]
-    assert abs(abs(mu_ref[0]) - 1.0) > 1e-3
-    base = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11)
-    skip = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11, check_margin=1e-3)
-    wide = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-11, check_margin=1.0)
-    assert base.multiplier_periods in (2, 4) and skip.multiplier_periods == 0
-    assert wide.multiplier_periods == base.multiplier_periods
-    assert skip.newton_periods == base.newton_periods and np.array_equal(skip.state, base.state)
-    assert np.array_equal(skip.multipliers, base.multipliers)
-    np.testing.assert_allclose(np.sort_complex(skip.multipliers), np.sort_complex(mu_ref), atol=2e-5)
+def test_refine_tol_stops_the_central_arnoldi_run_once_its_ritz_residuals_are_converged():
+    """``ritz_tol`` of floquet_multipliers_arnoldi (the fallback run of newton_krylov's
+    ``refine_tol``): on an affine 30-dimensional map with multipliers 0.95 +- 0.1i, 0.8 and
+    the rest <= 1e-3 (a dissipative spectrum like the FEM's), the central Arnoldi run stops once
+    the 3 leading Ritz residuals are <= 1e-5, in fewer periods than the full 16 steps, with
+    the exact multipliers to 1e-5 (the tolerance; differences of an affine map are exact)."""
+    rng = np.random.default_rng(7)
+    n = 30
+    T = rng.standard_normal((n, n))
+    D = np.zeros((n, n))
+    D[0, 0] = D[1, 1] = 0.95
+    D[0, 1], D[1, 0] = 0.1, -0.1
+    D[2, 2] = 0.8
+    D[3:, 3:] = np.diag(rng.uniform(-1e-3, 1e-3, n - 3))
+    A = T @ D @ np.linalg.inv(T)
+    c = rng.standard_normal(n)
+    xstar = np.linalg.solve(np.eye(n) - A, c)
+
+    def fmap(x):
+        return MapValue(A @ x + c)
+
+    exact = np.array([0.95 + 0.1j, 0.95 - 0.1j, 0.8])
+    full, n_full = floquet_multipliers_arnoldi(fmap, xstar, n_arnoldi=16, n_multipliers=3)
+    early, n_early = floquet_multipliers_arnoldi(fmap, xstar, n_arnoldi=16, n_multipliers=3, ritz_tol=1e-5)
+    assert n_early < n_full == 1 + 2 * 16
+    np.testing.assert_allclose(np.sort_complex(early), np.sort_complex(exact), atol=1e-5)
+    np.testing.assert_allclose(np.sort_complex(full), np.sort_complex(exact), atol=1e-5)
 
 
 def test_predicted_extrema_change_stops_one_newton_step_earlier_on_the_same_orbit():

@@ -24,11 +24,10 @@ converged point (forward products, at most ``n_arnoldi`` more) until they all ha
 (``multipliers_converged`` says whether they got there). The Ritz test judges the Krylov space,
 not the products: on a noisy map (the FEM at small drive, noise 2e-9..5e-8 of the state) a
 forward product at step 1e-5 carries noise / step ~ 1e-4..5e-3. So the leading multiplier is
-checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods;
-with ``check_margin`` only when | |mu_0| - 1 | <= check_margin, for a caller whose products are
-accurate enough elsewhere and who needs the check only for the stability verdict);
+checked by central products at the multiplier step (1e-4) on its Ritz vector (2 or 4 periods);
 when the check differs by more than MULTIPLIER_CHECK_TOL the multipliers are taken from a fresh
-central Arnoldi run instead (floquet_multipliers_arnoldi, 2 n_arnoldi periods).
+central Arnoldi run instead (floquet_multipliers_arnoldi, 2 n_arnoldi periods; with
+``refine_tol`` it stops once its leading Ritz residuals are below it).
 
 Parallel periods (``block_size`` > 1, or None with a map whose ``batch_width`` > 1): block GMRES
 (rom.continuation.block_krylov) expands ``block_size`` directions per round, their products one
@@ -191,8 +190,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                         multiplier_fd_step: float = 1e-4, multiplier_method: str = "krylov",
                         ritz_tol: float = RITZ_TOL, block_size: int | None = 1,
                         preconditioner: MonodromyEstimate | None = None, deflate: tuple = (),
-                        failed_trial: str = "stop", check_margin: float | None = None,
-                        predict_extrema: bool = False) -> OrbitResult:
+                        failed_trial: str = "stop", predict_extrema: bool = False,
+                        refine_tol: float | None = None) -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
@@ -210,11 +209,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     M_est's leading eigenvectors, at a converged point only (newton_steps.PreconditionedStep).
     ``deflate``: known fixed points (N,) to stay away from (deflated Newton).
     ``failed_trial``: "stop" (a trial the map fails ends the solve with the map's outcome) or
-    "reject" (halve the step). ``check_margin``: check the leading Krylov multiplier by central
-    products only when | |mu_0| - 1 | <= check_margin, where the stability verdict hinges on it
-    (None: always). ``predict_extrema``: the extrema test also passes when the change the next
+    "reject" (halve the step). ``predict_extrema``: the extrema test also passes when the change the next
     Newton correction would make, predicted without a period, is <= extrema_tol (module
-    docstring, "Stopping")."""
+    docstring, "Stopping"). ``refine_tol``: the central Arnoldi run that replaces an unconfirmed
+    Krylov multiplier stops once its ``n_multipliers`` leading Ritz residuals are <= refine_tol
+    (None: all ``n_arnoldi`` steps)."""
     if multiplier_method not in ("krylov", "arnoldi"):
         raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
     if failed_trial not in ("stop", "reject"):
@@ -307,12 +306,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                     message = "leading multiplier not confirmed by central products"
             elif multiplier_method == "krylov" and step.krylov is not None:
                 mu, rho, mconv, z = step.ritz(P, x, px, n_multipliers, n_arnoldi, ritz_tol)
-                checked = mu.size and (check_margin is None or abs(abs(mu[0]) - 1.0) <= check_margin)
-                if checked and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
+                if mu.size and not _leading_multiplier_confirmed(P, x, px, mu[0], z, multiplier_fd_step):
                     # the forward products at fd_step carried the map's noise: fall back to the
                     # central Arnoldi at multiplier_fd_step (module docstring)
                     mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,
-                                                        start=start, px=px)
+                                                        start=start, px=px, ritz_tol=refine_tol)
                     rho, mconv = np.zeros(0), False
             else:
                 mu, _ = floquet_multipliers_arnoldi(P, x, n_arnoldi, n_multipliers, multiplier_fd_step,

@@ -111,7 +111,8 @@ def leading_multiplier_confirmed(P, x: np.ndarray, px: np.ndarray, mu0: complex,
 
 def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_multipliers: int = 6,
                                 fd_step: float = 1e-4, start: np.ndarray | None = None,
-                                px: np.ndarray | None = None, central: bool = True) -> tuple[np.ndarray, int]:
+                                px: np.ndarray | None = None, central: bool = True,
+                                ritz_tol: float | None = None) -> tuple[np.ndarray, int]:
     """Dominant Floquet multipliers (largest modulus first, <= n_multipliers) of the fixed point
     x of ``fmap``: Ritz values of an ``n_arnoldi``-step Arnoldi run on the finite-difference
     monodromy, started from ``start`` (default: a fixed pseudo-random vector). Returns
@@ -121,7 +122,9 @@ def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_mult
     truncation O(step^2) and noise / step both ~1e-8 .. 1e-5 for a map with noise ~1e-9. Near a
     fold two real multipliers come from a complex pair that has just split, and such a pair is
     sensitive to errors of the operator: on the FEM at 2 elements next to the fold,
-    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6."""
+    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6.
+    ``ritz_tol``: stop the run early, once the ``n_multipliers`` leading Ritz residuals are all
+    <= ritz_tol (the space holds them: newton_krylov's RITZ_TOL; None: all n_arnoldi steps)."""
     P = fmap if isinstance(fmap, Counter) else Counter(fmap)
     c0 = P.count
     x = np.asarray(x, dtype=float)
@@ -129,7 +132,15 @@ def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_mult
         px = P(x).state
     mv = fd_product(P, x, px, fd_step, central)
     b = start if start is not None else np.random.default_rng(12345).standard_normal(len(x))
-    V, H, _ = arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), min(n_arnoldi, len(x)))
+    m = min(n_arnoldi, len(x))
+    if ritz_tol is None:
+        V, H, _ = arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), m)
+    else:
+        def done(V, H):
+            return H.shape[1] >= n_multipliers and bool(np.all(ritz_pairs(H)[1][:n_multipliers] <= ritz_tol))
+
+        b = np.asarray(b, dtype=float)
+        V, H = arnoldi_extend(lambda v: v - mv(v), (b / np.linalg.norm(b))[:, None], np.zeros((1, 0)), m, done)
     return ritz_multipliers(H, n_multipliers), P.count - c0
 
 
