@@ -113,9 +113,9 @@ def test_fem_orbit_converges_and_multipliers_match_full_fd_monodromy(freq_hz, br
     for m_kr in nk.multipliers:
         assert np.min(np.abs(mu[:8] - m_kr)) <= TOL_MULT
     # the FEM's own settings (fem.orbit.solve_fem_orbit: Newton's products at the multiplier step
-    # 1e-4, the central check only within STABILITY_MARGIN of |mu| = 1, the predicted extrema
-    # test): the same multipliers against the same monodromy, within 3 Newton steps of <= 13
-    # periods and a check (measured 24 and 34 at 2 elements; <= 30 at 8: test_fem_orbit_state)
+    # 1e-4, the predicted extrema test, an early-stopped refinement): the same multipliers against
+    # the same monodromy, within 3 Newton steps of <= 13 periods and a check (<= 30 at 8
+    # elements: test_fem_orbit_state)
     from gyroval.fem.orbit import solve_fem_orbit
 
     fem, periods, _, _, _ = solve_fem_orbit(FemPeriodMap(*p.replace(v_ac_v=1.0).parts, freq_hz, n_elements=2), z0)
