@@ -206,18 +206,20 @@ def main() -> None:
     ap.add_argument("--elements", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--inline", action="store_true",
+                    help="the caller integrates one period of each round (PeriodPool(inline=True))")
     ap.add_argument("--compare-processes", action="store_true",
-                    help="orbit: also time a pool of --workers processes with an idle caller (inline=False)")
+                    help="orbit: also time the other pool kind (inline against --workers processes)")
     ap.add_argument("--skip-blocks", action="store_true", help="orbit: skip the block-size 4/8/16 runs")
     a = ap.parse_args()
     p = DeviceParams()
     print(f"{a.elements} elements, 600 steps per period, v_ac = 1 V; {os.cpu_count()} cores, {_load()}")
-    with PeriodPool(a.workers) as pool:
+    with PeriodPool(a.workers, inline=a.inline) as pool:
         if a.what in ("linearise", "all"):
             linearise(p, a.elements, pool, a.repeat)
         if a.what in ("orbit", "all"):
             if a.compare_processes:
-                with PeriodPool(a.workers, inline=False) as classic:
+                with PeriodPool(a.workers, inline=not a.inline) as classic:
                     orbit(p, a.elements, pool, a.repeat, (classic,), a.skip_blocks)
             else:
                 orbit(p, a.elements, pool, a.repeat, skip_blocks=a.skip_blocks)

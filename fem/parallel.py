@@ -69,17 +69,18 @@ def serial_values(tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
 
 class PeriodPool:
     """``workers`` processes running one-period tasks (spec, z) -> PeriodMapValue. ``run``
-    keeps the order of the tasks. ``inline`` (default): the calling process is one of the
+    keeps the order of the tasks. ``inline``: the calling process is one of the
     ``workers`` (``workers - 1`` processes are spawned; :meth:`run` integrates the first task of
     each batch here while the processes do the rest), so a batch of ``workers`` periods runs on
-    ``workers`` cores without an idle caller, and one period less per batch is pickled. Start
+    ``workers`` cores without an idle caller, and one period less per batch is pickled (default
+    False: ``workers`` processes, the caller waiting). Start
     method "spawn" (no exudyn state inherited from the parent); each process pays its imports
     (~1 s) once, at its first task. ``executor``: any concurrent.futures.Executor whose workers
     are processes that import gyroval instead (e.g. a Dask cluster's ``Client.get_executor()``;
     ``workers`` then only sizes the batches and ``warm_up``; no inline task), not shut down by
     :meth:`close`. Close it (or use it as a context manager) when done."""
 
-    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None, inline: bool = True):
+    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None, inline: bool = False):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
         self.workers = workers

@@ -46,6 +46,23 @@ def test_pool_periods_equal_serial_ones(pool, start):
         assert u.fem_state == v.fem_state
 
 
+def test_inline_pool_periods_equal_serial_ones(start):
+    """PeriodPool(inline=True): the caller integrates the first period of each batch on its own
+    map, 1 worker process the rest; the values equal the serial ones bit for bit, in order, and
+    the map counts each period once."""
+    p, z0 = start
+    rng = np.random.default_rng(3)
+    zs = [z0 + 1e-4 * np.linalg.norm(z0) * rng.standard_normal(len(z0)) / np.sqrt(len(z0)) for _ in range(3)]
+    serial = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300)
+    with PeriodPool(2, inline=True) as inline:
+        par = FemPeriodMap(*p.replace(v_ac_v=1.0).parts, F, n_elements=2, steps_per_period=300, runner=inline)
+        b = par.map_many([(z,) for z in zs])
+    assert par.evaluations == 3 and par.batch_width == 2
+    for u, v in zip([serial(z) for z in zs], b):
+        assert u.outcome == v.outcome == "ok"
+        assert np.array_equal(u.state, v.state) and np.array_equal(u.extrema, v.extrema)
+
+
 def test_newton_picard_linearisation_and_multipliers_equal_serial(pool, start):
     p, z0 = start
     scale = float(np.max(np.abs(z0)))
