@@ -214,3 +214,55 @@ def test_bordered_solver_matrix_free_matches_dense():
         np.testing.assert_allclose(free, dense, rtol=0, atol=1e-8 * np.max(np.abs(dense)))
     with pytest.raises(NotImplementedError):
         BorderedSolver(aslinearoperator(Ju), B, C, D).solve(r[:, 0], trans=True)
+
+
+def test_refine_tol_stops_the_central_arnoldi_run_once_its_ritz_residuals_are_converged():
+    """``ritz_tol`` of floquet_multipliers_arnoldi (the fallback run of newton_krylov's
+    ``refine_tol``): on an affine 30-dimensional map with multipliers 0.95 +- 0.1i, 0.8 and
+    the rest <= 1e-3 (a dissipative spectrum like the FEM's), the central Arnoldi run stops once
+    the 3 leading Ritz residuals are <= 1e-5, in fewer periods than the full 16 steps, with
+    the exact multipliers to 1e-5 (the tolerance; differences of an affine map are exact)."""
+    rng = np.random.default_rng(7)
+    n = 30
+    T = rng.standard_normal((n, n))
+    D = np.zeros((n, n))
+    D[0, 0] = D[1, 1] = 0.95
+    D[0, 1], D[1, 0] = 0.1, -0.1
+    D[2, 2] = 0.8
+    D[3:, 3:] = np.diag(rng.uniform(-1e-3, 1e-3, n - 3))
+    A = T @ D @ np.linalg.inv(T)
+    c = rng.standard_normal(n)
+    xstar = np.linalg.solve(np.eye(n) - A, c)
+
+    def fmap(x):
+        return MapValue(A @ x + c)
+
+    exact = np.array([0.95 + 0.1j, 0.95 - 0.1j, 0.8])
+    full, n_full = floquet_multipliers_arnoldi(fmap, xstar, n_arnoldi=16, n_multipliers=3)
+    early, n_early = floquet_multipliers_arnoldi(fmap, xstar, n_arnoldi=16, n_multipliers=3, ritz_tol=1e-5)
+    assert n_early < n_full == 1 + 2 * 16
+    np.testing.assert_allclose(np.sort_complex(early), np.sort_complex(exact), atol=1e-5)
+    np.testing.assert_allclose(np.sort_complex(full), np.sort_complex(exact), atol=1e-5)
+
+
+def test_predicted_extrema_change_stops_one_newton_step_earlier_on_the_same_orbit():
+    """``predict_extrema``: the extrema test also passes when the change the next correction
+    would make (the last change x ||dx_next|| / ||dx_last||, dx_next on the last step's Krylov
+    space, no period) is <= extrema_tol. On the Duffing orbits from 2 % off, extrema_tol 1e-6:
+    never more Newton periods than the plain test, at least one orbit with fewer, and every
+    orbit the shooting reference's to 1e-9 with extrema within 1e-6 of their spread (the
+    tolerance the prediction stands for) of the plain run's."""
+    pr, found = _duffing_orbits()
+    fmap = flow_period_map(pr, DUFFING_P)
+    fewer = 0
+    for x_ref, _ in found:
+        plain = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-9, extrema_tol=1e-6, multipliers=False)
+        pred = newton_krylov_orbit(fmap, x_ref * 1.02, tol=1e-9, extrema_tol=1e-6, multipliers=False,
+                                   predict_extrema=True)
+        assert plain.outcome == pred.outcome == "converged"
+        assert pred.newton_periods <= plain.newton_periods
+        fewer += pred.newton_periods < plain.newton_periods
+        np.testing.assert_allclose(pred.state, x_ref, atol=1e-9)
+        spread = np.max(plain.extrema) - np.min(plain.extrema)
+        assert np.max(np.abs(pred.extrema - plain.extrema)) <= 1e-6 * spread
+    assert fewer >= 1

@@ -111,7 +111,8 @@ def leading_multiplier_confirmed(P, x: np.ndarray, px: np.ndarray, mu0: complex,
 
 def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_multipliers: int = 6,
                                 fd_step: float = 1e-4, start: np.ndarray | None = None,
-                                px: np.ndarray | None = None, central: bool = True) -> tuple[np.ndarray, int]:
+                                px: np.ndarray | None = None, central: bool = True,
+                                ritz_tol: float | None = None) -> tuple[np.ndarray, int]:
     """Dominant Floquet multipliers (largest modulus first, <= n_multipliers) of the fixed point
     x of ``fmap``: Ritz values of an ``n_arnoldi``-step Arnoldi run on the finite-difference
     monodromy, started from ``start`` (default: a fixed pseudo-random vector). Returns
@@ -121,7 +122,9 @@ def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_mult
     truncation O(step^2) and noise / step both ~1e-8 .. 1e-5 for a map with noise ~1e-9. Near a
     fold two real multipliers come from a complex pair that has just split, and such a pair is
     sensitive to errors of the operator: on the FEM at 2 elements next to the fold,
-    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6."""
+    forward differences move the larger one by 2e-3 between steps 1e-4 and 1e-6.
+    ``ritz_tol``: stop the run early, once the ``n_multipliers`` leading Ritz residuals are all
+    <= ritz_tol (the space holds them: newton_krylov's RITZ_TOL; None: all n_arnoldi steps)."""
     P = fmap if isinstance(fmap, Counter) else Counter(fmap)
     c0 = P.count
     x = np.asarray(x, dtype=float)
@@ -129,7 +132,15 @@ def floquet_multipliers_arnoldi(fmap, x: np.ndarray, n_arnoldi: int = 16, n_mult
         px = P(x).state
     mv = fd_product(P, x, px, fd_step, central)
     b = start if start is not None else np.random.default_rng(12345).standard_normal(len(x))
-    V, H, _ = arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), min(n_arnoldi, len(x)))
+    m = min(n_arnoldi, len(x))
+    if ritz_tol is None:
+        V, H, _ = arnoldi(lambda v: v - mv(v), np.asarray(b, dtype=float), m)
+    else:
+        def done(V, H):
+            return H.shape[1] >= n_multipliers and bool(np.all(ritz_pairs(H)[1][:n_multipliers] <= ritz_tol))
+
+        b = np.asarray(b, dtype=float)
+        V, H = arnoldi_extend(lambda v: v - mv(v), (b / np.linalg.norm(b))[:, None], np.zeros((1, 0)), m, done)
     return ritz_multipliers(H, n_multipliers), P.count - c0
 
 
@@ -176,6 +187,16 @@ class ArnoldiStep:
 
     def accepted(self, xt, pxt, seed_values) -> None:
         self.krylov = self._pending
+
+    def predict(self, r: np.ndarray) -> np.ndarray | None:
+        """The next Newton correction (I - M)^-1 r estimated on the accepted step's Krylov space,
+        no period: the GMRES minimiser over span V_k of ||r - A dx||, A V_k = V_{k+1} H (None
+        without a space)."""
+        if self.krylov is None or self.krylov[1].shape[1] == 0:
+            return None
+        V, H = self.krylov
+        y, *_ = np.linalg.lstsq(H, V.T @ r, rcond=None)
+        return V[:, :H.shape[1]] @ y
 
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         """(mu, rho, converged, leading Ritz vector) from the accepted step's data, continued at x."""
@@ -233,6 +254,12 @@ class BlockStep(ArnoldiStep):
             sub.add(u, u - (v.state - pxt) / self._seed_eps)
         self._seeds = sub
         self._trial_seeds = [(sub.Z[:, j], sub.Y[:, j]) for j in range(sub.k)]
+
+    def predict(self, r: np.ndarray) -> np.ndarray | None:
+        """As ArnoldiStep.predict, on the accepted step's block space (dx = Z y, min ||r - Y y||)."""
+        if self.krylov is None or self.krylov.k == 0:
+            return None
+        return self.krylov.solve(r)[0]
 
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         sub = self.krylov
@@ -336,6 +363,9 @@ class PreconditionedStep(ArnoldiStep):
 
     def limit(self, x, dx):
         return self.estimate.limit(x, dx)
+
+    def predict(self, r):
+        return None
 
     def ritz(self, P, x, px, n_mult, n_more, ritz_tol):
         """Rayleigh-Ritz of M on the span Q of M_est's n_mult leading eigenvectors: n_mult
