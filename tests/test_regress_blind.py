@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from gyroval.rom.errors import EXIT_FAILURE, EXIT_USAGE
-from gyroval.validation.baseline import (MULTIPLIER_ACCURACY, ORBIT_RESIDUAL_GAIN, SOLID_FOLD_FLOOR_HZ,
+from gyroval.validation.baseline import (MULTIPLIER_ACCURACY, MULTIPLIER_TOL_GAIN, ORBIT_RESIDUAL_GAIN, SOLID_FOLD_FLOOR_HZ,
                                          compare_to_baseline, make_baseline, noise_floor)
 from gyroval.validation.cli import main
 
@@ -101,11 +101,17 @@ def test_noise_floors_come_from_the_runs_own_residuals():
     base = make_baseline({k: v for k, v in QUICK.items()} | {"metrics": {
         k: {kk: vv for kk, vv in m.items() if kk != "tolerance"} for k, m in QUICK["metrics"].items()}})
     m = base["metrics"]
+    # the quick report's orbit tolerance (5e-8) moves the leading multiplier more than the Arnoldi
+    # accuracy: the floor is MULTIPLIER_TOL_GAIN x orbit_tol there
+    tol = QUICK["settings"]["orbit_tol"]
     mult = m["frc.max_multiplier_diff.vac0.1"]["tolerance"]
-    assert mult["abs"] == 2 * MULTIPLIER_ACCURACY and "Arnoldi" in mult["floor"]
+    assert mult["abs"] == pytest.approx(MULTIPLIER_TOL_GAIN * tol) and "orbit_tol" in mult["floor"]
     # the solid section's multiplier differences: an Arnoldi multiplier on one side at least
     for k in [k for k in m if k.startswith("solid.frc.max_multiplier_diff.")] or pytest.fail("no solid multiplier"):
-        assert m[k]["tolerance"]["abs"] == 2 * MULTIPLIER_ACCURACY, k
+        assert m[k]["tolerance"]["abs"] == pytest.approx(MULTIPLIER_TOL_GAIN * tol), k
+    # a tight orbit tolerance leaves the Arnoldi accuracy as the floor
+    assert noise_floor("frc.max_multiplier_diff.vac1", {"metrics": {}, "settings": {"orbit_tol": 1e-9}}) == (
+        2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy")
     res = QUICK["metrics"]["frc.max_orbit_residual.vac1"]["value"]
     for k in ("frc.max_rel_err.abs_freq.vac1", "frc.max_rel_err_unstable.detuning.vac1"):
         assert m[k]["tolerance"]["abs"] == pytest.approx(ORBIT_RESIDUAL_GAIN * res)
@@ -128,12 +134,14 @@ def _bumped(base: dict, key: str, value: float) -> dict:
 
 
 def test_noise_passes_and_a_ten_percent_change_fails():
-    """The multiplier difference moved by 1.5e-5 (below its 2e-5 floor: the Arnoldi accuracy) passes;
-    every error metric above ten floors fails when 10 % larger."""
+    """The multiplier difference moved by 1.2e-4 (the spread over Newton end points at the quick
+    report's orbit tolerance, below its 2.5e-4 floor) passes; every error metric above ten floors
+    fails when 10 % larger."""
     base = make_baseline(copy.deepcopy(QUICK))
     key = "frc.max_multiplier_diff.vac0.1"
     b = base["metrics"][key]["value"]
-    assert compare_to_baseline(_bumped(base, key, b + 1.5e-5), base)["worse"] == []
+    assert compare_to_baseline(_bumped(base, key, b + 1.2e-4), base)["worse"] == []
+    assert compare_to_baseline(_bumped(base, key, b + 3e-4), base)["worse"] != []
     n = 0
     for k, m in base["metrics"].items():
         tol = m.get("tolerance")

@@ -39,6 +39,12 @@ DEFAULT_TOLERANCE = {"rel": 0.05, "abs": 1e-8}
 #: (docs/fem-model.md); a ROM - FEM multiplier difference cannot resolve less than twice it
 MULTIPLIER_ACCURACY = 1e-5
 
+#: the leading multiplier also moves with the orbit's end point, which the Newton stop leaves
+#: anywhere within the orbit tolerance: at 4 elements, 300 steps, orbit_tol 5e-8 it moved by up to
+#: 1.2e-4 between OpenBLAS kernels and 1.1e-4 between two Newton end points (docs/validation.md,
+#: "Across machines"), 2.4e3 x orbit_tol; the floor is twice that spread
+MULTIPLIER_TOL_GAIN = 5e3
+
 #: an orbit with fixed-point residual r = ||P(z) - z|| / ||z|| has amplitudes good to about
 #: r / (1 - |mu|); the checked orbits keep |mu| <= 0.99, so the amplitude noise is <= 100 r
 ORBIT_RESIDUAL_GAIN = 100.0
@@ -142,7 +148,8 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     residuals resolve (docs/validation.md, "Regression"); None: only DEFAULT_TOLERANCE's abs.
 
     * ``[<section>.]frc.max_multiplier_diff.*``: 2 MULTIPLIER_ACCURACY (finite-difference
-      Arnoldi; the solid section's ``solid.frc.max_multiplier_diff.<pair>.*`` too);
+      Arnoldi) or MULTIPLIER_TOL_GAIN x the run's ``settings.orbit_tol``, the larger (the solid
+      section's ``solid.frc.max_multiplier_diff.<pair>.*`` too);
     * ``[modes.N<n>.]frc.max_rel_err*.<mode>.<vac>``: ORBIT_RESIDUAL_GAIN x the run's
       ``frc.max_orbit_residual.<vac>`` (the FEM orbits' fixed-point residual);
     * ``frc.transient_vs_orbit_max_rel.*``: the transients' steady-state tolerance ``steady_rtol``;
@@ -152,6 +159,9 @@ def noise_floor(name: str, doc: dict) -> tuple[float, str] | None:
     if _SOLID_FOLD.match(name):
         return SOLID_FOLD_FLOOR_HZ, "10 x the fold locator's vertex tolerance (fem.solid.folds)"
     if _MULTIPLIER.search(name):
+        tol = settings.get("orbit_tol")
+        if _finite(tol) and MULTIPLIER_TOL_GAIN * tol > 2 * MULTIPLIER_ACCURACY:
+            return MULTIPLIER_TOL_GAIN * tol, f"{MULTIPLIER_TOL_GAIN:g} x settings.orbit_tol (multiplier spread over Newton end points)"
         return 2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy"
     m = _RESIDUAL_OF.search(name)
     if m:
