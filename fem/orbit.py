@@ -44,22 +44,23 @@ RESTART_BELOW = 1e-6
 
 
 def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,
-                    max_periods: int = ORBIT_MAX_PERIODS):
+                    max_periods: int = ORBIT_MAX_PERIODS, multipliers: bool = True):
     """Newton-Krylov on the FEM period map from z0, with 6 dominant multipliers (block GMRES
     with the map's parallel periods, fmap.batch_width per round, when it has a runner); a solve
     stalled at the modified-Newton map's noise is finished once on the full-Newton map within the
     same total budget. Returns (newton_krylov result, periods integrated in all, whether the
     solve was finished on the full-Newton map, periods spent on the multipliers in all, rounds
-    of parallel periods in all: the wall-time unit, = periods on one worker)."""
+    of parallel periods in all: the wall-time unit, = periods on one worker). ``multipliers``
+    False: none (no period spent on them)."""
     res = newton_krylov_orbit(fmap, z0, tol=tol, max_periods=max_periods, n_multipliers=6,
-                              extrema_tol=EXTREMA_TOL, block_size=None)
+                              extrema_tol=EXTREMA_TOL, block_size=None, multipliers=multipliers)
     periods, full_newton, mult, rounds = res.periods_integrated, False, res.multiplier_periods, res.period_rounds
     if res.outcome == "not-converged" and res.residual <= RESTART_BELOW and fmap.evaluations < 2 * max_periods:
         # newton_krylov stops when a Newton step fails to decrease the residual: at 0.1 V off
         # resonance it stalled at 1.2e-8 / 1.3e-8, at the modified-Newton map's noise
         fmap.full_newton = True
         res = newton_krylov_orbit(fmap, res.state, tol=tol, max_periods=max_periods, n_multipliers=6,
-                                  extrema_tol=EXTREMA_TOL, block_size=None)
+                                  extrema_tol=EXTREMA_TOL, block_size=None, multipliers=multipliers)
         periods, full_newton, mult = periods + res.periods_integrated, True, mult + res.multiplier_periods
         rounds += res.period_rounds
     return res, periods, full_newton, mult, rounds
@@ -69,7 +70,7 @@ def periodic_orbit(device: Device, op: OperatingPoint, freq_hz: float, n_element
                    steps_per_period: int = STEPS_PER_PERIOD,
                    tol: float = ORBIT_TOL, max_periods: int = ORBIT_MAX_PERIODS, n_modes: int = 1,
                    rom_orbits: RomOrbitFinder | None = None, initial: RomState | FemState | None = None,
-                   end_state: bool = True, runner=None) -> OrbitSummary:
+                   end_state: bool = True, runner=None, multipliers: bool = True) -> OrbitSummary:
     """The FEM's (``n_elements``, ``steps_per_period``) periodic orbit at ``freq_hz`` (Hz) and
     op's v_ac (V), two biases and spin, started from ``start`` (see STARTS: the
     ``n_modes``-mode ROM's orbit with all its modes mapped onto the beam).
@@ -80,6 +81,7 @@ def periodic_orbit(device: Device, op: OperatingPoint, freq_hz: float, n_element
     ``start`` (a ROM state mapped onto the beam, or a FemState; ``start`` is then "initial").
     ``runner``: a fem.parallel.PeriodPool: the Newton steps' independent periods run on it
     (block GMRES, its workers per round; the same orbit to the solver's tolerance).
+    ``multipliers`` False: no Floquet multipliers (the orbit alone, fewer periods).
     Bad input raises UsageError (a ValueError) naming the option; outcomes are returned."""
     v_ac = float(op.v_ac_v)
     if initial is None:
@@ -91,7 +93,7 @@ def periodic_orbit(device: Device, op: OperatingPoint, freq_hz: float, n_element
     fmap = FemPeriodMap(device, op, freq_hz, n_elements=n_elements, steps_per_period=steps_per_period,
                         runner=runner)
     z0 = fmap.vector_from_state(initial)
-    res, periods, full_newton, mult, rounds = solve_fem_orbit(fmap, z0, tol, max_periods)
+    res, periods, full_newton, mult, rounds = solve_fem_orbit(fmap, z0, tol, max_periods, multipliers)
     e = res.extrema if res.extrema is not None else np.full(8, math.nan)
     extrema = tuple(float(v) for v in e[:4])
     fem_state, n_el = None, n_elements

@@ -134,12 +134,15 @@ class FemProtocolModel:
 
     def periodic_orbit(self, op: OperatingPoint, freq_hz: float, start: str = "rom-upper", *,
                        initial: RomState | FemState | None = None, tol: float = ORBIT_TOL,
-                       max_periods: int = ORBIT_MAX_PERIODS, end_state: bool = True) -> Orbit:
+                       max_periods: int = ORBIT_MAX_PERIODS, end_state: bool = True,
+                       multipliers: bool = True) -> Orbit:
         """fem.orbit.periodic_orbit (Newton-Krylov on the period map, the full-Newton finish)
-        from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``)."""
+        from ``start`` or ``initial``; ``state``: the converged FemState (``end_state``);
+        ``multipliers`` False: none computed."""
         res = periodic_orbit(self.device, op, freq_hz, n_elements=self.elements, start=start,
                              steps_per_period=self.steps_per_period, tol=tol, max_periods=max_periods,
-                             n_modes=self.start_modes, initial=initial, end_state=end_state)
+                             n_modes=self.start_modes, initial=initial, end_state=end_state,
+                             multipliers=multipliers)
         return orbit_from_summary(res, orbit_details(res) | {"elements": self.elements}, res.fem_state)
 
     def frequency_response(self, op: OperatingPoint, options=None, runner=None):

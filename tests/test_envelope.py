@@ -58,6 +58,21 @@ def test_cli_json_keys_files_and_outcomes(mini):
     assert weak["errors"]["pullin_margin"] == pytest.approx(
         (1 - 39.3 / doc["static_pullin_v"]["rom_N1"]) / (1 - 39.3 / doc["static_pullin_v"]["fem"]) - 1, rel=1e-9)
     assert weak["errors"]["pullin_margin"] > 0.1 and not weak["within_tolerance"]
+    # every point not scored is named and counted (envelope.json "scoring"): here the one at 39.3 V /
+    # 0.1 V, whose peak lies outside the +-3 % window this run allows
+    sc = doc["scoring"]["N1"]
+    assert (sc["points"], sc["scored"], sc["unscored"]) == (4, 3, 1)
+    assert sc["outcomes"]["dynamic-pull-in"] == 1 and sc["within_tolerance"] == 0
+    (u,) = sc["unscored_points"]
+    assert (u["v_dc_v"], u["v_ac_v"], u["refined"]) == (39.3, 0.1, False) and "peak_drive_amplitude" in u["reason"]
+    assert "out-of-range" in u["reason"] or "lower end" in u["reason"]
+    # the FEM's Floquet multipliers only where a label is compared: at the peak's centre probe,
+    # not at its two neighbours (their orbits serve the parabola fit alone)
+    ref = json.loads((out / "envelope_metrics.json").read_text())["reference"]
+    peak = next(r for r in ref["points"] if (r["v_dc_v"], r["v_ac_v"]) == (10.0, 0.1))
+    assert [pr["check_label"] for pr in peak["rom_ref"]["probes"]] == [False, True, False]
+    assert [o["mu_max"] is not None for o in peak["orbits"]] == [False, True, False]
+    assert peak["orbits"][1]["mu_max"] < 1 and peak["rom_ref"]["probes"][1]["rom_stable"]
     # at 10 V: 0.1 V lies below the cusp (0.906 V, fold map), 1.0 V above it: two folds, both scored
     lo, hi = _point(doc, 10.0, 0.1), _point(doc, 10.0, 1.0)
     assert lo["outcome"] == hi["outcome"] == "ok" and not lo["bistable"] and hi["bistable"]

@@ -36,3 +36,26 @@ def test_softened_frc_ends_in_a_period_doubling():
     # the one fold: the lower branch's turning point, 3.7 % below the resonance
     assert len(frc["folds"]) == 1
     assert frc["folds"][0]["freq_hz"] / f_lin - 1 == pytest.approx(-0.0369, abs=5e-4)
+
+
+def test_envelope_collocation_mesh_is_converged(monkeypatch):
+    """The envelope's FRCs use 20 collocation intervals per period (capture.NTST), rom.frc's
+    default 40 elsewhere: at 10 V / 1 V (N = 1, two folds: the point of the envelope test's
+    miniature) the fold frequencies and amplitudes and the FEM's probe states agree with 40's to
+    1e-9 relative, far below the scores' noise (fold detunings reproduce to 6e-8 between runs)."""
+    from gyroval.validation.envelope import capture
+    from gyroval.validation.envelope.points import rom_point
+
+    dev = default_params().replace(v_dc_v=10.0, v_ac_v=1.0).to_dict()
+    assert capture.NTST == 20
+    r = rom_point(dev, 1, True)
+    monkeypatch.setattr(capture, "NTST", 40)
+    fine = rom_point(dev, 1, True)
+    assert r["bistable"] and len(r["folds"]) == 2 == len(fine["folds"])
+    for a, b in zip(r["folds"], fine["folds"]):
+        assert a["freq_hz"] == pytest.approx(b["freq_hz"], rel=1e-12)   # 1e-12 of 34 kHz: 3e-8 Hz
+        assert a["q_pp"] == pytest.approx(b["q_pp"], rel=1e-9)
+    assert [p["role"] for p in r["probes"]] == [p["role"] for p in fine["probes"]]
+    for a, b in zip(r["probes"], fine["probes"]):
+        assert a["freq_hz"] == pytest.approx(b["freq_hz"], rel=1e-12)
+        assert a["q_pp"] == pytest.approx(b["q_pp"], rel=1e-9)

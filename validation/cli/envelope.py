@@ -110,10 +110,16 @@ def summary_lines(doc: dict) -> list[str]:
         ok = sum(p["within_tolerance"] for p in pts)
         worst = [p["worst_rel_error"] for p in pts if p["worst_rel_error"] is not None]
         unscored = sum(p["outcome"] == "ok" and bool(p.get("missing")) for p in pts)
+        sc = (doc.get("scoring") or {}).get(f"N{n}")
         lines.append(f"N = {n}: {ok} of {len(pts)} points within {doc['tolerance']:g}; "
                      + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
                      + f"; {unscored} unscored (an error missing)"
-                     + (f"; worst error {max(worst):.3g}, best {min(worst):.3g}" if worst else ""))
+                     + (f"; worst error {max(worst):.3g}, best {min(worst):.3g}" if worst else "")
+                     + (f"; with the refined points {sc['scored']} of {sc['points']} scored, {sc['unscored']} unscored"
+                        if sc else ""))
+        for u in (sc or {}).get("unscored_points", []):
+            lines.append(f"  unscored: V_DC {u['v_dc_v']:g} V, v_ac {u['v_ac_v']:g} V"
+                         f"{' (refined)' if u['refined'] else ''}: {u['reason']}")
     rf = doc.get("refinement") or {}
     if rf:
         res = rf["resolution"]

@@ -23,6 +23,10 @@ from gyroval.rom.frc import FrcOptions, default_range_hz, frequency_response
 #: detunings |f / f_lin - 1| of the window's ends tried on a side, in order (f_lin: the drive
 #: axis's linear resonance at V_DC; the first is rom.frc's default window)
 SPANS = (0.03, 0.12, 0.36)
+#: collocation intervals per period of the envelope's FRCs (rom.frc.FrcOptions' default is 40):
+#: at 20 the folds, probes and peak classes of the ROM points agree with 40's to < 1e-9 relative
+#: (docs/validation.md, "Envelope"), at two thirds of the cost
+NTST = 20
 #: two folds closer than this (relative frequency) are one fold seen by both sweeps
 SAME_FOLD_RTOL = 1e-7
 
@@ -100,12 +104,14 @@ def captured_frc(rom, v_ac_v: float, extend: bool = True, max_span: float = SPAN
     """The FRC of ``rom`` at ``v_ac_v`` continued until captured (module docstring). Returns
     {"curves": [FrcCurve, ...], "window_hz": (lo, hi), "spans": (below, above), "peak": classify's
     dict (at "out-of-range" when the widest window still ends at the peak; without ``extend`` the
-    first window's classification as today's), "folds": [...],
+    first window's classification as today's), "folds": [...], "first_window_folds": the number of
+    folds of the first (±3 %) sweep (the fold map's start FRC, rom.frc.fold_map),
     "stop_reason": the first curve's or a pull-in's}; a curve without points or ending in pull-in is
     returned alone (the caller's dynamic-pull-in)."""
-    first = frequency_response(rom, v_ac_v, FrcOptions(span=SPANS[0]))
+    first = frequency_response(rom, v_ac_v, FrcOptions(span=SPANS[0], ntst=NTST))
     window = default_range_hz(rom, SPANS[0])
-    out = {"curves": [first], "window_hz": window, "spans": (SPANS[0], SPANS[0]), "stop_reason": first.stop_reason}
+    out = {"curves": [first], "window_hz": window, "spans": (SPANS[0], SPANS[0]), "stop_reason": first.stop_reason,
+           "first_window_folds": len(first.folds())}
     if not first.points or first.stop_reason.startswith("pull-in"):
         return {**out, "peak": None, "folds": []}
     if _first_window_captured(first) or not extend:
@@ -135,7 +141,8 @@ def captured_frc(rom, v_ac_v: float, extend: bool = True, max_span: float = SPAN
         elif len(curves) > 1:
             break   # that side is at its widest already: out of range
         window = (f_lin * (1 - spans[lo_i]), f_lin * (1 + spans[hi_i]))
-        curves = [frequency_response(rom, v_ac_v, FrcOptions(freq_min_hz=window[0], freq_max_hz=window[1], sweep=s))
+        curves = [frequency_response(rom, v_ac_v, FrcOptions(freq_min_hz=window[0], freq_max_hz=window[1], sweep=s,
+                                                             ntst=NTST))
                   for s in ("up", "down")]
         # a sweep whose start fails is dropped; one that ends at the gap limit ends its branch there
         if not all(c.points for c in curves):

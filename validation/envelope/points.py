@@ -25,12 +25,12 @@ import math
 import numpy as np
 
 from gyroval.rom.continuation import Shooting, periodic_orbit
-from gyroval.rom.frc import fold_map, gyroscope_problem, NoFoldError
+from gyroval.rom.frc import FrcOptions, NoFoldError, fold_map, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
 
-from gyroval.validation.envelope.capture import SAME_FOLD_RTOL, SPANS, all_folds, captured_frc
+from gyroval.validation.envelope.capture import NTST, SAME_FOLD_RTOL, SPANS, all_folds, captured_frc
 from gyroval.validation.models import model_for
 from gyroval.validation.tasks.fem import beam_initial, orbit_task
 from gyroval.validation.tasks.task import Task, task_result
@@ -112,10 +112,10 @@ def _peak_probes(rom, problem, curve, v_ac: float, i: int | None = None) -> list
     centre = f[i] - c1 / (2 * c2) if c2 < 0 else f[i]
     h = f[i] * PEAK_PROBE_FRACTION / rom.params.quality_factor
     out = []
-    for fp in centre + h * np.array([-1.0, 0.0, 1.0]):
+    for j, fp in enumerate(centre + h * np.array([-1.0, 0.0, 1.0])):
         o = _orbit(rom, problem, fp, v_ac, curve.branch.x0[i])
-        if o is not None:
-            out.append({**o, "role": "peak", "rom_stable": bool(curve.points[i].stable), "check_label": True})
+        if o is not None:   # the label is compared at the centre (its neighbours, 4 Hz away, carry the same)
+            out.append({**o, "role": "peak", "rom_stable": bool(curve.points[i].stable), "check_label": j == 1})
     return out
 
 
@@ -194,25 +194,42 @@ def rom_point(device: dict, n_modes: int, probes: bool, frc_max_span: float = SP
             "folds": [{"freq_hz": sp["freq_hz"], "q_pp": sp["q_max"] - sp["q_min"]} for sp in folds],
             "probes": plan, "message": frc["stop_reason"],
             "frc": {"window_hz": list(frc["window_hz"]), "spans": list(frc["spans"]), "sweeps": len(frc["curves"]),
-                    "peak_at": pk["at"], "reason": pk["reason"]}}
+                    "peak_at": pk["at"], "reason": pk["reason"], "first_window_folds": frc["first_window_folds"]}}
 
 
 @task_result(nullable=("cusp_v_ac_v", "message"))
-def rom_cusp(device: dict, n_modes: int, start_v_ac: list[float], v_ac_max: float) -> dict:
+def rom_cusp(device: dict, n_modes: int, start_v_ac: list[float]) -> dict:
     """The cusp of the fold map in (f, v_ac) at the device's V_DC: below it the FRC has no fold.
-    Starts at the first of ``start_v_ac`` whose FRC folds; none folds: cusp null (above the grid)."""
+    ``start_v_ac``: drives whose ±3 % FRC folds (the grid's, from its ROM points), lowest first
+    (nearest the cusp). From the first, the folds are continued down in v_ac (the cusp is the
+    bistable region's lowest drive, so nothing above the start is continued); a fold map that
+    finds no cusp inside the FRC's window tries the next start; none: cusp null, the reasons in
+    ``message``."""
     rom = GyroscopeROM(DeviceParams.from_dict(device), n_modes=n_modes)
     msg = []
     for v in start_v_ac:
         try:
-            fm = fold_map(rom, "v_ac", start_v=v, bounds_v=(0.0, max(v_ac_max, v)))
+            fm = fold_map(rom, "v_ac", start_v=v, bounds_v=(0.0, v), options=FrcOptions(ntst=NTST))
         except NoFoldError as exc:
             msg.append(str(exc))
             continue
         if fm.cusp is not None:
             return {"outcome": "ok", "cusp_v_ac_v": fm.cusp["v_ac_v"], "message": None}
         msg.append(f"fold map from {v:g} V found no cusp")
-    return {"outcome": "ok", "cusp_v_ac_v": None, "message": "; ".join(msg)[:500]}
+    return {"outcome": "ok", "cusp_v_ac_v": None, "message": "; ".join(msg)[:500] or None}
+
+
+def cusp_starts(rom_points: dict) -> list[float]:
+    """The start drives of :func:`rom_cusp` at one V_DC from ``rom_points`` {v_ac: rom_point result}
+    (one N): those whose ±3 % FRC folds, lowest first."""
+    return sorted(v for v, r in rom_points.items()
+                  if r.get("outcome") == "ok" and (r.get("frc") or {}).get("first_window_folds", 0) > 0)
+
+
+#: the cusp of a V_DC where no grid FRC folds inside ±3 % (V_DC = 0 among them: the force
+#: (v_ac cos)^2 has no component at the excitation, no resonance): no fold map to start
+NO_CUSP_START = {"outcome": "ok", "cusp_v_ac_v": None,
+                 "message": "no FRC of the grid at this V_DC folds inside ±3 %: no fold map to start"}
 
 
 # --- FEM tasks ---------------------------------------------------------------------------
@@ -241,14 +258,16 @@ def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, 
                     tol: float, max_periods: int) -> list[Task]:
     """FEM periodic orbits at the probes of ``rom_ref`` (the ROM with the most modes), at equal
     detuning (f_ROM / ratio), each started from its ROM orbit mapped onto the beam (all its modes:
-    tasks.fem.beam_initial)."""
+    tasks.fem.beam_initial); Floquet multipliers only at the probes whose label is compared
+    (``check_label``: the others serve the peak and fold fits, which use none)."""
     params = DeviceParams.from_dict(device)
     k = GyroscopeROM(params).kappa_s
     tasks = []
     for pr in rom_ref.get("probes") or []:
         f = pr["freq_hz"] / ratio
         tasks.append(orbit_task(device, f, params.v_ac_v, n_elements, beam_initial(pr["x"], k), steps_per_period, tol,
-                                max_periods, f"orbit V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} f={f:.3f} {pr['role']}"))
+                                max_periods, f"orbit V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} f={f:.3f} {pr['role']}",
+                                multipliers=pr.get("check_label", True)))
     return tasks
 
 

@@ -25,7 +25,7 @@ from gyroval.validation.envelope import refine as rf
 from gyroval.validation.envelope import solid as es
 from gyroval.validation.envelope.metrics import envelope_metrics, trim_orbit
 from gyroval.validation.envelope.plots import plot_all
-from gyroval.validation.envelope.settings import EnvelopeSettings
+from gyroval.validation.envelope.settings import OUTCOMES, EnvelopeSettings
 from gyroval.validation.jsonutil import jsonable
 from gyroval.validation.tasks.cache import TaskCache
 from gyroval.validation.tasks.executors import run_tasks
@@ -67,21 +67,14 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     vdcs = list(dict.fromkeys(k[0] for k in keys))
     first = _Batch()
     n_ref = max(s.modes)  # the FEM is checked at this ROM's probes
-    # the longest tasks first (cusp continuations: up to ~30 s, ROM points <= ~10 s, FEM statics
-    # < 1 s), so that no long task is left running alone at the end of the batch
-    if cusps:
-        for vdc in vdcs:
-            for om in s.omegas:
-                for n in s.modes:
-                    first.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope.points:rom_cusp", {
-                        "device": _device(params, vdc, max(s.vacs), om), "n_modes": n,
-                        "start_v_ac": sorted(s.vacs, reverse=True), "v_ac_max": max(s.vacs)},
-                        f"cusp V_DC={vdc:g} N={n}"))
-    for vdc, vac, om in keys:
-        for n in s.modes:
-            first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point",
-                                                     _rom_inputs(params, s, vdc, vac, om, n, n_ref),
-                                                     f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
+    # the longest tasks first, so that no long task is left running alone at the end of the batch:
+    # N = 3 before N = 1 (its FRC costs ~2x), then by V_DC x v_ac (the strongly nonlinear points
+    # widen their FRC window: up to ~50 s for N = 3); the FEM statics (< 1 s) last
+    for vdc, vac, om, n in sorted(((*k, n) for k in keys for n in s.modes),
+                                  key=lambda t: (-t[3], -t[0] * t[1], t[0], t[1], t[2])):
+        first.add(("rom", vdc, vac, om, n), Task("gyroval.validation.envelope.points:rom_point",
+                                                 _rom_inputs(params, s, vdc, vac, om, n, n_ref),
+                                                 f"ROM N={n} V_DC={vdc:g} v_ac={vac:g}"))
     solid = s.model == "solid"   # the reference: the solid's tasks (validation.envelope.solid), else the beam's
     for vdc in vdcs:
         if solid:
@@ -102,7 +95,21 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
             v_pi.append(v)
         r1["fem_pullin"] = {"pullin_voltage_v": next((v for v in v_pi if v is not None), None)}
     second, n_orbits = _Batch(), {}
-    for vdc, vac, om in keys:
+    # the cusps (ROM fold maps, ~10-40 s each) first: from the drives whose +-3 % FRC folds
+    # (the ROM points above), none: no fold map (envelope.points.cusp_starts)
+    cusp_res = {}
+    for vdc in vdcs if cusps else ():
+        for om in s.omegas:
+            for n in s.modes:
+                starts = ep.cusp_starts({vac: r1[("rom", vdc, vac, om, n)] for vac in s.vacs})
+                if not starts:
+                    cusp_res[("cusp", vdc, om, n)] = dict(ep.NO_CUSP_START)
+                    continue
+                second.add(("cusp", vdc, om, n), Task("gyroval.validation.envelope.points:rom_cusp", {
+                    "device": _device(params, vdc, max(s.vacs), om), "n_modes": n, "start_v_ac": starts},
+                    f"cusp V_DC={vdc:g} N={n}"))
+    # then the FEM orbits, the points with most probes (bistable: up to 12) first
+    for vdc, vac, om in sorted(keys, key=lambda k: -len(r1[("rom", *k, n_ref)].get("probes") or [])):
         ref = r1[("rom", vdc, vac, om, n_ref)]
         ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
         ready = ref["outcome"] == "ok" and ratio
@@ -117,7 +124,8 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
         n_orbits[(vdc, vac, om)] = len(tasks)
         for i, t in enumerate(tasks):
             second.add(("orbit", vdc, vac, om, i), t)
-    r2 = second.run(cache, f"FEM orbits{stage}", **kw)
+    r2 = second.run(cache, f"cusps, FEM orbits{stage}" if cusps else f"FEM orbits{stage}", **kw)
+    cusp_res.update({k: v for k, v in r2.items() if k[0] == "cusp"})
     pullin = r1["fem_pullin"].get("pullin_voltage_v")
     points, orbits_by_point = [], {}
     for vdc, vac, om in keys:
@@ -134,7 +142,7 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     reference = [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
                   "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k) for k in ("outcome", "bistable", "probes", "folds")},
                   "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]} for vdc, vac, om in keys]
-    return {"r1": r1, "points": points, "reference": reference, "pullin": pullin, "vdcs": vdcs,
+    return {"r1": r1, "cusps": cusp_res, "points": points, "reference": reference, "pullin": pullin, "vdcs": vdcs,
             "tasks": (len(first.tasks), len(second.tasks)), "t_first": t_first}
 
 
@@ -189,11 +197,12 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
            "code_version": code_version(),
            "static_pullin_v": {"fem": pullin, **{f"rom_N{n}": (r1[("rom", s.vdcs[0], s.vacs[0], s.omegas[0], n)]
                                                                .get("statics") or {}).get("pullin_v") for n in s.modes}},
-           "cusps": [{"v_dc_v": vdc, "omega_rad_s": om, "modes": n, "cusp_v_ac_v": r1[("cusp", vdc, om, n)].get("cusp_v_ac_v")}
+           "cusps": [{"v_dc_v": vdc, "omega_rad_s": om, "modes": n, "cusp_v_ac_v": g["cusps"][("cusp", vdc, om, n)].get("cusp_v_ac_v")}
                      for vdc in s.vdcs for om in s.omegas for n in s.modes],
            "default_point": {"v_dc_v": params.v_dc_v, "v_ac_v": params.v_ac_v, "omega_rad_s": params.omega_rad_s},
            "smallest_modes": smallest_modes(points),
            "refined_points": rfd["points"], "refinement": rfd["summary"],
+           "scoring": scoring_summary(points, rfd["points"], s.modes),
            "cost_s": {"rom_and_statics": g["t_first"], "grid": t_grid, "refinement": time.perf_counter() - t0 - t_grid,
                       "total": time.perf_counter() - t0},
            "tasks": {"rom_and_statics": g["tasks"][0], "fem_orbits": g["tasks"][1],
@@ -245,6 +254,34 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     rec["frc"] = rom.get("frc")
     rec["fem_orbits_converged"], rec["fem_orbits"] = sc["fem_orbits_converged"], sc["fem_orbits"]
     return rec
+
+
+def unscored_reason(p: dict) -> str | None:
+    """Why ``p`` (a point of envelope.json) is not scored: None when it is (every error a number
+    or undefined for a named reason, or a named outcome that ends it: docs/validation.md, "Scored")."""
+    if p["outcome"] != "ok":
+        return None
+    if p.get("missing"):
+        return f"missing {', '.join(p['missing'])}: {p.get('message') or 'no reason recorded'}"
+    if p["worst_rel_error"] is None:
+        return "no error could be computed"
+    return None
+
+
+def scoring_summary(points: list[dict], refined: list[dict], modes) -> dict:
+    """Per N (key "N<n>"), over the grid's and the refined points: the points, the scored ones,
+    the outcomes, those within tolerance, and each unscored point with its reason."""
+    out = {}
+    for n in modes:
+        rows = [p for p in [*points, *refined] if p["modes"] == n]
+        bad = [{"v_dc_v": p["v_dc_v"], "v_ac_v": p["v_ac_v"], "omega_rad_s": p["omega_rad_s"],
+                "refined": i >= len(points), "reason": unscored_reason(p)}
+               for i, p in enumerate([*points, *refined]) if p["modes"] == n and unscored_reason(p)]
+        out[f"N{n}"] = {"points": len(rows), "scored": len(rows) - len(bad), "unscored": len(bad),
+                        "within_tolerance": sum(p["within_tolerance"] for p in rows),
+                        "outcomes": {o: sum(p["outcome"] == o for p in rows) for o in OUTCOMES},
+                        "unscored_points": bad}
+    return out
 
 
 def smallest_modes(points: list[dict]) -> list[dict]:

@@ -32,10 +32,12 @@ def static_task(device: dict, settings) -> Task:
 
 def orbit_task(device: dict, rom_ref: dict, ratio: float, settings) -> Task | None:
     """The solid's periodic orbits at the probes of ``rom_ref`` at equal detuning (f_ROM / ratio),
-    each from its ROM orbit mapped onto the solid's first modes; None without probes."""
+    each from its ROM orbit mapped onto the solid's first modes, with Floquet multipliers only
+    where a label is compared (``check_label``); None without probes."""
     params = DeviceParams.from_dict(device)
     k = GyroscopeROM(params).kappa_s
-    orbits = [{"freq_hz": pr["freq_hz"] / ratio, "v_ac_v": params.v_ac_v, "initial": beam_initial(pr["x"], k)}
+    orbits = [{"freq_hz": pr["freq_hz"] / ratio, "v_ac_v": params.v_ac_v, "initial": beam_initial(pr["x"], k),
+               **({} if pr.get("check_label", True) else {"multipliers": False})}
               for pr in rom_ref.get("probes") or []]
     if not orbits:
         return None

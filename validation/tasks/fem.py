@@ -117,11 +117,12 @@ def beam_initial(x, kappa_s: float) -> list:
 @task_result(nullable=(*EXTREMA, "residual", "mu_max"),
              required={"converged": (*EXTREMA, "residual")})
 def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list[float],
-              steps_per_period: int, tol: float, max_periods: int) -> dict:
+              steps_per_period: int, tol: float, max_periods: int, multipliers: bool = True) -> dict:
     """The FEM periodic orbit at ``freq_hz`` (the model's periodic_orbit: Newton-Krylov shooting
     on the one-period map with the full-Newton finish, fem.orbit; docs/fem-model.md), started
     from ``initial`` = a ROM orbit (p, q, dp/dt, dq/dt in 1/s) mapped onto the beam, with its 6
-    dominant Floquet multipliers. Outcomes: "converged", "not-converged" (residual given),
+    dominant Floquet multipliers (``multipliers`` False: none, ``mu_max`` null). Outcomes:
+    "converged", "not-converged" (residual given),
     "pull-in", "failed" (error given). Extrema / g. One-period integrations: ``periods`` =
     ``newton_periods`` + ``multiplier_periods`` (checking and refining the multipliers), and
     ``other_periods`` besides them (e.g. an end state)."""
@@ -130,7 +131,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
 
     model, op = task_model("fem", device, elements=n_elements, steps_per_period=steps_per_period)
     res = model.periodic_orbit(op.replace(v_ac_v=v_ac_v), freq_hz, initial=RomState(*initial), tol=tol,
-                               max_periods=max_periods, end_state=False)
+                               max_periods=max_periods, end_state=False, multipliers=multipliers)
     outcome = res.outcome.value
     mu = [[float(m.real), float(m.imag)] for m in res.multipliers]
     out = {"outcome": outcome, **{k: _finite(float(getattr(res, k))) for k in EXTREMA},
@@ -160,11 +161,12 @@ def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[fl
 
 
 def orbit_task(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list, steps_per_period: int,
-               tol: float, max_periods: int, label: str) -> Task:
+               tol: float, max_periods: int, label: str, multipliers: bool = True) -> Task:
     """The one builder of a :func:`fem_orbit` task: the FEM periodic orbit of ``device`` (a task's
     device dict) at ``freq_hz`` and ``v_ac_v`` on ``n_elements`` elements, started from
-    ``initial`` (:func:`beam_initial`), to relative residual ``tol`` within ``max_periods``."""
+    ``initial`` (:func:`beam_initial`), to relative residual ``tol`` within ``max_periods``;
+    ``multipliers`` False: without Floquet multipliers (an input only then)."""
     return Task(f"{__name__}:fem_orbit", {
         "device": device, "freq_hz": float(freq_hz), "v_ac_v": float(v_ac_v), "n_elements": int(n_elements),
         "initial": initial, "steps_per_period": int(steps_per_period), "tol": float(tol),
-        "max_periods": int(max_periods)}, label)
+        "max_periods": int(max_periods), **({} if multipliers else {"multipliers": False})}, label)
