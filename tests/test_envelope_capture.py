@@ -41,8 +41,9 @@ def test_softened_frc_ends_in_a_period_doubling():
 def test_envelope_collocation_mesh_is_converged(monkeypatch):
     """The envelope's FRCs use 20 collocation intervals per period (capture.NTST), rom.frc's
     default 40 elsewhere: at 10 V / 1 V (N = 1, two folds: the point of the envelope test's
-    miniature) the fold frequencies and amplitudes and the FEM's probe states agree with 40's to
-    1e-9 relative, far below the scores' noise (fold detunings reproduce to 6e-8 between runs)."""
+    miniature) the fold frequencies and amplitudes and the probe orbits (the FEM's starts) agree
+    with 40's to 1e-9 relative, far below the scores' noise (fold detunings reproduce to 6e-8
+    between runs)."""
     from gyroval.validation.envelope import capture
     from gyroval.validation.envelope.points import rom_point
 

@@ -136,3 +136,30 @@ def test_spans_and_option_checks():
     s4 = EnvelopeSettings(**base, elements=4)
     assert (s4.elements, s4.steps_per_period, s4.orbit_tol) == (4, 300, 5e-8)
     assert math.isclose(EnvelopeSettings(**base).resolution_vac, 0.10)
+
+
+def test_a_point_whose_fem_orbits_fail_is_named_and_counted():
+    """A bistable point whose FEM fold orbits did not converge cannot be scored: its fold and
+    peak errors are missing, the message names the orbits' outcome, and envelope.json's
+    ``scoring`` counts it with that reason (the statics are still scored)."""
+    from gyroval.validation.envelope.run import score_point, scoring_summary, unscored_reason
+
+    statics = {"sense_hz": 34000.0, "drive_hz": 34100.0, "sense_deflection_m": 1e-7, "pullin_v": 39.5,
+               "drive_hz_at_omega": 34100.0}
+    probes = [{"freq_hz": 34000.0 + i, "q_pp": 0.3, "role": "fold1", "rom_stable": i % 2 == 0, "check_label": True}
+              for i in range(6)]
+    rom = {"outcome": "ok", "statics": statics, "bistable": True, "folds": [{"freq_hz": 34003.0, "q_pp": 0.3}],
+           "peak": {"q_pp": 0.3, "p_pp": 0.01, "at": "fold", "reason": None}, "probes": probes, "message": None,
+           "frc": {"peak_at": "fold"}}
+    orbits = [{"outcome": "not-converged", "freq_hz": 34000.0 + i, "q_max": None, "q_min": None, "p_max": None,
+               "p_min": None, "mu_max": None} for i in range(6)]
+    fem_modes = {"outcome": "ok", "sense_hz": 34000.0, "drive_hz": 34100.0}
+    p = score_point(rom, rom, fem_modes, {"outcome": "ok", "sense_deflection_m": 1e-7}, 39.5, orbits,
+                    (20.0, 0.5, 100.0, 3), 1e-3)
+    assert p["outcome"] == "ok" and not p["within_tolerance"]
+    assert {"fold1_freq", "peak_drive_amplitude", "stability"} <= set(p["missing"])
+    assert p["errors"]["sense_freq"] == 0.0 and p["errors"]["static_deflection"] == 0.0
+    assert "6 of 6 FEM orbits did not converge (not-converged)" in p["message"]
+    sc = scoring_summary([p], [], (3,))["N3"]
+    assert (sc["points"], sc["scored"], sc["unscored"]) == (1, 0, 1)
+    assert sc["unscored_points"][0]["reason"] == unscored_reason(p) and "did not converge" in unscored_reason(p)

@@ -249,6 +249,11 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     elif "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
         rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
                           "the FRC errors are missing, the point is not within tolerance")
+    elif rec["missing"] and sc["fem_orbits_converged"] < sc["fem_orbits"]:
+        bad = sorted({str(o.get("outcome")) for o in orbits if o.get("outcome") != "converged"})
+        rec["message"] = (f"{sc['fem_orbits'] - sc['fem_orbits_converged']} of {sc['fem_orbits']} FEM orbits "
+                          f"did not converge ({', '.join(bad)}): {', '.join(rec['missing'])} missing, the point is "
+                          "not within tolerance")
     elif at in ep.NO_PEAK:
         rec["message"] = f"the FRC has no resonance peak, its errors are undefined: {rom['peak']['reason']}"
     rec["frc"] = rom.get("frc")
