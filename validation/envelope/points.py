@@ -25,12 +25,12 @@ import math
 import numpy as np
 
 from gyroval.rom.continuation import Shooting, periodic_orbit
-from gyroval.rom.frc import FrcOptions, NoFoldError, fold_map, gyroscope_problem
+from gyroval.rom.frc import NoFoldError, fold_map, gyroscope_problem
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
 from gyroval.rom.simulate import orbit_extrema
 
-from gyroval.validation.envelope.capture import NTST, SAME_FOLD_RTOL, SPANS, all_folds, captured_frc
+from gyroval.validation.envelope.capture import SAME_FOLD_RTOL, SPANS, all_folds, captured_frc
 from gyroval.validation.models import model_for
 from gyroval.validation.tasks.fem import beam_initial, orbit_task
 from gyroval.validation.tasks.task import Task, task_result
@@ -209,7 +209,8 @@ def rom_cusp(device: dict, n_modes: int, start_v_ac: list[float]) -> dict:
     msg = []
     for v in start_v_ac:
         try:
-            fm = fold_map(rom, "v_ac", start_v=v, bounds_v=(0.0, v), options=FrcOptions(ntst=NTST))
+            # rom.frc's 40 collocation intervals: at capture.NTST = 20 the N = 3 cusp at 21.4 V moves by 6e-3
+            fm = fold_map(rom, "v_ac", start_v=v, bounds_v=(0.0, v))
         except NoFoldError as exc:
             msg.append(str(exc))
             continue
