@@ -99,17 +99,19 @@ class FemProtocolModel:
 
     def transient(self, op: OperatingPoint, freq_hz: float, start: str = "linear", max_periods: int = 2000, *,
                   initial: RomState | FemState | None = None, min_periods: int | None = None,
-                  steady_rtol: float | None = None, steady_estimate: str | None = None) -> Transient:
+                  steady_rtol: float | None = None, steady_estimate: str | None = None,
+                  steady_r_max: float | None = None) -> Transient:
         """From ``initial`` (a ROM state mapped onto the beam, or a FemState), else from rest or
         (``start = 'linear'``) from the ROM's linear response mapped onto the beam (rest if that
         orbit nears the gap: rom.simulate.start_state). Steady state: fem.transient.simulate's
-        rule (``min_periods``, ``steady_rtol``, ``steady_estimate``; None: its defaults)."""
+        rule (``min_periods``, ``steady_rtol``, ``steady_estimate``, ``steady_r_max``; None: its defaults)."""
         begin = None
         if initial is None and start == "linear":
             begin, initial = self._linear_start(op, freq_hz)
         elif initial is None and start != "rest":
             raise UsageError(f"start = {start!r}: must be 'linear' or 'rest'")
-        given = {"min_periods": min_periods, "steady_rtol": steady_rtol, "steady_estimate": steady_estimate}
+        given = {"min_periods": min_periods, "steady_rtol": steady_rtol, "steady_estimate": steady_estimate,
+                 "steady_r_max": steady_r_max}
         res = simulate(self.device, op, freq_hz, n_elements=self.elements, initial=initial,
                        max_periods=max_periods, steps_per_period=self.steps_per_period,
                        period_correction=self.period_correction, **{k: v for k, v in given.items() if v is not None})

@@ -63,7 +63,7 @@ def simulate(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int
              initial: RomState | FemState | None = None, max_periods: int = 2000, min_periods: int = 20,
              steps_per_period: int = STEPS_PER_PERIOD, steady_rtol: float = 1e-5,
              steady_periods: int = 5, steady_estimate: str = "change",
-             period_correction: bool = True) -> TransientResult:
+             period_correction: bool = True, steady_r_max: float = 1.0) -> TransientResult:
     """Forced transient at drive frequency ``freq_hz`` (Hz) and op's drive amplitude v_ac (V),
     spin and biases (v_dc_sense_v sense, v_dc_drive_v drive) from rest (straight, co-rotating beam,
     voltages switched on at t = 0), from a ROM state mapped onto the beam (RomState), or from
@@ -88,6 +88,8 @@ def simulate(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int
       first modes' free decay per drive period (:func:`slowest_decay_per_period`; see
       :func:`remaining_estimate`), is <= steady_rtol * A in each of the last
       ``steady_periods`` periods; r >= 1 (not yet contracting) never counts as steady.
+      ``steady_r_max`` < 1 caps r (the largest multiplier modulus of the stable orbit the run
+      approaches, when known): changes at the noise floor then do not read as r >= 1.
 
     ``period_correction`` (default True): generalized-alpha lets the discrete system
     oscillate at omega_bar = omega * :func:`integrator_frequency_ratio` (1 - 9.25e-6 at 600
@@ -110,6 +112,8 @@ def simulate(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int
         raise UsageError(f"freq_hz = {freq_hz!r}: must be a finite frequency > 0 Hz")
     if steady_estimate not in ("change", "aitken"):
         raise UsageError(f"steady_estimate = {steady_estimate!r}: must be 'change' or 'aitken'")
+    if not (math.isfinite(steady_r_max) and 0.0 < steady_r_max <= 1.0):
+        raise UsageError(f"steady_r_max = {steady_r_max!r}: must be in (0, 1]")
     steps_per_period = resolving_steps_per_period(first_mode_hz(device, op), freq_hz, steps_per_period)
     periods_cap = max(1, MAX_TRANSIENT_STEPS // steps_per_period)
     capped = max_periods > periods_cap
@@ -132,7 +136,7 @@ def simulate(device: Device, op: OperatingPoint, freq_hz: float, n_elements: int
         r_min = slowest_decay_per_period(device, op, freq_hz)
 
         def steady(hist, rtol, n):
-            return _is_steady_aitken(hist, rtol, n, r_min)
+            return _is_steady_aitken(hist, rtol, n, r_min, steady_r_max)
 
     ext = PeriodExtrema(4)
 
@@ -218,8 +222,8 @@ def slowest_decay_per_period(device: Device, op: OperatingPoint, freq_hz: float)
     return free_decay_per_period(GyroscopeROM.of(device, op), freq_hz)
 
 
-def _is_steady_aitken(hist: list[list[float]], rtol: float, n: int, r_min: float = 0.0) -> bool:
+def _is_steady_aitken(hist: list[list[float]], rtol: float, n: int, r_min: float = 0.0, r_max: float = 1.0) -> bool:
     # the estimate must hold for n periods in a row: a beating transient (free vibration at
     # the natural frequency seen once per drive period) can make one D_k small by chance
-    est = remaining_estimate(np.array(hist[-(n + 3):]), r_min)[3:]
+    est = remaining_estimate(np.array(hist[-(n + 3):]), r_min, r_max)[3:]
     return bool(len(est) >= n and np.all(est <= rtol))

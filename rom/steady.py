@@ -41,15 +41,18 @@ def period_change(previous, current) -> float:
     return float(np.max(np.abs(np.subtract(current, previous))) / orbit_scale(current)[0])
 
 
-def aitken_remaining(d0: float, d1: float, d2: float, r_min: float = 0.0) -> float:
-    """The estimated distance to the limit from the last three changes D (inf while r >= 1)."""
+def aitken_remaining(d0: float, d1: float, d2: float, r_min: float = 0.0, r_max: float = 1.0) -> float:
+    """The estimated distance to the limit from the last three changes D (inf while r >= 1).
+    ``r_max`` < 1: the slowest contraction the run can have (near a stable orbit, its largest
+    multiplier modulus): r is capped there, so changes at the integrator's noise floor (ratios
+    around 1) do not keep the estimate infinite."""
     if d2 == 0.0:
         return 0.0
-    r = max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min)
+    r = min(max(d1 / d0 if d0 > 0 else 1.0, d2 / d1 if d1 > 0 else 1.0, r_min), r_max)
     return math.inf if r >= 1.0 else d2 * r / (1.0 - r)
 
 
-def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
+def remaining_estimate(history: np.ndarray, r_min: float = 0.0, r_max: float = 1.0) -> np.ndarray:
     """The Aitken estimate after each period k >= 3 of a whole extrema history (periods, >= 4
     columns); shape (periods,), NaN for the first three periods.
 
@@ -64,5 +67,5 @@ def remaining_estimate(history: np.ndarray, r_min: float = 0.0) -> np.ndarray:
         return out
     d = np.r_[np.nan, np.max(np.abs(np.diff(a, axis=0)), axis=1) / orbit_scale(a)[1:]]
     for k in range(3, len(a)):
-        out[k] = aitken_remaining(d[k - 2], d[k - 1], d[k], r_min)
+        out[k] = aitken_remaining(d[k - 2], d[k - 1], d[k], r_min, r_max)
     return out

@@ -47,3 +47,22 @@ def test_leaving_and_not_left_verdicts():
 def test_departure_periods():
     assert departure_periods(1.0046, 3e-4, 0.3) == pytest.approx(math.log(1000) / math.log(1.0046))
     assert departure_periods(0.999) == math.inf
+
+
+@pytest.mark.parametrize("mu, rel", [(1.002, 0.01), (1.0046, 0.01), (1.01, 0.01), (1.02, 0.05)])
+def test_growth_rate_with_stable_decay_and_saturation_term(mu, rel):
+    # a departure run stopped once it has left (the report's budget: departure_periods to
+    # 2 LEFT_REL), its start error also carrying a stable component decaying at r_s = 0.984 (the
+    # default device's other multipliers): the plain fit is biased by both (the stable decay
+    # early, the saturation late: measured 8-10 % low); with stable_decay the fit starts after
+    # r_s^k = 0.1 and carries the saturation's first term: measured -0.6 % (mu = 1.002, 1.0046),
+    # +0.6 % (1.01), -2.8 % (1.02, which leaves within ~200 periods: a short window after the
+    # stable decay); the 1 V FEM run at 34 669 Hz: 0.2-0.3 % (docs/validation.md)
+    r_s = 0.984
+    n = max(int(departure_periods(mu, 3e-4, 2 * LEFT_REL)), 200)
+    a = logistic_departure(mu, n) + A_ROM * 3e-4 * r_s ** np.arange(n) * np.cos(0.03 * np.arange(n))
+    r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper", stable_decay=r_s)
+    assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=rel)
+    plain = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper")
+    assert abs(plain["growth_per_period"] / mu - 1) > abs(r["growth_per_period"] / mu - 1)
+    assert r["verdict"] == "leaving toward larger amplitude"

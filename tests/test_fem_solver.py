@@ -109,6 +109,28 @@ def test_remaining_estimate_floor_on_contraction():
     assert est1 / est0 == pytest.approx((0.98 / 0.02) / (0.3 / 0.7), rel=1e-6)
 
 
+def test_remaining_estimate_cap_on_contraction_ends_noise_floor_runs():
+    # extrema converging at r = 0.984 with a noise floor of 1e-8 of the amplitude (the FEM's
+    # per-period changes at the end of a stable transient, the 1 V lower bistable point):
+    # uncapped, a ratio >= 1 in some period of every 5-period window keeps the estimate
+    # infinite; capped at r_max = 0.992 it is finite, and where the converging part still
+    # dominates the change (10 x the noise) it is the Aitken estimate, within the noise of the
+    # true distance left (measured >= 0.81 of it)
+    rng = np.random.default_rng(4)
+    r, c, k = 0.984, 3e-4, np.arange(600)
+    hist = np.zeros((len(k), 8))
+    hist[:, 0], hist[:, 2], hist[:, 3] = 0.5, 0.5, -0.5           # amplitude 1 (q)
+    hist[:, 0] += c * r ** k + 1e-8 * rng.standard_normal(len(k))
+    est0 = an.remaining_estimate(hist, r_min=r)[3:]
+    est1 = an.remaining_estimate(hist, r_min=r, r_max=0.992)[3:]
+    windows = np.lib.stride_tricks.sliding_window_view(est0[400:], 5)
+    assert not np.any(np.all(windows <= 1e-5, axis=1))             # never 5 finite in a row
+    assert np.all(np.isfinite(est1)) and np.all(est1[400:] <= 1e-5)
+    left = c * r ** k[3:]
+    dominant = left * (1 - r) > 10 * 1e-8
+    assert np.all(est1[dominant] >= 0.7 * left[dominant])
+
+
 def test_remaining_estimate_is_exact_for_geometric_convergence():
     # extrema E_k = E_inf + c r^k: D_k = c r^(k-1) (1 - r) and the Aitken estimate
     # D_k r/(1-r) = c r^k is the distance left exactly (round-off: 1e-12 relative)
@@ -131,3 +153,12 @@ def test_simulate_period_correction_sets_excitation_frequency():
     assert r0.excitation_hz == f
     assert r1.excitation_hz == f * an.integrator_frequency_ratio(an.STEPS_PER_PERIOD)
     assert r1.periods == 2
+
+
+@pytest.mark.parametrize("r_max", [0.0, 1.5, float("nan")])
+def test_simulate_refuses_a_contraction_cap_outside_0_1(r_max):
+    # bad input: one error naming the option and its range, before any model is built
+    from gyroval.rom.errors import UsageError
+
+    with pytest.raises(UsageError, match=r"steady_r_max .* must be in \(0, 1\]"):
+        an.simulate(*P.replace(v_ac_v=0.1).parts, 34700.0, n_elements=2, max_periods=2, steady_r_max=r_max)

@@ -29,8 +29,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p.add_argument("--fold-continuation", action=argparse.BooleanOptionalAction, default=None,
-                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: on; "
-                        "~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
+                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: off, on "
+                        "with --quick; ~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
+    p.add_argument("--unstable-settle", action=argparse.BooleanOptionalAction, default=None,
+                   help="run the plain FEM transient at the unstable check point until it settles on a stable "
+                        "branch (default: off, it stops once it has left; ~1 800 periods instead of ~600)")
     p.add_argument("--rate", action="store_true", help="also the rate response against FEM periodic orbits at 3 "
                    "rates per v_ac (off by default: 6 more FEM orbits, metrics rate.*)")
     p.add_argument("--tolerance", type=float, metavar="T",
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> None:
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
           "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation,
-          "rate": args.rate or None, "solid": args.solid, "tolerance": args.tolerance}
+          "unstable_settle": args.unstable_settle, "rate": args.rate or None, "solid": args.solid, "tolerance": args.tolerance}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))
     out = checks.check_out_dir(args.out)

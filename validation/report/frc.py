@@ -16,7 +16,7 @@ from gyroval.validation.report.base import fmt
 from gyroval.validation.report.folds import FoldSection
 from gyroval.validation.report.linear import FEM_TASKS
 from gyroval.validation.scoring.errors import (
-    EXTREMA, SETTLED, departure_periods, extrema_errors, max_abs, settled_branch, unstable_departure)
+    EXTREMA, LEFT_REL, SETTLED, departure_periods, extrema_errors, max_abs, settled_branch, unstable_departure)
 from gyroval.validation.scoring.folds import beyond_fem_fold
 from gyroval.validation.scoring.metric import metric
 from gyroval.validation.scoring.points import select_points
@@ -136,7 +136,10 @@ class FrcSection(FoldSection):
         return Task(f"{FEM_TASKS}:fem_transient",
                     {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
                      "n_elements": s.elements, "initial": self._beam_initial(cp.x0), "max_periods": hi,
-                     "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol, "min_periods": lo},
+                     "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol, "min_periods": lo,
+                     # a stable point's transient ends on its orbit: its slowest contraction is that orbit's
+                     # largest multiplier modulus, the ROM's with half its distance to 1 as the margin
+                     **({"contraction": 1.0 - (1.0 - cp.multiplier) / 2} if cp.stable and cp.multiplier < 1 else {})},
                     label)
 
     def _check_row(self, vac: float, curve, cp, o: dict) -> dict:
@@ -170,8 +173,12 @@ class FrcSection(FoldSection):
         row["transient"] = t
         if not cp.stable:
             row["departure_periods_rom"] = departure_periods(cp.multiplier)
+            # the stable components' slowest decay: the ROM orbit's largest multiplier modulus below 1
+            r_s = max((m for m in (math.hypot(*z) for z in row["rom_multipliers"]) if m < 1.0), default=None)
             dep = unstable_departure(r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"],
-                                             cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz)
+                                     cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz, r_s)
+            if dep["verdict"].startswith("leaving toward"):
+                t["branch"] = f"toward {dep['toward']}"
             mu = row["fem_multiplier"]
             dep["fem_multiplier"] = mu
             dep["growth_vs_fem_rel_diff"] = ((dep["growth_per_period"] - 1) / (mu - 1) - 1
@@ -181,13 +188,16 @@ class FrcSection(FoldSection):
     def check_periods(self, cp) -> tuple[int, int]:
         """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
         Unstable: at least unstable_min_periods; as long as the ROM's multiplier needs to leave
-        (departure_periods) and settle (+500), if that fits in unstable_max_periods."""
+        (departure_periods to 2 LEFT_REL, the top of the growth fit's window) or, with
+        unstable_settle, to leave and settle (departure_periods to 0.3, +500), if that fits in
+        unstable_max_periods."""
         s = self.settings
         if cp.stable:
             return 20, s.max_periods
         lo = min(s.unstable_min_periods, s.max_periods)
-        need = departure_periods(cp.multiplier) + 500
-        return lo, (int(math.ceil(need)) if need <= s.unstable_max_periods else s.max_periods)
+        need = (departure_periods(cp.multiplier) + 500 if s.unstable_settle
+                else departure_periods(cp.multiplier, end_rel=2 * LEFT_REL))
+        return lo, (max(lo, int(math.ceil(need))) if need <= s.unstable_max_periods else s.max_periods)
 
 
 #: a transient "ends on the orbit" within this relative distance (docs/validation.md)
@@ -284,8 +294,9 @@ def _transient_metrics(vac: float, rows: list[dict]) -> dict[str, dict]:
     unst = [r for r in rows if not r["rom_stable"] and r.get("departure")]
     if unst:
         m[f"frc.unstable_starts_left.vac{vac:g}"] = metric(
-            sum(r["departure"]["verdict"].startswith("left to") for r in unst), "count",
-            "FEM runs started on unstable ROM orbits that left them and settled on a stable branch", "count")
+            sum(r["departure"]["verdict"].startswith(("left to", "leaving toward")) for r in unst), "count",
+            f"FEM runs started on unstable ROM orbits that left them (q amplitude {LEFT_REL:g} away, toward "
+            "the stable branch on that side; settled there with --unstable-settle)", "count")
     for r in unst:
         if r["role"] == "unstable" and r["departure"]["growth_per_period"]:
             m[f"frc.unstable_growth_rel_diff.vac{vac:g}"] = metric(

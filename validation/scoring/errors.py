@@ -97,16 +97,20 @@ def departure_periods(multiplier: float, start_rel: float = 3e-4, end_rel: float
 
 
 def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fem_outcome: str,
-                       branch: str, curve=None, freq_hz: float | None = None) -> dict:
+                       branch: str, curve=None, freq_hz: float | None = None,
+                       stable_decay: float | None = None) -> dict:
     """What an FEM run started on an unstable ROM orbit did (docs/validation.md).
 
     ``q_pp``: the FEM's q peak-to-peak amplitude per period; ``rom_q_pp``: the unstable ROM
     orbit's. Near the orbit the deviation grows as g^k along the unstable direction; the
-    per-period change A_{k+1} - A_k (which cancels the constant FEM-ROM offset) is fitted by
-    log |A_{k+1} - A_k| = a + k log g over the exponential phase, where the relative deviation
-    d_k = |A_k / A_ROM - 1| lies between 3 x its initial value and 2e-2 (beyond, the nonlinear
-    saturation slows it). g is compared with the ROM orbit's unstable multiplier (measured at
-    1 V, 34 669 Hz, 8 elements: g = 1.00460 vs ROM 1.00464). Verdicts: "left to <branch>"
+    per-period change A_{k+1} - A_k (which cancels the constant FEM-ROM offset) is fitted over
+    the exponential phase, where the relative deviation d_k = |A_k / A_ROM - 1| lies between 3 x
+    its initial value and 2e-2. With ``stable_decay`` (the largest modulus r_s < 1 of the orbit's
+    other multipliers, the ROM's) the phase starts only once the stable components of the start
+    error have decayed by 10 (k >= ln 0.1 / ln r_s), and the fit carries the first nonlinear term
+    of the departure: log |A_{k+1} - A_k| = a + k log g + b S_k, S_k = sum_{j<=k} (A_j - A_0) / A_ROM
+    (a quadratic term in the map along the unstable direction makes the per-period growth
+    g + c (A_k - A_0)); without it, the plain fit a + k log g. Verdicts: "left to <branch>"
     (steady on a stable branch at least LEFT_REL away), "leaving toward <branch>" (d beyond
     LEFT_REL and still moving: the branch on the side it moves to), "not left" otherwise."""
     a = np.asarray(q_pp, dtype=float)
@@ -119,7 +123,13 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     d0 = max(float(np.median(d[:10])), 1e-12)
     da = np.abs(np.diff(a))
     k = np.nonzero((d[1:] > 3 * d0) & (d[1:] < 2e-2) & (da > 0))[0]
-    if k.size >= 20:
+    if stable_decay is not None and 0.0 < stable_decay < 1.0:
+        k = k[k >= math.log(0.1) / math.log(stable_decay)]
+        if k.size >= 20:
+            s_k = np.cumsum(a - a[0]) / rom_q_pp
+            coef = np.linalg.lstsq(np.c_[np.ones(k.size), k, s_k[k]], np.log(da[k]), rcond=None)[0]
+            out["growth_per_period"] = float(math.exp(coef[1]))
+    elif k.size >= 20:
         out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
     if d[-1] < LEFT_REL:
         return out

@@ -29,8 +29,10 @@ def _finite(x: float) -> float | None:
 def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
                   initial: list[float] | None, max_periods: int, steps_per_period: int,
                   steady_rtol: float, min_periods: int = 20, period_correction: bool = True,
-                  initial_state: dict | None = None, return_state: bool = False) -> dict:
-    """One forced exudyn transient to steady state (the model's transient, Aitken rule). Start:
+                  initial_state: dict | None = None, return_state: bool = False,
+                  contraction: float | None = None) -> dict:
+    """One forced exudyn transient to steady state (the model's transient, Aitken rule; with
+    ``contraction`` < 1, its ratio capped there: fem.transient.simulate's steady_r_max). Start:
     ``initial`` = ROM (p, q, dp/dt, dq/dt) in 1/s mapped onto the beam, or ``initial_state`` =
     a FemState dict (the ``final_state`` of an earlier run with ``return_state``, e.g. the
     previous sweep step); neither: rest."""
@@ -43,7 +45,8 @@ def fem_transient(device: dict, freq_hz: float, v_ac_v: float, n_elements: int,
     else:
         init = RomState(*initial) if initial is not None else None
     res = model.transient(op.replace(v_ac_v=v_ac_v), freq_hz, start="rest", max_periods=max_periods, initial=init,
-                          min_periods=min_periods, steady_rtol=steady_rtol, steady_estimate="aitken")
+                          min_periods=min_periods, steady_rtol=steady_rtol, steady_estimate="aitken",
+                          **({"steady_r_max": contraction} if contraction is not None else {}))
     history = res.history if res.history is not None else ()
     return {"outcome": res.outcome.value, "periods": res.periods,
             **{k: _finite(getattr(res, k)) for k in EXTREMA},
