@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "with --quick; ~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
     p.add_argument("--unstable-settle", action=argparse.BooleanOptionalAction, default=None,
                    help="run the plain FEM transient at the unstable check point until it settles on a stable "
-                        "branch (default: off, it stops once it has left; ~1 800 periods instead of ~600)")
+                        "branch (default: off: it stops once it has left, ~900 periods on the default device instead "
+                        "of ~1 800)")
     p.add_argument("--rate", action="store_true", help="also the rate response against FEM periodic orbits at 3 "
                    "rates per v_ac (off by default: 6 more FEM orbits, metrics rate.*)")
     p.add_argument("--tolerance", type=float, metavar="T",
