@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gyroval.validation.scoring.errors import LEFT_REL, departure_periods, unstable_departure
+from gyroval.validation.scoring.errors import LEFT_REL, SATURATION_FIT_REL, departure_periods, unstable_departure
 
 A_ROM = 0.7135
 
@@ -66,3 +66,15 @@ def test_growth_rate_with_stable_decay_and_saturation_term(mu, rel):
     plain = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper")
     assert abs(plain["growth_per_period"] / mu - 1) > abs(r["growth_per_period"] / mu - 1)
     assert r["verdict"] == "leaving toward larger amplitude"
+
+
+def test_growth_rate_of_a_short_run_without_the_saturation_term():
+    # a run that stops with its deviation below SATURATION_FIT_REL (the quick report's 300
+    # periods: 1.1e-3): the fit after the stable decay is the plain one, the saturation term
+    # (nearly collinear with k there) left out; on the quick FEM run: -0.3 % against the FEM
+    # multiplier, +10 % with the term, +7.9 % for the plain fit from the window's start
+    mu, r_s, n = 1.0046, 0.984, 300
+    a = logistic_departure(mu, n, offset=0.0, seed=3e-5)
+    r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper", stable_decay=r_s)
+    assert r["final_deviation"] < SATURATION_FIT_REL and r["verdict"] == "not left"
+    assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=0.01)

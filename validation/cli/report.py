@@ -29,8 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p.add_argument("--fold-continuation", action=argparse.BooleanOptionalAction, default=None,
-                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: off, on "
-                        "with --quick; ~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
+                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: on; "
+                        "~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
     p.add_argument("--unstable-settle", action=argparse.BooleanOptionalAction, default=None,
                    help="run the plain FEM transient at the unstable check point until it settles on a stable "
                         "branch (default: off: it stops once it has left, ~900 periods on the default device instead "

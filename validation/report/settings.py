@@ -27,15 +27,15 @@ class ReportSettings:
     orbit_tol: float = 1e-8
     orbit_max_periods: int = 60
     # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold event)
-    # beside the orbit-fit ones (--fold-continuation; on in the quick run, off in the full one:
-    # ~300-400 periods per fold at 8 elements, docs/validation.md "FEM folds by continuation")
-    fold_continuation: bool = False
+    # beside the orbit-fit ones (--no-fold-continuation leaves them out; they run in parallel with
+    # the orbit tasks)
+    fold_continuation: bool = True
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
-    # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
-    # departure ln(1000)/ln(mu) + 500 periods (docs/validation.md, "Transients")
+    # ... and up to this long when the ROM's multiplier says it can leave in time: its departure
+    # to 2e-2, ln(66.7)/ln(mu) (docs/validation.md, "Plain transients")
     unstable_max_periods: int = 2000
-    # the unstable point's transient: False (default) stops once it has left (its q amplitude
-    # LEFT_REL from the ROM orbit's, tasks.fem.fem_departure); True runs it on to settle on a branch
+    # True: the unstable point's transient runs on to settle on a branch, ln(1000)/ln(mu) + 500
+    # periods within unstable_max_periods (--unstable-settle)
     unstable_settle: bool = False
     static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
@@ -126,15 +126,14 @@ class ReportSettings:
     @classmethod
     def quick_settings(cls, **kw) -> "ReportSettings":
         """About a minute on 2 cores: 3 points per curve (+ the fold extras), 4 elements (mesh error
-        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down, the
-        FEM folds by continuation; the solid at order 2 (first-frequency mesh error 8.8e-5,
-        docs/solid-model.md)."""
+        1.6e-6), 300 steps per period, coarse orbit and steady-state tolerances, no ring-down; the
+        solid at order 2 (first-frequency mesh error 8.8e-5, docs/solid-model.md)."""
         # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps lies above 1e-8 off resonance
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
                     unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
                     sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
-                    sweep_rtol=1e-3, solid_order=2, fold_continuation=True)
+                    sweep_rtol=1e-3, solid_order=2)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(**base)
 

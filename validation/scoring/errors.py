@@ -90,6 +90,12 @@ def settled_branch(curve, freq_hz: float, fem: dict) -> str:
 LEFT_REL = 1e-2
 
 
+#: the departure fit carries its saturation term only where the deviation in its window reaches
+#: this (1 V, 34 669 Hz: with the term +0.2 % against the FEM multiplier over a window reaching
+#: 2e-2, without -1.8 %; over one reaching 1.1e-3, the quick run's, without -0.3 %, with +10 %)
+SATURATION_FIT_REL = 5e-3
+
+
 def departure_periods(multiplier: float, start_rel: float = 3e-4, end_rel: float = 0.3) -> float:
     """Periods for a deviation along the unstable direction to grow from ``start_rel`` (the
     FEM-ROM mismatch that seeds it) to ``end_rel`` at the ROM's multiplier (inf if <= 1)."""
@@ -110,7 +116,9 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     error have decayed by 10 (k >= ln 0.1 / ln r_s), and the fit carries the first nonlinear term
     of the departure: log |A_{k+1} - A_k| = a + k log g + b S_k, S_k = sum_{j<=k} (A_j - A_0) / A_ROM
     (a quadratic term in the map along the unstable direction makes the per-period growth
-    g + c (A_k - A_0)); without it, the plain fit a + k log g. Verdicts: "left to <branch>"
+    g + c (A_k - A_0)) where the window's deviation reaches SATURATION_FIT_REL (below, S_k is
+    nearly proportional to k and the term only adds noise); without ``stable_decay``, the plain
+    fit a + k log g over the whole window. Verdicts: "left to <branch>"
     (steady on a stable branch at least LEFT_REL away), "leaving toward <branch>" (d beyond
     LEFT_REL and still moving: the branch on the side it moves to), "not left" otherwise."""
     a = np.asarray(q_pp, dtype=float)
@@ -125,10 +133,12 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     k = np.nonzero((d[1:] > 3 * d0) & (d[1:] < 2e-2) & (da > 0))[0]
     if stable_decay is not None and 0.0 < stable_decay < 1.0:
         k = k[k >= math.log(0.1) / math.log(stable_decay)]
-        if k.size >= 20:
+        if k.size >= 20 and d[k[-1] + 1] > SATURATION_FIT_REL:
             s_k = np.cumsum(a - a[0]) / rom_q_pp
             coef = np.linalg.lstsq(np.c_[np.ones(k.size), k, s_k[k]], np.log(da[k]), rcond=None)[0]
             out["growth_per_period"] = float(math.exp(coef[1]))
+        elif k.size >= 20:
+            out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
     elif k.size >= 20:
         out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
     if d[-1] < LEFT_REL:
