@@ -31,9 +31,12 @@ class ReportSettings:
     # the orbit tasks)
     fold_continuation: bool = True
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
-    # ... and up to this long when the ROM's multiplier says it can leave and settle in time:
-    # departure ln(1000)/ln(mu) + 500 periods (docs/validation.md, "Transients")
+    # ... and up to this long when the ROM's multiplier says it can leave in time: its departure
+    # to 2e-2, ln(66.7)/ln(mu) (docs/validation.md, "Plain transients")
     unstable_max_periods: int = 2000
+    # True: the unstable point's transient runs on to settle on a branch, ln(1000)/ln(mu) + 500
+    # periods within unstable_max_periods (--unstable-settle)
+    unstable_settle: bool = False
     static_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 30.0)
     modes_vdcs: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
     convergence_elements: tuple[int, ...] = (2, 4, 8, 16)
@@ -140,4 +143,5 @@ class ReportSettings:
 _OPTION = {"points": "--points", "elements": "--elements", "vacs": "--vac", "steps_per_period": "--steps-per-period",
            "max_periods": "--max-periods", "sweep_vac": "--sweep-vac", "sweep_step_hz": "--sweep-step-hz",
            "sweep_refine_hz": "--sweep-refine-hz", "sweep_elements": "--sweep-elements",
-           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate", "tolerance": "--tolerance"}
+           "sweep_max_periods": "--sweep-max-periods", "rate": "--rate",
+           "unstable_settle": "--unstable-settle", "tolerance": "--tolerance"}
