@@ -14,16 +14,16 @@ TESTS = Path(__file__).resolve().parent
 #: the workers start these first and fill the rest of the time with the short tests, so the
 #: two finish together. A prefix of a node id (a module is the work of its shared fixture).
 LONGEST_FIRST = (
-    "tests/test_envelope.py::",
     "tests/test_report.py::test_quick_report",
-    "tests/test_report.py::test_sigkill",
+    "tests/test_envelope.py::",
     "tests/test_audit.py::test_case",
     "tests/test_newton_picard.py::test_duffing_folds",
-    "tests/test_outcomes.py::test_fem_vac_zero",
     "tests/test_report.py::test_shipped_baseline",
-    "tests/test_orbit_cli.py::test_fem_orbit_warm_start",
     "tests/test_examples.py::",
     "tests/test_fem_period_map.py::",
+    "tests/test_orbit_cli.py::test_fem_orbit_warm_start",
+    "tests/test_report.py::test_sigkill",
+    "tests/test_audit.py::",
     "tests/test_report.py::",
     "tests/test_frc.py::",
     "tests/test_solid_",
@@ -82,9 +82,9 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def quick_report(tmp_path_factory):
     """README's report command (its first ``sh`` block) with ``--quick``, run once per test run:
-    README's quick start (tests/test_readme.py) and the quick baseline's regression
-    (tests/test_report.py) both read it (one xdist group, one worker). Returns (argv, completed
-    process, output folder)."""
+    README's quick start (tests/test_readme.py), the quick baseline's regression
+    (tests/test_report.py) and the browser's rendering (tests/test_report_browser.py) read it
+    (one xdist group, one worker). Returns (argv, completed process, output folder)."""
     import re
     import shlex
     import subprocess

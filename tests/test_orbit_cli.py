@@ -1,5 +1,7 @@
 """`gyroval orbit`: stable JSON keys, ROM and FEM orbits at the issue-10 check points, usage errors."""
 
+import contextlib
+import io
 import json
 
 import numpy as np
@@ -14,6 +16,20 @@ KEYS = {"p_max", "p_min", "q_max", "q_min", "stable", "multipliers", "residual",
 def _orbit(capsys, *args):
     assert main(["orbit", "--json", "--vac", "1", *args]) == 0
     return json.loads(capsys.readouterr().out)
+
+
+#: the FEM check point next to the upper fold on the lower branch, 2 elements
+NEAR_FOLD = ("--freq-hz", "34681.439", "--start", "rom-lower", "--model", "fem", "--elements", "2")
+
+
+@pytest.fixture(scope="module")
+def fem_near_fold():
+    """`gyroval orbit --json` at NEAR_FOLD from the single-mode ROM start, solved once for the
+    module: the stable-orbit test and the warm-start test both read it."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["orbit", "--json", "--vac", "1", *NEAR_FOLD]) == 0
+    return json.loads(buf.getvalue())
 
 
 def _check_multipliers(d):
@@ -33,8 +49,8 @@ def test_rom_orbit_json_unstable_middle_branch(capsys):
     assert d["stable"] is False
 
 
-def test_fem_orbit_json_stable_next_to_fold(capsys):
-    d = _orbit(capsys, "--freq-hz", "34681.439", "--start", "rom-lower", "--model", "fem", "--elements", "2")
+def test_fem_orbit_json_stable_next_to_fold(capsys, fem_near_fold):
+    d = fem_near_fold
     assert KEYS <= d.keys() and d["elements"] == 2
     assert d["outcome"] == "converged" and d["residual"] <= 1e-8
     mu = _check_multipliers(d)
@@ -73,13 +89,13 @@ def test_rom_orbit_modes_three_equals_its_transient(capsys):
     assert abs(d["q_max"] / one["q_max"] - 1) > 1e-5
 
 
-def test_fem_orbit_warm_start_from_three_modes_is_the_same_orbit(capsys):
+def test_fem_orbit_warm_start_from_three_modes_is_the_same_orbit(capsys, fem_near_fold):
     # the FEM orbit does not depend on its start: from the 3-mode ROM orbit (all modes on the
-    # beam, fem.states) it converges to the one from the single-mode start, to the Newton
-    # tolerance (residual 1e-8: extrema to 1e-6; measured 1.7e-8)
-    args = ("--freq-hz", "34681.439", "--start", "rom-lower", "--model", "fem", "--elements", "2")
-    three = _orbit(capsys, *args, "--modes", "3")
-    one = _orbit(capsys, *args)
+    # beam, fem.states) it converges to the one from the single-mode start (the module's
+    # fem_near_fold), to the Newton tolerance (residual 1e-8: extrema to 1e-6; measured 1.7e-8)
+    three = _orbit(capsys, *NEAR_FOLD, "--modes", "3")
+    one = fem_near_fold
+    assert one["modes"] == 1 and one["outcome"] == "converged"
     assert three["modes"] == 3 and three["outcome"] == "converged" and three["residual"] <= 1e-8
     for k in ("p_max", "p_min", "q_max", "q_min"):
         assert three[k] == pytest.approx(one[k], rel=1e-6)

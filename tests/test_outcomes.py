@@ -76,11 +76,17 @@ def test_rom_vac_zero_is_the_static_equilibrium():
     assert r.q_max == r.q_min == st.drive.coordinate
 
 
+@pytest.mark.slow
 def test_fem_vac_zero_settles_as_a_static_state():
-    """Without a drive the orbit's amplitude is zero: the steady test's scale is floored at 1e-3 of
-    the mean deflection (fem.transient.orbit_scale), so the static state is steady (it ran to the
-    step cap as not-converged before) and sits at the ROM's static deflection to the single-mode
-    ROM's static error (2.3e-3 low at 10 V, docs/validation.md: allowed 3e-3)."""
+    """Slow (~1200 periods of ring-down from rest at 2 elements: 35 s of CPU). Without a drive the
+    orbit's amplitude is zero: the steady test's scale is floored at 1e-3 of the mean deflection
+    (fem.transient's steady test uses rom.steady.orbit_scale), so the static state is steady (not
+    a step-cap outcome) and sits at the ROM's static deflection to the single-mode ROM's static
+    error (2.3e-3 low at 10 V, docs/validation.md: allowed 3e-3). The default run proves the same
+    claim at Q = 5 (~30 periods): tests/test_fem_bias.py's undriven FEM transient from rest ends
+    steady on the FEM's static state (to 1e-7) by the same floored rule, whose floor
+    tests/test_steady_and_caches.py checks; the FEM-vs-ROM static deflection at 10 V is the
+    report's static metric (tests/test_report.py's miniature)."""
     r = simulate(*P.replace(v_ac_v=0.0).parts, 34700.0, n_elements=2, max_periods=1500)  # the CLI's steady test
     assert r.outcome == "steady", r.message
     st = static_equilibrium(GyroscopeROM(P))

@@ -10,8 +10,9 @@ The first screen (1280 x 800 px) must hold the verdict: its heading, the sentenc
 the ROM is within tolerance and what limits it, and its whole table (the miniature report's and
 that of the shipped quick baseline's FEM results, 18 rows).
 
-The report is the miniature of tests/test_report.py (2 elements, 3 points: ~10 s of CPU).
-Without a Chromium the tests are skipped with that reason, except in CI (CI=true): there a
+The report is README's quick report, the page a user of the quick start opens (the session's
+``quick_report`` fixture, tests/conftest.py, which README's and the quick baseline's tests also
+read: the browser adds no report run of its own). Without a Chromium the tests are skipped with that reason, except in CI (CI=true): there a
 missing browser fails.
 
 Regenerate docs/report-screenshot.png from a report folder:
@@ -80,7 +81,7 @@ def chromium() -> str | None:
     return None
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture   # a PATH look-up: per test, so that the users of the report join quick_report's group
 def browser():
     path = chromium()
     if path is None:
@@ -153,18 +154,11 @@ def problems(found: dict, page: Path) -> list[str]:
     return out
 
 
-@pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    from gyroval.rom.params import DeviceParams
-    from gyroval.validation.report.run import Report
-    from gyroval.validation.report.settings import ReportSettings
-
-    # the miniature of tests/test_report.py: 2 elements, 120 steps/period, 3 FRC points at 0.1 V
-    mini = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3,
-                          max_periods=40, static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4),
-                          ringdown=False, quick=True)
-    out = tmp_path_factory.mktemp("report")
-    Report(DeviceParams(), mini, out, workers=1, progress=False).run()
+@pytest.fixture
+def report(quick_report):
+    """README's quick report's report.html (tests/conftest.py's session fixture)."""
+    _, r, out = quick_report
+    assert r.returncode == 0, r.stderr[-3000:]
     return out / "report.html"
 
 
@@ -207,7 +201,7 @@ def _in_first_screen(found: dict) -> None:
 
 
 def test_the_verdict_is_the_first_screen(browser, report):
-    # the miniature report: its verdict table ends inside the first 1280 x 800 screen
+    # README's quick report: its verdict table ends inside the first 1280 x 800 screen
     _in_first_screen(findings(browser, report, FIRST_SCREEN))
 
 
@@ -241,8 +235,9 @@ def test_report_screenshot_shows_the_page(browser, report, tmp_path):
     img = mpimg.imread(shot)
     assert img.shape[:2] == (SCREENSHOT_WINDOW[1], SCREENSHOT_WINDOW[0]), img.shape
     grey = img[..., :3].mean(axis=2)
-    # a rendered page, not a blank or an error page: a white background with dark text (the mini
-    # report's first screen: 93 % white, 3.7 % dark pixels) in rows over most of the height
+    # a rendered page, not a blank or an error page: a white background with dark text (the quick
+    # report's first 1500 px: 90 % white, 4.8 % dark pixels; text in 57 % / 86 % of the rows of the upper /
+    # lower half) in rows over most of the height
     white, dark = (grey > 0.95).mean(), (grey < 0.5).mean()
     assert 0.5 < white < 0.99 and dark > 0.005, (white, dark)
     rows_with_text = (grey < 0.5).any(axis=1)

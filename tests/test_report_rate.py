@@ -12,10 +12,11 @@ from gyroval.validation.tasks import fem as fem_tasks
 from gyroval.validation.report.run import Report
 from gyroval.validation.report.settings import ReportSettings
 
-# 2 elements, 120 steps per period, one drive level: seconds (the miniature of tests/test_report.py)
+# 2 elements, 120 steps per period, one drive level: seconds (the miniature of tests/test_report.py);
+# no model-form section (the 3D solid's: tests/test_solid_report.py), which does not read the rate's
 MINI = ReportSettings(vacs=(0.1,), points=3, elements=2, steps_per_period=120, steady_rtol=1e-3, max_periods=40,
                       static_vdcs=(10.0,), modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4), ringdown=False,
-                      quick=True, rate=True)
+                      quick=True, rate=True, solid=False)
 #: d ln|H_s| / df of the sense response at the drive resonance on the default device, per Hz
 #: (sense mode 33 Hz below the drive, half-bandwidth 87 Hz; docs/validation.md "Rate response")
 SENSE_SLOPE_PER_HZ = 3.8e-3
