@@ -7,7 +7,7 @@ its findings into the DOM (`--dump-dom`); a page with one broken image, anchor, 
 an overflowing table shows that each check can fail.
 
 The first screen (1280 x 800 px) must hold the verdict: its heading, the sentence saying whether
-the ROM is within tolerance and what limits it, and its whole table (the miniature report's and
+the ROM is within tolerance and what limits it, and its whole table (README's quick report's and
 that of the shipped quick baseline's FEM results, 18 rows).
 
 The report is README's quick report, the page a user of the quick start opens (the session's
