@@ -188,6 +188,9 @@ def test_a_missing_fem_number_at_a_check_point_makes_the_metric_missing():
     row = next(r for r in base["reference"]["frc_checks"]
                if r["vac_v"] == 1.0 and r["rom_stable"] and r["fem_outcome"] in ("steady", "converged"))
     row["fem_q_max"] = None
+    # the beam's reference only: the stored model-form section's re-scoring (70 % of the CPU time)
+    # scores no beam FRC metric (test_report.py's shipped-baseline test re-scores it in full)
+    base["reference"].pop("solid", None)
     run = rom_metrics_against_baseline(base)
     assert run["metrics"]["frc.max_rel_err.abs_freq.vac1"]["value"] is None
     result = compare_to_baseline(run, BASE)

@@ -140,6 +140,8 @@ def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline, capsys):
     numbers) passes each shipped baseline, and a 0.1 % stiffer ROM fails it. The quick one is
     slow: the same code as the default one's, and the quick baseline is also checked in the
     default run against a fresh quick report (test_quick_report_passes_the_shipped_quick_baseline)."""
+    import copy
+
     from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.baseline import compare_to_baseline
     from gyroval.validation.cli import main
@@ -151,9 +153,14 @@ def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline, capsys):
     assert not ok["worse"] and not ok["missing"] and len(ok["checked"]) > 20
     base = load_json(str(baseline), "--baseline")
     rom = GyroscopeROM(DeviceParams.from_dict(base["device"]))
-    # drive stiffness +0.1 %: the drive frequency moves 0.05 % (17 Hz, half the bistable band)
+    # drive stiffness +0.1 %: the drive frequency moves 0.05 % (17 Hz, half the bistable band).
+    # The stiffer ROM is re-scored on the beam's reference only (the stored model-form section left
+    # out: its ROM orbits and folds are 70 % of a re-scoring's CPU time, and no solid.* metric is
+    # asserted below; the run above re-scored it with the true ROM)
+    beam_only = copy.deepcopy(base)
+    beam_only["reference"].pop("solid", None)
     bumped = rom.with_coefficients(k_q=rom.coeffs.k_q * 1.001)
-    bad = compare_to_baseline(rom_metrics_against_baseline(base, rom=bumped), base)
+    bad = compare_to_baseline(rom_metrics_against_baseline(beam_only, rom=bumped), base)
     names = {w["metric"] for w in bad["worse"]}
     assert any(n.startswith("linear.drive_rel_diff") for n in names)
     assert any(n.startswith("frc.max_rel_err") for n in names)
