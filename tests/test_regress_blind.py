@@ -134,13 +134,13 @@ def _bumped(base: dict, key: str, value: float) -> dict:
 
 
 def test_noise_passes_and_a_ten_percent_change_fails():
-    """The multiplier difference moved by 1.2e-4 (the spread over Newton end points at the quick
+    """The multiplier difference moved by 1.4e-4 (the spread over OpenBLAS kernels at the quick
     report's orbit tolerance, below its 2.5e-4 floor) passes; every error metric above ten floors
     fails when 10 % larger."""
     base = make_baseline(copy.deepcopy(QUICK))
     key = "frc.max_multiplier_diff.vac0.1"
     b = base["metrics"][key]["value"]
-    assert compare_to_baseline(_bumped(base, key, b + 1.2e-4), base)["worse"] == []
+    assert compare_to_baseline(_bumped(base, key, b + 1.4e-4), base)["worse"] == []
     assert compare_to_baseline(_bumped(base, key, b + 3e-4), base)["worse"] != []
     n = 0
     for k, m in base["metrics"].items():

@@ -41,8 +41,8 @@ MULTIPLIER_ACCURACY = 1e-5
 
 #: the leading multiplier also moves with the orbit's end point, which the Newton stop leaves
 #: anywhere within the orbit tolerance: at 4 elements, 300 steps, orbit_tol 5e-8 it moved by up to
-#: 1.2e-4 between OpenBLAS kernels and 1.1e-4 between two Newton end points (docs/validation.md,
-#: "Across machines"), 2.4e3 x orbit_tol; the floor is twice that spread
+#: 1.4e-4 between OpenBLAS kernels and 1.1e-4 between two Newton end points (docs/validation.md,
+#: "Across machines"), 2.9e3 x orbit_tol; the floor is about twice that spread
 MULTIPLIER_TOL_GAIN = 5e3
 
 #: an orbit with fixed-point residual r = ||P(z) - z|| / ||z|| has amplitudes good to about
