@@ -276,12 +276,12 @@ def unscored_reason(p: dict) -> str | None:
 def scoring_summary(points: list[dict], refined: list[dict], modes) -> dict:
     """Per N (key "N<n>"), over the grid's and the refined points: the points, the scored ones,
     the outcomes, those within tolerance, and each unscored point with its reason."""
-    out = {}
+    out, every = {}, [*points, *refined]
     for n in modes:
-        rows = [p for p in [*points, *refined] if p["modes"] == n]
-        bad = [{"v_dc_v": p["v_dc_v"], "v_ac_v": p["v_ac_v"], "omega_rad_s": p["omega_rad_s"],
-                "refined": i >= len(points), "reason": unscored_reason(p)}
-               for i, p in enumerate([*points, *refined]) if p["modes"] == n and unscored_reason(p)]
+        rows = [p for p in every if p["modes"] == n]
+        why = [(i, unscored_reason(p)) for i, p in enumerate(every) if p["modes"] == n]
+        bad = [{"v_dc_v": every[i]["v_dc_v"], "v_ac_v": every[i]["v_ac_v"], "omega_rad_s": every[i]["omega_rad_s"],
+                "refined": i >= len(points), "reason": r} for i, r in why if r]
         out[f"N{n}"] = {"points": len(rows), "scored": len(rows) - len(bad), "unscored": len(bad),
                         "within_tolerance": sum(p["within_tolerance"] for p in rows),
                         "outcomes": {o: sum(p["outcome"] == o for p in rows) for o in OUTCOMES},

@@ -131,14 +131,13 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     d0 = max(float(np.median(d[:10])), 1e-12)
     da = np.abs(np.diff(a))
     k = np.nonzero((d[1:] > 3 * d0) & (d[1:] < 2e-2) & (da > 0))[0]
-    if stable_decay is not None and 0.0 < stable_decay < 1.0:
+    decayed = stable_decay is not None and 0.0 < stable_decay < 1.0
+    if decayed:
         k = k[k >= math.log(0.1) / math.log(stable_decay)]
-        if k.size >= 20 and d[k[-1] + 1] > SATURATION_FIT_REL:
-            s_k = np.cumsum(a - a[0]) / rom_q_pp
-            coef = np.linalg.lstsq(np.c_[np.ones(k.size), k, s_k[k]], np.log(da[k]), rcond=None)[0]
-            out["growth_per_period"] = float(math.exp(coef[1]))
-        elif k.size >= 20:
-            out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
+    if k.size >= 20 and decayed and d[k[-1] + 1] > SATURATION_FIT_REL:
+        s_k = np.cumsum(a - a[0]) / rom_q_pp
+        coef = np.linalg.lstsq(np.c_[np.ones(k.size), k, s_k[k]], np.log(da[k]), rcond=None)[0]
+        out["growth_per_period"] = float(math.exp(coef[1]))
     elif k.size >= 20:
         out["growth_per_period"] = float(math.exp(np.polyfit(k, np.log(da[k]), 1)[0]))
     if d[-1] < LEFT_REL:
