@@ -112,6 +112,9 @@ def test_noise_floors_come_from_the_runs_own_residuals():
     # a tight orbit tolerance leaves the Arnoldi accuracy as the floor
     assert noise_floor("frc.max_multiplier_diff.vac1", {"metrics": {}, "settings": {"orbit_tol": 1e-9}}) == (
         2 * MULTIPLIER_ACCURACY, "2 x finite-difference Arnoldi multiplier accuracy")
+    # a run that does not state its orbit tolerance (or states a non-number) gets the Arnoldi floor, never none
+    for settings in ({}, {"orbit_tol": None}, {"orbit_tol": float("nan")}):
+        assert noise_floor("frc.max_multiplier_diff.vac1", {"metrics": {}, "settings": settings})[0] == 2 * MULTIPLIER_ACCURACY
     res = QUICK["metrics"]["frc.max_orbit_residual.vac1"]["value"]
     for k in ("frc.max_rel_err.abs_freq.vac1", "frc.max_rel_err_unstable.detuning.vac1"):
         assert m[k]["tolerance"]["abs"] == pytest.approx(ORBIT_RESIDUAL_GAIN * res)
