@@ -1,14 +1,16 @@
 """Parallel periods (fem.parallel.PeriodPool behind rom.continuation.batch): the pool's values are
 the serial ones bit for bit (a period depends only on its start vector and the map's inputs), for
 single periods, a Newton-Picard linearisation (its p products and dP/dlam in one batch) and the
-central-difference multipliers. 2 elements, 300 steps per period; 2 worker processes."""
+central-difference multipliers; batches of mixed maps and of more tasks than workers, in order; a
+task's exception and an interrupted batch leave the pool usable. 2 elements, 300 steps per
+period; 2 worker processes, or the caller and 1 (inline)."""
 
 import numpy as np
 import pytest
 
 from gyroval.fem.frc import FemMapInFrequency
 from gyroval.fem.orbit import rom_orbits_at, rom_state_of
-from gyroval.fem.parallel import PeriodPool
+from gyroval.fem.parallel import PeriodPool, serial_values
 from gyroval.fem.period_map import FemPeriodMap
 from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi
 from gyroval.rom.continuation.newton_picard import MapOrbitProblem
@@ -20,7 +22,7 @@ F = 34681.439
 
 @pytest.fixture(scope="module")
 def pool():
-    with PeriodPool(2) as p:
+    with PeriodPool(2, inline=False) as p:
         yield p
 
 
@@ -109,3 +111,52 @@ def test_block_gmres_orbit_on_the_pool_is_the_serial_orbit(pool, start):
     assert len(par.multipliers) >= 4 and abs(abs(serial.multipliers[0]) - abs(par.multipliers[0])) < 3e-5
     assert serial.period_rounds == serial.periods_integrated
     assert par.period_rounds < serial.periods_integrated
+
+
+def _tasks(p, z0, n, seed):
+    """n tasks alternating between the maps at F and F + 5 Hz, from perturbed starts."""
+    rng = np.random.default_rng(seed)
+    specs = [FemPeriodMap(*p.replace(v_ac_v=1.0).parts, f, n_elements=2, steps_per_period=300).spec()
+             for f in (F, F + 5.0)]
+    return [(specs[k % 2], z0 + 1e-4 * np.linalg.norm(z0) * rng.standard_normal(len(z0)) / np.sqrt(len(z0)))
+            for k in range(n)]
+
+
+def _same(a, b):
+    return len(a) == len(b) and all(u.outcome == v.outcome == "ok" and np.array_equal(u.state, v.state)
+                                    and np.array_equal(u.extrema, v.extrema) for u, v in zip(a, b))
+
+
+def test_batches_of_mixed_maps_and_more_tasks_than_workers_keep_their_order(pool, start):
+    """5 and 7 tasks of two maps (two frequencies) on 2 processes and on the inline pool (the
+    caller and 1 process, its share taken in turn): each value is the serial one of its own
+    task, in order."""
+    p, z0 = start
+    tasks = _tasks(p, z0, 7, 4)
+    ref = serial_values(tasks)
+    assert not np.array_equal(ref[0].state, ref[1].state)
+    assert _same(pool.run(tasks[:5]), ref[:5])
+    with PeriodPool(2, inline=True) as inline:
+        assert len(inline.pids) == 1
+        assert _same(inline.run(tasks), ref)
+
+
+def test_a_failed_task_or_an_interrupted_batch_leaves_the_pool_usable(start):
+    """A worker's task that raises raises the serial call's exception type in the caller; a
+    batch interrupted in the caller's own period (its answers from the worker still in the pipe)
+    is discarded by the next batch, whose values are the serial ones; close() ends the workers."""
+    p, z0 = start
+    tasks = _tasks(p, z0, 4, 5)
+    ref = serial_values(tasks)
+    with PeriodPool(2, inline=True) as inline:
+        procs = list(inline._procs)
+        with pytest.raises(ValueError, match="period-map vector"):
+            inline.run([tasks[0], (tasks[1][0], z0[:-1])])      # the worker's task: a wrong length
+
+        def broken(z):
+            raise KeyboardInterrupt
+
+        with pytest.raises(KeyboardInterrupt):
+            inline.run([tasks[0], tasks[1]], local=broken)      # the worker's answer left unread
+        assert _same(inline.run(tasks), ref)
+    assert not any(proc.is_alive() for proc in procs)
