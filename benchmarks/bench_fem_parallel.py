@@ -10,16 +10,20 @@ orbit next to the upper fold, converged first by Newton-Krylov):
 * ``orbit``: one FEM orbit (fem.orbit.periodic_orbit) at each of the two check points
   (34 669.114 Hz from rom-unstable, 34 681.439 Hz from rom-lower), serial (one worker: GMRES)
   and on the pool (block GMRES, ``--workers`` products per round), alternating, best of
-  ``--repeat``: wall and CPU time (this process plus the pool's workers), periods and rounds,
-  residual and multipliers of both; then the same orbit with block sizes 4, 8 and 16 on the
+  ``--repeat``, from the ROM start state (computed once; its time printed): wall and CPU time
+  (this process plus the pool's workers), periods and rounds, residual and multipliers of both,
+  the pool's time per round beyond one serial period (the serial run's time outside its periods
+  taken off), and the wall ratio of the whole call with the ROM start; then the same orbit with block sizes 4, 8 and 16 on the
   serial map (rounds counted, periods integrated; a budget of 20 W periods), and the wall on
-  W workers modelled as rounds x (one period + the pool's measured per-round overhead);
+  W workers modelled as the serial time outside periods + rounds x (one period + the pool's
+  measured time per round beyond one period);
 * ``fold``: the upper fold by fem.frc.fem_fold, serial vs the pool; every map call is logged
   with its batch size, so the wall time on W workers is modelled as
   sum over calls of ceil(size / W) x (period + per-task overhead), with the period and the
   overhead measured here (the 16-worker statement of docs/fem-model.md).
 
     python benchmarks/bench_fem_parallel.py [linearise|orbit|fold|all] [--workers 2] [--repeat 3]
+        [--processes] [--compare-processes] [--skip-blocks]
 """
 
 from __future__ import annotations
@@ -142,9 +146,9 @@ def _cpu(pool: PeriodPool) -> float:
     """CPU seconds (user + sys) of this process and the pool's worker processes so far."""
     tick = os.sysconf("SC_CLK_TCK")
     total = time.process_time()
-    for proc in (getattr(getattr(pool, "_pool", None), "_processes", None) or {}).values():
+    for pid in (pool.pids if pool is not None else ()):
         try:
-            with open(f"/proc/{proc.pid}/stat") as fh:
+            with open(f"/proc/{pid}/stat") as fh:
                 fields = fh.read().rsplit(")", 1)[1].split()
             total += (int(fields[11]) + int(fields[12])) / tick
         except OSError:
@@ -152,9 +156,31 @@ def _cpu(pool: PeriodPool) -> float:
     return total
 
 
+class _PeriodClock:
+    """Sums the wall time of this process's one-period integrations (FemPeriodMap.__call__)."""
+
+    def __enter__(self):
+        self.total, self.count, self._orig = 0.0, 0, FemPeriodMap.__call__
+        clock = self
+
+        def timed(m, z):
+            t0 = time.perf_counter()
+            try:
+                return clock._orig(m, z)
+            finally:
+                clock.total += time.perf_counter() - t0
+                clock.count += 1
+
+        FemPeriodMap.__call__ = timed
+        return self
+
+    def __exit__(self, *exc):
+        FemPeriodMap.__call__ = self._orig
+
+
 def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple = (), skip_blocks: bool = False) -> None:
     from gyroval.fem.orbit import periodic_orbit
-    from gyroval.rom.orbit import RomOrbitFinder
+    from gyroval.rom.orbit import RomOrbitFinder, start_state
 
     device, op = p.replace(v_ac_v=1.0).parts
     finder = RomOrbitFinder(GyroscopeROM(p))
@@ -163,30 +189,44 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple 
         runners += [(f"pool of {q.workers} ({'inline' if q.inline else f'{q.workers} processes'})", q) for q in others]
         for _, q in runners[1:]:
             periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=q)   # warm: imports, builds
-        best = {}
+        c0, t0 = time.process_time(), time.perf_counter()
+        initial = rom_state_of(finder.rom, start_state(finder, f, 1.0, start))
+        rom_wall, rom_cpu = time.perf_counter() - t0, time.process_time() - c0
+        best, whole = {}, {}
         for _ in range(repeat):   # alternating, so all see the same load
             for name, runner in runners:
-                c0, t0 = _cpu(runner), time.perf_counter()
-                o = periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=runner)
-                wall, cpu = time.perf_counter() - t0, _cpu(runner) - c0
+                with _PeriodClock() as clock:
+                    c0, t0 = _cpu(runner), time.perf_counter()
+                    o = periodic_orbit(device, op, f, n, start, initial=initial, runner=runner)
+                    wall, cpu = time.perf_counter() - t0, _cpu(runner) - c0
                 if name not in best or wall < best[name][1]:
-                    best[name] = (o, wall, cpu)
-        (o1, w1, c1), (o2, w2, c2) = list(best.values())[:2]
-        for name, (o, w, c) in best.items():
-            print(f"{f:.3f} Hz {start}, {name}: {o.outcome}, residual {o.residual:.2e}, {o.periods_integrated} "
+                    best[name] = (o, wall, cpu, clock.total, clock.count)
+                t0 = time.perf_counter()   # the whole call, the ROM start included
+                periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=runner)
+                whole[name] = min(whole.get(name, math.inf), time.perf_counter() - t0)
+        (o1, w1, c1, s1, k1), (o2, w2, c2, _, _) = list(best.values())[:2]
+        print(f"{f:.3f} Hz {start}: the ROM start (3 shooting solves of the ROM orbits at {f:.3f} Hz) "
+              f"{rom_wall:.2f} s wall, {rom_cpu:.2f} s CPU, serial in every run; the FEM orbit from it:")
+        for name, (o, w, c, _, _) in best.items():
+            print(f"  {name}: {o.outcome}, residual {o.residual:.2e}, {o.periods_integrated} "
                   f"periods ({o.newton_periods} Newton + {o.multiplier_periods} multipliers + {o.other_periods} "
                   f"other) in {o.period_rounds} rounds; wall {w:.2f} s, CPU {c:.2f} s; |mu| "
                   + ", ".join(f"{abs(m):.6f}" for m in o.multipliers[:4]) + f" (converged {o.multipliers_converged})")
         dq = max(abs(o1.q_max - o2.q_max), abs(o1.q_min - o2.q_min), abs(o1.p_max - o2.p_max))
         dmu = float(np.max(np.abs(np.abs(o1.multipliers[:4]) - np.abs(o2.multipliers[:4]))))
-        t = w1 / o1.period_rounds
-        over = (w2 - o2.period_rounds * t) / o2.period_rounds
+        t, fixed = s1 / k1, w1 - s1
+        over = (w2 - fixed - o2.period_rounds * t) / o2.period_rounds
+        ideal = w1 / (fixed + o2.period_rounds * t)
+        (_, ws), (_, wp) = list(whole.items())[:2]
         print(f"  wall ratio serial / pool: {w1 / w2:.2f} (rounds {o1.period_rounds} / {o2.period_rounds} = "
-              f"{o1.period_rounds / o2.period_rounds:.2f}); CPU ratio {c2 / c1:.2f}; extrema differ by {dq:.1e} g, "
-              f"leading |mu| by {dmu:.1e}; {t:.3f} s per serial period, pool overhead {over:+.3f} s per round; "
-              f"{_load()}")
-        for name, (o3, w3, c3) in list(best.items())[2:]:
-            print(f"  {name}: wall ratio serial / it {w1 / w3:.2f} (rounds {o3.period_rounds}), CPU ratio {c3 / c1:.2f}")
+              f"{o1.period_rounds / o2.period_rounds:.2f}; {ideal:.2f} with the serial run's {fixed:.2f} s outside "
+              f"its periods and no pool overhead); with the ROM start: {ws:.2f} / {wp:.2f} s = {ws / wp:.2f}; "
+              f"CPU ratio {c2 / c1:.2f}; extrema differ by {dq:.1e} g, leading |mu| by {dmu:.1e}; one serial period "
+              f"{t:.3f} s, the pool's rounds {over * 1e3:+.1f} ms each beyond one; {_load()}")
+        for name, (o3, w3, c3, _, _) in list(best.items())[2:]:
+            print(f"  {name}: wall ratio serial / it {w1 / w3:.2f} (rounds {o3.period_rounds}), CPU ratio {c3 / c1:.2f}, "
+                  f"rounds {(w3 - fixed - o3.period_rounds * t) / o3.period_rounds * 1e3:+.1f} ms each beyond one; "
+                  f"with the ROM start {ws / whole[name]:.2f}")
         if skip_blocks:
             continue
         m = FemPeriodMap(device, op, f, n_elements=n)
@@ -196,8 +236,8 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple 
                                     block_size=w)
             print(f"  block size {w:2d} (serial map): {r.outcome}, residual {r.residual:.1e}, {r.periods_integrated} "
                   f"periods ({r.newton_periods} Newton), {r.period_rounds} rounds: on {w} workers "
-                  f"~{r.period_rounds * (t + max(over, 0.0)):.1f} s against {w1:.1f} s serial "
-                  f"(speed-up {w1 / (r.period_rounds * (t + max(over, 0.0))):.2f})")
+                  f"~{fixed + r.period_rounds * (t + max(over, 0.0)):.1f} s against {w1:.1f} s serial "
+                  f"(speed-up {w1 / (fixed + r.period_rounds * (t + max(over, 0.0))):.2f})")
 
 
 def main() -> None:
@@ -206,20 +246,21 @@ def main() -> None:
     ap.add_argument("--elements", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--inline", action="store_true",
-                    help="the caller integrates one period of each round (PeriodPool(inline=True))")
+    ap.add_argument("--processes", action="store_true",
+                    help="all periods on --workers processes, the caller waiting (PeriodPool(inline=False); "
+                         "default: the caller integrates its share of each round)")
     ap.add_argument("--compare-processes", action="store_true",
                     help="orbit: also time the other pool kind (inline against --workers processes)")
     ap.add_argument("--skip-blocks", action="store_true", help="orbit: skip the block-size 4/8/16 runs")
     a = ap.parse_args()
     p = DeviceParams()
     print(f"{a.elements} elements, 600 steps per period, v_ac = 1 V; {os.cpu_count()} cores, {_load()}")
-    with PeriodPool(a.workers, inline=a.inline) as pool:
+    with PeriodPool(a.workers, inline=not a.processes) as pool:
         if a.what in ("linearise", "all"):
             linearise(p, a.elements, pool, a.repeat)
         if a.what in ("orbit", "all"):
             if a.compare_processes:
-                with PeriodPool(a.workers, inline=not a.inline) as classic:
+                with PeriodPool(a.workers, inline=a.processes) as classic:
                     orbit(p, a.elements, pool, a.repeat, (classic,), a.skip_blocks)
             else:
                 orbit(p, a.elements, pool, a.repeat, skip_blocks=a.skip_blocks)

@@ -132,11 +132,12 @@ def serial_values(tasks: Sequence[tuple[MapSpec, np.ndarray]]) -> list:
 
 class PeriodPool:
     """``workers`` periods at a time, one-period tasks (spec, z) -> PeriodMapValue; ``run``
-    keeps the order of the tasks. ``inline``: the calling process is one of the ``workers``
-    (``workers - 1`` processes are spawned; :meth:`run` integrates its share of each batch here
-    while the processes do the rest), so a batch of ``workers`` periods runs on ``workers`` cores
-    without an idle caller and one period less per batch goes through a pipe (default False:
-    ``workers`` processes, the caller waiting). The processes start at once (start method
+    keeps the order of the tasks. ``inline`` (default): the calling process is one of the
+    ``workers`` (``workers - 1`` processes are spawned; :meth:`run` integrates its share of each
+    batch here while the processes do the rest), so a batch of ``workers`` periods runs on
+    ``workers`` cores without an idle caller, one period less per batch goes through a pipe and
+    one worker is never waited for (``workers`` 1: no process at all); False: ``workers``
+    processes, the caller waiting. The processes start at once (start method
     "spawn": no exudyn state inherited from the parent; each pays its imports, ~1 s, in the
     background) and run the tasks fed to them by :meth:`run` (module docstring): the tasks of a
     batch are dealt round robin, ``AHEAD`` written ahead per worker, and a slot that runs out
@@ -145,7 +146,7 @@ class PeriodPool:
     ``Client.get_executor()``; ``workers`` then only sizes the batches and ``warm_up``; no inline
     task), not shut down by :meth:`close`. Close it (or use it as a context manager) when done."""
 
-    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None, inline: bool = False):
+    def __init__(self, workers: int = 2, start_method: str = "spawn", executor=None, inline: bool = True):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
         self.workers = workers

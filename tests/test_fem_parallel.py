@@ -160,3 +160,19 @@ def test_a_failed_task_or_an_interrupted_batch_leaves_the_pool_usable(start):
             inline.run([tasks[0], tasks[1]], local=broken)      # the worker's answer left unread
         assert _same(inline.run(tasks), ref)
     assert not any(proc.is_alive() for proc in procs)
+
+
+def test_an_external_executor_runs_every_task(start):
+    """PeriodPool(executor=...) (e.g. a Dask client's executor; here a thread pool) runs every
+    task of a batch on the executor, none inline and no process of its own, with the serial
+    values in order; close() leaves the executor running. (One thread: the maps of a process
+    are not shared between threads.)"""
+    from concurrent.futures import ThreadPoolExecutor
+
+    p, z0 = start
+    tasks = _tasks(p, z0, 3, 6)
+    with ThreadPoolExecutor(1) as ex:
+        with PeriodPool(2, executor=ex) as ext:
+            assert not ext.inline and ext.pids == ()
+            assert _same(ext.run(tasks), serial_values(tasks))
+        assert ex.submit(len, "ab").result() == 2
