@@ -64,8 +64,8 @@ class MapSpec:
 _MAPS: OrderedDict = OrderedDict()   # per worker process: MapSpec -> FemPeriodMap
 
 
-def _period(spec: MapSpec, z: np.ndarray):
-    """Worker task: one period of spec's map from z (the map built on first use, then kept)."""
+def _map_of(spec: MapSpec):
+    """This process's map of spec (built on first use, then kept: the last KEEP)."""
     m = _MAPS.get(spec)
     if m is None:
         m = _MAPS[spec] = spec.build()
@@ -73,11 +73,17 @@ def _period(spec: MapSpec, z: np.ndarray):
             _MAPS.popitem(last=False)
     else:
         _MAPS.move_to_end(spec)
-    return m(z)
+    return m
+
+
+def _period(spec: MapSpec, z: np.ndarray):
+    """Worker task: one period of spec's map from z."""
+    return _map_of(spec)(z)
 
 
 def _serve(conn) -> None:
-    """Worker process loop: ("spec", key, MapSpec) registers a spec; (key, batch, index, z) runs
+    """Worker process loop: ("spec", key, MapSpec) registers a spec, ("build", key) builds its
+    map ahead of its tasks; (key, batch, index, z) runs
     one period and answers (batch, index, True, value) or (batch, index, False, traceback text);
     (batch, index, False, (exception, traceback text)); None or a closed pipe ends it. Ctrl-C is
     the caller's to handle (it closes the pool)."""
@@ -92,6 +98,12 @@ def _serve(conn) -> None:
             return
         if msg[0] == "spec":
             specs[msg[1]] = msg[2]
+            continue
+        if msg[0] == "build":
+            try:
+                _map_of(specs[msg[1]])
+            except Exception:   # the task that needs the map raises it
+                pass
             continue
         key, batch, index, z = msg
         try:
@@ -250,16 +262,27 @@ class PeriodPool:
             top_up()
         return out
 
-    def _send(self, j: int, spec: MapSpec, index: int, z: np.ndarray) -> None:
+    def prepare(self, spec: MapSpec) -> None:
+        """Each worker process builds spec's map now, in the background, instead of at its first
+        task (FemPeriodMap calls it when it is built with this pool: the workers' builds then
+        overlap the caller's own build and start)."""
+        if self._broken:
+            return
+        for j in range(len(self._procs)):
+            self._send(j, spec, None, None)
+
+    def _send(self, j: int, spec: MapSpec, index: int | None, z: np.ndarray | None) -> None:
+        """Task (index, z) of spec to worker j (index None: only spec's map built)."""
         key = self._keys.setdefault(spec, len(self._keys))
         try:
             if key not in self._sent[j]:
                 self._conns[j].send(("spec", key, spec))
                 self._sent[j].add(key)
-            self._conns[j].send((key, self._batch, index, z))
+            self._conns[j].send(("build", key) if index is None else (key, self._batch, index, z))
         except (BrokenPipeError, OSError) as exc:
             raise self._dead(j, exc) from exc
-        self._unread[j] += 1
+        if index is not None:
+            self._unread[j] += 1
 
     def _recv(self, j: int):
         try:

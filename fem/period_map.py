@@ -182,6 +182,8 @@ class FemPeriodMap(AlphaStateVector):
         self.evaluations = 0
         self._run: dict = {}
         self.model.mbs.SetPostStepUserFunction(self._post_step)
+        if hasattr(runner, "prepare"):
+            runner.prepare(self.spec())   # the workers build their copies meanwhile
 
     # --- state <-> vector -------------------------------------------------------------
     def vector_from_state(self, state: FemState | RomState) -> np.ndarray:
