@@ -90,33 +90,57 @@ class RomOrbitFinder:
             self._curves[key] = frequency_response(self.rom, key)
         return self._curves[key]
 
-    def at(self, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
-        """ROM orbit states x(0) (4N,) (nondimensional, rom.model) at ``freq_hz``, keyed by
-        branch: where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' /
-        'rom-upper' by increasing q amplitude; where once, 'rom-lower' = 'rom-upper'. Each
-        crossing is corrected by shooting Newton at exactly freq_hz (tolerance 1e-12)."""
+    def _crossings(self, freq_hz: float, v_ac_v: float) -> list[tuple[float, np.ndarray]]:
+        """Where the ROM FRC crosses freq_hz: (its q amplitude there, the interpolated x(0) (4N,)),
+        by increasing amplitude."""
         curve = self.curve(v_ac_v)
         br = curve.branch
         f = curve.array("freq_hz")
-        ks = np.nonzero(np.diff(np.sign(f - freq_hz)))[0]
-        problem = gyroscope_problem(self.rom)
-        par = self.rom.par(freq_hz, v_ac_v)
-        found = []
-        for k in ks:
+        out = []
+        for k in np.nonzero(np.diff(np.sign(f - freq_hz)))[0]:
             w = (freq_hz - f[k]) / (f[k + 1] - f[k])
-            x_guess = (1 - w) * br.x0[k] + w * br.x0[k + 1]
-            try:
-                x = rom_shooting_orbit(problem, par, x_guess=x_guess)
-            except RuntimeError:
-                continue
-            found.append((curve.points[k].q_max - curve.points[k].q_min, x))
-        found.sort(key=lambda t: t[0])
-        if not found:
+            out.append((curve.points[k].q_max - curve.points[k].q_min, (1 - w) * br.x0[k] + w * br.x0[k + 1]))
+        return sorted(out, key=lambda t: t[0])
+
+    def _shoot(self, freq_hz: float, v_ac_v: float, x_guess: np.ndarray) -> np.ndarray | None:
+        """The ROM orbit at exactly freq_hz by shooting Newton from x_guess (None: not converged)."""
+        try:
+            return rom_shooting_orbit(gyroscope_problem(self.rom), self.rom.par(freq_hz, v_ac_v), x_guess=x_guess)
+        except RuntimeError:
+            return None
+
+    @staticmethod
+    def _labels(n_crossings: int) -> dict[str, int]:
+        """Branch label -> index of its crossing (by increasing amplitude)."""
+        if n_crossings == 0:
             return {}
-        out = {"rom-lower": found[0][1], "rom-upper": found[-1][1]}
-        if len(found) >= 3:
-            out["rom-unstable"] = found[1][1]
+        index = {"rom-lower": 0, "rom-upper": n_crossings - 1}
+        if n_crossings >= 3:
+            index["rom-unstable"] = 1
+        return index
+
+    def at(self, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
+        """ROM orbit states x(0) (4N,) (nondimensional, rom.model) at ``freq_hz``, keyed by
+        branch: where the ROM FRC crosses freq_hz three times, 'rom-lower' / 'rom-unstable' /
+        'rom-upper' by increasing q amplitude of the curve there; where once, 'rom-lower' =
+        'rom-upper'. Each crossing is corrected by shooting Newton at exactly freq_hz (tolerance
+        1e-12); a label whose correction fails is left out."""
+        crossings = self._crossings(freq_hz, v_ac_v)
+        shot: dict[int, np.ndarray | None] = {}
+        out = {}
+        for label, k in self._labels(len(crossings)).items():
+            if k not in shot:
+                shot[k] = self._shoot(freq_hz, v_ac_v, crossings[k][1])
+            if shot[k] is not None:
+                out[label] = shot[k]
         return out
+
+    def orbit(self, freq_hz: float, v_ac_v: float, start: str) -> np.ndarray | None:
+        """``at(freq_hz, v_ac_v).get(start)`` by one shooting solve: only the crossing that
+        ``start`` names is corrected (None: no such crossing, or its correction failed)."""
+        crossings = self._crossings(freq_hz, v_ac_v)
+        k = self._labels(len(crossings)).get(start)
+        return None if k is None else self._shoot(freq_hz, v_ac_v, crossings[k][1])
 
 
 def rom_orbits_at(rom: GyroscopeROM, freq_hz: float, v_ac_v: float) -> dict[str, np.ndarray]:
@@ -129,11 +153,12 @@ def start_state(finder: RomOrbitFinder, freq_hz: float, v_ac_v: float, start: st
         raise UsageError(f"--start = {start!r}: must be one of {', '.join(STARTS)}")
     if start == "rest":
         return np.zeros(finder.rom.state_size)
-    orbits = finder.at(freq_hz, v_ac_v)
-    if start not in orbits:
+    x = finder.orbit(freq_hz, v_ac_v, start)
+    if x is None:
+        orbits = finder.at(freq_hz, v_ac_v)
         raise UsageError(f"--start = {start!r}: the ROM has no such orbit at {freq_hz:g} Hz, v_ac = {v_ac_v:g} V "
                          f"(available: {', '.join(sorted(orbits)) or 'none'})")
-    return orbits[start]
+    return x
 
 
 def solver_outcome(outcome: str) -> str:
