@@ -78,3 +78,20 @@ def test_growth_rate_of_a_short_run_without_the_saturation_term():
     r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper", stable_decay=r_s)
     assert r["final_deviation"] < SATURATION_FIT_REL and r["verdict"] == "not left"
     assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=0.01)
+
+
+@pytest.mark.parametrize("mu", [1.002, 1.0046, 1.01])
+def test_kicked_start_fits_against_the_orbit_amplitude(mu):
+    # a start 3e-3 off the orbit along the unstable direction (the report's kicked transient):
+    # the saturation term referenced to the orbit's amplitude (orbit_q_pp) recovers mu - 1 of the
+    # logistic exactly (measured <= 6e-7 relative), referenced to the first period's it reads
+    # 3.2 % low (the reference offset times the saturation coefficient); allowed 1e-4 and >= 2 %
+    off = 4e-4
+    n = max(int(departure_periods(mu, 3e-3, 2 * LEFT_REL)), 200)
+    a = logistic_departure(mu, n, offset=off, seed=3e-3)
+    r = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper", stable_decay=0.984,
+                           orbit_q_pp=A_ROM * (1 + off))
+    assert r["growth_per_period"] - 1.0 == pytest.approx(mu - 1.0, rel=1e-4)
+    first = unstable_departure(list(a), A_ROM, mu, "not-converged", "upper", stable_decay=0.984)
+    assert abs((first["growth_per_period"] - 1.0) / (mu - 1.0) - 1.0) > 0.02
+    assert r["verdict"] == "leaving toward larger amplitude"

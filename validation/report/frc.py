@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from gyroval.rom.frc import FrcOptions, frequency_response, gyroscope_problem
+from gyroval.rom.unstable_start import unstable_start
 from gyroval.validation.report.base import fmt
 from gyroval.validation.report.folds import FoldSection
 from gyroval.validation.report.linear import FEM_TASKS
@@ -132,10 +133,11 @@ class FrcSection(FoldSection):
 
     def _transient_task(self, vac: float, cp, label: str) -> Task:
         s = self.settings
-        lo, hi = self.check_periods(cp)
+        lo, hi = self.check_periods(cp, max(3e-4, abs(self.transient_start(vac, cp)[1])))
         return Task(f"{FEM_TASKS}:fem_transient",
                     {"device": self._device_at(v_ac_v=vac), "freq_hz": cp.freq_hz, "v_ac_v": vac,
-                     "n_elements": s.elements, "initial": self._beam_initial(cp.x0), "max_periods": hi,
+                     "n_elements": s.elements, "initial": self._beam_initial(self.transient_start(vac, cp)[0]),
+                     "max_periods": hi,
                      "steps_per_period": s.steps_per_period, "steady_rtol": s.steady_rtol, "min_periods": lo,
                      # a stable point's transient ends on its orbit: its slowest contraction is that orbit's
                      # largest multiplier modulus, the ROM's with half its distance to 1 as the margin
@@ -165,7 +167,8 @@ class FrcSection(FoldSection):
         """The plain transient at a check point against the orbit: a stable one must settle on it;
         from an unstable one it leaves at the rate of the FEM multiplier (docs/validation.md)."""
         t = {"outcome": r.get("outcome"), "periods": r.get("periods"), "wall_s": r.get("wall_s"),
-             "max_periods": task.inputs["max_periods"], **{k: r.get(k) for k in EXTREMA}}
+             "max_periods": task.inputs["max_periods"], **{k: r.get(k) for k in EXTREMA},
+             "start_q_pp_rel": self.transient_start(row["vac_v"], cp)[1]}
         orbit = {k: row[f"fem_{k}"] for k in EXTREMA}
         t["branch"] = settled_branch(curve, cp.freq_hz, r)
         if cp.stable and row["fem_outcome"] == "converged" and all(v is not None for v in orbit.values()):
@@ -175,8 +178,11 @@ class FrcSection(FoldSection):
             row["departure_periods_rom"] = departure_periods(cp.multiplier)
             # the stable components' slowest decay: the ROM orbit's largest multiplier modulus below 1
             r_s = max((m for m in (math.hypot(*z) for z in row["rom_multipliers"]) if m < 1.0), default=None)
+            # the saturation term's reference: the FEM orbit's amplitude (a kicked start is away from it)
+            fem_pp = (orbit["q_max"] - orbit["q_min"] if row["fem_outcome"] == "converged"
+                      and None not in (orbit["q_max"], orbit["q_min"]) else None)
             dep = unstable_departure(r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"],
-                                     cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz, r_s)
+                                     cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz, r_s, fem_pp)
             if dep["verdict"].startswith("leaving toward"):
                 t["branch"] = f"toward {dep['toward']}"
             mu = row["fem_multiplier"]
@@ -185,18 +191,38 @@ class FrcSection(FoldSection):
                                              if dep["growth_per_period"] and mu and mu > 1 else None)
             row["departure"] = dep
 
-    def check_periods(self, cp) -> tuple[int, int]:
+    def transient_start(self, vac: float, cp) -> tuple[np.ndarray, float]:
+        """(ROM state, relative q amplitude change) the plain transient at ``cp`` starts from:
+        the ROM orbit; at an unstable point with ``unstable_kick_rel`` > 0 that orbit moved along
+        its unstable Floquet direction so that the q amplitude is unstable_kick_rel larger
+        (rom.unstable_start; the orbit itself, change 0, when it has no real multiplier > 1)."""
+        kick = self.settings.unstable_kick_rel
+        key, starts = (float(vac), float(cp.freq_hz)), self.__dict__.setdefault("_transient_starts", {})
+        if key in starts:
+            return starts[key]
+        if cp.stable or kick <= 0.0:
+            return np.asarray(cp.x0, dtype=float), 0.0
+        try:
+            st = unstable_start(self.rom, cp.freq_hz, vac, cp.x0, kick)
+            starts[key] = (st.state, st.q_pp_rel)
+        except ValueError:
+            starts[key] = (np.asarray(cp.x0, dtype=float), 0.0)
+        return starts[key]
+
+    def check_periods(self, cp, start_rel: float = 3e-4) -> tuple[int, int]:
         """(min, max) periods of the FEM run at check point ``cp``. Stable: (20, max_periods).
         Unstable: at least unstable_min_periods; as long as the ROM's multiplier needs to leave
         (departure_periods to 2 LEFT_REL, the top of the growth fit's window) or, with
         unstable_settle, to leave and settle (departure_periods to 0.3, +500), if that fits in
-        unstable_max_periods."""
+        unstable_max_periods. ``start_rel``: the start's deviation along the unstable direction
+        (the FEM-ROM mismatch, 3e-4, or the kick of transient_start when larger)."""
         s = self.settings
         if cp.stable:
             return 20, s.max_periods
         lo = min(s.unstable_min_periods, s.max_periods)
-        need = (departure_periods(cp.multiplier) + 500 if s.unstable_settle
-                else departure_periods(cp.multiplier, end_rel=2 * LEFT_REL))
+        start = start_rel
+        need = (departure_periods(cp.multiplier, start_rel=start) + 500 if s.unstable_settle
+                else departure_periods(cp.multiplier, start_rel=start, end_rel=2 * LEFT_REL))
         return lo, (max(lo, int(math.ceil(need))) if need <= s.unstable_max_periods else s.max_periods)
 
 

@@ -34,6 +34,10 @@ class ReportSettings:
     # ... and up to this long when the ROM's multiplier says it can leave in time: its departure
     # to 2e-2, ln(66.7)/ln(mu) (docs/validation.md, "Plain transients")
     unstable_max_periods: int = 2000
+    # the unstable point's transient starts on the ROM orbit moved along its unstable Floquet
+    # direction so that the q amplitude is this much larger (relative; rom.unstable_start), so it
+    # leaves in fewer periods; 0: on the ROM orbit itself (the FEM-ROM mismatch, ~3e-4, seeds it)
+    unstable_kick_rel: float = 3e-3
     # True: the unstable point's transient runs on to settle on a branch, ln(1000)/ln(mu) + 500
     # periods within unstable_max_periods (--unstable-settle)
     unstable_settle: bool = False
@@ -95,6 +99,8 @@ class ReportSettings:
             raise bad("orbit_tol", "must be in (0, 1e-3)")
         if self.orbit_max_periods < 5:
             raise bad("orbit_max_periods", "must be >= 5")
+        if not (math.isfinite(self.unstable_kick_rel) and 0.0 <= self.unstable_kick_rel <= 5e-3):
+            raise bad("unstable_kick_rel", "must be in [0, 5e-3] (below the departure fit's window top)")
         if not PERIODS.contains(self.max_periods):
             raise bad("max_periods", f"must be in {PERIODS.text()} (at least the FEM's minimum run)")
         for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
@@ -130,7 +136,7 @@ class ReportSettings:
         solid at order 2 (first-frequency mesh error 8.8e-5, docs/solid-model.md)."""
         # orbit_tol 5e-8: the map's noise floor at 4 elements, 300 steps lies above 1e-8 off resonance
         base = dict(points=3, elements=4, steps_per_period=300, steady_rtol=1e-4, max_periods=300, orbit_tol=5e-8,
-                    unstable_min_periods=150, unstable_max_periods=300, static_vdcs=(0.0, 10.0, 30.0),
+                    unstable_min_periods=150, unstable_max_periods=300, unstable_kick_rel=0.0, static_vdcs=(0.0, 10.0, 30.0),
                     modes_vdcs=(0.0, 10.0), convergence_elements=(2, 4, 8), ringdown=False, quick=True,
                     sweep_step_hz=10.0, sweep_refine_hz=2.5, sweep_margin_hz=15.0, sweep_max_periods=300,
                     sweep_rtol=1e-3, solid_order=2)

@@ -104,7 +104,7 @@ def departure_periods(multiplier: float, start_rel: float = 3e-4, end_rel: float
 
 def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fem_outcome: str,
                        branch: str, curve=None, freq_hz: float | None = None,
-                       stable_decay: float | None = None) -> dict:
+                       stable_decay: float | None = None, orbit_q_pp: float | None = None) -> dict:
     """What an FEM run started on an unstable ROM orbit did (docs/validation.md).
 
     ``q_pp``: the FEM's q peak-to-peak amplitude per period; ``rom_q_pp``: the unstable ROM
@@ -114,9 +114,11 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     its initial value and 2e-2. With ``stable_decay`` (the largest modulus r_s < 1 of the orbit's
     other multipliers, the ROM's) the phase starts only once the stable components of the start
     error have decayed by 10 (k >= ln 0.1 / ln r_s), and the fit carries the first nonlinear term
-    of the departure: log |A_{k+1} - A_k| = a + k log g + b S_k, S_k = sum_{j<=k} (A_j - A_0) / A_ROM
+    of the departure: log |A_{k+1} - A_k| = a + k log g + b S_k, S_k = sum_{j<=k} (A_j - A*) / A_ROM
     (a quadratic term in the map along the unstable direction makes the per-period growth
-    g + c (A_k - A_0)) where the window's deviation reaches SATURATION_FIT_REL (below, S_k is
+    g + c (A_k - A*), A* the amplitude of the orbit it leaves: ``orbit_q_pp``, the FEM orbit's,
+    when given, else the run's first period A_0; a reference off by dA biases log g by
+    c dA, so a start deliberately away from the orbit needs the orbit's) where the window's deviation reaches SATURATION_FIT_REL (below, S_k is
     nearly proportional to k and the term only adds noise); without ``stable_decay``, the plain
     fit a + k log g over the whole window. Verdicts: "left to <branch>"
     (steady on a stable branch at least LEFT_REL away), "leaving toward <branch>" (d beyond
@@ -135,7 +137,8 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     if decayed:
         k = k[k >= math.log(0.1) / math.log(stable_decay)]
     if k.size >= 20 and decayed and d[k[-1] + 1] > SATURATION_FIT_REL:
-        s_k = np.cumsum(a - a[0]) / rom_q_pp
+        ref = orbit_q_pp if orbit_q_pp is not None and math.isfinite(orbit_q_pp) and orbit_q_pp > 0 else a[0]
+        s_k = np.cumsum(a - ref) / rom_q_pp
         coef = np.linalg.lstsq(np.c_[np.ones(k.size), k, s_k[k]], np.log(da[k]), rcond=None)[0]
         out["growth_per_period"] = float(math.exp(coef[1]))
     elif k.size >= 20:
