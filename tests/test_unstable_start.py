@@ -65,3 +65,26 @@ def test_stable_orbit_and_bad_kick_are_errors(unstable_point):
     stable = [c for c in select_points(curve, 10) if c.role == "bistable-lower"][0]
     with pytest.raises(ValueError, match="no real multiplier > 1"):
         unstable_start(rom, stable.freq_hz, 1.0, stable.x0, 3e-3)
+
+
+def test_report_transient_start_and_budget(unstable_point, tmp_path):
+    # the report's unstable transient: kicked by unstable_kick_rel (3e-3) along the direction,
+    # its budget ln(2e-2 / 3e-3) / ln mu = 410 periods at mu = 1.00464 (908 from the 3e-4 FEM-ROM
+    # mismatch); --quick (kick 0) and a stable point start on the ROM orbit itself
+    from gyroval.rom.errors import UsageError
+    from gyroval.rom.params import DeviceParams
+    from gyroval.validation.report.run import Report
+    from gyroval.validation.report.settings import ReportSettings
+
+    rom, cp, curve = unstable_point
+    rep = Report(DeviceParams(), ReportSettings(), tmp_path, progress=False)
+    x, rel = rep.transient_start(1.0, cp)
+    assert rel == pytest.approx(3e-3, rel=0.02) and np.linalg.norm(x - np.asarray(cp.x0)) > 0
+    assert rep.check_periods(cp, rel) == (300, math.ceil(math.log(2e-2 / rel) / math.log(cp.multiplier)))
+    assert 400 <= rep.check_periods(cp, rel)[1] <= 420
+    stable = [c for c in select_points(curve, 10) if c.role == "bistable-lower"][0]
+    assert rep.transient_start(1.0, stable) == (pytest.approx(np.asarray(stable.x0)), 0.0)
+    quick = Report(DeviceParams(), ReportSettings.quick_settings(), tmp_path / "q", progress=False)
+    assert quick.transient_start(1.0, cp)[1] == 0.0
+    with pytest.raises(UsageError, match="unstable_kick_rel"):
+        ReportSettings(unstable_kick_rel=0.02)
