@@ -382,8 +382,11 @@ def _render_transients(checks: list[dict]) -> list[str]:
     tr = [r for r in checks if r.get("transient")]
     if not tr:
         return []
+    kicks = sorted({r["transient"]["start_q_pp_rel"] for r in tr if r["transient"].get("start_q_pp_rel")})
+    note = "".join(f" (an unstable one starts on the ROM orbit moved along its unstable Floquet direction, "
+                   f"q amplitude {k:+.1e})" for k in kicks)
     L = ["", "Plain FEM transients from the ROM orbit (independent check): a stable one must settle on the FEM "
-             "orbit; from an unstable one the departure grows per period at the FEM multiplier.", "",
+             f"orbit; from an unstable one the departure grows per period at the FEM multiplier{note}.", "",
          "| v_ac (V) | f (Hz) | role | outcome | periods (max) | branch | max rel diff to orbit | "
          "growth / FEM mu / ROM mu | verdict |", "|---:|---:|---|---|---:|---|---:|---|---|"]
     for r in tr:
