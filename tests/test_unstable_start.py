@@ -69,7 +69,7 @@ def test_stable_orbit_and_bad_kick_are_errors(unstable_point):
 
 def test_report_transient_start_and_budget(unstable_point, tmp_path):
     # the report's unstable transient: kicked by unstable_kick_rel (3e-3) along the direction,
-    # its budget ln(2e-2 / 3e-3) / ln mu = 410 periods at mu = 1.00464 (908 from the 3e-4 FEM-ROM
+    # its budget ln(2e-2 / 3.016e-3) / ln mu = 409 periods at mu = 1.00464 (908 from the 3e-4 FEM-ROM
     # mismatch); --quick (kick 0) and a stable point start on the ROM orbit itself
     from gyroval.rom.errors import UsageError
     from gyroval.rom.params import DeviceParams
