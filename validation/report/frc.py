@@ -178,11 +178,11 @@ class FrcSection(FoldSection):
             row["departure_periods_rom"] = departure_periods(cp.multiplier)
             # the stable components' slowest decay: the ROM orbit's largest multiplier modulus below 1
             r_s = max((m for m in (math.hypot(*z) for z in row["rom_multipliers"]) if m < 1.0), default=None)
-            # the saturation term's reference: the FEM orbit's amplitude (a kicked start is away from it)
-            fem_pp = (orbit["q_max"] - orbit["q_min"] if row["fem_outcome"] == "converged"
-                      and None not in (orbit["q_max"], orbit["q_min"]) else None)
-            dep = unstable_departure(r.get("history_q_pp") or [], cp.rom["q_max"] - cp.rom["q_min"],
-                                     cp.multiplier, r.get("outcome"), t["branch"], curve, cp.freq_hz, r_s, fem_pp)
+            # the saturation term's reference: the orbit's amplitude, not the (kicked) start's; the
+            # ROM orbit's, the deviation's own reference (docs/validation.md: the FEM orbit's reads 0.3 % high)
+            rom_pp = cp.rom["q_max"] - cp.rom["q_min"]
+            dep = unstable_departure(r.get("history_q_pp") or [], rom_pp, cp.multiplier, r.get("outcome"),
+                                     t["branch"], curve, cp.freq_hz, r_s, orbit_q_pp=rom_pp)
             if dep["verdict"].startswith("leaving toward"):
                 t["branch"] = f"toward {dep['toward']}"
             mu = row["fem_multiplier"]

@@ -116,9 +116,9 @@ def unstable_departure(q_pp: list[float], rom_q_pp: float, multiplier: float, fe
     error have decayed by 10 (k >= ln 0.1 / ln r_s), and the fit carries the first nonlinear term
     of the departure: log |A_{k+1} - A_k| = a + k log g + b S_k, S_k = sum_{j<=k} (A_j - A*) / A_ROM
     (a quadratic term in the map along the unstable direction makes the per-period growth
-    g + c (A_k - A*), A* the amplitude of the orbit it leaves: ``orbit_q_pp``, the FEM orbit's,
-    when given, else the run's first period A_0; a reference off by dA biases log g by
-    c dA, so a start deliberately away from the orbit needs the orbit's) where the window's deviation reaches SATURATION_FIT_REL (below, S_k is
+    g + c (A_k - A*), A* the amplitude of the orbit it leaves: ``orbit_q_pp`` when given, else
+    the run's first period A_0; a reference off by dA biases log g by c dA, so a start
+    deliberately away from the orbit needs the orbit's) where the window's deviation reaches SATURATION_FIT_REL (below, S_k is
     nearly proportional to k and the term only adds noise); without ``stable_decay``, the plain
     fit a + k log g over the whole window. Verdicts: "left to <branch>"
     (steady on a stable branch at least LEFT_REL away), "leaving toward <branch>" (d beyond
