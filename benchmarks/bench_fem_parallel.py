@@ -205,7 +205,7 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple 
                 periodic_orbit(device, op, f, n, start, rom_orbits=finder, runner=runner)
                 whole[name] = min(whole.get(name, math.inf), time.perf_counter() - t0)
         (o1, w1, c1, s1, k1), (o2, w2, c2, _, _) = list(best.values())[:2]
-        print(f"{f:.3f} Hz {start}: the ROM start (3 shooting solves of the ROM orbits at {f:.3f} Hz) "
+        print(f"{f:.3f} Hz {start}: the ROM start (one shooting solve of the ROM orbit at {f:.3f} Hz) "
               f"{rom_wall:.2f} s wall, {rom_cpu:.2f} s CPU, serial in every run; the FEM orbit from it:")
         for name, (o, w, c, _, _) in best.items():
             print(f"  {name}: {o.outcome}, residual {o.residual:.2e}, {o.periods_integrated} "
