@@ -216,7 +216,7 @@ def fem_fold(device: Device, op: OperatingPoint, start_freq_hz: float, start: Ro
     fem.parallel.PeriodPool for the independent periods (the same fold as serial).
 
     Returns a dict: ``outcome`` "fold" or "no-fold" (with ``message``); ``freq_hz`` (FEM Hz),
-    ``q_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
+    ``q_pp``, ``p_pp`` (/ g), ``mu_max`` at the fold, ``points``, ``periods`` (one-period integrations),
     ``wall_s``, ``n_elements``, ``steps_per_period``."""
     if band_side not in (1, -1):
         raise UsageError(f"band_side = {band_side!r}: must be +1 or -1")
@@ -237,7 +237,7 @@ def _fem_fold_run(device, op, start_freq_hz, start, band_side, n_elements, steps
                   span_hz, full_newton, options, runner=None) -> dict:
     """One fem_fold attempt on the modified- or full-Newton map (arguments as fem_fold)."""
     t0 = time.perf_counter()
-    out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "points": 0, "periods": 0,
+    out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "p_pp": None, "mu_max": None, "points": 0, "periods": 0,
            "n_elements": int(n_elements), "steps_per_period": int(steps_per_period),
            "start_freq_hz": float(start_freq_hz), "message": "", "full_newton": bool(full_newton)}
     fmap0 = FemPeriodMap(device, op, start_freq_hz, n_elements=n_elements,
@@ -271,6 +271,7 @@ def _fem_fold_run(device, op, start_freq_hz, start, band_side, n_elements, steps
     if folds:
         sp = folds[0]
         out.update(outcome="fold", freq_hz=float(sp.par * start_freq_hz), q_pp=float(sp.xmax[2] - sp.xmax[3]),
+                   p_pp=float(sp.xmax[0] - sp.xmax[1]),
                    mu_max=float(np.max(np.abs(sp.multipliers))))
     out["wall_s"] = time.perf_counter() - t0
     return out

@@ -62,6 +62,14 @@ def trim_orbit(o: dict) -> dict:
     return {k: o.get(k) for k in _ORBIT_KEYS}
 
 
+_FOLD_KEYS = ("outcome", "freq_hz", "q_pp", "p_pp", "mu_max", "start_freq_hz", "message")
+
+
+def trim_fold(f: dict) -> dict:
+    """A FEM fold continuation's result as the reference keeps it."""
+    return {k: f.get(k) for k in _FOLD_KEYS}
+
+
 def is_envelope_file(path: str | None) -> bool:
     """True if ``path`` is an envelope_metrics.json or an envelope baseline (its "kind")."""
     if not path:

@@ -128,10 +128,28 @@ FOLD_OFFSETS_HZ = (*FOLD_PROBE_OFFSETS_HZ, 1.2)
 LABEL_MIN_OFFSET_HZ = 0.6
 
 
+#: a fold whose two ROM branches at its outermost probe differ by less than this (relative q_pp)
+#: is *flat*: the ROM orbit started on the beam is farther from its FEM orbit than the FEM's two
+#: branches are apart, so the FEM orbits at fixed frequency land on one branch or none (on the
+#: default map every fold below 8.9e-3 lost orbits, every fold above 1.05e-2 converged all 6).
+#: Its probes are marked ``fem`` False: the FEM locates that fold by its own continuation
+#: (fem_fold_task), and its labels are not compared
+FLAT_FOLD_SEP = 1e-2
+
+
+def is_flat_fold(stable: dict | None, unstable: dict | None) -> bool:
+    """A fold is flat (:data:`FLAT_FOLD_SEP`) from its ROM orbits (``q_pp``) at its outermost
+    probe on the two branches; False without both."""
+    if not (stable and unstable):
+        return False
+    return abs(stable["q_pp"] - unstable["q_pp"]) < FLAT_FOLD_SEP * max(stable["q_pp"], unstable["q_pp"])
+
+
 def _fold_probes(rom, problem, curves, v_ac: float) -> list[dict]:
     """ROM orbits on both sides of each fold of ``curves`` (fold_probes; stable side first; a
     fold seen by two sweeps, or matched to two stability changes, probed once: its first),
-    labelled by side; a side whose Newton solve lands on the other side's orbit is dropped."""
+    labelled by side; a side whose Newton solve lands on the other side's orbit is dropped; a
+    flat fold's probes (:data:`FLAT_FOLD_SEP`) marked ``fem`` False."""
     f = sorted(sp["freq_hz"] for sp in all_folds(curves))
     width = f[-1] - f[0] if len(f) > 1 else math.inf
     scale = min(1.0, width / (3 * FOLD_OFFSETS_HZ[-1]))  # a narrow band (near the cusp): offsets scaled
@@ -145,14 +163,46 @@ def _fold_probes(rom, problem, curves, v_ac: float) -> list[dict]:
     out = []
     for fp in found:
         j = min(range(len(f)), key=lambda i: abs(f[i] - fp["fold"]["freq_hz"]))   # its index in the sorted folds
+        rows = []
         for off, (fq, guesses) in zip(offsets, fp["probes"]):
             pair = [_orbit(rom, problem, fq, v_ac, g) for g in guesses]
             if all(pair) and abs(pair[0]["q_pp"] - pair[1]["q_pp"]) <= 1e-6 * pair[0]["q_pp"]:
                 pair[1] = None
+            rows.append((off, pair))
+        flat = is_flat_fold(*(rows[-1][1] if rows else (None, None)))
+        for off, pair in rows:
             for stable, o in zip((True, False), pair):
                 if o is not None:
                     out.append({**o, "role": f"fold{j + 1}", "rom_stable": stable,
-                                "check_label": off >= LABEL_MIN_OFFSET_HZ * scale})
+                                "check_label": off >= LABEL_MIN_OFFSET_HZ * scale and not flat,
+                                **({"fem": False} if flat else {})})
+    return out
+
+
+#: stability-loss probes: the curve points this many steps before (<= 0) and after (> 0) the last
+#: stable point of a branch that ends in a bifurcation (a period doubling: a real multiplier
+#: through -1) before any fold or maximum (validation.envelope.capture.classify)
+LOSS_PROBE_STEPS = (-1, 0, 1, 2)
+#: a loss probe's label is compared where the ROM's leading multiplier modulus is at least this
+#: far from 1 (the FEM's differs from the ROM's by ~1e-3 at these points: docs/validation.md,
+#: "Envelope findings")
+LOSS_LABEL_MARGIN = 1e-2
+
+
+def _loss_probes(rom, problem, curve, v_ac: float, k: int) -> list[dict]:
+    """ROM orbits at the curve points :data:`LOSS_PROBE_STEPS` from its last stable point ``k``
+    (role "loss"), labelled stable or not by the ROM's continuation; those a step does not reach
+    (the curve's ends) are left out."""
+    out = []
+    for j in (k + d for d in LOSS_PROBE_STEPS):
+        if not 0 <= j < len(curve.points):
+            continue
+        pt = curve.points[j]
+        o = _orbit(rom, problem, float(pt.freq_hz), v_ac, curve.branch.x0[j])
+        if o is not None:
+            mu = max((abs(complex(*m)) for m in pt.multipliers), default=1.0)
+            out.append({**o, "role": "loss", "rom_stable": bool(pt.stable),
+                        "check_label": abs(mu - 1.0) >= LOSS_LABEL_MARGIN})
     return out
 
 
@@ -189,7 +239,12 @@ def rom_point(device: dict, n_modes: int, probes: bool, frc_max_span: float = SP
             peak["reason"] = "no parabola vertex inside the peak probes"
     plan = []
     if probes:
-        plan = _fold_probes(rom, problem, frc["curves"], params.v_ac_v) if folds else peak_probes
+        if folds:
+            plan = _fold_probes(rom, problem, frc["curves"], params.v_ac_v)
+        elif pk["at"] == "stability-loss" and pk["index"] is not None:   # the labels on both sides of it
+            plan = _loss_probes(rom, problem, frc["curves"][pk["curve"]], params.v_ac_v, pk["index"])
+        else:
+            plan = peak_probes
     return {"outcome": "ok", "statics": statics, "peak": peak, "bistable": bool(folds),
             "folds": [{"freq_hz": sp["freq_hz"], "q_pp": sp["q_max"] - sp["q_min"]} for sp in folds],
             "probes": plan, "message": frc["stop_reason"],
@@ -255,6 +310,20 @@ def freq_ratio(rom_statics: dict, fem_modes: dict) -> float | None:
     return rom_statics["drive_hz"] / f if f and rom_statics.get("drive_hz") else None
 
 
+#: the FEM period map's noise as q_pp (/ g) x relative residual: the relative residual's floor
+#: grows as 1 / amplitude (the map's noise is absolute in the state); full-Newton orbits at
+#: 8 elements, 600 steps stalled at 1.5-3.3e-8 at q_pp 2.9e-3 g and converged to 6-9e-9 at
+#: 4.2e-3 g (0.89 V, 0.05 / 0.072 V), ~0.4-1e-10 g; twice that
+ORBIT_NOISE_G = 2e-10
+
+
+def orbit_tol_for(tol: float, q_pp: float) -> float:
+    """The orbit tolerance of a probe of amplitude ``q_pp`` (/ g): ``tol``, raised to the map's
+    noise floor :data:`ORBIT_NOISE_G` / q_pp for small orbits (q_pp < 0.02 g at tol 1e-8; the
+    orbit's error there, residual / (1 - |mu|), stays ~1e-5 relative or below)."""
+    return max(float(tol), ORBIT_NOISE_G / q_pp) if q_pp > 0 else float(tol)
+
+
 def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, steps_per_period: int,
                     tol: float, max_periods: int) -> list[Task]:
     """FEM periodic orbits at the probes of ``rom_ref`` (the ROM with the most modes), at equal
@@ -265,17 +334,85 @@ def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, 
     k = GyroscopeROM(params).kappa_s
     tasks = []
     for pr in rom_ref.get("probes") or []:
+        if not pr.get("fem", True):   # a flat fold's probe: no FEM orbit (its fold: fem_fold_task)
+            continue
         f = pr["freq_hz"] / ratio
-        tasks.append(orbit_task(device, f, params.v_ac_v, n_elements, beam_initial(pr["x"], k), steps_per_period, tol,
+        tasks.append(orbit_task(device, f, params.v_ac_v, n_elements, beam_initial(pr["x"], k), steps_per_period,
+                                orbit_tol_for(tol, pr["q_pp"]),
                                 max_periods, f"orbit V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} f={f:.3f} {pr['role']}",
                                 multipliers=pr.get("check_label", True)))
     return tasks
 
 
+def fem_fold_task(device: dict, probe: dict, rom_fold: dict, ratio: float, n_elements: int,
+                  steps_per_period: int) -> Task:
+    """The FEM fold by a short Newton-Picard continuation (tasks.fem.fem_fold, as the report's)
+    from the reference ROM's stable orbit ``probe`` next to ``rom_fold``, at equal detuning."""
+    params = DeviceParams.from_dict(device)
+    f = probe["freq_hz"] / ratio
+    return Task(f"{FEM}:fem_fold", {"device": device, "v_ac_v": params.v_ac_v, "start_freq_hz": f,
+                                    "initial": beam_initial(probe["x"], GyroscopeROM(params).kappa_s),
+                                    "band_side": 1 if probe["freq_hz"] > rom_fold["freq_hz"] else -1,
+                                    "n_elements": n_elements, "steps_per_period": steps_per_period},
+                f"FEM fold continuation V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} from f={f:.3f} {probe['role']}")
+
+
+def fem_probes(rom_ref: dict) -> list[dict]:
+    """The reference ROM's probes at which FEM orbits are run (fem_orbit_tasks), in order."""
+    return [pr for pr in rom_ref.get("probes") or [] if pr.get("fem", True)]
+
+
+def fold_fallbacks(rom_ref: dict, orbits: list[dict]) -> list[tuple[str, dict, dict]]:
+    """The folds of a bistable reference whose fit from the FEM orbits at its probes is undefined
+    (fewer than 3 distinct converged orbits, e.g. the inner probes past the FEM fold or both
+    starts on one orbit, or a vertex outside them): per fold (role, the stable-side probe farthest
+    into the band whose FEM orbit converged, else the farthest, the ROM fold), the start of
+    :func:`fem_fold_task`. [] without folds."""
+    if not rom_ref.get("bistable") or rom_ref.get("outcome", "ok") != "ok":
+        return []
+    fem = _fem_peak_and_folds(rom_ref, orbits)
+    run = dict(zip(map(id, fem_probes(rom_ref)), orbits))
+    out = []
+    for j, fd in enumerate(rom_ref.get("folds") or []):
+        role = f"fold{j + 1}"
+        if fem["folds"].get(role, {}).get("freq_hz") is not None:
+            continue
+        side = [(pr, run.get(id(pr), {})) for pr in rom_ref.get("probes") or [] if pr["role"] == role and pr["rom_stable"]]
+        if not side:
+            continue
+        good = [t for t in side if t[1].get("outcome") == "converged"] or side
+        pr = max(good, key=lambda t: abs(t[0]["freq_hz"] - fd["freq_hz"]))[0]
+        out.append((role, pr, fd))
+    return out
+
+
+#: two FEM orbits at one probe frequency this close in q_pp (relative) are one orbit: the
+#: unstable-side start has landed on the stable orbit (its label is not that branch's). Orbits
+#: converged to 1e-8 agree to ~1e-7 (35.6 V / 0.05 V: 5.5e-8); the branches of a fold that is
+#: not flat are >= ~4e-3 apart at its innermost probe
+SAME_ORBIT_RTOL = 1e-5
+
+
+def _distinct(pairs: list[tuple[dict, dict]]) -> list[tuple[dict, dict]]:
+    """``pairs`` (probe, converged FEM orbit) without an unstable-side probe whose orbit is the
+    stable-side probe's at the same frequency and role."""
+    keep = []
+    for pr, o in pairs:
+        twin = [o2 for pr2, o2 in pairs if pr2 is not pr and pr2["role"] == pr["role"] and pr2["rom_stable"]
+                and not pr["rom_stable"] and pr2["freq_hz"] == pr["freq_hz"]]
+        q = o["q_max"] - o["q_min"]
+        if any(abs((o2["q_max"] - o2["q_min"]) - q) <= SAME_ORBIT_RTOL * abs(q) for o2 in twin):
+            continue
+        keep.append((pr, o))
+    return keep
+
+
 # --- errors ------------------------------------------------------------------------------
-def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
-    """FEM peak amplitudes and fold frequencies (FEM Hz) from its orbits at the N = 1 probes."""
-    pairs = [(pr, o) for pr, o in zip(rom_ref.get("probes") or [], orbits) if o.get("outcome") == "converged"]
+def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict], fem_folds: dict | None = None) -> dict:
+    """FEM peak amplitudes and fold frequencies (FEM Hz) from its orbits at the reference ROM's
+    probes; a fold whose fit is undefined from ``fem_folds`` {role: tasks.fem.fem_fold result}
+    when given (fold_fallbacks)."""
+    pairs = _distinct([(pr, o) for pr, o in zip(fem_probes(rom_ref), orbits) if o.get("outcome") == "converged"])
     amp = {pr_o[0]["role"]: [] for pr_o in pairs}
     out = {"folds": {}, "agree": [pr["rom_stable"] == (o["mu_max"] < 1.0) for pr, o in pairs
                                   if o.get("mu_max") is not None and pr.get("check_label", True)],
@@ -287,14 +424,21 @@ def _fem_peak_and_folds(rom_ref: dict, orbits: list[dict]) -> dict:
         f, q, p, _ = zip(*amp["peak"]) if len(amp.get("peak", [])) == 3 else ((), (), (), ())
         out["q_pp"], out["p_pp"] = peak_from_orbits(f, q, p)
         return out
-    for role, rows in amp.items():
-        f, q, p, _ = zip(*rows)
+    for role in dict.fromkeys([*amp, *(fem_folds or {})]):
+        f, q, p, _ = zip(*amp[role]) if amp.get(role) else ((), (), (), ())
         j, rom_folds = int(role[4:]) - 1, rom_ref.get("folds") or []
         # a reference without its folds (an older baseline): the fold is missing, never a number
         fold = corrected_fold(q, f, [pr for pr, _ in pairs if pr["role"] == role], rom_folds[j]) \
-            if j < len(rom_folds) else None
-        fold = fold or {"freq_hz": None, "q_pp": None}
-        out["folds"][role] = {**fold, "p_pp": at_fold(q, p, fold["q_pp"])}
+            if j < len(rom_folds) and len(q) >= 3 else None
+        if fold is not None:
+            out["folds"][role] = {**fold, "p_pp": at_fold(q, p, fold["q_pp"]), "source": "orbits"}
+            continue
+        cont = (fem_folds or {}).get(role) or {}
+        if cont.get("outcome") == "fold":   # the FEM's own fold (its continuation's fold event)
+            out["folds"][role] = {"freq_hz": cont["freq_hz"], "q_pp": cont["q_pp"], "p_pp": cont.get("p_pp"),
+                                  "source": "continuation"}
+        else:
+            out["folds"][role] = {"freq_hz": None, "q_pp": None, "p_pp": None, "source": None}
     return out
 
 
@@ -313,7 +457,7 @@ def corrected_fold(q_pp, freq_hz, rom_probes: list[dict], rom_fold: dict) -> dic
 
 
 def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v: float | None,
-                 orbits: list[dict], v_dc_v: float) -> dict:
+                 orbits: list[dict], v_dc_v: float, fem_folds: dict | None = None) -> dict:
     """Relative errors ROM (``rom``, N modes) against FEM at one point (docs/validation.md,
     "Envelope"): name -> ROM/FEM - 1 (None where undefined or the FEM result is missing)."""
     s = rom["statics"]
@@ -322,7 +466,7 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
          "static_deflection": rel_diff(s.get("sense_deflection_m"), fem_static.get("sense_deflection_m"))
          if v_dc_v > 0 else None,
          "pullin_margin": rel_diff(1 - v_dc_v / s["pullin_v"], 1 - v_dc_v / fem_pullin_v) if fem_pullin_v else None}
-    fem = _fem_peak_and_folds(rom_ref, orbits)
+    fem = _fem_peak_and_folds(rom_ref, orbits, fem_folds)
     ratio = freq_ratio(s, fem_modes)
     if rom["bistable"]:
         top = max(range(len(rom["folds"])), key=lambda i: rom["folds"][i]["q_pp"])
@@ -345,4 +489,4 @@ def point_errors(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fe
     if rom["peak"].get("at") in NO_PEAK:   # the response has no resonance peak (validation.envelope.capture)
         undefined += [k for k in FRC_ERRORS if k not in undefined]
     return {"errors": e, "undefined": undefined, "fem_orbits_converged": fem["converged"], "fem_orbits": fem["orbits"],
-            "fem_pull_in": fem["pull_in"]}
+            "fem_pull_in": fem["pull_in"], "fold_sources": {r: fd.get("source") for r, fd in fem["folds"].items()}}

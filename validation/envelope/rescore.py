@@ -26,5 +26,6 @@ def rom_against_reference(baseline: dict, params: DeviceParams | None = None) ->
                 inp["frc_max_span"] = s.frc_max_span
             rom = execute("gyroval.validation.envelope.points:rom_point", inp)
             points.append(score_point(rom, rp["rom_ref"], fem["modes"], fem["static"], ref["fem_pullin_v"], rp["orbits"],
-                                      (rp["v_dc_v"], rp["v_ac_v"], rp["omega_rad_s"], n), s.tolerance))
+                                      (rp["v_dc_v"], rp["v_ac_v"], rp["omega_rad_s"], n), s.tolerance,
+                                      rp.get("fem_folds")))
     return {"metrics": metrics_of(points, s.modes)}

@@ -23,7 +23,7 @@ from gyroval.rom.params import DeviceParams
 from gyroval.validation.envelope import points as ep
 from gyroval.validation.envelope import refine as rf
 from gyroval.validation.envelope import solid as es
-from gyroval.validation.envelope.metrics import envelope_metrics, trim_orbit
+from gyroval.validation.envelope.metrics import envelope_metrics, trim_fold, trim_orbit
 from gyroval.validation.envelope.plots import plot_all
 from gyroval.validation.envelope.settings import OUTCOMES, EnvelopeSettings
 from gyroval.validation.jsonutil import jsonable
@@ -127,23 +127,36 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     r2 = second.run(cache, f"cusps, FEM orbits{stage}" if cusps else f"FEM orbits{stage}", **kw)
     cusp_res.update({k: v for k, v in r2.items() if k[0] == "cusp"})
     pullin = r1["fem_pullin"].get("pullin_voltage_v")
-    points, orbits_by_point = [], {}
+    orbits_by_point, third = {}, _Batch()
     for vdc, vac, om in keys:
         if solid:
             orbits = es.orbit_results(r2.get(("solid_orbits", vdc, vac, om)), n_orbits[(vdc, vac, om)])
         else:
             orbits = [{**r2[("orbit", vdc, vac, om, i)], "freq_hz": second.tasks[second.names[("orbit", vdc, vac, om, i)]]
                        .inputs["freq_hz"]} for i in range(n_orbits[(vdc, vac, om)])]
+            # a fold its probes' FEM orbits do not locate: the FEM's fold continuation (third batch)
+            ref = r1[("rom", vdc, vac, om, n_ref)]
+            ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+            for role, probe, fold in (ep.fold_fallbacks(ref, orbits) if ratio else ()):
+                third.add(("fem_fold", vdc, vac, om, role), ep.fem_fold_task(
+                    _device(params, vdc, vac, om), probe, fold, ratio, s.elements, s.steps_per_period))
         orbits_by_point[(vdc, vac, om)] = orbits
+    r3 = third.run(cache, f"FEM fold continuations{stage}", **kw) if third.tasks else {}
+    points, fem_folds = [], {}
+    for vdc, vac, om in keys:
+        fem_folds[(vdc, vac, om)] = {k[4]: v for k, v in r3.items() if k[1:4] == (vdc, vac, om)} or None
         for n in s.modes:
             points.append(score_point(r1[("rom", vdc, vac, om, n)], r1[("rom", vdc, vac, om, n_ref)],
-                                      r1[("fem_modes", vdc)], r1[("fem_static", vdc)], pullin, orbits,
-                                      (vdc, vac, om, n), s.tolerance))
+                                      r1[("fem_modes", vdc)], r1[("fem_static", vdc)], pullin,
+                                      orbits_by_point[(vdc, vac, om)], (vdc, vac, om, n), s.tolerance,
+                                      fem_folds[(vdc, vac, om)]))
     reference = [{"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om,
                   "rom_ref": {k: r1[("rom", vdc, vac, om, n_ref)].get(k) for k in ("outcome", "bistable", "probes", "folds")},
-                  "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]]} for vdc, vac, om in keys]
+                  "orbits": [trim_orbit(o) for o in orbits_by_point[(vdc, vac, om)]],
+                  **({"fem_folds": {r: trim_fold(v) for r, v in fem_folds[(vdc, vac, om)].items()}}
+                     if fem_folds[(vdc, vac, om)] else {})} for vdc, vac, om in keys]
     return {"r1": r1, "cusps": cusp_res, "points": points, "reference": reference, "pullin": pullin, "vdcs": vdcs,
-            "tasks": (len(first.tasks), len(second.tasks)), "t_first": t_first}
+            "tasks": (len(first.tasks), len(second.tasks) + len(third.tasks)), "t_first": t_first}
 
 
 def _refine(params, s: EnvelopeSettings, cache: TaskCache, kw: dict, points: list[dict]) -> dict:
@@ -216,8 +229,9 @@ def run_envelope(params: DeviceParams, settings: EnvelopeSettings, out: Path, wo
 
 
 def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem_pullin_v, orbits: list[dict],
-                where: tuple, tolerance: float) -> dict:
-    """One envelope point (the keys of envelope.json): its outcome, errors, worst and verdict."""
+                where: tuple, tolerance: float, fem_folds: dict | None = None) -> dict:
+    """One envelope point (the keys of envelope.json): its outcome, errors, worst and verdict;
+    ``fem_folds``: {role: FEM fold continuation} for the folds its orbits do not locate."""
     vdc, vac, om, n = where
     rec = {"v_dc_v": vdc, "v_ac_v": vac, "omega_rad_s": om, "modes": n, "errors": {}, "worst_rel_error": None,
            "within_tolerance": False, "bistable": bool(rom.get("bistable")), "outcome": "ok", "missing": [],
@@ -232,7 +246,7 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     if rom["outcome"] == "dynamic-pull-in":
         rec["outcome"] = "dynamic-pull-in"
         return rec
-    sc = ep.point_errors(rom, rom_ref, fem_modes, fem_static, fem_pullin_v, orbits, vdc)
+    sc = ep.point_errors(rom, rom_ref, fem_modes, fem_static, fem_pullin_v, orbits, vdc, fem_folds)
     if sc["fem_pull_in"]:
         rec.update(outcome="dynamic-pull-in", message="a FEM orbit reached the electrode")
         return rec
@@ -249,6 +263,12 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     elif "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
         rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
                           "the FRC errors are missing, the point is not within tolerance")
+    elif rec["missing"] and any((fem_folds or {}).get(r, {}).get("outcome") not in (None, "fold")
+                                for r, src in sc["fold_sources"].items() if src is None):
+        bad = {r: fem_folds[r].get("message") for r, src in sc["fold_sources"].items()
+               if src is None and r in (fem_folds or {})}
+        rec["message"] = (f"the FEM fold continuation found no fold ({'; '.join(f'{r}: {m}' for r, m in bad.items())}): "
+                          f"{', '.join(rec['missing'])} missing, the point is not within tolerance")
     elif rec["missing"] and sc["fem_orbits_converged"] < sc["fem_orbits"]:
         bad = sorted({str(o.get("outcome")) for o in orbits if o.get("outcome") != "converged"})
         rec["message"] = (f"{sc['fem_orbits'] - sc['fem_orbits_converged']} of {sc['fem_orbits']} FEM orbits "
@@ -258,6 +278,9 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
         rec["message"] = f"the FRC has no resonance peak, its errors are undefined: {rom['peak']['reason']}"
     rec["frc"] = rom.get("frc")
     rec["fem_orbits_converged"], rec["fem_orbits"] = sc["fem_orbits_converged"], sc["fem_orbits"]
+    # per fold: "orbits" (the fit through the probes' FEM orbits), "continuation" (the FEM's fold
+    # continuation: a flat fold, or a fit left undefined), null (missing)
+    rec["fem_fold_source"] = sc["fold_sources"]
     return rec
 
 

@@ -149,7 +149,7 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
     return out
 
 
-@task_result(nullable=("freq_hz", "q_pp", "mu_max"), required={"fold": ("freq_hz", "q_pp", "mu_max")})
+@task_result(nullable=("freq_hz", "q_pp", "p_pp", "mu_max"), required={"fold": ("freq_hz", "q_pp", "p_pp", "mu_max")})
 def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[float], band_side: int,
              n_elements: int, steps_per_period: int, full_newton: bool = False) -> dict:
     """The FEM fold next to a stable FEM orbit at ``start_freq_hz`` by a short Newton-Picard

@@ -1,0 +1,115 @@
+"""The envelope's scoring of the points its fixed-frequency FEM probes cannot score
+(validation.envelope.points): flat folds (the FEM's fold continuation), the stability-loss
+class (labels on both sides of the ROM's period doubling), small orbits (the map's noise
+floor). The fast tests use the shipped default map's FEM reference
+(validation/baselines/envelope_default.json); the FEM runs are under -m slow."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gyroval.rom.params import default_params
+from gyroval.validation.envelope import points as ep
+
+BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "envelope_default.json"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return json.loads(BASELINE.read_text())["reference"]
+
+
+def _outer_pair(rom_ref: dict, role: str):
+    """The ROM's stable and unstable orbits at a fold's outermost probe."""
+    fold = rom_ref["folds"][int(role[4:]) - 1]
+    ps = [p for p in rom_ref["probes"] if p["role"] == role]
+    far = max(abs(p["freq_hz"] - fold["freq_hz"]) for p in ps)
+    out = [p for p in ps if abs(abs(p["freq_hz"] - fold["freq_hz"]) - far) < 1e-9]
+    return (next((p for p in out if p["rom_stable"]), None), next((p for p in out if not p["rom_stable"]), None))
+
+
+def test_flat_folds_are_the_folds_whose_fem_probes_lost_orbits(reference):
+    """On the default grid (its stored FEM orbits at every fold's 12 probes), a fold is flat
+    (its ROM branches < 1 % apart in q_pp at the outermost probe) exactly where fixed-frequency
+    FEM orbits failed: 35.6 V / 0.05 V's lower fold (branches 2.1e-3 apart, 4 of its 6 orbits
+    not converged); every other fold's orbits all converged, its branches >= 2 % apart."""
+    flat, lost = set(), set()
+    for rp in reference["points"]:
+        ref = rp["rom_ref"]
+        if not ref.get("bistable"):
+            continue
+        for j in range(len(ref["folds"])):
+            role = f"fold{j + 1}"
+            if ep.is_flat_fold(*_outer_pair(ref, role)):
+                flat.add((rp["v_dc_v"], rp["v_ac_v"], role))
+            if any(pr["role"] == role and o["outcome"] != "converged" for pr, o in zip(ref["probes"], rp["orbits"])):
+                lost.add((rp["v_dc_v"], rp["v_ac_v"], role))
+    assert flat == lost == {(35.592, 0.05, "fold1")}
+
+
+def test_one_orbit_from_both_starts_is_one_branch(reference):
+    """35.6 V / 0.05 V, lower fold: at the 1.2 Hz probe the stable- and unstable-side starts
+    converged to one FEM orbit (q_pp equal to 5.5e-8, the orbit tolerance's level; the ROM's
+    branches there differ by 2.1e-3):
+    the fit sees that orbit once, so the fold has too few distinct orbits and the fixed-frequency
+    fit is undefined (a fallback to the FEM continuation, started from the stable-side probe
+    farthest into the band)."""
+    rp = next(p for p in reference["points"] if (p["v_dc_v"], p["v_ac_v"]) == (35.592, 0.05))
+    ref, orbits = rp["rom_ref"], rp["orbits"]
+    conv = [(pr, o) for pr, o in zip(ref["probes"], orbits) if pr["role"] == "fold1" and o["outcome"] == "converged"]
+    assert len(conv) == 2 and conv[0][1]["q_max"] - conv[0][1]["q_min"] == pytest.approx(
+        conv[1][1]["q_max"] - conv[1][1]["q_min"], rel=1e-7)
+    assert len(ep._distinct(conv)) == 1
+    fb = ep.fold_fallbacks(ref, orbits)
+    assert [r for r, _, _ in fb] == ["fold1"]
+    role, probe, fold = fb[0]
+    assert probe["rom_stable"] and probe["freq_hz"] - fold["freq_hz"] == pytest.approx(1.2, abs=1e-6)
+    # with the continuation's fold the fold is scored from it; without one it stays missing
+    cont = {"outcome": "fold", "freq_hz": 25411.6, "q_pp": 0.2582, "p_pp": 0.00368, "mu_max": 1.0}
+    fem = ep._fem_peak_and_folds(ref, orbits, {"fold1": cont})
+    assert fem["folds"]["fold1"]["source"] == "continuation" and fem["folds"]["fold1"]["freq_hz"] == 25411.6
+    assert fem["folds"]["fold2"]["source"] == "orbits"
+    none = ep._fem_peak_and_folds(ref, orbits, {"fold1": {"outcome": "no-fold", "message": "x"}})
+    assert none["folds"]["fold1"]["freq_hz"] is None
+
+
+def test_small_orbit_tolerance_is_the_maps_noise_floor():
+    """The orbit tolerance rises above 1e-8 only below q_pp = 0.02 g (ORBIT_NOISE_G / q_pp):
+    at 0.89 V / 0.05 V (q_pp 2.9e-3 g) 6.9e-8, above the full-Newton stalls 1.5-3.3e-8 seen
+    there; at 4.2e-3 g (0.072 V, converged to 6-9e-9) 4.8e-8."""
+    assert ep.orbit_tol_for(1e-8, 0.1) == 1e-8
+    assert ep.orbit_tol_for(1e-8, 0.02) == pytest.approx(1e-8)
+    assert ep.orbit_tol_for(1e-8, 2.899e-3) == pytest.approx(6.9e-8, rel=1e-3)
+    assert ep.orbit_tol_for(5e-8, 0.1) == 5e-8
+
+
+@pytest.mark.slow
+def test_stability_loss_point_is_scored_by_labels_either_side():
+    """35.592 V / 2 V, N = 1 (the default grid's corner): the widened FRC's stable branch ends in
+    a period doubling (no resonance peak). Its probes are the curve points one step before and at
+    the last stable point and two after it, labelled by the ROM (stable, stable, unstable,
+    unstable), the leading multiplier of the first unstable one real and < -1; on the beam
+    (2 elements, 300 steps) the FEM orbits there carry the same labels, its multiplier too passing
+    through -1: the stability error is 0, the point scored."""
+    from gyroval.rom.model import GyroscopeROM
+    from gyroval.validation.tasks.fem import beam_initial, fem_modes, fem_orbit
+
+    p = default_params().replace(v_dc_v=35.592, v_ac_v=2.0)
+    r = ep.rom_point(p.to_dict(), 1, True)
+    assert r["peak"]["at"] == "stability-loss" and "period-doubling" in r["peak"]["reason"]
+    probes = r["probes"]
+    assert [pr["role"] for pr in probes] == ["loss"] * 4
+    assert [pr["rom_stable"] for pr in probes] == [True, True, False, False]
+    assert all(pr["check_label"] for pr in probes)
+    ratio = ep.freq_ratio(r["statics"], fem_modes(p.replace(v_ac_v=0.0, omega_rad_s=0.0).to_dict(), 2))
+    k = GyroscopeROM(p).kappa_s
+    for pr in probes[1:3]:
+        o = fem_orbit(p.to_dict(), pr["freq_hz"] / ratio, 2.0, 2, beam_initial(pr["x"], k), 300, 5e-8, 60)
+        assert o["outcome"] == "converged"
+        mu = np.array([complex(*m) for m in o["multipliers"]])
+        assert (o["mu_max"] < 1.0) == pr["rom_stable"]
+        if not pr["rom_stable"]:
+            lead = mu[np.argmax(np.abs(mu))]
+            assert abs(lead.imag) < 1e-6 and lead.real < -1.0
