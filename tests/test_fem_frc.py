@@ -98,3 +98,7 @@ def test_fem_fold_continuation_matches_the_frc_fold():
     folds = c.folds()
     assert folds, c.stop_reason
     assert abs(folds[0]["freq_hz"] - r["freq_hz"]) < 2e-3, (folds[0]["freq_hz"], r["freq_hz"])
+    # the sense amplitude at the fold (p_pp): the same fold's on both paths, to the q_pp's level
+    # (a 2e-3 Hz fold location moves the extrema by ~1e-4 relative next to the fold)
+    assert r["p_pp"] == pytest.approx(folds[0]["p_max"] - folds[0]["p_min"], rel=1e-3)
+    assert r["q_pp"] == pytest.approx(folds[0]["q_max"] - folds[0]["q_min"], rel=1e-3)
