@@ -87,29 +87,33 @@ def test_small_orbit_tolerance_is_the_maps_noise_floor():
 
 @pytest.mark.slow
 def test_stability_loss_point_is_scored_by_labels_either_side():
-    """35.592 V / 2 V, N = 1 (the default grid's corner): the widened FRC's stable branch ends in
-    a period doubling (no resonance peak). Its probes are the curve points one step before and at
-    the last stable point and two after it, labelled by the ROM (stable, stable, unstable,
-    unstable), the leading multiplier of the first unstable one real and < -1; on the beam
-    (2 elements, 300 steps) the FEM orbits there carry the same labels, its multiplier too passing
-    through -1: the stability error is 0, the point scored."""
+    """35.592 V / 2 V with the default map's reference (N = 3) and FEM (8 elements, 600 steps):
+    the widened FRC's stable branch ends in a period doubling (no resonance peak). Its probes are
+    the curve points one step before and at the last stable point and two past it, labelled by
+    the ROM (stable, stable, unstable, unstable). On the beam the orbits at the last stable point
+    and the next carry the same labels (measured |mu| 0.9775, the pair -0.968 -/+ 0.133i, and
+    -1.1761 real, ROM -1.1765): the FEM's multiplier too leaves through -1 between them, so
+    the stability error is 0. (With N = 1 and 2 elements the FEM orbit at the ROM's last stable
+    point is already unstable, |mu| 1.23: the labels then disagree, a model difference.)"""
     from gyroval.rom.model import GyroscopeROM
     from gyroval.validation.tasks.fem import beam_initial, fem_modes, fem_orbit
 
     p = default_params().replace(v_dc_v=35.592, v_ac_v=2.0)
-    r = ep.rom_point(p.to_dict(), 1, True)
+    r = ep.rom_point(p.to_dict(), 3, True)
     assert r["peak"]["at"] == "stability-loss" and "period-doubling" in r["peak"]["reason"]
     probes = r["probes"]
     assert [pr["role"] for pr in probes] == ["loss"] * 4
     assert [pr["rom_stable"] for pr in probes] == [True, True, False, False]
     assert all(pr["check_label"] for pr in probes)
-    ratio = ep.freq_ratio(r["statics"], fem_modes(p.replace(v_ac_v=0.0, omega_rad_s=0.0).to_dict(), 2))
+    ratio = ep.freq_ratio(r["statics"], fem_modes(p.replace(v_ac_v=0.0, omega_rad_s=0.0).to_dict(), 8))
     k = GyroscopeROM(p).kappa_s
     for pr in probes[1:3]:
-        o = fem_orbit(p.to_dict(), pr["freq_hz"] / ratio, 2.0, 2, beam_initial(pr["x"], k), 300, 5e-8, 60)
+        o = fem_orbit(p.to_dict(), pr["freq_hz"] / ratio, 2.0, 8, beam_initial(pr["x"], k), 600, 1e-8, 60)
         assert o["outcome"] == "converged"
-        mu = np.array([complex(*m) for m in o["multipliers"]])
         assert (o["mu_max"] < 1.0) == pr["rom_stable"]
-        if not pr["rom_stable"]:
-            lead = mu[np.argmax(np.abs(mu))]
-            assert abs(lead.imag) < 1e-6 and lead.real < -1.0
+        mu = np.array([complex(*m) for m in o["multipliers"]])
+        lead = mu[np.argmax(np.abs(mu))]
+        if pr["rom_stable"]:
+            assert lead.real < -0.9 and abs(lead) == pytest.approx(0.9775, abs=2e-3)
+        else:
+            assert abs(lead.imag) < 1e-6 and lead.real == pytest.approx(-1.1763, abs=2e-3)

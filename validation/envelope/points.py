@@ -179,9 +179,10 @@ def _fold_probes(rom, problem, curves, v_ac: float) -> list[dict]:
     return out
 
 
-#: stability-loss probes: the curve points this many steps before (<= 0) and after (> 0) the last
+#: stability-loss probes: the curve points this many steps before (<= 0) and past (> 0) the last
 #: stable point of a branch that ends in a bifurcation (a period doubling: a real multiplier
-#: through -1) before any fold or maximum (validation.envelope.capture.classify)
+#: through -1) before any fold or maximum (validation.envelope.capture.classify), "past" the
+#: side of its unstable neighbour along the curve
 LOSS_PROBE_STEPS = (-1, 0, 1, 2)
 #: a loss probe's label is compared where the ROM's leading multiplier modulus is at least this
 #: far from 1 (the FEM's differs from the ROM's by ~1e-3 at these points: docs/validation.md,
@@ -191,11 +192,13 @@ LOSS_LABEL_MARGIN = 1e-2
 
 def _loss_probes(rom, problem, curve, v_ac: float, k: int) -> list[dict]:
     """ROM orbits at the curve points :data:`LOSS_PROBE_STEPS` from its last stable point ``k``
-    (role "loss"), labelled stable or not by the ROM's continuation; those a step does not reach
-    (the curve's ends) are left out."""
+    (role "loss"; past it: toward its unstable neighbour), labelled stable or not by the ROM's
+    continuation; those a step does not reach (the curve's ends) are left out."""
+    pts = curve.points
+    side = 1 if k + 1 < len(pts) and not pts[k + 1].stable else -1
     out = []
-    for j in (k + d for d in LOSS_PROBE_STEPS):
-        if not 0 <= j < len(curve.points):
+    for j in (k + side * d for d in LOSS_PROBE_STEPS):
+        if not 0 <= j < len(pts):
             continue
         pt = curve.points[j]
         o = _orbit(rom, problem, float(pt.freq_hz), v_ac, curve.branch.x0[j])

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
+from gyroval.validation.envelope.points import fem_probes
 from gyroval.validation.models import EXTREMA
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.tasks.fem import beam_initial
@@ -33,12 +34,13 @@ def static_task(device: dict, settings) -> Task:
 def orbit_task(device: dict, rom_ref: dict, ratio: float, settings) -> Task | None:
     """The solid's periodic orbits at the probes of ``rom_ref`` at equal detuning (f_ROM / ratio),
     each from its ROM orbit mapped onto the solid's first modes, with Floquet multipliers only
-    where a label is compared (``check_label``); None without probes."""
+    where a label is compared (``check_label``), not at a flat fold's (points.fem_probes: the
+    solid has no fold continuation here, such a fold is missing); None without probes."""
     params = DeviceParams.from_dict(device)
     k = GyroscopeROM(params).kappa_s
     orbits = [{"freq_hz": pr["freq_hz"] / ratio, "v_ac_v": params.v_ac_v, "initial": beam_initial(pr["x"], k),
                **({} if pr.get("check_label", True) else {"multipliers": False})}
-              for pr in rom_ref.get("probes") or []]
+              for pr in fem_probes(rom_ref)]
     if not orbits:
         return None
     return Task(f"{SOLID_TASKS}:solid_analyses",
