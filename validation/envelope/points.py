@@ -365,27 +365,50 @@ def fem_probes(rom_ref: dict) -> list[dict]:
     return [pr for pr in rom_ref.get("probes") or [] if pr.get("fem", True)]
 
 
+def _start_probe(rom_ref: dict, role: str, fold: dict, orbits_by_probe: dict) -> dict | None:
+    """The stable-side probe of ``role`` farthest into the band whose FEM orbit converged (any
+    when none did or none ran): the start of :func:`fem_fold_task`."""
+    side = [(pr, orbits_by_probe.get(id(pr), {})) for pr in rom_ref.get("probes") or []
+            if pr["role"] == role and pr["rom_stable"]]
+    if not side:
+        return None
+    good = [t for t in side if t[1].get("outcome") == "converged"] or side
+    return max(good, key=lambda t: abs(t[0]["freq_hz"] - fold["freq_hz"]))[0]
+
+
+def flat_fold_starts(rom_ref: dict) -> list[tuple[str, dict, dict]]:
+    """The flat folds of ``rom_ref`` (probes marked ``fem`` False: FLAT_FOLD_SEP), each (role, the
+    start probe, the ROM fold): known before any FEM orbit, so their continuations run beside the
+    orbits."""
+    out = []
+    for j, fd in enumerate(rom_ref.get("folds") or [] if rom_ref.get("bistable") else []):
+        role = f"fold{j + 1}"
+        if any(pr["role"] == role and not pr.get("fem", True) for pr in rom_ref.get("probes") or []):
+            pr = _start_probe(rom_ref, role, fd, {})
+            if pr is not None:
+                out.append((role, pr, fd))
+    return out
+
+
 def fold_fallbacks(rom_ref: dict, orbits: list[dict]) -> list[tuple[str, dict, dict]]:
     """The folds of a bistable reference whose fit from the FEM orbits at its probes is undefined
     (fewer than 3 distinct converged orbits, e.g. the inner probes past the FEM fold or both
     starts on one orbit, or a vertex outside them): per fold (role, the stable-side probe farthest
     into the band whose FEM orbit converged, else the farthest, the ROM fold), the start of
-    :func:`fem_fold_task`. [] without folds."""
+    :func:`fem_fold_task`; flat folds (flat_fold_starts) are not repeated. [] without folds."""
     if not rom_ref.get("bistable") or rom_ref.get("outcome", "ok") != "ok":
         return []
     fem = _fem_peak_and_folds(rom_ref, orbits)
     run = dict(zip(map(id, fem_probes(rom_ref)), orbits))
+    flat = {r for r, _, _ in flat_fold_starts(rom_ref)}
     out = []
     for j, fd in enumerate(rom_ref.get("folds") or []):
         role = f"fold{j + 1}"
-        if fem["folds"].get(role, {}).get("freq_hz") is not None:
+        if role in flat or fem["folds"].get(role, {}).get("freq_hz") is not None:
             continue
-        side = [(pr, run.get(id(pr), {})) for pr in rom_ref.get("probes") or [] if pr["role"] == role and pr["rom_stable"]]
-        if not side:
-            continue
-        good = [t for t in side if t[1].get("outcome") == "converged"] or side
-        pr = max(good, key=lambda t: abs(t[0]["freq_hz"] - fd["freq_hz"]))[0]
-        out.append((role, pr, fd))
+        pr = _start_probe(rom_ref, role, fd, run)
+        if pr is not None:
+            out.append((role, pr, fd))
     return out
 
 

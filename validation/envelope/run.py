@@ -95,6 +95,13 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
             v_pi.append(v)
         r1["fem_pullin"] = {"pullin_voltage_v": next((v for v in v_pi if v is not None), None)}
     second, n_orbits = _Batch(), {}
+    # the flat folds' FEM continuations (~525 periods each, the batch's longest tasks) first
+    for vdc, vac, om in keys if not solid else ():
+        ref = r1[("rom", vdc, vac, om, n_ref)]
+        ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+        for role, probe, fold in (ep.flat_fold_starts(ref) if ref["outcome"] == "ok" and ratio else ()):
+            second.add(("fem_fold", vdc, vac, om, role), ep.fem_fold_task(
+                _device(params, vdc, vac, om), probe, fold, ratio, s.elements, s.steps_per_period))
     # the cusps (ROM fold maps, ~10-40 s each) first: from the drives whose +-3 % FRC folds
     # (the ROM points above), none: no fold map (envelope.points.cusp_starts)
     cusp_res = {}
@@ -144,7 +151,8 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     r3 = third.run(cache, f"FEM fold continuations{stage}", **kw) if third.tasks else {}
     points, fem_folds = [], {}
     for vdc, vac, om in keys:
-        fem_folds[(vdc, vac, om)] = {k[4]: v for k, v in r3.items() if k[1:4] == (vdc, vac, om)} or None
+        fem_folds[(vdc, vac, om)] = {k[4]: v for r in (r2, r3) for k, v in r.items()
+                                     if k[0] == "fem_fold" and k[1:4] == (vdc, vac, om)} or None
         for n in s.modes:
             points.append(score_point(r1[("rom", vdc, vac, om, n)], r1[("rom", vdc, vac, om, n_ref)],
                                       r1[("fem_modes", vdc)], r1[("fem_static", vdc)], pullin,
