@@ -91,8 +91,8 @@ def test_stability_loss_point_is_scored_by_labels_either_side():
     the widened FRC's stable branch ends in a period doubling (no resonance peak). Its probes are
     the curve points one step before and at the last stable point and two past it, labelled by
     the ROM (stable, stable, unstable, unstable). On the beam the orbits at the last stable point
-    and the next carry the same labels (measured |mu| 0.9775, the pair -0.968 -/+ 0.133i, and
-    -1.1761 real, ROM -1.1765): the FEM's multiplier too leaves through -1 between them, so
+    and the next carry the same labels (the multiplier nearest -1: the pair -0.968 -/+ 0.133i,
+    |mu| 0.9775, and -1.1761 real, ROM -1.1765): the FEM's multiplier too leaves through -1 between them, so
     the stability error is 0. (With N = 1 and 2 elements the FEM orbit at the ROM's last stable
     point is already unstable, |mu| 1.23: the labels then disagree, a model difference.)"""
     from gyroval.rom.model import GyroscopeROM
@@ -112,8 +112,31 @@ def test_stability_loss_point_is_scored_by_labels_either_side():
         assert o["outcome"] == "converged"
         assert (o["mu_max"] < 1.0) == pr["rom_stable"]
         mu = np.array([complex(*m) for m in o["multipliers"]])
-        lead = mu[np.argmax(np.abs(mu))]
+        neg = mu[np.argmin(mu.real)]   # the multiplier nearest -1 (another pair has |mu| 0.9776 too)
         if pr["rom_stable"]:
-            assert lead.real < -0.9 and abs(lead) == pytest.approx(0.9775, abs=2e-3)
+            assert neg.real == pytest.approx(-0.9684, abs=2e-3) and abs(neg) == pytest.approx(0.9775, abs=2e-3)
         else:
-            assert abs(lead.imag) < 1e-6 and lead.real == pytest.approx(-1.1763, abs=2e-3)
+            assert abs(neg.imag) < 1e-6 and neg.real == pytest.approx(-1.1763, abs=2e-3)
+
+
+@pytest.mark.slow
+def test_flat_fold_is_located_by_the_fem_continuation(tmp_path):
+    """The default grid's corner 35.592 V / 0.05 V through the CLI (N = 3, 8 elements, as the
+    default map): its lower fold is flat, runs no probe orbits and is located by the FEM's fold
+    continuation, 0.58 Hz into the band from the ROM's at equal detuning: fold detuning error
+    5.22e-4 (three runs: full-Newton map at 3e-8, modified at 3e-8 and at 1e-7, within 1e-7
+    of each other; tolerance 5e-6 for the corrector's 1e-7); the upper fold from the probes'
+    orbits, 1.40e-4 (the continuation from its stable side: 1.4003e-4). The point is scored and
+    within 1e-3."""
+    from gyroval.validation.cli import main
+
+    out = tmp_path / "env"
+    assert main(["envelope", "--vdc", "35.592", "--vac", "0.05", "--modes", "3", "--elements", "8", "--budget", "0",
+                 "--workers", "1", "--out", str(out)]) == 0
+    doc = json.loads((out / "envelope.json").read_text())
+    (p,) = doc["points"]
+    assert p["fem_fold_source"] == {"fold1": "continuation", "fold2": "orbits"}
+    assert p["errors"]["fold1_freq"] == pytest.approx(5.22e-4, abs=5e-6)
+    assert p["errors"]["fold2_freq"] == pytest.approx(1.40e-4, abs=5e-6)
+    assert p["errors"]["stability"] == 0.0 and p["within_tolerance"]
+    assert doc["scoring"]["N3"]["unscored"] == 0

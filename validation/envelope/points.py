@@ -347,6 +347,14 @@ def fem_orbit_tasks(device: dict, rom_ref: dict, ratio: float, n_elements: int, 
     return tasks
 
 
+#: the envelope's FEM fold continuations' corrector tolerance: at a flat fold the start (|mu| ~
+#: 0.992) amplifies the modified-Newton map's noise past fem.frc.NEWTON_TOL 3e-8 (its corrector
+#: then diverges and the run repeats on the full-Newton map, ~3.4x the CPU per period). At
+#: 35.6 V / 0.05 V at 1e-7: the fold within 4.3e-5 Hz and q_pp within 6e-7 of the full-Newton
+#: run at 3e-8, 490 periods and 53 s CPU against 525 and 181 s
+FOLD_NEWTON_TOL = 1e-7
+
+
 def fem_fold_task(device: dict, probe: dict, rom_fold: dict, ratio: float, n_elements: int,
                   steps_per_period: int) -> Task:
     """The FEM fold by a short Newton-Picard continuation (tasks.fem.fem_fold, as the report's)
@@ -356,7 +364,8 @@ def fem_fold_task(device: dict, probe: dict, rom_fold: dict, ratio: float, n_ele
     return Task(f"{FEM}:fem_fold", {"device": device, "v_ac_v": params.v_ac_v, "start_freq_hz": f,
                                     "initial": beam_initial(probe["x"], GyroscopeROM(params).kappa_s),
                                     "band_side": 1 if probe["freq_hz"] > rom_fold["freq_hz"] else -1,
-                                    "n_elements": n_elements, "steps_per_period": steps_per_period},
+                                    "n_elements": n_elements, "steps_per_period": steps_per_period,
+                                    "newton_tol": FOLD_NEWTON_TOL},
                 f"FEM fold continuation V_DC={params.v_dc_v:g} v_ac={params.v_ac_v:g} from f={f:.3f} {probe['role']}")
 
 

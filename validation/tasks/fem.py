@@ -151,16 +151,18 @@ def fem_orbit(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, init
 
 @task_result(nullable=("freq_hz", "q_pp", "p_pp", "mu_max"), required={"fold": ("freq_hz", "q_pp", "p_pp", "mu_max")})
 def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[float], band_side: int,
-             n_elements: int, steps_per_period: int, full_newton: bool = False) -> dict:
+             n_elements: int, steps_per_period: int, full_newton: bool = False, newton_tol: float | None = None) -> dict:
     """The FEM fold next to a stable FEM orbit at ``start_freq_hz`` by a short Newton-Picard
     continuation towards it (gyroval.fem.frc.fem_fold), from ``initial`` = a ROM orbit (p, q,
-    dp/dt, dq/dt in 1/s) mapped onto the beam. Outcomes "fold" / "no-fold" (message)."""
+    dp/dt, dq/dt in 1/s) mapped onto the beam; ``newton_tol``: its corrector's (and fold
+    event's) tolerance instead of fem.frc.NEWTON_TOL. Outcomes "fold" / "no-fold" (message)."""
     from gyroval.fem import RomState
     from gyroval.fem.frc import fem_fold as run_fold
 
     params = DeviceParams.from_dict(device)
     return run_fold(params.device, params.operating.replace(v_ac_v=v_ac_v), start_freq_hz, RomState(*initial),
-                    int(band_side), n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)
+                    int(band_side), n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton,
+                    options=None if newton_tol is None else {"newton_tol": newton_tol, "event_newton_tol": newton_tol})
 
 
 def orbit_task(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list, steps_per_period: int,
