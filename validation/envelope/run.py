@@ -271,6 +271,10 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     elif "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
         rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
                           "the FRC errors are missing, the point is not within tolerance")
+    elif rec["missing"] == ["stability"] and rom_ref.get("probes") and not ep.fem_probes(rom_ref):
+        rec["message"] = ("no stability label compared: every fold of the reference ROM is flat (its FEM fold "
+                          "from the FEM continuation, no probe orbits): stability missing, the point is not within "
+                          "tolerance")
     elif rec["missing"] and any((fem_folds or {}).get(r, {}).get("outcome") not in (None, "fold")
                                 for r, src in sc["fold_sources"].items() if src is None):
         bad = {r: fem_folds[r].get("message") for r, src in sc["fold_sources"].items()
