@@ -29,8 +29,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps-per-period", type=int, metavar="N", help="FEM time steps per forcing period (600)")
     p.add_argument("--max-periods", type=int, metavar="N", help="FEM transient length limit (600)")
     p.add_argument("--fold-continuation", action=argparse.BooleanOptionalAction, default=None,
-                   help="the FEM folds by Newton-Picard continuation at the folding v_ac (default: on; "
-                        "~300-400 periods per fold: ~15-21 s CPU each at 8 elements)")
+                   help="the FEM folds on the one-period map at the folding v_ac (default: on)")
+    p.add_argument("--fold-method", choices=("direct", "continuation"), default=None,
+                   help="how: 'direct' (default: orbits on the branch parameterised by the slow Floquet "
+                        "direction, ~110-140 periods per fold) or 'continuation' (the reference: a short "
+                        "Newton-Picard continuation through the fold, ~300-400 periods per fold)")
     p.add_argument("--unstable-settle", action=argparse.BooleanOptionalAction, default=None,
                    help="run the plain FEM transient at the unstable check point until it settles on a stable "
                         "branch (default: off: it stops once it has left, ~900 periods on the default device instead "
@@ -72,6 +75,7 @@ def run(args: argparse.Namespace) -> None:
           "sweep": args.sweep or None, "sweep_vac": args.sweep_vac, "sweep_step_hz": args.sweep_step_hz,
           "sweep_refine_hz": args.sweep_refine_hz, "sweep_elements": args.sweep_elements,
           "sweep_max_periods": args.sweep_max_periods, "fold_continuation": args.fold_continuation,
+          "fold_method": args.fold_method,
           "unstable_settle": args.unstable_settle, "rate": args.rate or None, "solid": args.solid, "tolerance": args.tolerance}
     settings = (ReportSettings.quick_settings(**kw) if args.quick
                 else ReportSettings(**{k: v for k, v in kw.items() if v is not None}))

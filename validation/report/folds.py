@@ -1,7 +1,7 @@
 """The FEM folds of the report's FRC section: FEM orbits on both sides of each ROM fold (the
 fold where the largest multiplier crosses 1, fitted as the ROM's own fold on ROM orbits at the
-same probes: the method's error) and the fold event of a short Newton-Picard continuation of FEM
-orbits with the FEM's own residuals there; their metrics (``frc.fem_fold<i>_*``) and tables
+same probes: the method's error) and the fold on the one-period map (fem.fold_direct, or the fold
+event of a short Newton-Picard continuation, fem.frc.fem_fold) with the FEM's own residuals there; their metrics (``frc.fem_fold<i>_*``) and tables
 (docs/validation.md, "FEM folds")."""
 
 from __future__ import annotations
@@ -51,27 +51,35 @@ class FoldSection(ReportBase):
         return plan
 
     def _fold_continuation_tasks(self, ratio: float) -> tuple[list[Task], list[dict]]:
-        """FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold
-        event) on each curve with a bistable band: from the stable ROM orbit fem.frc.FOLD_OFFSET_HZ
-        before each ROM fold, mapped onto the beam at equal detuning (FEM frequency f / ratio)."""
-        from gyroval.fem.frc import rom_fold_starts
+        """FEM folds on the one-period map on each curve with a bistable band, by the setting
+        ``fold_method``: "direct" (fem.fold_direct, from the stable ROM orbit
+        fem.fold_direct.FOLD_DIRECT_OFFSET_HZ before each ROM fold, the ROM fold at equal detuning
+        sizing its first step) or "continuation" (fem.frc.fem_fold, the driver's fold event, from
+        the ROM orbit fem.frc.FOLD_OFFSET_HZ before it); the ROM orbit mapped onto the beam at
+        equal detuning (FEM frequency f / ratio)."""
+        from gyroval.fem.fold_direct import FOLD_DIRECT_OFFSET_HZ
+        from gyroval.fem.frc import FOLD_OFFSET_HZ, rom_fold_starts
         from gyroval.fem.orbit import RomOrbitFinder
 
         s = self.settings
         if not s.fold_continuation:
             return [], []
+        direct = s.fold_method == "direct"
         finder = RomOrbitFinder(self.rom, self.rom_curves)
         tasks, meta = [], []
         for vac, curve in self.rom_curves.items():
             if len(curve.folds()) < 2:
                 continue
-            for st in rom_fold_starts(self.rom, vac, rom_orbits=finder):
+            for st in rom_fold_starts(self.rom, vac, FOLD_DIRECT_OFFSET_HZ if direct else FOLD_OFFSET_HZ,
+                                      rom_orbits=finder):
                 f = st["rom_start_hz"] / ratio
-                tasks.append(Task(f"{FEM_TASKS}:fem_fold",
-                                  {"device": self._device_at(v_ac_v=vac), "v_ac_v": vac, "start_freq_hz": f,
-                                   "initial": self._beam_initial(st["x_rom"]), "band_side": int(st["band_side"]),
-                                   "n_elements": s.elements, "steps_per_period": s.steps_per_period},
-                                  f"FEM fold continuation v_ac={vac:g} from f={f:.3f}"))
+                inputs = {"device": self._device_at(v_ac_v=vac), "v_ac_v": vac, "start_freq_hz": f,
+                          "initial": self._beam_initial(st["x_rom"]), "band_side": int(st["band_side"]),
+                          **({"fold_estimate_hz": st["rom_fold_hz"] / ratio} if direct else {}),
+                          "n_elements": s.elements, "steps_per_period": s.steps_per_period}
+                tasks.append(Task(f"{FEM_TASKS}:{'fem_fold_direct' if direct else 'fem_fold'}", inputs,
+                                  f"FEM fold {'direct solve' if direct else 'continuation'} v_ac={vac:g} "
+                                  f"from f={f:.3f}"))
                 meta.append({"vac_v": vac, "rom_fold_hz": st["rom_fold_hz"]})
         return tasks, meta
 
@@ -149,11 +157,13 @@ def fold_metrics(folds: list[dict] | None) -> dict[str, dict]:
 
 #: (metric suffix, key of the fold dict, unit, definition) of the continuation folds
 _CONTINUATION_FOLD = (
-    ("hz", "freq_hz", "Hz", "FEM fold frequency located by the fold event of a short Newton-Picard continuation "
-     "of FEM orbits (fem.frc.fem_fold)"),
+    ("hz", "freq_hz", "Hz", "FEM fold frequency on the one-period map: the extremum of the frequency on the branch "
+     "parameterised by the slow Floquet direction (fem.fold_direct; setting fold_method 'direct') or the fold "
+     "event of a short Newton-Picard continuation (fem.frc.fem_fold; 'continuation')"),
     ("minus_rom_fold_hz", "minus_rom_fold_hz", "Hz", "that fold at equal detuning (x f_lin,ROM / f_lin,FEM) minus "
      "the ROM fold"),
-    ("q_pp_rel_diff", "q_pp_rel_diff", "1", "FEM/ROM - 1 of q peak-to-peak at the fold (continuation)"),
+    ("q_pp_rel_diff", "q_pp_rel_diff", "1", "FEM/ROM - 1 of q peak-to-peak at the fold (on the map)"),
+    ("mu_max", "mu_max", "1", "largest Floquet multiplier modulus at the fold on the map (1 at a fold)"),
     ("mesh_residual_hz", "mesh_residual_hz", "Hz", "the FEM's mesh error at the fold: first-frequency error of the "
      "mesh x fold frequency"),
     ("integrator_residual_hz", "integrator_residual_hz", "Hz", "residual of the integrator's period correction at "
@@ -162,13 +172,17 @@ _CONTINUATION_FOLD = (
 
 
 def _continuation_fold_metrics(tag: str, vac: float, c: dict | None) -> dict[str, dict]:
-    """The FEM fold located by the Newton-Picard continuation's fold event (fem.frc.fem_fold)."""
+    """The FEM fold located on the one-period map (fem.fold_direct or fem.frc.fem_fold)."""
     if c is None:
         return {}
     m = {f"frc.fem_{tag}_continuation_{suffix}.vac{vac:g}": metric(c.get(key), unit, text)
          for suffix, key, unit, text in _CONTINUATION_FOLD}
+    if c.get("method") == "direct":
+        m[f"frc.fem_{tag}_continuation_fit_error_hz.vac{vac:g}"] = metric(
+            c.get("fit_error_hz"), "Hz", "the direct fold solve's interpolation error: cubic Hermite minus "
+            "quadratic vertex of the frequency on the branch through its last two orbits")
     m[f"frc.fem_{tag}_continuation_periods.vac{vac:g}"] = metric(
-        c.get("periods"), "count", "one-period FEM integrations of the fold continuation", "cost")
+        c.get("periods"), "count", "one-period FEM integrations of the fold solve on the map", "cost")
     return m
 
 
@@ -192,9 +206,10 @@ def render_folds(folds: list[dict]) -> list[str]:
                  f"{fmt(err, '+.4f')} | {fd['orbits_converged']} / {fd['orbits']} | {fmt(fd['max_residual'], '.1e')} |")
     cont = [fd for fd in sorted(folds, key=lambda d: (d["vac_v"], d["rom_fold_hz"])) if fd.get("continuation")]
     if cont:
-        L += ["", "FEM folds located by the fold event of a short Newton-Picard continuation of FEM orbits "
-                  "(fem.frc.fem_fold), from the stable ROM orbit 0.5 Hz before each ROM fold, with the FEM's own "
-                  "residuals there (mesh: first-frequency error x fold frequency; integrator: 2 |R - 1| "
+        L += ["", "FEM folds on the one-period map: the extremum of the frequency on the branch parameterised by "
+                  "the slow Floquet direction (fem.fold_direct, 'direct') or the fold event of a short Newton-Picard "
+                  "continuation (fem.frc.fem_fold, 'continuation'), from the stable ROM orbit before each ROM fold, "
+                  "with the FEM's own residuals there (mesh: first-frequency error x fold frequency; integrator: 2 |R - 1| "
                   "|f_fold - f_lin,FEM|).", "",
               "| v_ac (V) | ROM fold (Hz) | FEM fold (Hz) | FEM at equal detuning - ROM (Hz) | q_pp FEM/ROM - 1 | "
               "mesh residual (Hz) | integrator residual (Hz) | mu at fold | points | periods | outcome |",
@@ -204,5 +219,5 @@ def render_folds(folds: list[dict]) -> list[str]:
             L.append(f"| {fd['vac_v']:g} | {fd['rom_fold_hz']:.4f} | {fmt(c.get('freq_hz'), '.4f')} | "
                      f"{fmt(c.get('minus_rom_fold_hz'), '+.4f')} | {fmt(c.get('q_pp_rel_diff'), '+.2e')} | "
                      f"{fmt(c.get('mesh_residual_hz'), '.4f')} | {fmt(c.get('integrator_residual_hz'), '.4f')} | "
-                     f"{fmt(c.get('mu_max'), '.7f')} | {c.get('points')} | {c.get('periods')} | {c.get('outcome')} |")
+                     f"{fmt(c.get('mu_max'), '.7f')} | {c.get('method', 'continuation')} | {c.get('points')} | {c.get('periods')} | {c.get('outcome')} |")
     return L

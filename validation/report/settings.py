@@ -11,6 +11,10 @@ from gyroval.validation.ranges import (
     CHECK_POINTS, ELEMENTS, FEM_CHECK_RATES, PERIODS, STEPS_PER_PERIOD, SWEEP_HZ, TOLERANCE)
 
 
+#: the FEM fold solves (ReportSettings.fold_method)
+FOLD_METHODS = ("direct", "continuation")
+
+
 @dataclass(frozen=True)
 class ReportSettings:
     """What the report computes. Defaults: the full run (<= 10 min on 2 cores)."""
@@ -26,10 +30,13 @@ class ReportSettings:
     # and the Newton budget in one-period integrations
     orbit_tol: float = 1e-8
     orbit_max_periods: int = 60
-    # FEM folds by a short Newton-Picard continuation (fem.frc.fem_fold, the driver's fold event)
-    # beside the orbit-fit ones (--no-fold-continuation leaves them out; they run in parallel with
-    # the orbit tasks)
+    # FEM folds on the one-period map beside the orbit-fit ones (--no-fold-continuation leaves them
+    # out; they run in parallel with the orbit tasks), by ``fold_method`` (--fold-method): "direct"
+    # (fem.fold_direct, orbits on the branch parameterised by the slow Floquet direction) or
+    # "continuation" (fem.frc.fem_fold, the driver's fold event in a short Newton-Picard
+    # continuation: the reference, ~3x the periods)
     fold_continuation: bool = True
+    fold_method: str = "direct"
     unstable_min_periods: int = 300   # FEM started on an unstable ROM orbit runs at least this long
     # ... and up to this long when the ROM's multiplier says it can leave in time: its departure
     # to 2e-2, ln(66.7)/ln(mu) (docs/validation.md, "Plain transients")
@@ -95,6 +102,8 @@ class ReportSettings:
             raise bad("orbit_tol", "must be in (0, 1e-3)")
         if self.orbit_max_periods < 5:
             raise bad("orbit_max_periods", "must be >= 5")
+        if self.fold_method not in FOLD_METHODS:
+            raise bad("fold_method", f"must be one of {', '.join(FOLD_METHODS)}")
         if not PERIODS.contains(self.max_periods):
             raise bad("max_periods", f"must be in {PERIODS.text()} (at least the FEM's minimum run)")
         for name in ("sweep_step_hz", "sweep_refine_hz", "sweep_margin_hz", "sweep_rtol"):
@@ -144,4 +153,5 @@ _OPTION = {"points": "--points", "elements": "--elements", "vacs": "--vac", "ste
            "max_periods": "--max-periods", "sweep_vac": "--sweep-vac", "sweep_step_hz": "--sweep-step-hz",
            "sweep_refine_hz": "--sweep-refine-hz", "sweep_elements": "--sweep-elements",
            "sweep_max_periods": "--sweep-max-periods", "rate": "--rate",
-           "unstable_settle": "--unstable-settle", "tolerance": "--tolerance"}
+           "unstable_settle": "--unstable-settle", "tolerance": "--tolerance",
+           "fold_method": "--fold-method"}

@@ -82,14 +82,15 @@ def fold_requests(curve, v_ac_v: float, rom_lin_hz: float, initial) -> list[dict
 
 
 def beam_fold(frc_folds: list[dict], v_ac_v: float, rom_fold_hz: float) -> dict:
-    """The beam FEM's fold next to a ROM fold from the FRC section's folds: the continuation's
-    fold event where it located one, else the orbits' fit; {freq_hz, source}."""
+    """The beam FEM's fold next to a ROM fold from the FRC section's folds: the fold on the
+    one-period map (direct solve or continuation) where it located one, else the orbits' fit; {freq_hz, source}."""
     fd = next((d for d in frc_folds if d["vac_v"] == v_ac_v and abs(d["rom_fold_hz"] - rom_fold_hz) < 1e-6), None)
     if fd is None:
         return {"freq_hz": None, "source": "no beam fold"}
     c = fd.get("continuation") or {}
     if c.get("outcome") == "fold" and c.get("freq_hz") is not None:
-        return {"freq_hz": c["freq_hz"], "source": "Newton-Picard continuation (fem.frc.fem_fold)"}
+        return {"freq_hz": c["freq_hz"], "source": ("direct fold solve (fem.fold_direct)" if c.get("method") == "direct"
+                                                    else "Newton-Picard continuation (fem.frc.fem_fold)")}
     return {"freq_hz": (fd.get("fem") or {}).get("freq_hz"), "source": "orbits' fit (scoring.folds.fold_from_orbits)"}
 
 

@@ -141,9 +141,11 @@ def _fold_rows(frc: dict, mesh: dict, tol: float) -> list[dict]:
         for i, fd in enumerate(sorted(fds, key=lambda d: d["rom_fold_hz"])):
             shift = fd["rom_fold_hz"] - f_lin
             c = fd.get("continuation") or {}
-            if c.get("minus_rom_fold_hz") is not None:      # the Newton-Picard continuation's fold event
-                d, how = c["minus_rom_fold_hz"], "continuation"
-                cand = [(c.get("mesh_residual_hz"), "mesh"), (c.get("integrator_residual_hz"), "integrator")]
+            if c.get("minus_rom_fold_hz") is not None:      # the fold on the one-period map
+                direct = c.get("method") == "direct"
+                d, how = c["minus_rom_fold_hz"], "direct fold solve" if direct else "continuation"
+                cand = [(c.get("mesh_residual_hz"), "mesh"), (c.get("integrator_residual_hz"), "integrator"),
+                        (c.get("fit_error_hz") if direct else None, "fold fit")]
                 r_hz, src = max(((v, s) for v, s in cand if v is not None), default=(None, "mesh"))
                 amp, amp_fit = (None if c.get("q_pp_rel_diff") is None else 1 / (1 + c["q_pp_rel_diff"]) - 1), None
             else:                                           # the fit through FEM orbits on both sides

@@ -163,6 +163,22 @@ def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[fl
                     int(band_side), n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)
 
 
+@task_result(nullable=("freq_hz", "q_pp", "mu_max", "fit_error_hz"),
+             required={"fold": ("freq_hz", "q_pp", "mu_max", "fit_error_hz")})
+def fem_fold_direct(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[float], band_side: int,
+                    fold_estimate_hz: float, n_elements: int, steps_per_period: int) -> dict:
+    """The FEM fold next to ``initial`` = a ROM orbit (p, q, dp/dt, dq/dt in 1/s) mapped onto the
+    beam at ``start_freq_hz``, by the direct solve (gyroval.fem.fold_direct: orbits on the branch
+    parameterised by the slow Floquet direction, the extremum of the frequency), the first step
+    sized by ``fold_estimate_hz`` (FEM Hz). Outcomes "fold" / "no-fold" (message)."""
+    from gyroval.fem import RomState
+    from gyroval.fem.fold_direct import fem_fold_direct as run_fold
+
+    params = DeviceParams.from_dict(device)
+    return run_fold(params.device, params.operating.replace(v_ac_v=v_ac_v), start_freq_hz, RomState(*initial),
+                    int(band_side), fold_estimate_hz, n_elements=n_elements, steps_per_period=steps_per_period)
+
+
 def orbit_task(device: dict, freq_hz: float, v_ac_v: float, n_elements: int, initial: list, steps_per_period: int,
                tol: float, max_periods: int, label: str, multipliers: bool = True) -> Task:
     """The one builder of a :func:`fem_orbit` task: the FEM periodic orbit of ``device`` (a task's
