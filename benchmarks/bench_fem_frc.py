@@ -1,6 +1,7 @@
 """Benchmark: the FEM frequency-response curve by Newton-Picard continuation
 (gyroval.fem.frc.fem_frequency_response) over the ROM's default +-3 % range, and the FEM folds
-by the short continuation of the report (gyroval.fem.frc.fem_fold).
+by the short continuation (gyroval.fem.frc.fem_fold) and, with --direct, by the report's direct
+solve (gyroval.fem.fold_direct) beside it.
 
 Targets: the +-3 % FRC at 4 elements, 300 steps per period, <= 5 minutes on 2
 cores; a fold continuation at the report's 8 elements, 600 steps: its cost decides whether it
@@ -13,7 +14,7 @@ Q M V coupling and Jacobian reuse against the 1998 scheme (coupled=False), side 
 forced Duffing map of tests/test_newton_picard.py and on the FEM through the upper fold.
 
     python benchmarks/bench_fem_frc.py frc [--elements 4] [--steps 300]
-    python benchmarks/bench_fem_frc.py folds [--elements 8] [--steps 600]
+    python benchmarks/bench_fem_frc.py folds [--elements 8] [--steps 600] [--direct]
     python benchmarks/bench_fem_frc.py corrector [--elements 2] [--steps 300]
 """
 
@@ -73,8 +74,11 @@ def bench_corrector(p: DeviceParams, n: int, steps: int) -> dict:
     return out
 
 
-def bench_folds(p: DeviceParams, n: int, steps: int) -> list[dict]:
+def bench_folds(p: DeviceParams, n: int, steps: int, direct: bool = False) -> list[dict]:
+    """The two 1 V folds by the continuation (fem.frc.fem_fold); ``direct``: also by the direct
+    solve (fem.fold_direct) on the same map, side by side, with their differences."""
     from gyroval.fem import modes
+    from gyroval.fem.fold_direct import FOLD_DIRECT_OFFSET_HZ, fem_fold_direct
 
     rom = GyroscopeROM(p)
     p0 = p.replace(omega_rad_s=0.0)
@@ -84,7 +88,20 @@ def bench_folds(p: DeviceParams, n: int, steps: int) -> list[dict]:
         r, wall, cpu = timed(lambda: fem_fold(*p.replace(v_ac_v=1.0).parts, st["rom_start_hz"] / ratio,
                                               rom_state_of(rom, st["x_rom"]),
                                               int(st["band_side"]), n_elements=n, steps_per_period=steps))
-        out.append({"rom_fold_hz": st["rom_fold_hz"], **r, "bench_wall_s": wall, "cpu_s": cpu})
+        row = {"rom_fold_hz": st["rom_fold_hz"], **r, "bench_wall_s": wall, "cpu_s": cpu}
+        if direct:
+            sd = next(s for s in rom_fold_starts(rom, 1.0, FOLD_DIRECT_OFFSET_HZ)
+                      if abs(s["rom_fold_hz"] - st["rom_fold_hz"]) < 1e-9)
+            d, wall_d, cpu_d = timed(lambda: fem_fold_direct(
+                *p.replace(v_ac_v=1.0).parts, sd["rom_start_hz"] / ratio, rom_state_of(rom, sd["x_rom"]),
+                int(sd["band_side"]), sd["rom_fold_hz"] / ratio, n_elements=n, steps_per_period=steps))
+            row["direct"] = {**d, "bench_wall_s": wall_d, "cpu_s": cpu_d}
+            if d["outcome"] == "fold" and r["outcome"] == "fold":
+                row["direct_minus_continuation"] = {"freq_hz": d["freq_hz"] - r["freq_hz"],
+                                                    "q_pp_rel": d["q_pp"] / r["q_pp"] - 1.0,
+                                                    "periods_ratio": d["periods"] / r["periods"],
+                                                    "cpu_ratio": cpu_d / cpu}
+        out.append(row)
     return out
 
 
@@ -93,6 +110,7 @@ def main() -> None:
     ap.add_argument("what", choices=("frc", "folds", "corrector"))
     ap.add_argument("--elements", type=int)
     ap.add_argument("--steps", type=int)
+    ap.add_argument("--direct", action="store_true", help="folds: also the direct solve (fem.fold_direct)")
     a = ap.parse_args()
     p = DeviceParams()
     load0 = os.getloadavg()
@@ -101,7 +119,7 @@ def main() -> None:
     elif a.what == "corrector":
         res = bench_corrector(p, a.elements or 2, a.steps or 300)
     else:
-        res = bench_folds(p, a.elements or 8, a.steps or 600)
+        res = bench_folds(p, a.elements or 8, a.steps or 600, a.direct)
     print(json.dumps({"load_before": load0, "load_after": os.getloadavg(), "result": res}, indent=1, default=str))
 
 
