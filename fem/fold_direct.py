@@ -41,6 +41,10 @@ SUBSPACE_SWEEPS = 2
 FOLD_FREQ_TOL_HZ = 1e-4
 #: orbits on the branch at most
 MAX_ORBITS = 7
+#: accuracy of the multipliers of S (central differences; at the located fold they are 1 to
+#: 1.4e-5 over three start subspaces, docs/fem-model.md): it places the fold on the branch to
+#: MU_ACCURACY / |dmu/ds| in s (the slope g and the multipliers come from the same S)
+MU_ACCURACY = 2e-5
 
 
 def _hermite_vertex(s0, l0, g0, s1, l1, g1):
@@ -71,7 +75,9 @@ def fem_fold_direct(device: Device, op: OperatingPoint, start_freq_hz: float, st
 
     Returns a dict as fem.frc.fem_fold: ``outcome`` "fold" / "no-fold" (``message``),
     ``freq_hz``, ``q_pp`` (/ g) and ``mu_max`` at the fold (linear in s between the last two
-    orbits), ``fit_error_hz`` (cubic minus quadratic vertex), ``orbits`` (per orbit: freq_hz,
+    orbits), ``fit_error_hz`` (cubic minus quadratic vertex), ``q_pp_residual_rel`` and
+    ``location_residual_hz`` (q_pp's relative and the frequency's error from the fold's place on
+    the branch, good to MU_ACCURACY / |dmu/ds|), ``orbits`` (per orbit: freq_hz,
     s, slope, q_pp, mu_max), ``points``, ``periods``, ``wall_s``."""
     if band_side not in (1, -1):
         raise UsageError(f"band_side = {band_side!r}: must be +1 or -1")
@@ -104,7 +110,7 @@ def _solve(device, op, start_freq_hz, start, band_side, fold_estimate_hz, n_elem
            full_newton, runner, seed) -> dict:
     t0 = time.perf_counter()
     out = {"outcome": "no-fold", "freq_hz": None, "q_pp": None, "mu_max": None, "fit_error_hz": None,
-           "orbits": [], "points": 0, "periods": 0, "n_elements": int(n_elements),
+           "q_pp_residual_rel": None, "location_residual_hz": None, "orbits": [], "points": 0, "periods": 0, "n_elements": int(n_elements),
            "steps_per_period": int(steps_per_period), "start_freq_hz": float(start_freq_hz), "message": "",
            "full_newton": bool(full_newton), "method": "direct"}
     f_ref = float(start_freq_hz)
@@ -162,8 +168,15 @@ def _solve(device, op, start_freq_hz, start, band_side, fold_estimate_hz, n_elem
     vert = _hermite_vertex(r0["s"], r0["lam"], r0["g"], r1["s"], r1["lam"], r1["g"])
     s_f, lam_f = vert if vert is not None else (s_q, lam_q)
     u = (s_f - r0["s"]) / (r1["s"] - r0["s"])
+    ds = r1["s"] - r0["s"]
+    q_pp = r0["q_pp"] + u * (r1["q_pp"] - r0["q_pp"])
+    # the fold's place on the branch is good to ds_mu = MU_ACCURACY / |dmu/ds|: q_pp to |dq_pp/ds| ds_mu,
+    # the frequency (quadratic there) to |a| ds_mu^2 with a = dg/ds / 2
+    ds_mu = MU_ACCURACY * abs(ds / (r1["mu_max"] - r0["mu_max"])) if r1["mu_max"] != r0["mu_max"] else float("inf")
+    out.update(q_pp_residual_rel=float(abs((r1["q_pp"] - r0["q_pp"]) / ds) * ds_mu / q_pp),
+               location_residual_hz=float(0.5 * abs((r1["g"] - r0["g"]) / ds) * ds_mu ** 2 * f_ref))
     out.update(outcome="fold", freq_hz=float(lam_f * f_ref), fit_error_hz=float(abs(lam_f - lam_q) * f_ref),
-               q_pp=float(r0["q_pp"] + u * (r1["q_pp"] - r0["q_pp"])),
+               q_pp=float(q_pp),
                mu_max=float(r0["mu_max"] + u * (r1["mu_max"] - r0["mu_max"])),
                points=len(rows), periods=pmap.evaluations, orbits=_orbit_rows(rows, f_ref),
                message=f"fold located in {len(rows)} orbits", wall_s=time.perf_counter() - t0)

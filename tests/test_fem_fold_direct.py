@@ -23,12 +23,13 @@ def _setup(offset_hz):
     return p, rom, ratio, rom_fold_starts(rom, 1.0, offset_hz)
 
 
-def _direct(p, rom, ratio, st):
+def _direct(p, rom, ratio, st, seed=12345):
     from gyroval.fem.fold_direct import fem_fold_direct
     from gyroval.fem.orbit import rom_state_of
 
     return fem_fold_direct(*p.replace(v_ac_v=1.0).parts, st["rom_start_hz"] / ratio, rom_state_of(rom, st["x_rom"]),
-                           int(st["band_side"]), st["rom_fold_hz"] / ratio, n_elements=2, steps_per_period=300)
+                           int(st["band_side"]), st["rom_fold_hz"] / ratio, n_elements=2, steps_per_period=300,
+                           seed=seed)
 
 
 def test_fem_fold_direct_upper_fold_two_elements():
@@ -58,7 +59,8 @@ def test_fem_fold_direct_matches_the_continuation():
     within 1e-3 Hz (the corrector tolerance 3e-8 of the frequency both use; measured 2e-5 and
     3e-6 Hz); q_pp within 3e-4 relative: the continuation's fold event sits where its multiplier
     is 1 +- 5e-6, and q_pp moves ~15x faster along the branch than the multiplier (measured
-    1.2e-4 and 6.8e-5); the direct solve in under half the continuation's periods."""
+    1.2e-4 and 6.8e-5); the direct solve in under half the continuation's periods. From another
+    start subspace (seed), the direct fold moves by less than its stated q_pp residuals and 2e-4 Hz."""
     from gyroval.fem.fold_direct import FOLD_DIRECT_OFFSET_HZ
     from gyroval.fem.frc import fem_fold, rom_fold_starts
     from gyroval.fem.orbit import rom_state_of
@@ -75,6 +77,12 @@ def test_fem_fold_direct_matches_the_continuation():
         assert abs(r["q_pp"] / c["q_pp"] - 1.0) < 3e-4, (r["q_pp"], c["q_pp"])
         assert abs(r["mu_max"] - 1.0) < 1e-4 and abs(c["mu_max"] - 1.0) < 1e-4
         assert r["periods"] < 0.5 * c["periods"], (r["periods"], c["periods"])
+        # another start subspace (another c, another path): the stated residuals cover the difference
+        # (measured 8e-5 / 1e-4 Hz and 3.5e-4 / 1.4e-4 in q_pp over three seeds)
+        r2 = _direct(p, rom, ratio, st, seed=2)
+        assert r2["outcome"] == "fold", r2
+        assert abs(r2["q_pp"] / r["q_pp"] - 1.0) <= r["q_pp_residual_rel"] + r2["q_pp_residual_rel"], (r, r2)
+        assert abs(r2["freq_hz"] - r["freq_hz"]) <= 2e-4, (r["freq_hz"], r2["freq_hz"])
 
 
 def test_fold_method_setting_checked():

@@ -181,6 +181,12 @@ def _continuation_fold_metrics(tag: str, vac: float, c: dict | None) -> dict[str
         m[f"frc.fem_{tag}_continuation_fit_error_hz.vac{vac:g}"] = metric(
             c.get("fit_error_hz"), "Hz", "the direct fold solve's interpolation error: cubic Hermite minus "
             "quadratic vertex of the frequency on the branch through its last two orbits")
+        m[f"frc.fem_{tag}_continuation_location_residual_hz.vac{vac:g}"] = metric(
+            c.get("location_residual_hz"), "Hz", "the direct fold solve's frequency error from the fold's place "
+            "on the branch (good to the multipliers' accuracy 1e-5 / |dmu/ds|): |a| ds^2")
+        m[f"frc.fem_{tag}_continuation_q_pp_residual_rel.vac{vac:g}"] = metric(
+            c.get("q_pp_residual_rel"), "1", "the direct fold solve's q_pp error from the fold's place on the "
+            "branch: |dq_pp/ds| ds / q_pp")
     m[f"frc.fem_{tag}_continuation_periods.vac{vac:g}"] = metric(
         c.get("periods"), "count", "one-period FEM integrations of the fold solve on the map", "cost")
     return m

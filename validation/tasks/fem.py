@@ -163,8 +163,9 @@ def fem_fold(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[fl
                     int(band_side), n_elements=n_elements, steps_per_period=steps_per_period, full_newton=full_newton)
 
 
-@task_result(nullable=("freq_hz", "q_pp", "mu_max", "fit_error_hz"),
-             required={"fold": ("freq_hz", "q_pp", "mu_max", "fit_error_hz")})
+@task_result(nullable=("freq_hz", "q_pp", "mu_max", "fit_error_hz", "q_pp_residual_rel", "location_residual_hz"),
+             required={"fold": ("freq_hz", "q_pp", "mu_max", "fit_error_hz", "q_pp_residual_rel",
+                                "location_residual_hz")})
 def fem_fold_direct(device: dict, v_ac_v: float, start_freq_hz: float, initial: list[float], band_side: int,
                     fold_estimate_hz: float, n_elements: int, steps_per_period: int) -> dict:
     """The FEM fold next to ``initial`` = a ROM orbit (p, q, dp/dt, dq/dt in 1/s) mapped onto the
