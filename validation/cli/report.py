@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the FEM folds on the one-period map at the folding v_ac (default: on)")
     p.add_argument("--fold-method", choices=("direct", "continuation"), default=None,
                    help="how: 'direct' (default: orbits on the branch parameterised by the slow Floquet "
-                        "direction, ~110-140 periods per fold) or 'continuation' (the reference: a short "
+                        "direction, ~120-190 periods per fold) or 'continuation' (the reference: a short "
                         "Newton-Picard continuation through the fold, ~300-400 periods per fold)")
     p.add_argument("--unstable-settle", action=argparse.BooleanOptionalAction, default=None,
                    help="run the plain FEM transient at the unstable check point until it settles on a stable "
