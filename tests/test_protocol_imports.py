@@ -84,6 +84,11 @@ ALLOWED = {
     ("gyroval.fem.frc", "fem_fold"): "the FEM's fold continuation (Newton-Picard), not a protocol analysis",
     ("gyroval.fem.frc", "fem_frequency_response"): "the FEM's FRC continuation, not a protocol analysis",
     ("gyroval.fem.frc", "rom_fold_starts"): "the fold continuation's ROM starts",
+    ("gyroval.fem.frc", "FOLD_OFFSET_HZ"): "the fold continuation's start offset (a setting of the report's plan)",
+    ("gyroval.fem.fold_direct", "fem_fold_direct"): "the FEM's direct fold solve on its one-period map, not a "
+                                                    "protocol analysis",
+    ("gyroval.fem.fold_direct", "FOLD_DIRECT_OFFSET_HZ"): "the direct fold solve's start offset (a setting of the "
+                                                          "report's plan)",
     ("gyroval.fem.solid.folds", "locate_fold"): "the fold locator (bordered Newton on a one-period map) run on the "
                                                 "ROMs' flows in the model-form section: a continuation tool",
     ("gyroval.fem.statics", "PULLIN_RTOL"): _TYPES,

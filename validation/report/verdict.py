@@ -142,30 +142,24 @@ def _fold_rows(frc: dict, mesh: dict, tol: float) -> list[dict]:
             shift = fd["rom_fold_hz"] - f_lin
             c = fd.get("continuation") or {}
             if c.get("minus_rom_fold_hz") is not None:      # the fold on the one-period map
-                direct = c.get("method") == "direct"
-                d, how = c["minus_rom_fold_hz"], "direct fold solve" if direct else "continuation"
+                d, how = c["minus_rom_fold_hz"], "direct fold solve" if c.get("method") == "direct" else "continuation"
                 cand = [(c.get("mesh_residual_hz"), "mesh"), (c.get("integrator_residual_hz"), "integrator"),
-                        (c.get("fit_error_hz") if direct else None, "fold fit"),
-                        (c.get("location_residual_hz") if direct else None, "fold location")]
+                        (c.get("fit_error_hz"), "fold fit"), (c.get("location_residual_hz"), "fold location")]
                 r_hz, src = max(((v, s) for v, s in cand if v is not None), default=(None, "mesh"))
                 amp, amp_fit = (None if c.get("q_pp_rel_diff") is None else 1 / (1 + c["q_pp_rel_diff"]) - 1), None
-                amp_loc = (c.get("q_pp_residual_rel") or 0.0) if direct else 0.0
             else:                                           # the fit through FEM orbits on both sides
                 ff = fd["fem"]["freq_hz"]
                 d, how = (None if ff is None else ff * fd["freq_ratio_rom_over_fem"] - fd["rom_fold_hz"]), "orbit fit"
                 fit = fd["rom_fit"]["freq_hz"]
                 r_hz, src = (None if fit is None else abs(fit - fd["rom_fold_hz"])), "fit method"
-                q_rom = fd["rom_fold_q_pp"]
-                amp, amp_fit = rel_diff(q_rom, fd["fem"]["q_pp"]), rel_diff(q_rom, fd["rom_fit"]["q_pp"])
-                amp_loc = 0.0
+                amp, amp_fit = (rel_diff(q := fd["rom_fold_q_pp"], fd["fem"]["q_pp"]), rel_diff(q, fd["rom_fit"]["q_pp"]))
             where = f"v_ac = {vac:g} V, fold {i + 1} at {fd['rom_fold_hz']:.2f} Hz ({how})"
             err = None if d is None or shift == 0 else -d / shift
             rows.append(_row("fold frequency (shift from f_lin)", where + f"; ROM - FEM {fmt(None if d is None else -d, '+.3f')} Hz",
                              err, None if r_hz is None or shift == 0 else r_hz / abs(shift), src, tol))
-            # the orbit fit's amplitude carries its method error (the same fit on ROM orbits), the
-            # direct solve's the fold's place on the branch (fem.fold_direct.MU_ACCURACY)
-            res, src_a = max((fd.get("max_residual") or 0.0, "solver (orbit)"), (e_mesh, "mesh"),
-                             (abs(amp_fit or 0.0), "fit method"), (amp_loc, "fold location"))
+            # the orbit fit's q_pp carries its method error (fit on ROM orbits), the direct solve's its location's
+            res, src_a = max((fd.get("max_residual") or 0.0, "solver (orbit)"), (e_mesh, "mesh"), (abs(amp_fit or 0.0),
+                             "fit method"), (c.get("q_pp_residual_rel") or 0.0, "fold location"))
             rows.append(_row("fold amplitude q_pp", where, amp, res, src_a, tol))
     return rows
 
