@@ -124,7 +124,8 @@ def test_frequency_error_at_zero_bias_is_the_fem_mesh_error():
     # (docs/validation.md, mode-count study), so its error against the FEM is exactly minus the FEM's
     # mesh error: f_exact / f_FEM - 1, with f_FEM from the FEM eigen solve called here directly
     from gyroval.fem import modes
-    from gyroval.validation.envelope.points import point_errors, rom_point
+    from gyroval.validation.envelope.fem_points import point_errors
+    from gyroval.validation.envelope.points import rom_point
     from gyroval.validation.tasks.fem import fem_modes
 
     p0 = default_params().replace(v_dc_v=0.0, v_ac_v=0.1)

@@ -1,5 +1,5 @@
 """The envelope's scoring of the points its fixed-frequency FEM probes cannot score
-(validation.envelope.points): flat folds (the FEM's fold continuation), the stability-loss
+(validation.envelope.fem_points): flat folds (the FEM's fold continuation), the stability-loss
 class (labels on both sides of the ROM's period doubling), small orbits (the map's noise
 floor). The fast tests use the shipped default map's FEM reference
 (validation/baselines/envelope_default.json); the FEM runs are under -m slow."""
@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from gyroval.rom.params import default_params
+from gyroval.validation.envelope import fem_points as fp
 from gyroval.validation.envelope import points as ep
 
 BASELINE = Path(__file__).resolve().parents[1] / "validation" / "baselines" / "envelope_default.json"
@@ -61,17 +62,17 @@ def test_one_orbit_from_both_starts_is_one_branch(reference):
     conv = [(pr, o) for pr, o in zip(ref["probes"], orbits) if pr["role"] == "fold1" and o["outcome"] == "converged"]
     assert len(conv) == 2 and conv[0][1]["q_max"] - conv[0][1]["q_min"] == pytest.approx(
         conv[1][1]["q_max"] - conv[1][1]["q_min"], rel=1e-7)
-    assert len(ep._distinct(conv)) == 1
-    fb = ep.fold_fallbacks(ref, orbits)
+    assert len(fp._distinct(conv)) == 1
+    fb = fp.fold_fallbacks(ref, orbits)
     assert [r for r, _, _ in fb] == ["fold1"]
     role, probe, fold = fb[0]
     assert probe["rom_stable"] and probe["freq_hz"] - fold["freq_hz"] == pytest.approx(1.2, abs=1e-6)
     # with the continuation's fold the fold is scored from it; without one it stays missing
     cont = {"outcome": "fold", "freq_hz": 25411.6, "q_pp": 0.2582, "p_pp": 0.00368, "mu_max": 1.0}
-    fem = ep._fem_peak_and_folds(ref, orbits, {"fold1": cont})
+    fem = fp._fem_peak_and_folds(ref, orbits, {"fold1": cont})
     assert fem["folds"]["fold1"]["source"] == "continuation" and fem["folds"]["fold1"]["freq_hz"] == 25411.6
     assert fem["folds"]["fold2"]["source"] == "orbits"
-    none = ep._fem_peak_and_folds(ref, orbits, {"fold1": {"outcome": "no-fold", "message": "x"}})
+    none = fp._fem_peak_and_folds(ref, orbits, {"fold1": {"outcome": "no-fold", "message": "x"}})
     assert none["folds"]["fold1"]["freq_hz"] is None
 
 
@@ -79,10 +80,10 @@ def test_small_orbit_tolerance_is_the_maps_noise_floor():
     """The orbit tolerance rises above 1e-8 only below q_pp = 0.02 g (ORBIT_NOISE_G / q_pp):
     at 0.89 V / 0.05 V (q_pp 2.9e-3 g) 6.9e-8, above the full-Newton stalls 1.5-3.3e-8 seen
     there; at 4.2e-3 g (0.072 V, converged to 6-9e-9) 4.8e-8."""
-    assert ep.orbit_tol_for(1e-8, 0.1) == 1e-8
-    assert ep.orbit_tol_for(1e-8, 0.02) == pytest.approx(1e-8)
-    assert ep.orbit_tol_for(1e-8, 2.899e-3) == pytest.approx(6.9e-8, rel=1e-3)
-    assert ep.orbit_tol_for(5e-8, 0.1) == 5e-8
+    assert fp.orbit_tol_for(1e-8, 0.1) == 1e-8
+    assert fp.orbit_tol_for(1e-8, 0.02) == pytest.approx(1e-8)
+    assert fp.orbit_tol_for(1e-8, 2.899e-3) == pytest.approx(6.9e-8, rel=1e-3)
+    assert fp.orbit_tol_for(5e-8, 0.1) == 5e-8
 
 
 @pytest.mark.slow
@@ -105,7 +106,7 @@ def test_stability_loss_point_is_scored_by_labels_either_side():
     assert [pr["role"] for pr in probes] == ["loss"] * 4
     assert [pr["rom_stable"] for pr in probes] == [True, True, False, False]
     assert all(pr["check_label"] for pr in probes)
-    ratio = ep.freq_ratio(r["statics"], fem_modes(p.replace(v_ac_v=0.0, omega_rad_s=0.0).to_dict(), 8))
+    ratio = fp.freq_ratio(r["statics"], fem_modes(p.replace(v_ac_v=0.0, omega_rad_s=0.0).to_dict(), 8))
     k = GyroscopeROM(p).kappa_s
     for pr in probes[1:3]:
         o = fem_orbit(p.to_dict(), pr["freq_hz"] / ratio, 2.0, 8, beam_initial(pr["x"], k), 600, 1e-8, 60)

@@ -50,6 +50,8 @@ ALLOWED = {
     ("gyroval.rom.model", "GyroscopeROM"): "the ROM's equations: the continuation's problem, units (kappa), coefficients",
     ("gyroval.rom.model", "MAX_MODES"): _TYPES,
     ("gyroval.rom.simulate", "SimulationOptions"): _TYPES,
+    ("gyroval.rom.unstable_start", "unstable_start"): "the start of the unstable check point's transient: the ROM orbit "
+                                                      "moved along its unstable Floquet direction (continuation post-processing)",
     ("gyroval.rom.simulate", "orbit_extrema"): "extrema of a given ROM orbit state (post-processing of the continuation's x)",
     **{("gyroval.rom.frc", n): _CONT for n in ("FrcOptions", "NoFoldError", "default_range_hz", "fold_map",
                                                "frequency_response", "gyroscope_problem")},

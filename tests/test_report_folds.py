@@ -107,7 +107,7 @@ def test_corrected_fold_cancels_the_fits_cubic_error():
     # by the FEM-ROM differences of the envelope (0.5 Hz, 1e-3 in amplitude), probes at the same
     # amplitude offsets: the vertex alone is off by the cubic term; corrected by the ROM's own
     # error (the same offset in f and in a for curves of one shape) it is exact to rounding
-    from gyroval.validation.envelope.points import corrected_fold
+    from gyroval.validation.envelope.fem_points import corrected_fold
 
     c, d, offsets = 2.0e4, 1.0e5, np.array([-0.0051, -0.0037, -0.0023, 0.0023, 0.0037, 0.0052])
 

@@ -1,7 +1,7 @@
 """`gyroval envelope`: the trust map, ROM against FEM over the operating envelope .
 
 A grid over (V_DC, v_ac, Omega) and mode counts N; per point and N the relative errors of
-validation.envelope.points (definitions: docs/validation.md, "Envelope"), the worst of them
+validation.envelope.fem_points (definitions: docs/validation.md, "Envelope"), the worst of them
 and whether it is within the tolerance. Every ROM and FEM computation is a cached task of
 validation.tasks: first all ROM points (and the FEM statics, which need no ROM), then the FEM
 orbits at the probes of the ROM with the most modes, so no ROM part waits for a FEM part. Outputs:
@@ -20,6 +20,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from gyroval.rom.params import DeviceParams
+from gyroval.validation.envelope import fem_points as fp
 from gyroval.validation.envelope import points as ep
 from gyroval.validation.envelope import refine as rf
 from gyroval.validation.envelope import solid as es
@@ -80,11 +81,11 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
         if solid:
             first.add(("solid_static", vdc), es.static_task(_device(params, vdc, 0.0, 0.0), s))
             continue
-        modes, static = ep.fem_static_tasks(_device(params, vdc, 0.0, 0.0), s.elements)
+        modes, static = fp.fem_static_tasks(_device(params, vdc, 0.0, 0.0), s.elements)
         first.add(("fem_modes", vdc), modes)
         first.add(("fem_static", vdc), static)
     if not solid:
-        first.add("fem_pullin", ep.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
+        first.add("fem_pullin", fp.fem_pullin_task(_device(params, 0.0, 0.0, 0.0), s.elements))
     t1 = time.perf_counter()
     r1 = first.run(cache, f"ROM points, FEM statics{stage}", **kw)
     t_first = time.perf_counter() - t1
@@ -98,9 +99,9 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     # the flat folds' FEM continuations (~525 periods each, the batch's longest tasks) first
     for vdc, vac, om in keys if not solid else ():
         ref = r1[("rom", vdc, vac, om, n_ref)]
-        ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
-        for role, probe, fold in (ep.flat_fold_starts(ref) if ref["outcome"] == "ok" and ratio else ()):
-            second.add(("fem_fold", vdc, vac, om, role), ep.fem_fold_task(
+        ratio = fp.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+        for role, probe, fold in (fp.flat_fold_starts(ref) if ref["outcome"] == "ok" and ratio else ()):
+            second.add(("fem_fold", vdc, vac, om, role), fp.fem_fold_task(
                 _device(params, vdc, vac, om), probe, fold, ratio, s.elements, s.steps_per_period))
     # the cusps (ROM fold maps, ~10-40 s each) first: from the drives whose +-3 % FRC folds
     # (the ROM points above), none: no fold map (envelope.points.cusp_starts)
@@ -118,7 +119,7 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
     # then the FEM orbits, the points with most probes (bistable: up to 12) first
     for vdc, vac, om in sorted(keys, key=lambda k: -len(r1[("rom", *k, n_ref)].get("probes") or [])):
         ref = r1[("rom", vdc, vac, om, n_ref)]
-        ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+        ratio = fp.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
         ready = ref["outcome"] == "ok" and ratio
         if solid:
             t = es.orbit_task(_device(params, vdc, vac, om), ref, ratio, s) if ready else None
@@ -126,7 +127,7 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
             if t:
                 second.add(("solid_orbits", vdc, vac, om), t)
             continue
-        tasks = ep.fem_orbit_tasks(_device(params, vdc, vac, om), ref, ratio, s.elements, s.steps_per_period,
+        tasks = fp.fem_orbit_tasks(_device(params, vdc, vac, om), ref, ratio, s.elements, s.steps_per_period,
                                    s.orbit_tol, s.orbit_max_periods) if ready else []
         n_orbits[(vdc, vac, om)] = len(tasks)
         for i, t in enumerate(tasks):
@@ -143,9 +144,9 @@ def _score_points(params: DeviceParams, s: EnvelopeSettings, cache: TaskCache, k
                        .inputs["freq_hz"]} for i in range(n_orbits[(vdc, vac, om)])]
             # a fold its probes' FEM orbits do not locate: the FEM's fold continuation (third batch)
             ref = r1[("rom", vdc, vac, om, n_ref)]
-            ratio = ep.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
-            for role, probe, fold in (ep.fold_fallbacks(ref, orbits) if ratio else ()):
-                third.add(("fem_fold", vdc, vac, om, role), ep.fem_fold_task(
+            ratio = fp.freq_ratio(ref.get("statics") or {}, r1[("fem_modes", vdc)])
+            for role, probe, fold in (fp.fold_fallbacks(ref, orbits) if ratio else ()):
+                third.add(("fem_fold", vdc, vac, om, role), fp.fem_fold_task(
                     _device(params, vdc, vac, om), probe, fold, ratio, s.elements, s.steps_per_period))
         orbits_by_point[(vdc, vac, om)] = orbits
     r3 = third.run(cache, f"FEM fold continuations{stage}", **kw) if third.tasks else {}
@@ -254,7 +255,7 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     if rom["outcome"] == "dynamic-pull-in":
         rec["outcome"] = "dynamic-pull-in"
         return rec
-    sc = ep.point_errors(rom, rom_ref, fem_modes, fem_static, fem_pullin_v, orbits, vdc, fem_folds)
+    sc = fp.point_errors(rom, rom_ref, fem_modes, fem_static, fem_pullin_v, orbits, vdc, fem_folds)
     if sc["fem_pull_in"]:
         rec.update(outcome="dynamic-pull-in", message="a FEM orbit reached the electrode")
         return rec
@@ -271,7 +272,7 @@ def score_point(rom: dict, rom_ref: dict, fem_modes: dict, fem_static: dict, fem
     elif "peak_drive_amplitude" in rec["missing"] and not rom["bistable"] and rom["peak"]["q_pp"] is None:
         rec["message"] = ("no resonance peak inside the FRC's range (its largest amplitude is at an end): "
                           "the FRC errors are missing, the point is not within tolerance")
-    elif rec["missing"] == ["stability"] and rom_ref.get("probes") and not ep.fem_probes(rom_ref):
+    elif rec["missing"] == ["stability"] and rom_ref.get("probes") and not fp.fem_probes(rom_ref):
         rec["message"] = ("no stability label compared: every fold of the reference ROM is flat (its FEM fold "
                           "from the FEM continuation, no probe orbits): stability missing, the point is not within "
                           "tolerance")

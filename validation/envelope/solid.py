@@ -2,14 +2,14 @@
 (fem.solid) instead of the beam FEM. Its tasks (validation.tasks.solid.solid_analyses,
 each building the solid's basis once): per V_DC the frequencies at Omega = 0, the static CoM
 deflection and the pull-in; per grid point the periodic orbits at the reference ROM's probes
-(equal detuning, as the beam's: validation.envelope.points.fem_orbit_tasks). The results are
+(equal detuning, as the beam's: validation.envelope.fem_points.fem_orbit_tasks). The results are
 handed to the envelope's scoring in the beam tasks' shapes (validation.tasks.fem)."""
 
 from __future__ import annotations
 
 from gyroval.rom.model import GyroscopeROM
 from gyroval.rom.params import DeviceParams
-from gyroval.validation.envelope.points import fem_probes
+from gyroval.validation.envelope.fem_points import fem_probes
 from gyroval.validation.models import EXTREMA
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.tasks.fem import beam_initial
