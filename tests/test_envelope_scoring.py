@@ -31,48 +31,64 @@ def _outer_pair(rom_ref: dict, role: str):
     return (next((p for p in out if p["rom_stable"]), None), next((p for p in out if not p["rom_stable"]), None))
 
 
-def test_flat_folds_are_the_folds_whose_fem_probes_lost_orbits(reference):
-    """On the default grid (its stored FEM orbits at every fold's 12 probes), a fold is flat
-    (its ROM branches < 1 % apart in q_pp at the outermost probe) exactly where fixed-frequency
-    FEM orbits failed: 35.6 V / 0.05 V's lower fold (branches 2.1e-3 apart, 4 of its 6 orbits
-    not converged); every other fold's orbits all converged, its branches >= 2 % apart."""
+def test_flat_folds_run_no_fem_orbits_and_every_other_folds_orbits_converge(reference):
+    """On the default grid the one flat fold (ROM branches < 1 % apart in q_pp at the outermost
+    probe) is 35.6 V / 0.05 V's lower fold: its probes run no FEM orbit, and the FEM's fold
+    continuation locates it (the stored fold: |mu| at it 1 to 1e-4, its q_pp beside the ROM
+    branches' 0.258 g). Every other fold's FEM orbits at its 12 probes converged, so the 1 %
+    threshold leaves no fold whose fixed-frequency probes lose orbits."""
     flat, lost = set(), set()
     for rp in reference["points"]:
         ref = rp["rom_ref"]
         if not ref.get("bistable"):
             continue
+        run = list(zip(fp.fem_probes(ref), rp["orbits"]))
         for j in range(len(ref["folds"])):
             role = f"fold{j + 1}"
             if ep.is_flat_fold(*_outer_pair(ref, role)):
                 flat.add((rp["v_dc_v"], rp["v_ac_v"], role))
-            if any(pr["role"] == role and o["outcome"] != "converged" for pr, o in zip(ref["probes"], rp["orbits"])):
+                assert not any(pr["role"] == role for pr, _ in run)
+                fold = rp["fem_folds"][role]
+                assert fold["outcome"] == "fold" and fold["mu_max"] == pytest.approx(1.0, abs=1e-4)
+                assert fold["q_pp"] == pytest.approx(0.258, abs=1e-3)
+            if any(pr["role"] == role and o["outcome"] != "converged" for pr, o in run):
                 lost.add((rp["v_dc_v"], rp["v_ac_v"], role))
-    assert flat == lost == {(35.592, 0.05, "fold1")}
+    assert flat == {(35.592, 0.05, "fold1")} and lost == set()
 
 
-def test_one_orbit_from_both_starts_is_one_branch(reference):
-    """35.6 V / 0.05 V, lower fold: at the 1.2 Hz probe the stable- and unstable-side starts
-    converged to one FEM orbit (q_pp equal to 5.5e-8, the orbit tolerance's level; the ROM's
-    branches there differ by 2.1e-3):
-    the fit sees that orbit once, so the fold has too few distinct orbits and the fixed-frequency
-    fit is undefined (a fallback to the FEM continuation, started from the stable-side probe
-    farthest into the band)."""
-    rp = next(p for p in reference["points"] if (p["v_dc_v"], p["v_ac_v"]) == (35.592, 0.05))
+def test_one_orbit_from_both_starts_is_one_branch():
+    """envelope_small's 30 V / 0.1 V lower fold (4 elements): at the innermost probe (0.2 Hz into
+    the band) the stable- and unstable-side starts converged to one FEM orbit (q_pp equal to
+    3e-6, below SAME_ORBIT_RTOL; the other probes' pairs differ by >= 6e-3): the fit sees it once
+    (5 distinct orbits, the fit defined, no fallback). Were only that pair converged, the fold
+    would have one distinct orbit: the fixed-frequency fit is undefined and the FEM continuation
+    is started from the stable-side probe farthest into the band whose orbit converged; its fold
+    then scores the fold,
+    and without one the fold stays missing."""
+    small = json.loads((BASELINE.parent / "envelope_small.json").read_text())["reference"]
+    rp = next(p for p in small["points"] if (p["v_dc_v"], p["v_ac_v"]) == (30.0, 0.1))
     ref, orbits = rp["rom_ref"], rp["orbits"]
-    conv = [(pr, o) for pr, o in zip(ref["probes"], orbits) if pr["role"] == "fold1" and o["outcome"] == "converged"]
-    assert len(conv) == 2 and conv[0][1]["q_max"] - conv[0][1]["q_min"] == pytest.approx(
-        conv[1][1]["q_max"] - conv[1][1]["q_min"], rel=1e-7)
-    assert len(fp._distinct(conv)) == 1
-    fb = fp.fold_fallbacks(ref, orbits)
+    run = list(zip(fp.fem_probes(ref), orbits))
+    fold = ref["folds"][0]
+    conv = [(pr, o) for pr, o in run if pr["role"] == "fold1" and o["outcome"] == "converged"]
+    assert len(conv) == 6 and len(fp._distinct(conv)) == 5
+    assert fp.fold_fallbacks(ref, orbits) == []
+    inner = [(pr, o) for pr, o in conv if abs(pr["freq_hz"] - fold["freq_hz"]) == pytest.approx(0.2, abs=1e-6)]
+    q = [o["q_max"] - o["q_min"] for _, o in inner]
+    assert len(q) == 2 and q[0] == pytest.approx(q[1], rel=fp.SAME_ORBIT_RTOL)
+    # only the collapsed pair converged: one distinct orbit, the continuation's start
+    kept = {id(o) for _, o in inner}
+    orbits_1 = [o if id(o) in kept or pr["role"] != "fold1" else {**o, "outcome": "not-converged"}
+                for pr, o in run]
+    fb = fp.fold_fallbacks(ref, orbits_1)
     assert [r for r, _, _ in fb] == ["fold1"]
-    role, probe, fold = fb[0]
-    assert probe["rom_stable"] and probe["freq_hz"] - fold["freq_hz"] == pytest.approx(1.2, abs=1e-6)
-    # with the continuation's fold the fold is scored from it; without one it stays missing
-    cont = {"outcome": "fold", "freq_hz": 25411.6, "q_pp": 0.2582, "p_pp": 0.00368, "mu_max": 1.0}
-    fem = fp._fem_peak_and_folds(ref, orbits, {"fold1": cont})
-    assert fem["folds"]["fold1"]["source"] == "continuation" and fem["folds"]["fold1"]["freq_hz"] == 25411.6
+    _, probe, _ = fb[0]
+    assert probe["rom_stable"] and abs(probe["freq_hz"] - fold["freq_hz"]) == pytest.approx(0.2, abs=1e-6)
+    cont = {"outcome": "fold", "freq_hz": 30256.79, "q_pp": 0.3056, "p_pp": 0.004, "mu_max": 1.0}
+    fem = fp._fem_peak_and_folds(ref, orbits_1, {"fold1": cont})
+    assert fem["folds"]["fold1"]["source"] == "continuation" and fem["folds"]["fold1"]["freq_hz"] == 30256.79
     assert fem["folds"]["fold2"]["source"] == "orbits"
-    none = fp._fem_peak_and_folds(ref, orbits, {"fold1": {"outcome": "no-fold", "message": "x"}})
+    none = fp._fem_peak_and_folds(ref, orbits_1, {"fold1": {"outcome": "no-fold", "message": "x"}})
     assert none["folds"]["fold1"]["freq_hz"] is None
 
 

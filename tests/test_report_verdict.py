@@ -68,8 +68,13 @@ def test_the_limit_is_truncation_of_the_statics(quick):
     assert defl["wider_modes"] == 3 and abs(defl["wider_error"]) < 1e-5
     assert v["limit"].startswith("What limits the ROM here: **truncation** — static deflection")
     assert "`--modes 3` brings it within 0.001" in v["limit"]
-    assert sum(r["status"] == "within" for r in v["rows"]) == 16 and len(v["rows"]) == 18
-    assert "verdict: 16 of 18 within tolerance 0.001" in verdict_text(v)
+    assert sum(r["status"] == "within" for r in v["rows"]) == 15 and len(v["rows"]) == 18
+    assert "verdict: 15 of 18 within tolerance 0.001" in verdict_text(v)
+    # the upper fold's q_pp at the quick mesh: its error (~7.9e-4) and the direct fold solve's
+    # location residual (~6.7e-4) straddle the tolerance, so the row cannot be decided
+    (und,) = [r for r in v["rows"] if r["status"] == "undecided"]
+    assert und["quantity"] == "fold amplitude q_pp" and und["residual_source"] == "fold location"
+    assert abs(und["rom_error"]) < 1e-3 < abs(und["rom_error"]) + und["fem_residual"]
 
 
 def test_a_missing_fem_value_is_missing_never_within(quick):

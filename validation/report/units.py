@@ -16,6 +16,8 @@ RATIO_UNITS = (
     ("static.*_rel_diff*", "ROM/FEM - 1"),
     ("frc.*fold*_rel_err.*", "ROM/FEM - 1"),
     ("frc.fem_fold*q_pp_rel_diff.*", "FEM/ROM - 1"),
+    ("frc.fem_fold*_continuation_mu_max.*", "multiplier (1 at a fold)"),
+    ("frc.fem_fold*_continuation_q_pp_residual_rel.*", "of the fold's q_pp"),
     ("frc.max_rel_err*", "of the orbit scale"),
     ("frc.transient_vs_orbit_max_rel.*", "of the orbit scale"),
     ("frc.max_multiplier_diff.*", "abs(mu), absolute"),
