@@ -159,6 +159,11 @@ def test_shipped_baseline_passes_and_perturbed_rom_fails(baseline, capsys):
     # asserted below; the run above re-scored it with the true ROM)
     beam_only = copy.deepcopy(base)
     beam_only["reference"].pop("solid", None)
+    # and on its 0.1 V rows only: the 1 V rows in and next to the bistable band are where the
+    # shifted ROM's orbit must be re-found from far (up to ~13 s a row, three quarters of the
+    # stiffer ROM's re-scoring), and the assertions below need one FRC error, which the 0.1 V
+    # curve gives (the 17 Hz shift moves its equal-frequency errors)
+    beam_only["reference"]["frc_checks"] = [r for r in beam_only["reference"]["frc_checks"] if r["vac_v"] == 0.1]
     bumped = rom.with_coefficients(k_q=rom.coeffs.k_q * 1.001)
     bad = compare_to_baseline(rom_metrics_against_baseline(beam_only, rom=bumped), base)
     names = {w["metric"] for w in bad["worse"]}
