@@ -153,9 +153,8 @@ def _solve(device, op, start_freq_hz, start, band_side, fold_estimate_hz, n_elem
                 # distance in lam from the last orbit to the fold: |g step| / 2 at a quadratic fold
                 if len(rows) >= 3 and 0.5 * abs(r1["g"] * step) * f_ref <= FOLD_FREQ_TOL_HZ:
                     break
-            s_new = s + step
             y = y + t * step
-            s = float(s_new)
+            s = float(s + step)
         else:
             raise RuntimeError(f"fold not located in {MAX_ORBITS} orbits")
     except STEP_FAILURES as exc:

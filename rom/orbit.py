@@ -82,6 +82,7 @@ class RomOrbitFinder:
         of this ``rom`` at default options)."""
         self.rom = rom
         self._curves: dict[float, object] = {float(k): c for k, c in (curves or {}).items()}
+        self._problem = None   # the ROM's continuation problem, built on first use
 
     def curve(self, v_ac_v: float):
         """The ROM FRC at v_ac (V), computed on first use."""
@@ -104,8 +105,10 @@ class RomOrbitFinder:
 
     def _shoot(self, freq_hz: float, v_ac_v: float, x_guess: np.ndarray) -> np.ndarray | None:
         """The ROM orbit at exactly freq_hz by shooting Newton from x_guess (None: not converged)."""
+        if self._problem is None:
+            self._problem = gyroscope_problem(self.rom)
         try:
-            return rom_shooting_orbit(gyroscope_problem(self.rom), self.rom.par(freq_hz, v_ac_v), x_guess=x_guess)
+            return rom_shooting_orbit(self._problem, self.rom.par(freq_hz, v_ac_v), x_guess=x_guess)
         except RuntimeError:
             return None
 
