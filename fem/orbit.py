@@ -47,10 +47,25 @@ RESTART_BELOW = 1e-6
 #: step, so the Krylov multipliers carry the map's noise / 1e-4 (as a central Arnoldi run at that
 #: step does) while the forward difference's truncation stays ~1e-7 (docs/fem-model.md, "Multipliers")
 NEWTON_FD_STEP = 1e-4
+#: ... and on a small orbit (q peak-to-peak below SMALL_ORBIT_Q_PP, / g, in the start's period):
+#: there the map's noise / 1e-4 puts ~5e-5 into the Krylov multipliers, while at 1e-3 the noise
+#: enters 10x less and the map is still linear enough (docs/fem-model.md, "Multipliers")
+SMALL_ORBIT_FD_STEP = 1e-3
+SMALL_ORBIT_Q_PP = 0.3
+
+
+def newton_fd_step(value) -> float:
+    """The products' step of an FEM orbit solve from its start's period (a PeriodMapValue, extrema
+    (p_max, p_min, q_max, q_min, ...) / g): SMALL_ORBIT_FD_STEP below SMALL_ORBIT_Q_PP, else
+    NEWTON_FD_STEP."""
+    e = value.extrema
+    q_pp = float(e[2] - e[3]) if e is not None and len(e) >= 4 else math.inf
+    return SMALL_ORBIT_FD_STEP if q_pp < SMALL_ORBIT_Q_PP else NEWTON_FD_STEP
+
 
 #: the newton_krylov_orbit settings of every FEM orbit solve
 SOLVER_SETTINGS = dict(n_multipliers=6, extrema_tol=EXTREMA_TOL, block_size=None, fd_step=NEWTON_FD_STEP,
-                       predict_extrema=True, refine_tol=RITZ_TOL)
+                       predict_extrema=True, refine_tol=RITZ_TOL, fd_step_rule=newton_fd_step)
 
 
 def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,

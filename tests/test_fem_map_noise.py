@@ -75,3 +75,42 @@ def test_fem_orbit_task_restarts_on_the_full_newton_map(start):
     mx, mn = sh.extrema(problem, sh.unknowns_from_orbit(problem, x, par), par)
     amp = mx[1] - mn[1]
     assert abs(r["q_max"] - mx[1]) <= 1e-2 * amp and abs(r["q_min"] - mn[1]) <= 1e-2 * amp
+
+
+def test_fd_step_rule_by_the_start_periods_amplitude():
+    """fem.orbit.newton_fd_step: the larger step below SMALL_ORBIT_Q_PP (q peak-to-peak / g of the
+    start's period), the multiplier step above it and when the period has no extrema."""
+    from types import SimpleNamespace
+
+    from gyroval.fem.orbit import NEWTON_FD_STEP, SMALL_ORBIT_FD_STEP, SMALL_ORBIT_Q_PP, newton_fd_step
+
+    def value(q_pp):
+        return SimpleNamespace(extrema=np.array([0.01, -0.01, 0.5 * q_pp, -0.5 * q_pp, 0, 0, 0, 0]))
+
+    assert newton_fd_step(value(0.01)) == SMALL_ORBIT_FD_STEP > NEWTON_FD_STEP
+    assert newton_fd_step(value(0.99 * SMALL_ORBIT_Q_PP)) == SMALL_ORBIT_FD_STEP
+    assert newton_fd_step(value(SMALL_ORBIT_Q_PP)) == NEWTON_FD_STEP
+    assert newton_fd_step(SimpleNamespace(extrema=None)) == NEWTON_FD_STEP
+
+
+def test_small_orbit_multipliers_from_the_newton_krylov_space():
+    """8 elements, 600 steps, 0.1 V at 35 900.679 Hz (the default report's last 0.1 V point, q_pp
+    0.006 g): with the small-orbit step the Krylov multipliers pass the central check, so at most
+    8 periods go to the multipliers (measured 5; at step 1e-4 the check failed by ~5e-5 and a
+    central Arnoldi run took 25); the leading |mu| agrees with a 16-step central Arnoldi run at
+    the same step on the converged orbit to 3e-5 (the check's tolerance, MULTIPLIER_CHECK_TOL)."""
+    from gyroval.fem.orbit import SMALL_ORBIT_FD_STEP
+    from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi
+
+    f_hz = 35900.679
+    p = DeviceParams().replace(v_ac_v=VAC)
+    rom = GyroscopeROM(p)
+    x = next(iter(rom_orbits_at(rom, f_hz, VAC).values()))
+    k = rom.kappa_s
+    r = fem_orbit(p.to_dict(), f_hz, VAC, 8, [x[0], x[1], x[2] / k, x[3] / k], 600, 1e-8, 60)
+    assert r["outcome"] == "converged" and r["multiplier_periods"] <= 8, r
+    m = FemPeriodMap(*p.parts, f_hz, n_elements=8)
+    res = newton_krylov_orbit(m, m.vector_from_state(rom_state_of(rom, x)), tol=1e-8, max_periods=60,
+                              multipliers=False)
+    mu_ref, _ = floquet_multipliers_arnoldi(m, res.state, 16, 6, SMALL_ORBIT_FD_STEP)
+    assert abs(r["mu_max"] - float(np.max(np.abs(mu_ref)))) <= 3e-5, (r["mu_max"], mu_ref)

@@ -266,3 +266,32 @@ def test_predicted_extrema_change_stops_one_newton_step_earlier_on_the_same_orbi
         spread = np.max(plain.extrema) - np.min(plain.extrema)
         assert np.max(np.abs(pred.extrema - plain.extrema)) <= 1e-6 * spread
     assert fewer >= 1
+
+
+@pytest.mark.parametrize("block_size", [1, 2])
+def test_fd_step_rule_sets_every_product_step_from_the_start_period(block_size):
+    """A step rule is called once, on the start's period, and its step then serves every product
+    (Newton's, the seeds', the multipliers' check): the solve equals, bit for bit, one given that
+    step as fd_step and multiplier_fd_step (the first round's seeds keep the seed step, so block
+    solves are compared with a seed step of 1e-4 on both sides); a rule outside (0, 1) is a ValueError."""
+    pr, found = _duffing_orbits()
+    fmap = flow_period_map(pr, DUFFING_P)
+    x0 = found[0][0] * 1.02
+    seen = []
+
+    def rule(value):
+        seen.append(value.state.copy())
+        return 3e-4
+
+    a = newton_krylov_orbit(fmap, x0, tol=1e-11, n_multipliers=2, block_size=block_size, fd_step_rule=rule)
+    b = newton_krylov_orbit(fmap, x0, tol=1e-11, n_multipliers=2, block_size=block_size, fd_step=3e-4,
+                            multiplier_fd_step=3e-4)
+    assert len(seen) == 1 and np.array_equal(seen[0], fmap(x0).state)
+    assert a.outcome == "converged"
+    if block_size == 1:
+        assert np.array_equal(a.state, b.state) and np.array_equal(a.multipliers, b.multipliers)
+        assert a.periods_integrated == b.periods_integrated
+    else:   # the trial seeds after the first round use the rule's step, b's the default seed step
+        assert np.linalg.norm(a.state - b.state) <= 1e-9 * np.linalg.norm(b.state)
+    with pytest.raises(ValueError, match="fd_step_rule"):
+        newton_krylov_orbit(fmap, x0, fd_step_rule=lambda v: 2.0)

@@ -191,7 +191,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                         ritz_tol: float = RITZ_TOL, block_size: int | None = 1,
                         preconditioner: MonodromyEstimate | None = None, deflate: tuple = (),
                         failed_trial: str = "stop", predict_extrema: bool = False,
-                        refine_tol: float | None = None) -> OrbitResult:
+                        refine_tol: float | None = None,
+                        fd_step_rule: Callable[[MapValue], float] | None = None) -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
@@ -213,7 +214,9 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     Newton correction would make, predicted without a period, is <= extrema_tol (module
     docstring, "Stopping"). ``refine_tol``: the central Arnoldi run that replaces an unconfirmed
     Krylov multiplier stops once its ``n_multipliers`` leading Ritz residuals are <= refine_tol
-    (None: all ``n_arnoldi`` steps)."""
+    (None: all ``n_arnoldi`` steps). ``fd_step_rule``: the step of every product after the start's
+    period (Newton's, the seeds', the multipliers' check and refinement) as a function of that
+    period's MapValue, e.g. of the orbit's amplitude (None: ``fd_step`` and ``multiplier_fd_step``)."""
     if multiplier_method not in ("krylov", "arnoldi"):
         raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
     if failed_trial not in ("stop", "reject"):
@@ -244,6 +247,13 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
         return OrbitResult(x, math.nan, P.count, exc.outcome, message="map failed at the start",
                            period_rounds=P.rounds)
     px, ext = val.state, val.extrema
+    if fd_step_rule is not None:
+        fd_step = multiplier_fd_step = float(fd_step_rule(val))
+        if not (0 < fd_step < 1):
+            raise ValueError(f"fd_step_rule gave {fd_step!r}: must be in (0, 1)")
+        step.fd_step = fd_step
+        if hasattr(step, "seed_step"):
+            step.seed_step = fd_step
     step.accepted(x, px, seeds)
     step.krylov = None
     res = res0 = float(np.linalg.norm(px - x) / _scale(x, px))
