@@ -93,3 +93,29 @@ def test_dask_local_cluster(tmp_path):
         client.run(lambda p=str(HERE): sys.path.insert(0, p))
         res = run_tasks(_tasks(4), TaskCache(tmp_path), executor=client.get_executor(), progress=False)
     assert [r["value"] for r in res] == [0, 1, 4, 9]
+
+
+def test_report_prefetch_runs_tasks_beside_the_caller_once(tmp_path):
+    """validation.report.base.ReportBase.prefetch: tasks started early on a process of their own
+    are waited for by _run, in order, run once (one marker file each) and cached; with one
+    worker prefetch starts nothing and _run computes them itself."""
+    from gyroval.rom.params import default_params
+    from gyroval.validation.report.base import ReportBase
+    from gyroval.validation.report.settings import ReportSettings
+
+    tasks = _tasks(3, delay=0.2, marker=str(tmp_path))
+    rb = ReportBase(default_params(), ReportSettings(), tmp_path / "out", workers=2, progress=False)
+    try:
+        rb.prefetch(tasks[:2])
+        assert len(rb._prefetched) == 2
+        res = rb._run(tasks, "toy")
+    finally:
+        rb.close_prefetch()
+    assert [r["value"] for r in res] == [0, 1, 4] and not rb._prefetched
+    assert len(list(tmp_path.glob("ran-*"))) == 3
+    assert all(rb.cache.get(t) is not None for t in tasks)
+    rb.prefetch(tasks)            # cached: nothing to start
+    assert not rb._prefetched and rb._prefetch_pool is None
+    one = ReportBase(default_params(), ReportSettings(), tmp_path / "one", workers=1, progress=False)
+    one.prefetch(tasks)
+    assert not one._prefetched and one._prefetch_pool is None

@@ -19,7 +19,7 @@ from gyroval.validation.tasks.task import Task
 class FoldSection(ReportBase):
     """The FEM folds next to the ROM folds."""
 
-    def _fold_plan(self, problem, ratio: float) -> list[dict]:
+    def _fold_plan(self) -> list[dict]:
         """Per ROM fold of each curve: probe frequencies next to it, the ROM orbits there on both
         sides (shooting Newton from the curve) with their multipliers, and the ROM's own fold fit
         (fold_from_orbits; its error against the continuation fold is the method's)."""

@@ -47,6 +47,7 @@ class FrcSection(FoldSection):
         s = self.settings
         rom = self.rom
         problem = gyroscope_problem(rom)
+        curves, checks, orbit_tasks, transients, fold_plan = self.rom_checks()
         rd = [r for r in linear["rows"] if r["method"] == "ring-down"]
         rom_lin = self.rom_model.frequencies(self.op).drive_hz
         fem_lin = rd[0]["fem_drive_hz"] if rd else None
@@ -54,20 +55,6 @@ class FrcSection(FoldSection):
             z = [r for r in linear["rows"] if r["method"] == "eigen" and r["v_dc_v"] == self.params.v_dc_v]
             fem_lin = z[0]["fem_drive_hz"] * (rom_lin / z[0]["rom_drive_hz"]) if z else rom_lin
         ratio = rom_lin / fem_lin  # ROM frequency at the FEM's detuning = f * ratio
-        curves, checks, orbit_tasks, transients = [], [], [], {}
-        t0 = time.perf_counter()
-        for vac in s.vacs:
-            curve = frequency_response(rom, vac, FrcOptions())
-            curves.append(curve)
-            self.rom_curves[vac] = curve
-            for cp in select_points(curve, s.points):
-                label = f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"
-                orbit_tasks.append(self._orbit_task(vac, cp.freq_hz, cp.x0, f"orbit {label}"))
-                if cp.role in TRANSIENT_ROLES:
-                    transients[len(checks)] = self._transient_task(vac, cp, f"transient {label}")
-                checks.append((vac, curve, cp))
-        fold_plan = self._fold_plan(problem, ratio)
-        self.timings["ROM continuation"] = time.perf_counter() - t0
         fold_tasks = [self._orbit_task(pl["vac_v"], f / ratio, x, f"fold orbit f={f / ratio:.3f}")
                       for pl in fold_plan for f, x in pl["probes"]]
         np_tasks, np_meta = self._fold_continuation_tasks(ratio)
@@ -103,27 +90,62 @@ class FrcSection(FoldSection):
             if i in tr:
                 self._transient_check(row, curve, cp, tr[i], transients[i])
             rows.append(score_check(rom, problem, row, ratio, detuned=lambda r=detuned[i]: orbit_of(r)))
-        self._beyond_fold_at_detuning([r for r in rows if r["fem_outcome"] == "beyond-fem-fold"], ratio)
+        self._beyond_fold_at_detuning([r for r in rows if r["fem_outcome"] == "beyond-fem-fold"], ratio, folds)
         return {"curves": [c.to_dict() for c in curves], "checks": rows, "freq_ratio_rom_over_fem": ratio,
                 "rom_linear_drive_hz": rom_lin, "fem_linear_drive_hz": fem_lin,
                 "folds": folds, "modes": list(self.modes)}
+
+    def rom_checks(self) -> tuple:
+        """The section's ROM side, computed once (validation.report.run calls it before the linear
+        section, so that the ring-down runs beside it): (ROM curves, check points [(v_ac, curve,
+        point)], their FEM orbit tasks, {check index: transient task}, the fold plan)."""
+        if getattr(self, "_rom_checks", None) is None:
+            s = self.settings
+            curves, checks, orbit_tasks, transients = [], [], [], {}
+            t0 = time.perf_counter()
+            for vac in s.vacs:
+                curve = frequency_response(self.rom, vac, FrcOptions())
+                curves.append(curve)
+                self.rom_curves[vac] = curve
+                for cp in select_points(curve, s.points):
+                    label = f"v_ac={vac:g} f={cp.freq_hz:.3f} {cp.role}"
+                    orbit_tasks.append(self._orbit_task(vac, cp.freq_hz, cp.x0, f"orbit {label}"))
+                    if cp.role in TRANSIENT_ROLES:
+                        transients[len(checks)] = self._transient_task(vac, cp, f"transient {label}")
+                    checks.append((vac, curve, cp))
+            fold_plan = self._fold_plan()
+            self.timings["ROM continuation"] = time.perf_counter() - t0
+            self._rom_checks = (curves, checks, orbit_tasks, transients, fold_plan)
+        return self._rom_checks
 
     def _orbit_task(self, vac: float, freq_hz: float, x0, label: str) -> Task:
         s = self.settings
         return orbit_task(self._device_at(v_ac_v=vac), freq_hz, vac, s.elements, self._beam_initial(x0),
                           s.steps_per_period, s.orbit_tol, s.orbit_max_periods, label)
 
-    def _beyond_fold_at_detuning(self, rows: list[dict], ratio: float) -> None:
+    def _beyond_fold_at_detuning(self, rows: list[dict], ratio: float, folds: list[dict]) -> None:
         """A check point past a FEM fold has no FEM orbit on its branch at the same frequency (a
         result, docs/validation.md): its FEM orbit is solved at equal detuning instead (FEM
         frequency f / ratio, from the same ROM orbit) and compared with the ROM orbit at f there
-        (``detuning``; ``fem_detuned``: that orbit's outcome, extrema, residual, multiplier)."""
-        if not rows:
+        (``detuning``; ``fem_detuned``: that orbit's outcome, extrema, residual, multiplier). A
+        detuned frequency past the FEM fold as well (scoring.folds.beyond_fem_fold) has no orbit
+        either: it is not solved, ``fem_detuned`` says "beyond-fem-fold" and how far past."""
+        solve = []
+        for row in rows:
+            f = row["freq_hz"] / ratio
+            past = beyond_fem_fold(f, row["vac_v"], folds)
+            if past is None:
+                solve.append(row)
+            else:
+                row["fem_detuned"] = {"freq_hz": f, "outcome": "beyond-fem-fold", "beyond_fold_hz": past,
+                                      "residual": None, "mu_max": None, "periods": 0,
+                                      **dict.fromkeys(EXTREMA)}
+        if not solve:
             return
         tasks = [self._orbit_task(r["vac_v"], r["freq_hz"] / ratio, r["rom_x0"],
                                   f"orbit at equal detuning v_ac={r['vac_v']:g} f={r['freq_hz'] / ratio:.3f}")
-                 for r in rows]
-        for row, o in zip(rows, self._run(tasks, "FEM orbits and transients")):
+                 for r in solve]
+        for row, o in zip(solve, self._run(tasks, "FEM orbits and transients")):
             row["fem_detuned"] = {"freq_hz": row["freq_hz"] / ratio, "outcome": o.get("outcome"),
                                   "residual": o.get("residual"), "mu_max": o.get("mu_max"),
                                   "periods": o.get("periods"), **{k: o.get(k) for k in EXTREMA}}

@@ -42,6 +42,13 @@ def rescore_linear(model: Model, op: OperatingPoint, rows: list[dict]) -> list[d
 class LinearSection(ReportBase):
     """The linear-frequency section."""
 
+    def ringdown_task(self) -> Task | None:
+        """The FEM ring-down at the device's Omega (its gyroscopic frequencies), None when off."""
+        s = self.settings
+        if not (s.ringdown and self.params.omega_rad_s != 0.0):
+            return None
+        return Task(f"{FEM_TASKS}:fem_modes", {"device": self.device, "n_elements": s.elements}, "ring-down")
+
     def linear(self) -> dict:
         s = self.settings
         rows = []
@@ -57,10 +64,9 @@ class LinearSection(ReportBase):
                    "exact_sense_hz": float(exact["sense"][0]) if v == 0 else None,
                    "exact_drive_hz": float(exact["drive"][0]) if v == 0 else None, "method": "eigen"}
             rows.append(row)
-        if s.ringdown and self.params.omega_rad_s != 0.0:
-            r = self._run([Task(f"{FEM_TASKS}:fem_modes", {"device": self.device,
-                                                                   "n_elements": s.elements}, "ring-down")],
-                          "FEM ring-down")[0]
+        rd = self.ringdown_task()
+        if rd is not None:
+            r = self._run([rd], "FEM ring-down")[0]
             rom = self.rom_model.frequencies(self.op)
             if r.get("outcome") == "ok":   # sense and drive paired as the ROM's (the FEM model's frequencies)
                 rows.append({"omega_rad_s": self.params.omega_rad_s, "v_dc_v": self.params.v_dc_v,

@@ -25,7 +25,16 @@ class Report(LinearSection, StaticSection, MeshSection, FrcSection, SweepSection
     def run(self) -> dict:
         t_all = time.perf_counter()
         self.out.mkdir(parents=True, exist_ok=True)
-        lin = self.linear()
+        done = False
+        try:
+            # the FEM ring-down (one task) runs beside the ROM continuation, which does not need it
+            rd = self.ringdown_task()
+            self.prefetch([rd] if rd is not None else [])
+            self.rom_checks()
+            lin = self.linear()
+            done = True
+        finally:
+            self.close_prefetch(interrupted=not done)
         stat = self.static()
         mesh = self.mesh()
         frc = self.frc(lin)
