@@ -63,9 +63,16 @@ def newton_fd_step(value) -> float:
     return SMALL_ORBIT_FD_STEP if q_pp < SMALL_ORBIT_Q_PP else NEWTON_FD_STEP
 
 
+#: a Newton step after the first that lowers the residual by less than this fraction ends the
+#: solve (stalled): at the map's noise (0.1 V, 35 366 Hz: 1.9e-8 -> 1.7e-8, then the full-Newton
+#: finish) or where there is no orbit (1 V, 34 683.113 Hz, past the FEM fold: 1.6e-5 -> 1.6e-5);
+#: Newton's residual falls at least 4x per step even at a fold (error ratio 1/2)
+NEWTON_MIN_DECREASE = 0.2
+
 #: the newton_krylov_orbit settings of every FEM orbit solve
 SOLVER_SETTINGS = dict(n_multipliers=6, extrema_tol=EXTREMA_TOL, block_size=None, fd_step=NEWTON_FD_STEP,
-                       predict_extrema=True, refine_tol=RITZ_TOL, fd_step_rule=newton_fd_step)
+                       predict_extrema=True, refine_tol=RITZ_TOL, fd_step_rule=newton_fd_step,
+                       min_decrease=NEWTON_MIN_DECREASE)
 
 
 def solve_fem_orbit(fmap: FemPeriodMap, z0: np.ndarray, tol: float = ORBIT_TOL,

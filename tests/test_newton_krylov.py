@@ -295,3 +295,27 @@ def test_fd_step_rule_sets_every_product_step_from_the_start_period(block_size):
         assert np.linalg.norm(a.state - b.state) <= 1e-9 * np.linalg.norm(b.state)
     with pytest.raises(ValueError, match="fd_step_rule"):
         newton_krylov_orbit(fmap, x0, fd_step_rule=lambda v: 2.0)
+
+
+def test_min_decrease_ends_a_solve_stalled_at_the_maps_noise_without_multipliers():
+    """An affine map with noise 1e-9 of the state cannot reach tol 1e-13: with min_decrease 0.2 the
+    solve stops at the first step after the first that lowers the residual by < 20 % (a stall),
+    not-converged with its residual near the noise and in fewer periods than without the rule;
+    a not-converged solve has no multipliers; min_decrease outside [0, 1) is a ValueError."""
+    A, b, x_ref, _ = _affine_map()
+    rng = np.random.default_rng(11)
+    scale = np.linalg.norm(x_ref)
+
+    def fmap(x):
+        return MapValue(A @ x + b + 1e-9 * scale * rng.standard_normal(len(b)) / np.sqrt(len(b)))
+
+    x0 = x_ref * 1.01
+    stall = newton_krylov_orbit(fmap, x0, tol=1e-13, max_periods=400, min_decrease=0.2)
+    plain = newton_krylov_orbit(fmap, x0, tol=1e-13, max_periods=400)
+    assert stall.outcome == plain.outcome == "not-converged"
+    assert "stalled" in stall.message and stall.residual <= 1e-7
+    assert stall.residuals[-1] > 0.8 * stall.residuals[-2] and len(stall.residuals) >= 2
+    assert stall.periods_integrated < plain.periods_integrated
+    assert stall.multipliers.size == 0 and plain.multipliers.size == 0
+    with pytest.raises(ValueError, match="min_decrease"):
+        newton_krylov_orbit(fmap, x0, min_decrease=1.0)

@@ -55,7 +55,8 @@ Stopping (all outcomes are results, never exceptions):
   correction, which near the fixed point points the same way step after step, along the slow
   Floquet directions);
 * "not-converged": the Newton steps or the period budget are used up, or a step stopped
-  decreasing the residual; the residual is reported;
+  decreasing the residual (with ``min_decrease``: a step after the first decreased it by less
+  than that fraction, a stall); the residual is reported, no multipliers (they belong to an orbit);
 * any outcome the map returns (e.g. "pull-in"): passed on as it is.
 """
 
@@ -192,7 +193,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
                         preconditioner: MonodromyEstimate | None = None, deflate: tuple = (),
                         failed_trial: str = "stop", predict_extrema: bool = False,
                         refine_tol: float | None = None,
-                        fd_step_rule: Callable[[MapValue], float] | None = None) -> OrbitResult:
+                        fd_step_rule: Callable[[MapValue], float] | None = None,
+                        min_decrease: float = 0.0) -> OrbitResult:
     """Fixed point x of the period map ``fmap`` (x -> MapValue) near x0 (N,): see the module
     docstring for the method and the outcomes. ``tol``: relative residual
     ||P(x) - x|| / max(||x||, ||P(x)||);
@@ -216,7 +218,11 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     Krylov multiplier stops once its ``n_multipliers`` leading Ritz residuals are <= refine_tol
     (None: all ``n_arnoldi`` steps). ``fd_step_rule``: the step of every product after the start's
     period (Newton's, the seeds', the multipliers' check and refinement) as a function of that
-    period's MapValue, e.g. of the orbit's amplitude (None: ``fd_step`` and ``multiplier_fd_step``)."""
+    period's MapValue, e.g. of the orbit's amplitude (None: ``fd_step`` and ``multiplier_fd_step``).
+    ``min_decrease``: a Newton step after the first that lowers the residual by less than this
+    fraction of it (and leaves it above ``tol``) ends the solve, "not-converged" (stalled: the map's noise, or no orbit
+    there); 0: only a step that does not lower it. The multipliers are computed at a converged
+    orbit only (a point that is not one has none)."""
     if multiplier_method not in ("krylov", "arnoldi"):
         raise ValueError(f"multiplier_method = {multiplier_method!r}: must be 'krylov' or 'arnoldi'")
     if failed_trial not in ("stop", "reject"):
@@ -225,6 +231,8 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
         raise ValueError(f"tol = {tol!r}: must be finite and > 0")
     if not (0 < fd_step < 1):
         raise ValueError(f"fd_step = {fd_step!r}: must be in (0, 1)")
+    if not (0 <= min_decrease < 1):
+        raise ValueError(f"min_decrease = {min_decrease!r}: must be in [0, 1)")
     x = np.array(x0, dtype=float)
     step, width = _step_solver(fmap, len(x), fd_step, block_size, preconditioner, n_multipliers)
     P = _Counter(fmap, width)
@@ -295,10 +303,15 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
             if not accepted:
                 message = f"Newton step did not decrease the residual ({rt:.3g} >= {res:.3g})"
                 break
+            stalled = steps >= 2 and rt > tol and rt > (1.0 - min_decrease) * res
+            if stalled:
+                message = f"Newton stalled: a step lowered the residual only from {res:.3g} to {rt:.3g}"
             ext_prev, last_step, x, px, ext, res, val = ext, xt - x, xt, vt.state, vt.extrema, rt, vt
             step.accepted(x, px, seeds)
             res_hist.append(res)
             count_hist.append(P.count)
+            if stalled:
+                break
     except _MapFailed as exc:
         return OrbitResult(x, res, P.count, exc.outcome, newton_steps=steps, residuals=tuple(res_hist),
                            extrema=ext, message="the map failed during the Newton iteration",
@@ -307,7 +320,7 @@ def newton_krylov_orbit(fmap: Callable[[np.ndarray], MapValue], x0: np.ndarray, 
     newton_periods, newton_rounds = P.count, P.rounds
     mu, rho, mconv = np.zeros(0, complex), np.zeros(0), False
     start = dx if dx is not None and np.any(dx) else None
-    if multipliers and (preconditioner is None or outcome == "converged"):
+    if multipliers and outcome == "converged":
         try:
             if preconditioner is not None:
                 mu, rho, _, z = step.ritz(P, x, px, n_multipliers, 0, ritz_tol)
