@@ -4,6 +4,7 @@ values stored in the shipped default baseline (so no beam FEM runs here)."""
 
 import copy
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -82,14 +83,33 @@ def coarse_section(tmp_path_factory):
     r = Report(default_params(), s, tmp_path_factory.mktemp("solid"), workers=1, progress=False)
     r.rom_curves[1.0] = frequency_response(r.rom, 1.0, FrcOptions())   # the ROM folds the section starts from
     frc = {"checks": checks, "fem_linear_drive_hz": ref["fem_linear_drive_hz"], "folds": ref["fem_folds"]}
-    return r.solid(copy.deepcopy(ref["linear"]), copy.deepcopy(ref["static"]), frc), checks
+    xdg, saved = tmp_path_factory.mktemp("xdg"), os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(xdg)   # the section's basis cache (solid_basis_cache), here
+    try:
+        section = r.solid(copy.deepcopy(ref["linear"]), copy.deepcopy(ref["static"]), frc)
+    finally:
+        if saved is None:
+            os.environ.pop("XDG_CACHE_HOME")
+        else:
+            os.environ["XDG_CACHE_HOME"] = saved
+    return section, checks, xdg
+
+
+def test_section_stores_its_basis_in_the_basis_cache(coarse_section):
+    """solid_basis_cache (default True): the section's task built its basis into the user's basis
+    cache, one checksummed entry under $XDG_CACHE_HOME/gyroval/solid (fem.solid.basis_cache)."""
+    from gyroval.validation.report.settings import ReportSettings
+
+    entries = list((coarse_section[2] / "gyroval" / "solid").glob("basis-*.npz"))
+    assert ReportSettings().solid_basis_cache is True
+    assert len(entries) == 1, entries
 
 
 def test_section_model_form_is_the_convergence_studys(coarse_section):
     """The section's beam-vs-solid frequency difference at rest is the converged solid's
     (-1.72e-4 sense, -1.30e-4 drive) shifted by this setting's mesh error from the convergence
     table, to Netgen's scatter; the stated mesh error is that error."""
-    sol, _ = coarse_section
+    sol, _, _ = coarse_section
     rows = {r["tag"]: r for r in sol["rows"]}
     mf_s = rows["sense_hz.omega0_vdc0"]["errors"]["model_form"]
     mf_d = rows["drive_hz.omega0_vdc0"]["errors"]["model_form"]
@@ -105,7 +125,7 @@ def test_section_calibrated_rom_removes_the_frequency_model_form(coarse_section)
     100 rad/s to 2e-6 (the fit's structure holds), the orbits at the two bistable check points
     within 3e-3 of the solid's scale where the default ROM is >= 1e-2 off (model form at equal
     frequency); the statics it does not fix: its deflections stay >= 5e-4 from the solid's."""
-    sol, _ = coarse_section
+    sol, _, _ = coarse_section
     rows = {r["tag"]: r for r in sol["rows"]}
     for tag in ("sense_hz.omega0_vdc0", "drive_hz.omega0_vdc10"):
         assert abs(rows[tag]["errors"]["calibrated_vs_solid"]) < 1e-9
@@ -128,7 +148,7 @@ def test_section_at_equal_detuning_removes_the_linear_offset(coarse_section):
     equal-detuning orbit (the same ROM orbits reused: to 1e-12)."""
     from gyroval.validation.scoring.errors import extrema_errors
 
-    sol, checks = coarse_section
+    sol, checks, _ = coarse_section
     for c, row in zip(sol["checks"], checks):
         assert c["solid_detuned"]["outcome"] == "converged" and c["solid_detuned"]["residual"] <= 1e-8
         assert c["errors_detuned"]["model_form"] <= 0.25 * c["errors"]["model_form"]
@@ -144,7 +164,7 @@ def test_section_folds_are_the_solids_and_the_calibration_moves_them(coarse_sect
     beam - solid < 0) and the solid-calibrated ROM's folds are nearer the solid's than the
     ROM's (the calibration removes the frequency offset; measured 2.1 / 0.37 Hz against 4.1 /
     6.7 Hz at this setting)."""
-    sol, _ = coarse_section
+    sol, _, _ = coarse_section
     folds = sol["folds"]
     assert [fd["index"] for fd in folds] == [1, 2]
     rom_folds = {1: BASELINE["metrics"]["frc.rom_fold1_hz.vac1"]["value"],
@@ -180,7 +200,7 @@ def test_section_metrics_and_regress_rescore(coarse_section):
     (the ROM side against the stored solid and beam values) gives back every value."""
     from gyroval.validation.report.solid import rescore_solid, solid_metrics
 
-    sol, checks = coarse_section
+    sol, checks, _ = coarse_section
     m = solid_metrics(sol)
     assert m["solid.sense_hz.omega0_vdc0.model_form"]["kind"] == "error"
     assert m["solid.frc.orbits_converged.vac1"]["value"] == 2
@@ -216,7 +236,7 @@ def test_regress_recomputes_the_solid_metrics_of_a_baseline(coarse_section):
     from gyroval.validation.report.rescore import rom_metrics_against_baseline
     from gyroval.validation.report.solid import solid_metrics
 
-    sol, checks = coarse_section
+    sol, checks, _ = coarse_section
     base = copy.deepcopy(BASELINE)
     base["reference"]["frc_checks"] = copy.deepcopy(checks)
     base["reference"]["solid"] = copy.deepcopy(sol)

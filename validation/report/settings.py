@@ -23,7 +23,10 @@ class ReportSettings:
     points: int = 10                  # FRC check points per curve spread by arclength (+ fold extras)
     elements: int = 8
     steps_per_period: int = 600
-    steady_rtol: float = 1e-5
+    # a stable plain transient stops once its Aitken estimate of the change still to come is below
+    # this (of the orbit amplitude): a third of the 1e-4 within which it must end on the orbit
+    # (validation.report.frc.ON_ORBIT_REL), 3-30x below the FEM-ROM differences it tells apart
+    steady_rtol: float = 3e-5
     # cost cap per FEM transient (the independent check at the TRANSIENT_ROLES points)
     max_periods: int = 600
     # FEM periodic orbits (validation.tasks.fem.fem_orbit): relative residual ||P(z) - z|| / ||z||
@@ -83,6 +86,11 @@ class ReportSettings:
     solid_grading_levels: int = 3
     solid_modes: int = 2
     solid_steps_per_period: int = 300
+    # the solid's reduced basis read from (or built into) the user's basis cache
+    # (fem.solid.basis_cache: keyed by device, settings and NGSolve version, checksummed); both
+    # solid tasks then compute on the same basis (Netgen's graded meshes differ between builds
+    # within the discretisation error)
+    solid_basis_cache: bool = True
     # the verdict's relative tolerance (validation.report.verdict; as the envelope's)
     tolerance: float = 1e-3
 

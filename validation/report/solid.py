@@ -127,6 +127,7 @@ class SolidSection(ReportBase):
         rom_lin = self.rom_model.frequencies(self.op).drive_hz
         folds = fold_requests(curve, vac, rom_lin, self._beam_initial) if curve is not None and s.solid_orbits else []
         common = {"device": self.device, "solid": self._solid_settings(), "steps_per_period": s.solid_steps_per_period,
+                  "basis_cache": s.solid_basis_cache,
                   "modes_vdcs": list(s.modes_vdcs), "static_vdcs": list(s.static_vdcs),
                   "orbit_tol": s.orbit_tol, "orbit_max_periods": s.orbit_max_periods}
         # more than SPLIT_ORBITS orbits: two tasks (two cores build a basis each and share the orbits;

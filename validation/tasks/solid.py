@@ -84,16 +84,21 @@ def _frequencies(model, op) -> dict:
 @task_result(nullable=("pullin_v", "linear.*", "static.*", "orbits.*", "folds.*", "linear_drive_hz"))
 def solid_analyses(device: dict, solid: dict, steps_per_period: int, modes_vdcs: list[float],
                    static_vdcs: list[float], orbits: list[dict], orbit_tol: float, orbit_max_periods: int,
-                   linear: bool = True, folds: list[dict] | None = None) -> dict:
+                   linear: bool = True, folds: list[dict] | None = None, basis_cache: bool = False) -> dict:
     """The reduced solid of ``device`` with ``solid`` (SolidSettings fields), built once; with
     ``linear``: its first frequencies at Omega = 0 for each of ``modes_vdcs`` and the gyroscopic
     pair at the device's Omega and V_DC, the static CoM deflections (Omega = 0) at each of
     ``static_vdcs`` and the common-bias static pull-in; then the periodic orbit at each of
     ``orbits`` (see :func:`_orbit`) and the fold nearest to each of ``folds`` (:func:`_fold`);
     ``linear_drive_hz``: the solid's linear drive frequency at the device's operating point (the
-    reference of equal detuning; null when no request is detuned). Frequencies in Hz, deflections in m, extrema / g."""
+    reference of equal detuning; null when no request is detuned). Frequencies in Hz, deflections in m, extrema / g.
+    ``basis_cache``: the basis is read from (or built into) the user's basis cache
+    (fem.solid.basis_cache.default_cache_dir; docs/solid-model.md, "The basis cache"), else built."""
+    from gyroval.fem.solid.basis_cache import default_cache_dir
+
     t0, c0 = time.perf_counter(), time.process_time()
-    model, op = task_model("solid", device, steps_per_period=steps_per_period, **solid)
+    model, op = task_model("solid", device, steps_per_period=steps_per_period,
+                           cache_dir=str(default_cache_dir()) if basis_cache else None, **solid)
     basis = model.basis
     out = {"outcome": "ok", "basis_s": time.perf_counter() - t0, "basis_size": int(basis.size),
            "dofs": int(basis.psi.shape[0]), "linear": [], "static": [], "pullin_v": None, "orbits": [],
