@@ -13,7 +13,9 @@ orbit next to the upper fold, converged first by Newton-Krylov):
   ``--repeat``, from the ROM start state (computed once; its time printed): wall and CPU time
   (this process plus the pool's workers), periods and rounds, residual and multipliers of both,
   the pool's time per round beyond one serial period (the serial run's time outside its periods
-  taken off), and the wall ratio of the whole call with the ROM start; then the same orbit with block sizes 4, 8 and 16 on the
+  taken off), and the wall ratio of the whole call with the ROM start; the slower of two serial
+  solves run at once in two processes against one alone (what two busy cores cost each other, the
+  ratio's ceiling at the pool's rounds divided by it); then the same orbit with block sizes 4, 8 and 16 on the
   serial map (rounds counted, periods integrated; a budget of 20 W periods), and the wall on
   W workers modelled as the serial time outside periods + rounds x (one period + the pool's
   measured time per round beyond one period);
@@ -178,6 +180,31 @@ class _PeriodClock:
         FemPeriodMap.__call__ = self._orig
 
 
+def _pair_walls(fn) -> tuple[float, float]:
+    """Walls (s) of fn() run in this process and in a forked child at the same time (a barrier
+    starts both): what two independent serial solves cost each other on this machine's cores."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    bar, q = ctx.Barrier(2), ctx.Queue()
+
+    def child():
+        bar.wait()
+        t0 = time.perf_counter()
+        fn()
+        q.put(time.perf_counter() - t0)
+
+    proc = ctx.Process(target=child)
+    proc.start()
+    bar.wait()
+    t0 = time.perf_counter()
+    fn()
+    mine = time.perf_counter() - t0
+    other = q.get()
+    proc.join()
+    return mine, other
+
+
 def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple = (), skip_blocks: bool = False) -> None:
     from gyroval.fem.orbit import periodic_orbit
     from gyroval.rom.orbit import RomOrbitFinder, start_state
@@ -192,8 +219,9 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple 
         c0, t0 = time.process_time(), time.perf_counter()
         initial = rom_state_of(finder.rom, start_state(finder, f, 1.0, start))
         rom_wall, rom_cpu = time.perf_counter() - t0, time.process_time() - c0
-        best, whole = {}, {}
+        best, whole, pair = {}, {}, math.inf
         for _ in range(repeat):   # alternating, so all see the same load
+            pair = min(pair, max(_pair_walls(lambda: periodic_orbit(device, op, f, n, start, initial=initial))))
             for name, runner in runners:
                 with _PeriodClock() as clock:
                     c0, t0 = _cpu(runner), time.perf_counter()
@@ -223,6 +251,10 @@ def orbit(p: DeviceParams, n: int, pool: PeriodPool, repeat: int, others: tuple 
               f"its periods and no pool overhead); with the ROM start: {ws:.2f} / {wp:.2f} s = {ws / wp:.2f}; "
               f"CPU ratio {c2 / c1:.2f}; extrema differ by {dq:.1e} g, leading |mu| by {dmu:.1e}; one serial period "
               f"{t:.3f} s, the pool's rounds {over * 1e3:+.1f} ms each beyond one; {_load()}")
+        c = pair / w1
+        print(f"  two serial orbits at once (two processes, the same solve): {pair:.2f} s against {w1:.2f} s alone, "
+              f"so two busy cores run a period {c:.2f}x as long as one; the pool's ceiling at its rounds is then "
+              f"{o1.period_rounds / o2.period_rounds / c:.2f}")
         for name, (o3, w3, c3, _, _) in list(best.items())[2:]:
             print(f"  {name}: wall ratio serial / it {w1 / w3:.2f} (rounds {o3.period_rounds}), CPU ratio {c3 / c1:.2f}, "
                   f"rounds {(w3 - fixed - o3.period_rounds * t) / o3.period_rounds * 1e3:+.1f} ms each beyond one; "

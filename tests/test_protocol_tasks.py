@@ -104,3 +104,29 @@ def test_fem_transient_task_and_its_state_for_the_next_step():
     ref2 = fem_simulate(*PARAMS.parts, 30_000.0, n_elements=2, initial=FemState.from_dict(first["final_state"]),
                         max_periods=2, min_periods=2, steps_per_period=300, steady_estimate="aitken")
     assert (second["q_max"], second["q_min"]) == (ref2.q_max, ref2.q_min)
+
+
+def test_rom_orbit_multipliers_from_the_variational_equations_and_the_fold_task():
+    """validation.tasks.rom.orbit_multipliers at a 1 V orbit next to the upper ROM fold (|mu| near
+    1): the monodromy of the variational equations against a 4-step central-difference Arnoldi
+    run on the flow (its error ~1e-9 here: tolerance 1e-7), largest modulus first; the rom_orbit
+    task's mu_max is it; the rom_fold task is the in-process locator on the same ROM."""
+    import numpy as np
+
+    from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
+    from gyroval.rom.frc import gyroscope_problem
+    from gyroval.rom.orbit import RomOrbitFinder, start_state
+
+    params = PARAMS.replace(v_ac_v=1.0)
+    rom = GyroscopeROM(params)
+    f = 34_682.9
+    x = start_state(RomOrbitFinder(rom), f, 1.0, "rom-lower")
+    problem, par = gyroscope_problem(rom), rom.par(f, 1.0)
+    mu = rom_tasks.orbit_multipliers(problem, x, par)
+    ref, _ = floquet_multipliers_arnoldi(flow_period_map(problem, par), x, 4, 4)
+    assert np.all(np.diff(np.abs(mu)) <= 0) and 0.99 < abs(mu[0]) < 1.0
+    np.testing.assert_allclose(np.sort(np.abs(mu)), np.sort(np.abs(ref)), atol=1e-7)
+    r = rom_tasks.rom_orbit(params.to_dict(), 1, f, 1.0, list(x), multipliers=True)
+    assert r["outcome"] == "converged" and r["mu_max"] == pytest.approx(abs(mu[0]), abs=1e-9)
+    fold = rom_tasks.rom_fold_task_fn(params.to_dict(), 1, f, 1.0, list(x))
+    assert fold == rom_tasks.rom_fold(rom, 1.0, f, x) and fold["outcome"] == "fold"

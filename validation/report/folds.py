@@ -57,21 +57,13 @@ class FoldSection(ReportBase):
         sizing its first step) or "continuation" (fem.frc.fem_fold, the driver's fold event, from
         the ROM orbit fem.frc.FOLD_OFFSET_HZ before it); the ROM orbit mapped onto the beam at
         equal detuning (FEM frequency f / ratio)."""
-        from gyroval.fem.fold_direct import FOLD_DIRECT_OFFSET_HZ
-        from gyroval.fem.frc import FOLD_OFFSET_HZ, rom_fold_starts
-        from gyroval.fem.orbit import RomOrbitFinder
-
         s = self.settings
         if not s.fold_continuation:
             return [], []
         direct = s.fold_method == "direct"
-        finder = RomOrbitFinder(self.rom, self.rom_curves)
         tasks, meta = [], []
-        for vac, curve in self.rom_curves.items():
-            if len(curve.folds()) < 2:
-                continue
-            for st in rom_fold_starts(self.rom, vac, FOLD_DIRECT_OFFSET_HZ if direct else FOLD_OFFSET_HZ,
-                                      rom_orbits=finder):
+        for vac, starts in self._fold_starts().items():
+            for st in starts:
                 f = st["rom_start_hz"] / ratio
                 inputs = {"device": self._device_at(v_ac_v=vac), "v_ac_v": vac, "start_freq_hz": f,
                           "initial": self._beam_initial(st["x_rom"]), "band_side": int(st["band_side"]),
@@ -82,6 +74,23 @@ class FoldSection(ReportBase):
                                   f"from f={f:.3f}"))
                 meta.append({"vac_v": vac, "rom_fold_hz": st["rom_fold_hz"]})
         return tasks, meta
+
+    def _fold_starts(self) -> dict:
+        """{v_ac: fem.frc.rom_fold_starts} of each curve with a bistable band (the fold method's
+        offset), computed once: the ROM side of the folds on the map (validation.report.frc's
+        rom_checks computes it before the ring-down ends)."""
+        from gyroval.fem.fold_direct import FOLD_DIRECT_OFFSET_HZ
+        from gyroval.fem.frc import FOLD_OFFSET_HZ, rom_fold_starts
+        from gyroval.fem.orbit import RomOrbitFinder
+
+        if getattr(self, "_fold_starts_by_vac", None) is None:
+            s = self.settings
+            offset = FOLD_DIRECT_OFFSET_HZ if s.fold_method == "direct" else FOLD_OFFSET_HZ
+            finder = RomOrbitFinder(self.rom, self.rom_curves)
+            self._fold_starts_by_vac = {
+                vac: rom_fold_starts(self.rom, vac, offset, rom_orbits=finder)
+                for vac, curve in self.rom_curves.items() if s.fold_continuation and len(curve.folds()) >= 2}
+        return self._fold_starts_by_vac
 
     def _attach_fold_continuations(self, folds: list[dict], meta: list[dict], results: list[dict], ratio: float,
                                    fem_lin_hz: float) -> None:

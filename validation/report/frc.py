@@ -114,6 +114,7 @@ class FrcSection(FoldSection):
                         transients[len(checks)] = self._transient_task(vac, cp, f"transient {label}")
                     checks.append((vac, curve, cp))
             fold_plan = self._fold_plan()
+            self._fold_starts()
             self.timings["ROM continuation"] = time.perf_counter() - t0
             self._rom_checks = (curves, checks, orbit_tasks, transients, fold_plan)
         return self._rom_checks

@@ -12,14 +12,14 @@ import importlib.util
 import numpy as np
 
 from gyroval.rom.calibration import Calibration, calibrated_rom
-from gyroval.rom.continuation.newton_krylov import floquet_multipliers_arnoldi, flow_period_map
 from gyroval.rom.frc import gyroscope_problem
 from gyroval.rom.interface import RomModel
 from gyroval.rom.params import DeviceParams, default_params
 from gyroval.validation.report.base import ReportBase, fmt
 from gyroval.validation.report.solid_folds import (PAIRS, beam_fold, fold_requests, name_beyond_solid_fold,
-                                                   render_solid_folds, score_folds, solid_fold_metrics)
-from gyroval.validation.tasks.rom import orbit_of, rom_orbit_from, rom_orbit_task
+                                                   render_solid_folds, rom_fold_requests, score_folds,
+                                                   solid_fold_metrics)
+from gyroval.validation.tasks.rom import orbit_multipliers, orbit_of, rom_fold_task, rom_orbit_from, rom_orbit_task
 from gyroval.validation.tasks.solid import SOLID_TASKS
 from gyroval.validation.scoring.errors import EXTREMA, SETTLED, extrema_errors, max_abs, rel_diff
 from gyroval.validation.scoring.metric import metric
@@ -88,12 +88,19 @@ class SolidSection(ReportBase):
                          for f, sf in zip(folds, sol_folds)],
                "mesh": mesh_error(self.params, res[0]["linear"], res[0]["pullin_v"], solid)}
         cal = _calibration(self.params, sol)
-        calibrated = None
-        if cal is not None:   # the calibrated ROM's orbits as tasks (cached, on the pool)
-            calibrated = self._run([rom_orbit_task(self.device, 1, c["freq_hz"], vac, c["rom_x0"],
-                                                   f"calibrated ROM orbit f={c['freq_hz']:.3f}", multipliers=True,
-                                                   calibration=cal.to_dict()) for c in sol["checks"]], "solid")
-        return score_solid(self.params, self.rom_model, sol, checks, calibrated)
+        # the calibrated ROM's orbits and every ROM fold the section locates, as tasks (cached, on the pool)
+        orbit_tasks = [] if cal is None else [
+            rom_orbit_task(self.device, 1, c["freq_hz"], vac, c["rom_x0"], f"calibrated ROM orbit f={c['freq_hz']:.3f}",
+                           multipliers=True, calibration=cal.to_dict()) for c in sol["checks"]]
+        requests = rom_fold_requests(sol, _rom_linear_drive_hz(self.params, self.rom_model, cal), cal is not None)
+        fold_tasks = [rom_fold_task(self.device, 1 if model == "calibrated" else self.rom.n_modes, f, vac,
+                                    sol["folds"][i]["rom_x0"], f"{model} ROM fold {i + 1} from f={f:.3f}",
+                                    calibration=cal.to_dict() if model == "calibrated" else None)
+                      for model, i, f in requests]
+        res = self._run(orbit_tasks + fold_tasks, "solid")
+        calibrated = res[:len(orbit_tasks)] if cal is not None else None
+        located = {(model, i): r for (model, i, _), r in zip(requests, res[len(orbit_tasks):])}
+        return score_solid(self.params, self.rom_model, sol, checks, calibrated, located)
 
 
     def _solid_settings(self) -> dict:
@@ -175,15 +182,23 @@ def _errors(values: dict) -> dict:
     return {key: rel_diff(values.get(a), values.get(b)) for key, a, b, _ in PAIRS}
 
 
+def _rom_linear_drive_hz(params: DeviceParams, rom_model, cal: Calibration | None) -> dict:
+    """{"rom", "calibrated"}: the ROM's and the calibrated ROM's linear drive frequency at the
+    device's operating point (Hz; calibrated None without a calibration)."""
+    cal_model = RomModel.of_rom(calibrated_rom(params, cal)) if cal else None
+    return {"rom": rom_model.frequencies(params.operating).drive_hz,
+            "calibrated": cal_model.frequencies(params.operating).drive_hz if cal_model else None}
+
+
 def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dict],
-                calibrated: list[dict] | None = None) -> dict:
+                calibrated: list[dict] | None = None, located: dict | None = None) -> dict:
     """Fill the ROM and calibrated-ROM sides of a solid section ``sol`` (stored solid and beam
     values kept): linear, static and pull-in rows with their PAIRS errors and, at each check
     point, the extrema errors (max over the four, relative to the reference orbit's scale) and
     the largest multiplier of every model. ``rom_checks``: the FRC rows of the same points (the
     report's ROM extrema and multiplier). ``calibrated``: the calibrated ROM's orbits at the
     check points already solved (validation.tasks.rom.rom_orbit results, in order; default:
-    solved here)."""
+    solved here). ``located``: the ROM folds already located (solid_folds.score_folds)."""
     op = params.operating.replace(omega_rad_s=0.0)
     cal = _calibration(params, sol)
     cal_rom = calibrated_rom(params, cal) if cal else None
@@ -219,12 +234,11 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     sol["rows"] = rows
     by_f = {round(r["freq_hz"], 9): r for r in rom_checks}
     problem = gyroscope_problem(cal_rom) if cal_rom else None
-    lin_hz = {**(sol.get("linear_drive_hz") or {}), "rom": rom_model.frequencies(params.operating).drive_hz,
-              "calibrated": cal_model.frequencies(params.operating).drive_hz if cal_model else None}
+    lin_hz = {**(sol.get("linear_drive_hz") or {}), **_rom_linear_drive_hz(params, rom_model, cal)}
     sol["linear_drive_hz"] = lin_hz
     for c in sol["checks"]:
         _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), lin_hz)
-    score_folds(sol, rom_model.rom(params.operating), cal_rom, lin_hz)
+    score_folds(sol, rom_model.rom(params.operating), cal_rom, lin_hz, located)
     name_beyond_solid_fold(sol)
     for i, c in enumerate(sol["checks"]):
         rc = by_f.get(round(c["freq_hz"], 9), {})
@@ -243,8 +257,7 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
                 else:
                     guess = c.get("calibrated_x") or c["rom_x0"]
                     x, ext["calibrated"] = rom_orbit_from(cal_rom, problem, c["freq_hz"], sol["vac_v"], guess)
-                    m, _ = floquet_multipliers_arnoldi(
-                        flow_period_map(problem, cal_rom.par(c["freq_hz"], sol["vac_v"])), x, 4, 4)
+                    m = orbit_multipliers(problem, x, cal_rom.par(c["freq_hz"], sol["vac_v"]))
                     mu["calibrated"] = float(np.max(np.abs(m)))
                 c["calibrated_x"] = [float(v) for v in x]
                 ok["calibrated"] = True

@@ -8,17 +8,11 @@ form: beam against solid")."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
-
-from gyroval.fem.solid.folds import locate_fold
-from gyroval.rom.continuation.newton_krylov import flow_period_map
-from gyroval.rom.frc import gyroscope_problem
 from gyroval.validation.report.base import fmt
 from gyroval.validation.scoring.errors import SETTLED
 from gyroval.validation.scoring.folds import BEYOND_FOLD_MAX_HZ
 from gyroval.validation.scoring.metric import metric
+from gyroval.validation.tasks.rom import rom_fold
 
 #: the pairs of the section's tables (validation.report.solid): (key, model, reference, what the difference is)
 PAIRS = (("truncation", "rom", "beam", "ROM vs beam FEM: truncation (+ beam mesh)"),
@@ -28,38 +22,6 @@ PAIRS = (("truncation", "rom", "beam", "ROM vs beam FEM: truncation (+ beam mesh
 
 #: the models of the fold table, in its column order (the PAIRS' names of validation.report.solid)
 MODELS = ("rom", "beam", "solid", "calibrated")
-
-
-@dataclass(frozen=True)
-class _Value:
-    state: np.ndarray | None
-    extrema: np.ndarray | None
-    outcome: str
-
-
-class RomMapInFrequency:
-    """P(x, lam) of a ROM's one-period flow (rom.continuation.newton_krylov.flow_period_map) at
-    f = lam f_ref_hz and ``v_ac_v``, extrema as the solid's (p_max, p_min, q_max, q_min), for
-    fem.solid.folds.locate_fold."""
-
-    def __init__(self, rom, v_ac_v: float, f_ref_hz: float):
-        self.rom, self.v_ac_v, self.f_ref_hz = rom, float(v_ac_v), float(f_ref_hz)
-        self.problem = gyroscope_problem(rom)
-
-    def __call__(self, x: np.ndarray, lam: float) -> _Value:
-        v = flow_period_map(self.problem, self.rom.par(lam * self.f_ref_hz, self.v_ac_v))(np.asarray(x, float))
-        if v.state is None:
-            return _Value(None, None, v.outcome)
-        n, e = len(x), v.extrema
-        return _Value(v.state, np.array([e[0], e[n], e[1], e[n + 1]]), "ok")
-
-
-def rom_fold(rom, v_ac_v: float, freq_hz: float, x0) -> dict:
-    """The fold of ``rom`` nearest to the ROM state x0 (4N,) at freq_hz (fem.solid.folds's
-    method on the ROM's flow): {freq_hz (None without a fold), q_pp, periods, outcome}."""
-    res = locate_fold(RomMapInFrequency(rom, v_ac_v, freq_hz), np.asarray(x0, float), 1.0, check_multiplier=False)
-    return {"outcome": res.outcome, "freq_hz": res.freq_hz, "q_pp": res.q_pp, "periods": res.periods,
-            "message": res.message}
 
 
 def fold_requests(curve, v_ac_v: float, rom_lin_hz: float, initial) -> list[dict]:
@@ -94,19 +56,34 @@ def beam_fold(frc_folds: list[dict], v_ac_v: float, rom_fold_hz: float) -> dict:
     return {"freq_hz": (fd.get("fem") or {}).get("freq_hz"), "source": "orbits' fit (scoring.folds.fold_from_orbits)"}
 
 
-def score_folds(sol: dict, rom, cal_rom, lin_hz: dict) -> None:
+def rom_fold_requests(sol: dict, lin_hz: dict, calibrated: bool) -> list[tuple[str, int, float]]:
+    """The ROM folds :func:`score_folds` locates: (model "rom" or "calibrated", index into
+    ``sol["folds"]``, start frequency Hz), each from that fold's stored ROM fold state; the
+    calibrated ROM's (when ``calibrated``) at equal detuning."""
+    out = []
+    for i, fd in enumerate(sol.get("folds") or []):
+        out.append(("rom", i, fd["rom_fold_hz"]))
+        if calibrated and lin_hz.get("calibrated"):
+            out.append(("calibrated", i, fd["rom_fold_hz"] * lin_hz["calibrated"] / lin_hz["rom"]))
+    return out
+
+
+def score_folds(sol: dict, rom, cal_rom, lin_hz: dict, located: dict | None = None) -> None:
     """Fill each fold of ``sol["folds"]`` (stored solid and beam folds kept): the ROM's and the
     calibrated ROM's folds by the locator on their flows from the stored ROM fold state (the
-    calibrated one at equal detuning), every model's fold frequency ``hz``, and per PAIRS key
-    model - reference at equal frequency (``diff_hz``) and at equal detuning (``detuned_hz``:
-    f_model x f_lin,ref / f_lin,model - f_ref; ``lin_hz``: each model's linear drive frequency at
-    the bias)."""
-    for fd in sol.get("folds") or []:
-        fd["rom"] = rom_fold(rom, sol["vac_v"], fd["rom_fold_hz"], fd["rom_x0"])
-        fd["calibrated"] = None
-        if cal_rom is not None and lin_hz.get("calibrated"):
-            f = fd["rom_fold_hz"] * lin_hz["calibrated"] / lin_hz["rom"]
-            fd["calibrated"] = rom_fold(cal_rom, sol["vac_v"], f, fd["rom_x0"])
+    calibrated one at equal detuning; :func:`rom_fold_requests`; ``located``: {(model, index):
+    rom_fold result} already found, e.g. as tasks on the pool; the rest located here), every
+    model's fold frequency ``hz``, and per PAIRS key model - reference at equal frequency
+    (``diff_hz``) and at equal detuning (``detuned_hz``: f_model x f_lin,ref / f_lin,model - f_ref;
+    ``lin_hz``: each model's linear drive frequency at the bias)."""
+    located = dict(located or {})
+    for model, i, f in rom_fold_requests(sol, lin_hz, cal_rom is not None):
+        if (model, i) not in located:
+            fd = sol["folds"][i]
+            located[(model, i)] = rom_fold(rom if model == "rom" else cal_rom, sol["vac_v"], f, fd["rom_x0"])
+    for i, fd in enumerate(sol.get("folds") or []):
+        fd["rom"] = located[("rom", i)]
+        fd["calibrated"] = located.get(("calibrated", i))
         hz = {"rom": fd["rom"]["freq_hz"], "beam": fd["beam"]["freq_hz"], "solid": fd["solid"].get("freq_hz"),
               "calibrated": (fd["calibrated"] or {}).get("freq_hz")}
         fd["hz"] = hz
