@@ -24,9 +24,11 @@ class ReportSettings:
     elements: int = 8
     steps_per_period: int = 600
     # a stable plain transient stops once its Aitken estimate of the change still to come is below
-    # this (of the orbit amplitude): a third of the 1e-4 within which it must end on the orbit
-    # (validation.report.frc.ON_ORBIT_REL), 3-30x below the FEM-ROM differences it tells apart
-    steady_rtol: float = 3e-5
+    # this (of the orbit amplitude) in 5 periods in a row: a tenth of the 1e-4 within which it must
+    # end on the orbit (validation.report.frc.ON_ORBIT_REL); with complex leading multipliers the
+    # extrema approach the orbit in beats, and a looser threshold can be met at a beat's node far
+    # from it (the upper bistable point, 3e-5: after 45 periods, 6.8e-4 away)
+    steady_rtol: float = 1e-5
     # cost cap per FEM transient (the independent check at the TRANSIENT_ROLES points)
     max_periods: int = 600
     # FEM periodic orbits (validation.tasks.fem.fem_orbit): relative residual ||P(z) - z|| / ||z||
