@@ -7,6 +7,7 @@ pool beside the FEM tasks)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -125,6 +126,15 @@ def rom_orbit_task(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_
         "x_guess": [float(v) for v in x_guess], "multipliers": bool(multipliers), "calibration": calibration}, label)
 
 
+@dataclass(frozen=True)
+class _Value:
+    """One evaluation of :class:`RomMapInFrequency` (the fields of a period map's value)."""
+
+    state: np.ndarray | None
+    extrema: np.ndarray | None
+    outcome: str
+
+
 class RomMapInFrequency:
     """P(x, lam) of a ROM's one-period flow (rom.continuation.newton_krylov.flow_period_map) at
     f = lam f_ref_hz and ``v_ac_v``, extrema as the solid's (p_max, p_min, q_max, q_min), for
@@ -134,14 +144,12 @@ class RomMapInFrequency:
         self.rom, self.v_ac_v, self.f_ref_hz = rom, float(v_ac_v), float(f_ref_hz)
         self.problem = gyroscope_problem(rom)
 
-    def __call__(self, x: np.ndarray, lam: float):
-        from gyroval.rom.continuation.newton_krylov import MapValue
-
+    def __call__(self, x: np.ndarray, lam: float) -> _Value:
         v = flow_period_map(self.problem, self.rom.par(lam * self.f_ref_hz, self.v_ac_v))(np.asarray(x, float))
         if v.state is None:
-            return MapValue(None, None, v.outcome)
+            return _Value(None, None, v.outcome)
         n, e = len(x), v.extrema
-        return MapValue(v.state, np.array([e[0], e[n], e[1], e[n + 1]]), "ok")
+        return _Value(v.state, np.array([e[0], e[n], e[1], e[n + 1]]), "ok")
 
 
 def rom_fold(rom, v_ac_v: float, freq_hz: float, x0) -> dict:
