@@ -198,7 +198,8 @@ def test_a_point_between_the_roms_fold_and_the_solids_is_beyond_the_solid_fold()
 def test_section_metrics_and_regress_rescore(coarse_section):
     """The solid.* metrics exist with the baseline format's kinds, and the regress re-score
     (the ROM side against the stored solid and beam values) gives back every value."""
-    from gyroval.validation.report.solid import rescore_solid, solid_metrics
+    from gyroval.validation.report.solid import rescore_solid
+    from gyroval.validation.report.solid_output import solid_metrics
 
     sol, checks, _ = coarse_section
     m = solid_metrics(sol)
@@ -234,7 +235,7 @@ def test_regress_recomputes_the_solid_metrics_of_a_baseline(coarse_section):
     """gyroval regress's ROM recompute (validation.report.rescore) carries a baseline's stored
     solid section: the solid.* metrics come back with the run's values (the ROM re-solved)."""
     from gyroval.validation.report.rescore import rom_metrics_against_baseline
-    from gyroval.validation.report.solid import solid_metrics
+    from gyroval.validation.report.solid_output import solid_metrics
 
     sol, checks, _ = coarse_section
     base = copy.deepcopy(BASELINE)

@@ -12,7 +12,7 @@ from gyroval.validation.report.linear import linear_metrics
 from gyroval.validation.report.mesh import mesh_metrics
 from gyroval.validation.report.mode_counts import mode_metrics, per_mode
 from gyroval.validation.report.rate import rate_metrics
-from gyroval.validation.report.solid import solid_metrics
+from gyroval.validation.report.solid_output import solid_metrics
 from gyroval.validation.report.statics import static_metrics
 from gyroval.validation.report.sweeps import sweep_metrics
 from gyroval.validation.scoring.metric import metric

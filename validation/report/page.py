@@ -24,7 +24,7 @@ from gyroval.validation.report.frc import render_frc
 from gyroval.validation.report.linear import render_linear
 from gyroval.validation.report.mode_counts import render_modes
 from gyroval.validation.report.rate import render_rate
-from gyroval.validation.report.solid import render_solid
+from gyroval.validation.report.solid_output import render_solid
 from gyroval.validation.report.statics import render_statics
 from gyroval.validation.report.sweeps import render_sweeps
 from gyroval.validation.report.units import display_unit

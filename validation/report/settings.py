@@ -25,7 +25,7 @@ class ReportSettings:
     steps_per_period: int = 600
     # a stable plain transient stops once its Aitken estimate of the change still to come is below
     # this (of the orbit amplitude) in 5 periods in a row: a tenth of the 1e-4 within which it must
-    # end on the orbit (validation.report.frc.ON_ORBIT_REL); with complex leading multipliers the
+    # end on the orbit (validation.report.transients.ON_ORBIT_REL); with complex leading multipliers the
     # extrema approach the orbit in beats, and a looser threshold can be met at a beat's node far
     # from it (the upper bistable point, 3e-5: after 45 periods, 6.8e-4 away)
     steady_rtol: float = 1e-5
