@@ -58,12 +58,12 @@ def test_flat_folds_run_no_fem_orbits_and_every_other_folds_orbits_converge(refe
 
 def test_one_orbit_from_both_starts_is_one_branch():
     """envelope_small's 30 V / 0.1 V lower fold (4 elements): at the innermost probe (0.2 Hz into
-    the band) the stable- and unstable-side starts converged to one FEM orbit (q_pp equal to
-    3e-6, below SAME_ORBIT_RTOL; the other probes' pairs differ by >= 6e-3): the fit sees it once
-    (5 distinct orbits, the fit defined, no fallback). Were only that pair converged, the fold
-    would have one distinct orbit: the fixed-frequency fit is undefined and the FEM continuation
-    is started from the stable-side probe farthest into the band whose orbit converged; its fold
-    then scores the fold,
+    the band) only the unstable-side start converged (the stable-side one stalled: the FEM's
+    stable branch there is not where the ROM's is), so the fit has 5 distinct orbits, defined, no
+    fallback. Were both starts converged onto that one orbit (q_pp equal, below SAME_ORBIT_RTOL),
+    the fit would see it once; were only that pair converged, the fold would have one distinct
+    orbit: the fixed-frequency fit is undefined and the FEM continuation is started from the
+    stable-side probe farthest into the band whose orbit converged; its fold then scores the fold,
     and without one the fold stays missing."""
     small = json.loads((BASELINE.parent / "envelope_small.json").read_text())["reference"]
     rp = next(p for p in small["points"] if (p["v_dc_v"], p["v_ac_v"]) == (30.0, 0.1))
@@ -71,15 +71,20 @@ def test_one_orbit_from_both_starts_is_one_branch():
     run = list(zip(fp.fem_probes(ref), orbits))
     fold = ref["folds"][0]
     conv = [(pr, o) for pr, o in run if pr["role"] == "fold1" and o["outcome"] == "converged"]
-    assert len(conv) == 6 and len(fp._distinct(conv)) == 5
+    assert len(conv) == 5 and len(fp._distinct(conv)) == 5
     assert fp.fold_fallbacks(ref, orbits) == []
-    inner = [(pr, o) for pr, o in conv if abs(pr["freq_hz"] - fold["freq_hz"]) == pytest.approx(0.2, abs=1e-6)]
-    q = [o["q_max"] - o["q_min"] for _, o in inner]
-    assert len(q) == 2 and q[0] == pytest.approx(q[1], rel=fp.SAME_ORBIT_RTOL)
+    inner = [(pr, o) for pr, o in run
+             if pr["role"] == "fold1" and abs(pr["freq_hz"] - fold["freq_hz"]) == pytest.approx(0.2, abs=1e-6)]
+    assert [(pr["rom_stable"], o["outcome"]) for pr, o in inner] == [(True, "not-converged"), (False, "converged")]
+    # both starts on the one orbit: counted once
+    one = inner[1][1]
+    orbits_2 = [dict(one) if o is inner[0][1] else o for _, o in run]
+    conv_2 = [(pr, o) for pr, o in zip(fp.fem_probes(ref), orbits_2) if pr["role"] == "fold1" and o["outcome"] == "converged"]
+    assert len(conv_2) == 6 and len(fp._distinct(conv_2)) == 5
     # only the collapsed pair converged: one distinct orbit, the continuation's start
-    kept = {id(o) for _, o in inner}
+    kept = {id(orbits_2[k]) for k, (pr, o) in enumerate(run) if o is inner[0][1] or o is inner[1][1]}
     orbits_1 = [o if id(o) in kept or pr["role"] != "fold1" else {**o, "outcome": "not-converged"}
-                for pr, o in run]
+                for (pr, _), o in zip(run, orbits_2)]
     fb = fp.fold_fallbacks(ref, orbits_1)
     assert [r for r, _, _ in fb] == ["fold1"]
     _, probe, _ = fb[0]
