@@ -90,7 +90,8 @@ class SolidSection(ReportBase):
         orbit_tasks = [] if cal is None else [
             rom_orbit_task(self.device, 1, c["freq_hz"], vac, c["rom_x0"], f"calibrated ROM orbit f={c['freq_hz']:.3f}",
                            multipliers=True, calibration=cal.to_dict()) for c in sol["checks"]]
-        requests = rom_fold_requests(sol, _rom_linear_drive_hz(self.params, self.rom_model, cal), cal is not None)
+        cal_model = RomModel.of_rom(calibrated_rom(self.params, cal)) if cal is not None else None
+        requests = rom_fold_requests(sol, _rom_linear_drive_hz(self.params, self.rom_model, cal_model), cal is not None)
         fold_tasks = [rom_fold_task(self.device, 1 if model == "calibrated" else self.rom.n_modes, f, vac,
                                     sol["folds"][i]["rom_x0"], f"{model} ROM fold {i + 1} from f={f:.3f}",
                                     calibration=cal.to_dict() if model == "calibrated" else None)
@@ -180,10 +181,9 @@ def _errors(values: dict) -> dict:
     return {key: rel_diff(values.get(a), values.get(b)) for key, a, b, _ in PAIRS}
 
 
-def _rom_linear_drive_hz(params: DeviceParams, rom_model, cal: Calibration | None) -> dict:
-    """{"rom", "calibrated"}: the ROM's and the calibrated ROM's linear drive frequency at the
-    device's operating point (Hz; calibrated None without a calibration)."""
-    cal_model = RomModel.of_rom(calibrated_rom(params, cal)) if cal else None
+def _rom_linear_drive_hz(params: DeviceParams, rom_model, cal_model) -> dict:
+    """{"rom", "calibrated"}: the ROM's and the calibrated ROM's (``cal_model``, a RomModel or
+    None) linear drive frequency at the device's operating point (Hz; calibrated None without one)."""
     return {"rom": rom_model.frequencies(params.operating).drive_hz,
             "calibrated": cal_model.frequencies(params.operating).drive_hz if cal_model else None}
 
@@ -232,7 +232,7 @@ def score_solid(params: DeviceParams, rom_model, sol: dict, rom_checks: list[dic
     sol["rows"] = rows
     by_f = {round(r["freq_hz"], 9): r for r in rom_checks}
     problem = gyroscope_problem(cal_rom) if cal_rom else None
-    lin_hz = {**(sol.get("linear_drive_hz") or {}), **_rom_linear_drive_hz(params, rom_model, cal)}
+    lin_hz = {**(sol.get("linear_drive_hz") or {}), **_rom_linear_drive_hz(params, rom_model, cal_model)}
     sol["linear_drive_hz"] = lin_hz
     for c in sol["checks"]:
         _score_detuned(c, by_f.get(round(c["freq_hz"], 9), {}), lin_hz)

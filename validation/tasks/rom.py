@@ -94,6 +94,15 @@ def orbit_multipliers(problem, x, par) -> np.ndarray:
 ROM_TASKS = "gyroval.validation.tasks.rom"
 
 
+def _task_rom(device: dict, n_modes: int, calibration: dict | None) -> GyroscopeROM:
+    """The ``n_modes`` ROM of a task's ``device`` or, with ``calibration`` (rom.calibration.Calibration
+    fields), the solid-calibrated single-mode ROM."""
+    params = DeviceParams.from_dict(device)
+    if calibration is not None:
+        return calibrated_rom(params, Calibration(**calibration))
+    return GyroscopeROM(params, n_modes=int(n_modes))
+
+
 @task_result(nullable=("x", "mu_max", *EXTREMA))
 def rom_orbit(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_guess: list[float],
               multipliers: bool = False, calibration: dict | None = None) -> dict:
@@ -103,9 +112,7 @@ def rom_orbit(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x_guess
     fields), of the solid-calibrated single-mode ROM; with ``multipliers`` also its largest
     Floquet multiplier modulus (:func:`orbit_multipliers`). Outcomes
     "converged" (state ``x`` (4N,), extrema / g) or "no-orbit" (``message``: Newton's)."""
-    params = DeviceParams.from_dict(device)
-    rom = (calibrated_rom(params, Calibration(**calibration)) if calibration is not None
-           else GyroscopeROM(params, n_modes=int(n_modes)))
+    rom = _task_rom(device, n_modes, calibration)
     problem = gyroscope_problem(rom)
     try:
         x, ext = rom_orbit_from(rom, problem, freq_hz, v_ac_v, x_guess)
@@ -167,10 +174,7 @@ def rom_fold_task_fn(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, 
                      calibration: dict | None = None) -> dict:
     """:func:`rom_fold` of the ``n_modes`` ROM of ``device`` or, with ``calibration``
     (rom.calibration.Calibration fields), of the solid-calibrated single-mode ROM."""
-    params = DeviceParams.from_dict(device)
-    rom = (calibrated_rom(params, Calibration(**calibration)) if calibration is not None
-           else GyroscopeROM(params, n_modes=int(n_modes)))
-    return rom_fold(rom, v_ac_v, freq_hz, x0)
+    return rom_fold(_task_rom(device, n_modes, calibration), v_ac_v, freq_hz, x0)
 
 
 def rom_fold_task(device: dict, n_modes: int, freq_hz: float, v_ac_v: float, x0, label: str,
