@@ -91,6 +91,8 @@ def test_fd_step_rule_by_the_start_periods_amplitude():
     assert newton_fd_step(value(0.99 * SMALL_ORBIT_Q_PP)) == SMALL_ORBIT_FD_STEP
     assert newton_fd_step(value(SMALL_ORBIT_Q_PP)) == NEWTON_FD_STEP
     assert newton_fd_step(SimpleNamespace(extrema=None)) == NEWTON_FD_STEP
+    # a period whose extrema are not finite gets the multiplier step, never the larger one
+    assert newton_fd_step(SimpleNamespace(extrema=np.full(8, np.nan))) == NEWTON_FD_STEP
 
 
 def test_small_orbit_multipliers_from_the_newton_krylov_space():

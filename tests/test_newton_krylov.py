@@ -295,6 +295,8 @@ def test_fd_step_rule_sets_every_product_step_from_the_start_period(block_size):
         assert np.linalg.norm(a.state - b.state) <= 1e-9 * np.linalg.norm(b.state)
     with pytest.raises(ValueError, match="fd_step_rule"):
         newton_krylov_orbit(fmap, x0, fd_step_rule=lambda v: 2.0)
+    with pytest.raises(ValueError, match="fd_step_rule"):
+        newton_krylov_orbit(fmap, x0, fd_step_rule=lambda v: float("nan"))
 
 
 def test_min_decrease_ends_a_solve_stalled_at_the_maps_noise_without_multipliers():

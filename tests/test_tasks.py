@@ -119,3 +119,20 @@ def test_report_prefetch_runs_tasks_beside_the_caller_once(tmp_path):
     one = ReportBase(default_params(), ReportSettings(), tmp_path / "one", workers=1, progress=False)
     one.prefetch(tasks)
     assert not one._prefetched and one._prefetch_pool is None
+
+
+def test_report_prefetch_whose_worker_dies_runs_again_in_run(tmp_path):
+    """A prefetched task whose worker process dies (die_once: SIGKILL on its first run) is not
+    lost: _run runs it again on its own pool and returns its value; the prefetch process is gone."""
+    from gyroval.rom.params import default_params
+    from gyroval.validation.report.base import ReportBase
+    from gyroval.validation.report.settings import ReportSettings
+
+    task = Task("reference.toy_tasks:die_once", {"x": 3.0, "marker_dir": str(tmp_path)})
+    rb = ReportBase(default_params(), ReportSettings(), tmp_path / "out", workers=2, progress=False)
+    try:
+        rb.prefetch([task])
+        (res,) = rb._run([task], "toy")
+    finally:
+        rb.close_prefetch()
+    assert res["value"] == 9.0 and rb.cache.get(task) is not None
